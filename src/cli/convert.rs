@@ -1,0 +1,63 @@
+//! `zedi convert`: stream one format into another.
+
+use anyhow::{bail, Result};
+
+use super::{args::ConvertArgs, args::PlyCoordsArg, Global};
+use zedi::io::write::{self, OutFormat, PlyCoords, WriteOptions};
+use zedi::stream::for_each_chunk;
+
+pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
+    let Some(format) = OutFormat::from_path(&a.output) else {
+        bail!(
+            "{}: unknown output format: use the extension .ply, .las, .laz, .xyz, .txt or .csv",
+            a.output.display()
+        );
+    };
+    if let Some(s) = a.las_scale {
+        if !(s.is_finite() && s > 0.0) {
+            bail!("--las-scale must be a positive number, not {s}");
+        }
+    }
+    let same = match (a.input.canonicalize(), a.output.canonicalize()) {
+        (Ok(i), Ok(o)) => i == o,
+        _ => false,
+    };
+    if same {
+        bail!(
+            "{}: output is the input file; zedi never modifies its inputs",
+            a.output.display()
+        );
+    }
+    if a.output.exists() && !a.force {
+        bail!(
+            "{}: already exists; pass --force to replace it",
+            a.output.display()
+        );
+    }
+    let source = zedi::io::open(&a.input)?;
+    let opts = WriteOptions {
+        ply_coords: a.ply_coords.map(|c| match c {
+            PlyCoordsArg::Float => PlyCoords::Float,
+            PlyCoordsArg::Double => PlyCoords::Double,
+        }),
+        las_scale: a.las_scale,
+    };
+    let mut writer = write::create(&a.output, format, source.meta(), &opts)?;
+    let summary = for_each_chunk(source.as_ref(), &g.stream, |c| writer.write(c))?;
+    if summary.points == 0 {
+        return Err(zedi::Error::NoPoints {
+            path: a.input.clone(),
+        }
+        .into());
+    }
+    let n = writer.finish()?;
+    if summary.nonfinite > 0 {
+        g.warn(&format!(
+            "{}: skipped {} points with non-finite coordinates",
+            a.input.display(),
+            summary.nonfinite
+        ));
+    }
+    g.debug(&format!("{}: wrote {n} points", a.output.display()));
+    Ok(())
+}

@@ -1,0 +1,160 @@
+//! `zedi info`: what a file is, read end to end.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use serde::Serialize;
+
+use super::{args::InfoArgs, print, Global};
+use zedi::cloud::{Bounds, Columns, CoordKind};
+use zedi::stream::for_each_chunk;
+
+/// The JSON document `zedi info --json` prints. Field names are a stable interface.
+#[derive(Debug, Serialize)]
+struct Report {
+    path: String,
+    format: &'static str,
+    version: String,
+    points: u64,
+    declared_points: Option<u64>,
+    nonfinite_skipped: u64,
+    properties: Vec<String>,
+    bounds: JsonBounds,
+    origin: [f64; 3],
+    coordinates: &'static str,
+    las_point_format: Option<u8>,
+    scale: Option<[f64; 3]>,
+    offset: Option<[f64; 3]>,
+    rgb_bits: Option<u8>,
+    file_bytes: u64,
+    seconds: f64,
+    points_per_second: f64,
+    bytes_per_second: f64,
+    peak_rss_bytes: Option<u64>,
+    zedi_version: &'static str,
+}
+
+#[derive(Debug, Serialize)]
+struct JsonBounds {
+    min: [f64; 3],
+    max: [f64; 3],
+}
+
+pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
+    let started = Instant::now();
+    let source = zedi::io::open(&a.file)?;
+    let meta = source.meta().clone();
+    // Info needs coordinates only: skipping the other columns makes the scan faster and lighter.
+    let mut opts = g.stream.clone();
+    opts.columns = Columns::XYZ;
+    g.debug(&format!(
+        "{}: {} threads, {} points per chunk, at most {} MiB of chunks in flight",
+        a.file.display(),
+        opts.threads,
+        opts.chunk_points,
+        opts.memory_bound_bytes() >> 20
+    ));
+    let mut bounds = Bounds::default();
+    let summary = for_each_chunk(source.as_ref(), &opts, |c| {
+        bounds.add_chunk(c);
+        Ok(())
+    })?;
+    let seconds = started.elapsed().as_secs_f64();
+    if summary.nonfinite > 0 {
+        g.warn(&format!(
+            "{}: skipped {} points with non-finite coordinates",
+            a.file.display(),
+            summary.nonfinite
+        ));
+    }
+    if summary.points == 0 {
+        return Err(zedi::Error::NoPoints {
+            path: a.file.clone(),
+        }
+        .into());
+    }
+    let (coordinates, scale, offset) = match meta.schema.coords {
+        CoordKind::F32 => ("f32", None, None),
+        CoordKind::F64 => ("f64", None, None),
+        CoordKind::Scaled { scale, offset } => ("scaled-i32", Some(scale), Some(offset)),
+        CoordKind::Text { .. } => ("text", None, None),
+    };
+    let r = Report {
+        path: a.file.display().to_string(),
+        format: meta.format.name(),
+        version: meta.version.clone(),
+        points: summary.points,
+        declared_points: meta.declared_points,
+        nonfinite_skipped: summary.nonfinite,
+        properties: meta.properties.clone(),
+        bounds: JsonBounds {
+            min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
+            max: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.max[i], i)),
+        },
+        origin: meta.origin,
+        coordinates,
+        las_point_format: meta.las_point_format,
+        scale,
+        offset,
+        rgb_bits: meta.schema.rgb_bits,
+        file_bytes: meta.file_bytes,
+        seconds,
+        points_per_second: summary.records as f64 / seconds.max(1e-9),
+        bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
+        peak_rss_bytes: zedi::memory::peak_rss_bytes(),
+        zedi_version: env!("CARGO_PKG_VERSION"),
+    };
+    if a.json {
+        print(&(serde_json::to_string_pretty(&r)? + "\n"))
+    } else {
+        print(&text(&r))
+    }
+}
+
+fn text(r: &Report) -> String {
+    let version = if r.version.is_empty() {
+        String::new()
+    } else {
+        format!(" (version {})", r.version)
+    };
+    let declared = match r.declared_points {
+        Some(d) if d != r.points => format!(" (header declares {d})"),
+        _ => String::new(),
+    };
+    let mut s = format!(
+        "file        {}\nformat      {}{version}\n",
+        r.path, r.format
+    );
+    s += &format!("points      {}{declared}\n", r.points);
+    if r.nonfinite_skipped > 0 {
+        s += &format!(
+            "skipped     {} with non-finite coordinates\n",
+            r.nonfinite_skipped
+        );
+    }
+    s += &format!("properties  {}\n", r.properties.join(" "));
+    s += &format!("coordinates {}", r.coordinates);
+    if let (Some(sc), Some(of)) = (r.scale, r.offset) {
+        s += &format!(
+            " (scale {} {} {}, offset {} {} {})",
+            sc[0], sc[1], sc[2], of[0], of[1], of[2]
+        );
+    }
+    s += "\n";
+    for (a, name) in ["x", "y", "z"].iter().enumerate() {
+        s += &format!(
+            "{name}           {:.4} .. {:.4} (extent {:.4})\n",
+            r.bounds.min[a],
+            r.bounds.max[a],
+            r.bounds.max[a] - r.bounds.min[a]
+        );
+    }
+    s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
+    s += &format!(
+        "read        {:.3} s, {:.1} M points/s, {:.0} MB/s\n",
+        r.seconds,
+        r.points_per_second / 1e6,
+        r.bytes_per_second / 1e6
+    );
+    s
+}

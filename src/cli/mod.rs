@@ -1,0 +1,100 @@
+//! The command line: arguments (`args`), one module per subcommand, and the exit-code policy.
+//!
+//! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full);
+//! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0.
+
+mod args;
+mod convert;
+mod info;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use args::{Cli, Command};
+use zedi::stream::StreamOptions;
+
+/// Settings every subcommand shares, from the global flags.
+pub(crate) struct Global {
+    pub(crate) quiet: bool,
+    pub(crate) verbose: u8,
+    pub(crate) stream: StreamOptions,
+}
+
+impl Global {
+    /// Prints a warning on stderr unless `--quiet`.
+    pub(crate) fn warn(&self, msg: &str) {
+        if !self.quiet {
+            eprintln!("zedi: warning: {msg}");
+        }
+    }
+
+    /// Prints a detail on stderr with `-v`.
+    pub(crate) fn debug(&self, msg: &str) {
+        if self.verbose > 0 {
+            eprintln!("zedi: {msg}");
+        }
+    }
+}
+
+pub(crate) fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let threads = cli
+        .threads
+        .unwrap_or_else(zedi::stream::default_threads)
+        .max(1);
+    // The LAZ decompressor runs on rayon's global pool: size it as asked.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global();
+    let mut stream = StreamOptions::with_threads(threads);
+    stream.chunk_points = cli.chunk_points.max(1);
+    stream.nonfinite = cli.nonfinite.into();
+    stream.progress = !cli.quiet;
+    let global = Global {
+        quiet: cli.quiet,
+        verbose: cli.verbose,
+        stream,
+    };
+    let outcome = match &cli.command {
+        Command::Info(a) => info::run(&global, a),
+        Command::Convert(a) => convert::run(&global, a),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            let _ = std::io::stdout().flush();
+            eprintln!("zedi: {}", one_line(&e));
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// The error and its causes on one line.
+fn one_line(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        // Errors that already include their cause's text would repeat it.
+        if !parts.last().is_some_and(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+    }
+    parts.join(": ").replace('\n', " ")
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+}
+
+/// Writes `text` to stdout, reporting a closed pipe as an error the caller maps to exit 0.
+pub(crate) fn print(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())?;
+    out.flush()?;
+    Ok(())
+}

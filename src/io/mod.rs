@@ -1,0 +1,151 @@
+//! Reading and writing point-cloud files.
+//!
+//! A file is opened as a [`Source`]: its metadata (format, declared count, properties) plus a way
+//! to decode its records. Sources whose records have a fixed size (binary PLY, uncompressed LAS)
+//! decode any range of records independently, so the stream decodes them on several threads;
+//! the others (text, LAZ) decode front to back. Either way, the stream in [`crate::stream`] owns
+//! the buffers and the threads; a source only fills the chunk it is handed.
+
+pub mod las;
+pub mod mmap;
+pub mod ply;
+pub mod write;
+pub mod xyz;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::cloud::{Columns, PointChunk, Schema};
+use crate::error::{Error, Result};
+use mmap::Map;
+
+/// The file formats zedi reads and writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// PLY with an ASCII payload.
+    PlyAscii,
+    /// PLY with a binary little-endian payload.
+    PlyBinaryLe,
+    /// PLY with a binary big-endian payload.
+    PlyBinaryBe,
+    /// ASPRS LAS 1.0–1.4, uncompressed.
+    Las,
+    /// LAZ (LASzip-compressed LAS).
+    Laz,
+    /// Whitespace- or comma-separated text, `x y z [r g b]` per line.
+    Xyz,
+}
+
+impl Format {
+    /// The stable name printed by `zedi info --json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::PlyAscii => "ply-ascii",
+            Format::PlyBinaryLe => "ply-binary-le",
+            Format::PlyBinaryBe => "ply-binary-be",
+            Format::Las => "las",
+            Format::Laz => "laz",
+            Format::Xyz => "xyz",
+        }
+    }
+}
+
+/// What is known about a source before its points are read.
+#[derive(Debug, Clone)]
+pub struct Meta {
+    /// The file.
+    pub path: PathBuf,
+    /// Its format, from its content.
+    pub format: Format,
+    /// Format version ("1.0" for PLY, "1.2" for LAS); empty for XYZ.
+    pub version: String,
+    /// Point count the header declares (none for XYZ).
+    pub declared_points: Option<u64>,
+    /// Names of the per-point properties in the file, in file order.
+    pub properties: Vec<String>,
+    /// Optional columns and coordinate storage.
+    pub schema: Schema,
+    /// Origin of the relative f32 coordinates in every chunk of this source.
+    pub origin: [f64; 3],
+    /// File size in bytes.
+    pub file_bytes: u64,
+    /// LAS point data record format, for LAS and LAZ.
+    pub las_point_format: Option<u8>,
+}
+
+/// Decodes any run of records on its own: the stream calls it from several threads at once.
+pub trait RangeDecoder: Send + Sync {
+    /// Decodes records `start..start + n` into `chunk` (handed over empty, with `origin` set),
+    /// setting `first_record` and `records`.
+    fn decode(&self, start: u64, n: usize, columns: Columns, chunk: &mut PointChunk) -> Result<()>;
+}
+
+/// Decodes records front to back, on the one thread that opened it.
+pub trait SequentialDecoder {
+    /// Decodes up to `n` further points into `chunk` (handed over empty, with `origin` set),
+    /// setting `first_record` and `records`. Returns false once the file is exhausted.
+    fn next_chunk(&mut self, n: usize, chunk: &mut PointChunk) -> Result<bool>;
+}
+
+/// How the stream may read a source.
+pub enum Access<'a> {
+    /// `records` fixed-size records, any range decodable independently.
+    Ranges {
+        /// Number of records in the file.
+        records: u64,
+        /// The decoder, shared by the decoding threads.
+        decoder: &'a dyn RangeDecoder,
+    },
+    /// One decoder that must run front to back, opened by this function on the decoding thread
+    /// (some decoders, such as the LAZ one, cannot move between threads).
+    Sequential(OpenSequential<'a>),
+}
+
+/// Opens a sequential decoder.
+pub type OpenSequential<'a> =
+    Box<dyn FnOnce() -> Result<Box<dyn SequentialDecoder + 'a>> + Send + 'a>;
+
+/// An opened point-cloud file.
+pub trait Source: Send + Sync {
+    /// What the header says.
+    fn meta(&self) -> &Meta;
+    /// Starts a read of the given columns.
+    fn access(&self, columns: Columns) -> Result<Access<'_>>;
+}
+
+/// Opens `path`, recognising its format from its first bytes (not its extension).
+pub fn open(path: &Path) -> Result<Box<dyn Source>> {
+    let map = Arc::new(Map::open(path)?);
+    let head = &map.bytes()[..map.bytes().len().min(4096)];
+    if head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n") {
+        Ok(Box::new(ply::PlySource::open(map)?))
+    } else if head.starts_with(b"LASF") {
+        Ok(Box::new(las::LasSource::open(map)?))
+    } else if head.starts_with(b"ply") {
+        Err(Error::malformed(
+            path,
+            "PLY magic 'ply' is not followed by a line break",
+        ))
+    } else if xyz::looks_like_text(head) {
+        Ok(Box::new(xyz::XyzSource::open(map)?))
+    } else {
+        Err(Error::UnknownFormat {
+            path: path.into(),
+            reason: "not PLY (no 'ply' magic), not LAS/LAZ (no 'LASF' signature) and not text"
+                .into(),
+        })
+    }
+}
+
+/// The origin for a source whose first point is `p`: each coordinate rounded down to a multiple
+/// of 1024 (see [`PointChunk`] for why); 0 where the coordinate is below 1024 in magnitude (an f32
+/// is then as fine as the input) or not finite.
+pub fn origin_near(p: [f64; 3]) -> [f64; 3] {
+    p.map(|v| {
+        if v.is_finite() && (1024.0..1e15).contains(&v.abs()) {
+            (v / 1024.0).floor() * 1024.0
+        } else {
+            0.0
+        }
+    })
+}

@@ -1,0 +1,469 @@
+//! Writers: binary little-endian PLY, LAS, LAZ and XYZ text, fed chunk by chunk.
+//!
+//! Every writer writes into a temporary file beside the target and renames it over the target only
+//! when `finish` succeeds, so an error or a crash never leaves a half-written output (the
+//! temporary file is removed when the writer is dropped unfinished).
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use tempfile::NamedTempFile;
+
+use super::Meta;
+use crate::cloud::{CoordKind, PointChunk};
+use crate::error::{Error, Result};
+
+/// Output formats, chosen from the output file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutFormat {
+    /// Binary little-endian PLY.
+    Ply,
+    /// LAS 1.2.
+    Las,
+    /// LAZ (LAS 1.2, compressed).
+    Laz,
+    /// Text, one `x y z [r g b]` line per point.
+    Xyz,
+}
+
+impl OutFormat {
+    /// The format for a file name: `.ply`, `.las`, `.laz`, `.xyz`/`.txt`/`.pts`/`.csv`.
+    pub fn from_path(path: &Path) -> Option<OutFormat> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match ext.as_str() {
+            "ply" => OutFormat::Ply,
+            "las" => OutFormat::Las,
+            "laz" => OutFormat::Laz,
+            "xyz" | "txt" | "pts" | "csv" => OutFormat::Xyz,
+            _ => return None,
+        })
+    }
+}
+
+/// Coordinate type of PLY output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlyCoords {
+    /// 32-bit floats: half the size, but absolute georeferenced coordinates lose precision
+    /// (spacing 0.06 m at x ≈ 690 000).
+    Float,
+    /// 64-bit floats.
+    Double,
+}
+
+/// Choices for writers; `None` means "decide from the source".
+#[derive(Debug, Clone, Default)]
+pub struct WriteOptions {
+    /// PLY coordinate type (default: float if the source stores floats, else double).
+    pub ply_coords: Option<PlyCoords>,
+    /// LAS scale (default: the source's LAS scale, else 0.001).
+    pub las_scale: Option<f64>,
+}
+
+/// A destination for points.
+pub trait PointWriter {
+    /// Appends a chunk.
+    fn write(&mut self, chunk: &PointChunk) -> Result<()>;
+    /// Completes the file and moves it into place; returns the number of points written.
+    fn finish(self: Box<Self>) -> Result<u64>;
+}
+
+/// Creates a writer for `path`, in `format`, for points from a source described by `src`.
+pub fn create(
+    path: &Path,
+    format: OutFormat,
+    src: &Meta,
+    opts: &WriteOptions,
+) -> Result<Box<dyn PointWriter>> {
+    let out = Output::new(path)?;
+    let rgb_bits = src.schema.rgb_bits;
+    Ok(match format {
+        OutFormat::Ply => {
+            let coords = opts.ply_coords.unwrap_or(match src.schema.coords {
+                CoordKind::F32 => PlyCoords::Float,
+                _ => PlyCoords::Double,
+            });
+            Box::new(PlyWriter::new(
+                out,
+                coords,
+                rgb_bits,
+                src.schema.intensity,
+                src.schema.classification,
+            )?)
+        }
+        OutFormat::Las | OutFormat::Laz => {
+            Box::new(LasWriter::new(out, format == OutFormat::Laz, src, opts)?)
+        }
+        OutFormat::Xyz => {
+            let decimals = match src.schema.coords {
+                CoordKind::Text { decimals } => Some(usize::from(decimals)),
+                CoordKind::Scaled { scale, .. } => {
+                    Some(decimals_for_scale(scale[0].min(scale[1]).min(scale[2])))
+                }
+                CoordKind::F64 => Some(6),
+                CoordKind::F32 => None,
+            };
+            Box::new(XyzWriter {
+                w: out.buffered()?,
+                out,
+                decimals,
+                rgb_bits,
+                n: 0,
+                line: String::new(),
+            })
+        }
+    })
+}
+
+fn decimals_for_scale(scale: f64) -> usize {
+    if scale > 0.0 && scale < 1.0 {
+        (-scale.log10()).ceil().clamp(0.0, 12.0) as usize
+    } else {
+        0
+    }
+}
+
+/// A temporary file beside the target, renamed over it on `commit`.
+struct Output {
+    target: PathBuf,
+    tmp: NamedTempFile,
+}
+
+impl Output {
+    fn new(target: &Path) -> Result<Output> {
+        let dir = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        if target.is_dir() {
+            return Err(Error::output(target, "is a directory"));
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix(".zedi-")
+            .suffix(".part")
+            .tempfile_in(dir)
+            .map_err(|e| Error::io(target, e))?;
+        Ok(Output {
+            target: target.into(),
+            tmp,
+        })
+    }
+
+    fn buffered(&self) -> Result<BufWriter<File>> {
+        let f = self.tmp.as_file().try_clone().map_err(|e| self.err(e))?;
+        Ok(BufWriter::with_capacity(1 << 20, f))
+    }
+
+    fn err(&self, e: std::io::Error) -> Error {
+        Error::io(&self.target, e)
+    }
+
+    fn commit(self) -> Result<()> {
+        self.tmp
+            .as_file()
+            .sync_all()
+            .map_err(|e| Error::io(&self.target, e))?;
+        let target = self.target;
+        self.tmp
+            .persist(&target)
+            .map_err(|e| Error::io(&target, e.error))?;
+        Ok(())
+    }
+}
+
+/// Binary little-endian PLY. The vertex count is not known until the end (non-finite points are
+/// dropped on the way), so the header reserves room for it and is rewritten in place, padded with
+/// a comment line to exactly its first length.
+struct PlyWriter {
+    out: Output,
+    w: BufWriter<File>,
+    coords: PlyCoords,
+    rgb_bits: Option<u8>,
+    intensity: bool,
+    classification: bool,
+    header_len: usize,
+    n: u64,
+    buf: Vec<u8>,
+}
+
+impl PlyWriter {
+    fn new(
+        out: Output,
+        coords: PlyCoords,
+        rgb_bits: Option<u8>,
+        intensity: bool,
+        classification: bool,
+    ) -> Result<Self> {
+        let mut w = out.buffered()?;
+        let mut me = PlyWriter {
+            w: out.buffered()?,
+            out,
+            coords,
+            rgb_bits,
+            intensity,
+            classification,
+            header_len: 0,
+            n: 0,
+            buf: Vec::new(),
+        };
+        let header = me.header(0, None);
+        me.header_len = header.len();
+        w.write_all(header.as_bytes()).map_err(|e| me.out.err(e))?;
+        w.flush().map_err(|e| me.out.err(e))?;
+        me.w = w;
+        Ok(me)
+    }
+
+    /// The header for `n` vertices; with `pad_to`, padded to that many bytes by a comment.
+    fn header(&self, n: u64, pad_to: Option<usize>) -> String {
+        let t = match self.coords {
+            PlyCoords::Float => "float",
+            PlyCoords::Double => "double",
+        };
+        let mut h = format!(
+            "ply\nformat binary_little_endian 1.0\ncomment written by zedi {}\n",
+            env!("CARGO_PKG_VERSION")
+        );
+        let mut body =
+            format!("element vertex {n}\nproperty {t} x\nproperty {t} y\nproperty {t} z\n");
+        if let Some(bits) = self.rgb_bits {
+            let c = if bits == 8 { "uchar" } else { "ushort" };
+            for name in ["red", "green", "blue"] {
+                body.push_str(&format!("property {c} {name}\n"));
+            }
+        }
+        if self.intensity {
+            body.push_str("property ushort intensity\n");
+        }
+        if self.classification {
+            body.push_str("property uchar classification\n");
+        }
+        body.push_str("end_header\n");
+        // The reserved comment is long enough for a 20-digit count.
+        let pad = match pad_to {
+            Some(total) => total - h.len() - body.len() - "comment \n".len(),
+            None => 20,
+        };
+        h.push_str(&format!("comment {}\n", " ".repeat(pad)));
+        h + &body
+    }
+}
+
+impl PointWriter for PlyWriter {
+    fn write(&mut self, c: &PointChunk) -> Result<()> {
+        self.buf.clear();
+        for i in 0..c.len() {
+            let p = c.absolute(i);
+            match self.coords {
+                PlyCoords::Float => p
+                    .iter()
+                    .for_each(|v| self.buf.extend_from_slice(&(*v as f32).to_le_bytes())),
+                PlyCoords::Double => p
+                    .iter()
+                    .for_each(|v| self.buf.extend_from_slice(&v.to_le_bytes())),
+            }
+            if let Some(bits) = self.rgb_bits {
+                let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
+                for v in rgb {
+                    if bits == 8 {
+                        self.buf.push((v / 257) as u8);
+                    } else {
+                        self.buf.extend_from_slice(&v.to_le_bytes());
+                    }
+                }
+            }
+            if self.intensity {
+                self.buf
+                    .extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
+            }
+            if self.classification {
+                self.buf.push(c.classification.get(i).copied().unwrap_or(0));
+            }
+        }
+        self.w.write_all(&self.buf).map_err(|e| self.out.err(e))?;
+        self.n += c.len() as u64;
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<u64> {
+        let header = self.header(self.n, Some(self.header_len));
+        debug_assert_eq!(header.len(), self.header_len);
+        let w = &mut self.w;
+        let r = w
+            .flush()
+            .and_then(|()| w.seek(SeekFrom::Start(0)))
+            .and_then(|_| w.write_all(header.as_bytes()))
+            .and_then(|()| w.flush());
+        r.map_err(|e| self.out.err(e))?;
+        let n = self.n;
+        drop(self.w);
+        self.out.commit()?;
+        Ok(n)
+    }
+}
+
+/// LAS 1.2 / LAZ through the `las` crate: point format 2 with colour, else 0.
+struct LasWriter {
+    out: Output,
+    w: las::Writer<BufWriter<File>>,
+    rgb: bool,
+    scale: [f64; 3],
+    offset: [f64; 3],
+    buf: Vec<u8>,
+    format: las::point::Format,
+    transforms: las::Vector<las::Transform>,
+    n: u64,
+}
+
+impl LasWriter {
+    fn new(out: Output, compress: bool, src: &Meta, opts: &WriteOptions) -> Result<Self> {
+        let (mut scale, offset) = match src.schema.coords {
+            CoordKind::Scaled { scale, offset } => (scale, offset),
+            _ => ([0.001; 3], src.origin),
+        };
+        if let Some(s) = opts.las_scale {
+            scale = [s; 3];
+        }
+        let rgb = src.schema.rgb_bits.is_some();
+        let mut format = las::point::Format::new(if rgb { 2 } else { 0 })
+            .expect("invariant: formats 0 and 2 exist");
+        format.is_compressed = compress;
+        let mut b = las::Builder::from((1, 2));
+        b.point_format = format;
+        b.generating_software = format!("zedi {}", env!("CARGO_PKG_VERSION"));
+        b.system_identifier = "zedi convert".into();
+        let t = |a: usize| las::Transform {
+            scale: scale[a],
+            offset: offset[a],
+        };
+        b.transforms = las::Vector {
+            x: t(0),
+            y: t(1),
+            z: t(2),
+        };
+        let transforms = b.transforms;
+        let header = b
+            .into_header()
+            .map_err(|e| Error::output(&out.target, e.to_string()))?;
+        let w = las::Writer::new(out.buffered()?, header)
+            .map_err(|e| Error::output(&out.target, e.to_string()))?;
+        Ok(LasWriter {
+            out,
+            w,
+            rgb,
+            scale,
+            offset,
+            buf: Vec::new(),
+            format,
+            transforms,
+            n: 0,
+        })
+    }
+}
+
+impl PointWriter for LasWriter {
+    fn write(&mut self, c: &PointChunk) -> Result<()> {
+        self.buf.clear();
+        for i in 0..c.len() {
+            let p = c.absolute(i);
+            for a in 0..3 {
+                let q = ((p[a] - self.offset[a]) / self.scale[a]).round();
+                if !(f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&q) {
+                    return Err(Error::output(
+                        &self.out.target,
+                        format!(
+                            "coordinate {} does not fit LAS with scale {} and offset {}",
+                            p[a], self.scale[a], self.offset[a]
+                        ),
+                    ));
+                }
+                self.buf.extend_from_slice(&(q as i32).to_le_bytes());
+            }
+            self.buf
+                .extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
+            self.buf.push(0b0000_1001); // return 1 of 1
+            self.buf
+                .push(c.classification.get(i).copied().unwrap_or(0) & 0x1f);
+            self.buf.extend_from_slice(&[0, 0, 0, 0]); // scan angle, user data, point source id
+            if self.rgb {
+                let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
+                rgb.iter()
+                    .for_each(|v| self.buf.extend_from_slice(&v.to_le_bytes()));
+            }
+        }
+        let mut fmt = self.format;
+        fmt.is_compressed = false;
+        let data = las::PointDataBuilder::new()
+            .with_format(fmt)
+            .with_transforms(self.transforms)
+            .build_from_bytes(std::mem::take(&mut self.buf))
+            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
+        self.w
+            .write_points(&data)
+            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
+        self.buf = data.raw_bytes().to_vec();
+        self.n += c.len() as u64;
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<u64> {
+        self.w
+            .close()
+            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
+        let n = self.n;
+        let LasWriter { out, w, .. } = *self;
+        let mut inner = w
+            .into_inner()
+            .map_err(|e| Error::output(&out.target, e.to_string()))?;
+        inner.flush().map_err(|e| out.err(e))?;
+        drop(inner);
+        out.commit()?;
+        Ok(n)
+    }
+}
+
+/// Text, `x y z [r g b]`.
+struct XyzWriter {
+    out: Output,
+    w: BufWriter<File>,
+    /// Decimals to print; `None` prints the shortest text that reads back as the same f32.
+    decimals: Option<usize>,
+    rgb_bits: Option<u8>,
+    n: u64,
+    line: String,
+}
+
+impl PointWriter for XyzWriter {
+    fn write(&mut self, c: &PointChunk) -> Result<()> {
+        use std::fmt::Write as _;
+        for i in 0..c.len() {
+            self.line.clear();
+            let p = c.absolute(i);
+            for (k, v) in p.iter().enumerate() {
+                let sep = if k == 0 { "" } else { " " };
+                let _ = match self.decimals {
+                    Some(d) => write!(self.line, "{sep}{v:.d$}"),
+                    None => write!(self.line, "{sep}{}", *v as f32),
+                };
+            }
+            if let (Some(bits), Some(rgb)) = (self.rgb_bits, c.rgb.get(i)) {
+                for v in rgb {
+                    let _ = write!(self.line, " {}", if bits == 8 { v / 257 } else { *v });
+                }
+            }
+            self.line.push('\n');
+            self.w
+                .write_all(self.line.as_bytes())
+                .map_err(|e| self.out.err(e))?;
+        }
+        self.n += c.len() as u64;
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<u64> {
+        let XyzWriter { out, w, n, .. } = *self;
+        w.into_inner().map_err(|e| out.err(e.into_error()))?;
+        out.commit()?;
+        Ok(n)
+    }
+}

@@ -1,0 +1,262 @@
+//! XYZ text: one point per line, `x y z [r g b ...]`, separated by spaces, tabs or commas, with an
+//! optional header line (the "Point XYZ" export of Pix4D, CloudCompare's ASCII export). Lines
+//! starting with `#` or `//` are comments; blank lines are skipped. Colour is read from columns
+//! 4–6 when every data line has at least six columns; it is 8-bit unless a value above 255 occurs
+//! in the first lines.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use super::mmap::{Map, RELEASE_STEP};
+use super::ply::{decimals_of, parse_number};
+use super::{Access, Format, Meta, SequentialDecoder, Source};
+use crate::cloud::{Columns, CoordKind, PointChunk, Schema};
+use crate::error::{Error, Result};
+
+/// Lines looked at to decide the header, the columns and the colour depth.
+const SNIFF_LINES: usize = 64;
+
+/// An opened XYZ file.
+#[derive(Debug)]
+pub struct XyzSource {
+    map: Arc<Map>,
+    meta: Meta,
+    /// Byte offset of the first data line (after a header line, if any).
+    data_start: usize,
+    data_line: u64,
+    has_rgb: bool,
+}
+
+/// True when the first bytes of a file look like text (no NUL, few control characters).
+pub fn looks_like_text(head: &[u8]) -> bool {
+    let control = head
+        .iter()
+        .filter(|&&b| b < 0x20 && !matches!(b, b'\n' | b'\r' | b'\t'))
+        .count();
+    !head.is_empty() && !head.contains(&0) && control * 100 <= head.len()
+}
+
+fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
+    line.split(|&b| b == b' ' || b == b'\t' || b == b',' || b == b';')
+        .filter(|t| !t.is_empty())
+}
+
+fn is_comment(line: &[u8]) -> bool {
+    let t = line.trim_ascii_start();
+    t.is_empty() || t.starts_with(b"#") || t.starts_with(b"//")
+}
+
+fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
+    let mut pos = 0;
+    std::iter::from_fn(move || {
+        if pos >= bytes.len() {
+            return None;
+        }
+        let start = pos;
+        let end = bytes[pos..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(bytes.len(), |e| pos + e);
+        pos = end + 1;
+        let line = &bytes[start..end];
+        Some((start, line.strip_suffix(b"\r").unwrap_or(line)))
+    })
+}
+
+impl XyzSource {
+    /// Looks at the first lines: header, columns, colour depth, decimals.
+    pub fn open(map: Arc<Map>) -> Result<XyzSource> {
+        let path = map.path().to_path_buf();
+        let bytes = map.bytes();
+        let mut data_start = None;
+        let mut data_line = 0;
+        let mut header: Option<Vec<String>> = None;
+        let mut min_cols = usize::MAX;
+        let mut max_colour = 0f64;
+        let mut decimals = 0u8;
+        let mut first = None;
+        let mut seen = 0;
+        for (n, (start, line)) in lines(bytes).enumerate() {
+            if is_comment(line) {
+                continue;
+            }
+            let toks: Vec<&[u8]> = tokens(line).collect();
+            let nums: Option<Vec<f64>> = toks.iter().map(|t| parse_number(t)).collect();
+            match nums {
+                Some(v) if v.len() >= 3 => {
+                    if data_start.is_none() {
+                        data_start = Some(start);
+                        data_line = n as u64;
+                        first = Some([v[0], v[1], v[2]]);
+                    }
+                    min_cols = min_cols.min(v.len());
+                    if v.len() >= 6 {
+                        max_colour = v[3..6].iter().fold(max_colour, |m, c| m.max(*c));
+                    }
+                    decimals = toks
+                        .iter()
+                        .take(3)
+                        .map(|t| decimals_of(t))
+                        .fold(decimals, u8::max);
+                    seen += 1;
+                }
+                _ if data_start.is_none() && header.is_none() => {
+                    header = Some(
+                        toks.iter()
+                            .map(|t| {
+                                String::from_utf8_lossy(t)
+                                    .trim_start_matches("//")
+                                    .to_lowercase()
+                            })
+                            .collect(),
+                    );
+                }
+                _ => {
+                    return Err(Error::malformed(
+                        &path,
+                        format!(
+                            "line {}: expected at least three numbers (x y z), found '{}'",
+                            n + 1,
+                            String::from_utf8_lossy(line)
+                                .chars()
+                                .take(60)
+                                .collect::<String>()
+                        ),
+                    ))
+                }
+            }
+            if seen >= SNIFF_LINES {
+                break;
+            }
+        }
+        let data_start = data_start.ok_or_else(|| Error::NoPoints { path: path.clone() })?;
+        let has_rgb = min_cols >= 6 && min_cols != usize::MAX;
+        let properties = match header {
+            Some(h) if h.len() >= 3 => h,
+            _ => {
+                let mut p: Vec<String> = ["x", "y", "z"].map(String::from).into();
+                if has_rgb {
+                    p.extend(["red", "green", "blue"].map(String::from));
+                }
+                p
+            }
+        };
+        let meta = Meta {
+            path,
+            format: Format::Xyz,
+            version: String::new(),
+            declared_points: None,
+            properties,
+            schema: Schema {
+                rgb_bits: has_rgb.then_some(if max_colour > 255.0 { 16 } else { 8 }),
+                intensity: false,
+                classification: false,
+                coords: CoordKind::Text { decimals },
+            },
+            origin: first.map_or([0.0; 3], super::origin_near),
+            file_bytes: bytes.len() as u64,
+            las_point_format: None,
+        };
+        Ok(XyzSource {
+            map,
+            meta,
+            data_start,
+            data_line,
+            has_rgb,
+        })
+    }
+
+    fn path(&self) -> &Path {
+        self.map.path()
+    }
+}
+
+impl Source for XyzSource {
+    fn meta(&self) -> &Meta {
+        &self.meta
+    }
+
+    fn access(&self, columns: Columns) -> Result<Access<'_>> {
+        let rgb = columns.rgb && self.has_rgb;
+        Ok(Access::Sequential(Box::new(move || {
+            Ok(Box::new(XyzDecoder {
+                src: self,
+                pos: self.data_start,
+                line: self.data_line,
+                done: 0,
+                released: 0,
+                rgb,
+            }) as _)
+        })))
+    }
+}
+
+struct XyzDecoder<'a> {
+    src: &'a XyzSource,
+    pos: usize,
+    line: u64,
+    done: u64,
+    released: usize,
+    rgb: bool,
+}
+
+impl SequentialDecoder for XyzDecoder<'_> {
+    fn next_chunk(&mut self, n: usize, chunk: &mut PointChunk) -> Result<bool> {
+        let bytes = self.src.map.bytes();
+        let eight_bit = self.src.meta.schema.rgb_bits == Some(8);
+        let o = chunk.origin;
+        chunk.first_record = self.done;
+        while (chunk.records as usize) < n && self.pos < bytes.len() {
+            let rest = &bytes[self.pos..];
+            let end = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+            self.pos += (end + 1).min(rest.len());
+            self.line += 1;
+            let line = &rest[..end];
+            let line = line.strip_suffix(b"\r").unwrap_or(line);
+            if is_comment(line) {
+                continue;
+            }
+            let mut v = [0f64; 6];
+            let want = if self.rgb { 6 } else { 3 };
+            let mut toks = tokens(line);
+            for (k, slot) in v.iter_mut().enumerate().take(want) {
+                let tok = toks.next().ok_or_else(|| {
+                    Error::malformed(
+                        self.src.path(),
+                        format!("line {}: {} values, expected at least {want}", self.line, k),
+                    )
+                })?;
+                *slot = parse_number(tok).ok_or_else(|| {
+                    Error::malformed(
+                        self.src.path(),
+                        format!(
+                            "line {}: '{}' is not a number",
+                            self.line,
+                            String::from_utf8_lossy(tok)
+                        ),
+                    )
+                })?;
+            }
+            chunk.x.push((v[0] - o[0]) as f32);
+            chunk.y.push((v[1] - o[1]) as f32);
+            chunk.z.push((v[2] - o[2]) as f32);
+            if self.rgb {
+                let c = |x: f64| {
+                    if eight_bit {
+                        (x.clamp(0.0, 255.0) as u16) * 257
+                    } else {
+                        x.clamp(0.0, 65535.0) as u16
+                    }
+                };
+                chunk.rgb.push([c(v[3]), c(v[4]), c(v[5])]);
+            }
+            chunk.records += 1;
+            self.done += 1;
+        }
+        if self.pos >= self.released + RELEASE_STEP {
+            self.src.map.release(self.released, self.pos);
+            self.released = self.pos;
+        }
+        Ok(chunk.records > 0)
+    }
+}

@@ -1,0 +1,16 @@
+//! zedi measures how much of a monument is missing, from the point cloud of a drone survey.
+//!
+//! The library is organised as a one-way pipeline: [`io`] opens a file as a source of records,
+//! [`stream`] decodes it into [`cloud::PointChunk`]s on worker threads and hands them, in order
+//! and with bounded memory, to a consumer; later stages consume that stream.
+
+#![deny(unsafe_code)]
+#![warn(missing_docs, unreachable_pub)]
+
+pub mod cloud;
+pub mod error;
+pub mod io;
+pub mod memory;
+pub mod stream;
+
+pub use error::{Error, Result};

@@ -1,0 +1,269 @@
+//! The point stream: a source's records decoded into chunks by worker threads and delivered, in
+//! file order, to one consumer through bounded channels.
+//!
+//! ```text
+//!             pool (bounded, `buffers` empty chunks)
+//!        ┌────────────────────────────────────────────┐
+//!        v                                            │ returned after use
+//!  decoder thread(s) ── results (bounded) ──> consumer (reorders by seq, calls `f`)
+//! ```
+//!
+//! Memory in flight is at most `buffers` chunks whatever the file's size, because a decoder must
+//! take an empty chunk from the pool before it decodes, and the consumer returns each chunk to the
+//! pool once `f` is done with it. Decoders take the buffer *before* claiming a range, so every
+//! claimed range has a buffer and the chunk the consumer waits for is always being decoded: no
+//! deadlock, and the reorder window never exceeds `buffers`.
+
+mod progress;
+
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use crossbeam_channel::bounded;
+
+use crate::cloud::{Columns, PointChunk};
+use crate::error::{Error, Result};
+use crate::io::{Access, Source};
+pub use progress::Progress;
+
+/// Default points per chunk: about a million, so per-chunk overhead vanishes and a chunk of
+/// x, y, z is 12 MiB.
+pub const DEFAULT_CHUNK_POINTS: usize = 1 << 20;
+
+/// What to do with points whose coordinates are NaN or infinite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NonFinite {
+    /// Drop them and count them (the default: photogrammetry exports sometimes hold a few).
+    #[default]
+    Skip,
+    /// Fail on the first one.
+    Reject,
+}
+
+/// How to stream a source.
+#[derive(Debug, Clone)]
+pub struct StreamOptions {
+    /// Points per chunk.
+    pub chunk_points: usize,
+    /// Decoding threads for sources that decode in parallel.
+    pub threads: usize,
+    /// Chunks that may exist at once (in the pool, being decoded, queued, or with the consumer).
+    /// At least `threads + 1`.
+    pub buffers: usize,
+    /// Optional columns to decode.
+    pub columns: Columns,
+    /// Policy for non-finite coordinates.
+    pub nonfinite: NonFinite,
+    /// Show a progress bar (only ever drawn when stderr is a terminal).
+    pub progress: bool,
+}
+
+impl Default for StreamOptions {
+    fn default() -> Self {
+        StreamOptions::with_threads(default_threads())
+    }
+}
+
+impl StreamOptions {
+    /// Defaults for `threads` decoding threads.
+    pub fn with_threads(threads: usize) -> Self {
+        let threads = threads.max(1);
+        StreamOptions {
+            chunk_points: DEFAULT_CHUNK_POINTS,
+            threads,
+            buffers: threads + 1,
+            columns: Columns::ALL,
+            nonfinite: NonFinite::Skip,
+            progress: false,
+        }
+    }
+
+    /// Upper bound of the bytes held by chunk buffers.
+    pub fn memory_bound_bytes(&self) -> usize {
+        self.buffers * self.chunk_points * self.columns.bytes_per_point()
+    }
+}
+
+/// The machine's parallelism, or 1 when unknown.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// What a completed stream saw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StreamSummary {
+    /// Points delivered to the consumer.
+    pub points: u64,
+    /// Records read from the file (points plus dropped non-finite ones).
+    pub records: u64,
+    /// Points dropped for a non-finite coordinate.
+    pub nonfinite: u64,
+    /// Chunks delivered.
+    pub chunks: u64,
+}
+
+/// Streams every point of `source` to `f`, chunk by chunk, in file order.
+///
+/// `f` sees each chunk once; returning an error stops the stream and returns that error. Chunks
+/// with no point left (all non-finite) are not delivered.
+pub fn for_each_chunk<F>(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    mut f: F,
+) -> Result<StreamSummary>
+where
+    F: FnMut(&PointChunk) -> Result<()>,
+{
+    let meta = source.meta();
+    let chunk_points = opts.chunk_points.max(1);
+    let threads = opts.threads.max(1);
+    let buffers = opts.buffers.max(threads + 1);
+    let columns = opts.columns.present_in(&meta.schema);
+    let access = source.access(columns)?;
+    let total = match &access {
+        Access::Ranges { records, .. } => Some(*records),
+        Access::Sequential(_) => meta.declared_points,
+    };
+    let progress = Progress::new(opts.progress, total);
+    let quit = AtomicBool::new(false);
+    let next_range = AtomicU64::new(0);
+
+    let (pool_tx, pool_rx) = bounded::<PointChunk>(buffers);
+    for _ in 0..buffers {
+        let empty = PointChunk {
+            origin: meta.origin,
+            ..PointChunk::default()
+        };
+        pool_tx
+            .send(empty)
+            .expect("invariant: the pool has room for every buffer");
+    }
+    let (res_tx, res_rx) = bounded::<Result<PointChunk>>(buffers);
+    let nonfinite = opts.nonfinite;
+    let path = meta.path.as_path();
+
+    // Checks a decoded chunk's coordinates where it was decoded, so the check runs in parallel.
+    let finish = |mut chunk: PointChunk| -> Result<PointChunk> {
+        if let Some((first, _)) = chunk.drop_nonfinite() {
+            if nonfinite == NonFinite::Reject {
+                return Err(Error::NonFinite {
+                    path: path.into(),
+                    index: chunk.first_record + first as u64,
+                });
+            }
+        }
+        Ok(chunk)
+    };
+
+    std::thread::scope(|s| {
+        match access {
+            Access::Ranges { records, decoder } => {
+                let nchunks = records.div_ceil(chunk_points as u64);
+                let next = &next_range;
+                for _ in 0..threads {
+                    let (pool_rx, res_tx, quit, finish) =
+                        (pool_rx.clone(), res_tx.clone(), &quit, &finish);
+                    s.spawn(move || {
+                        // Take a buffer first, then claim a range (see the module docs).
+                        while let Ok(mut buf) = pool_rx.recv() {
+                            if quit.load(Ordering::Relaxed) {
+                                break;
+                            }
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            if i >= nchunks {
+                                break;
+                            }
+                            buf.clear();
+                            buf.seq = i;
+                            let start = i * chunk_points as u64;
+                            let n = (records - start).min(chunk_points as u64) as usize;
+                            let r = decoder
+                                .decode(start, n, columns, &mut buf)
+                                .and_then(|()| finish(buf));
+                            let failed = r.is_err();
+                            if res_tx.send(r).is_err() || failed {
+                                quit.store(true, Ordering::Relaxed);
+                                break;
+                            }
+                        }
+                    });
+                }
+            }
+            Access::Sequential(open) => {
+                let (pool_rx, res_tx, quit, finish) =
+                    (pool_rx.clone(), res_tx.clone(), &quit, &finish);
+                s.spawn(move || {
+                    let mut decoder = match open() {
+                        Ok(d) => d,
+                        Err(e) => {
+                            let _ = res_tx.send(Err(e));
+                            return;
+                        }
+                    };
+                    let mut seq = 0;
+                    while let Ok(mut buf) = pool_rx.recv() {
+                        if quit.load(Ordering::Relaxed) {
+                            break;
+                        }
+                        buf.clear();
+                        buf.seq = seq;
+                        seq += 1;
+                        let r = match decoder.next_chunk(chunk_points, &mut buf) {
+                            Ok(true) => finish(buf),
+                            Ok(false) => break,
+                            Err(e) => Err(e),
+                        };
+                        let failed = r.is_err();
+                        if res_tx.send(r).is_err() || failed {
+                            break;
+                        }
+                    }
+                });
+            }
+        }
+        // The consumer holds only the receiving end, so the loop below ends once every decoder
+        // has finished.
+        drop(res_tx);
+        drop(pool_rx);
+        let outcome = consume(res_rx, pool_tx, &progress, &mut f);
+        quit.store(true, Ordering::Relaxed);
+        progress.finish();
+        outcome
+    })
+}
+
+/// Receives chunks, delivers them in `seq` order, and returns their buffers to the pool. Takes the
+/// channel ends by value: dropping them on return (also on error) is what releases blocked
+/// decoders.
+fn consume<F>(
+    results: crossbeam_channel::Receiver<Result<PointChunk>>,
+    pool: crossbeam_channel::Sender<PointChunk>,
+    progress: &Progress,
+    f: &mut F,
+) -> Result<StreamSummary>
+where
+    F: FnMut(&PointChunk) -> Result<()>,
+{
+    let mut summary = StreamSummary::default();
+    let mut pending: BTreeMap<u64, PointChunk> = BTreeMap::new();
+    let mut want = 0u64;
+    for result in results.iter() {
+        let chunk = result?;
+        pending.insert(chunk.seq, chunk);
+        while let Some(chunk) = pending.remove(&want) {
+            want += 1;
+            summary.records += chunk.records;
+            summary.nonfinite += chunk.records - chunk.len() as u64;
+            if !chunk.is_empty() {
+                summary.points += chunk.len() as u64;
+                summary.chunks += 1;
+                f(&chunk)?;
+            }
+            progress.advance(chunk.records);
+            // The pool is gone only when decoders have quit; the buffer is then simply freed.
+            let _ = pool.send(chunk);
+        }
+    }
+    debug_assert!(pending.is_empty(), "every decoded chunk is delivered");
+    Ok(summary)
+}
