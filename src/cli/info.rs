@@ -60,18 +60,18 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         Ok(())
     })?;
     let seconds = started.elapsed().as_secs_f64();
+    if summary.points == 0 {
+        return Err(zedi::Error::NoPoints {
+            path: a.file.clone(),
+        }
+        .into());
+    }
     if summary.nonfinite > 0 {
         g.warn(&format!(
             "{}: skipped {} points with non-finite coordinates",
             a.file.display(),
             summary.nonfinite
         ));
-    }
-    if summary.points == 0 {
-        return Err(zedi::Error::NoPoints {
-            path: a.file.clone(),
-        }
-        .into());
     }
     let (coordinates, scale, offset) = match meta.schema.coords {
         CoordKind::F32 => ("f32", None, None),

@@ -231,20 +231,17 @@ impl PlySource {
 
     fn check_binary_length(&self) -> Result<()> {
         let available = self.map.bytes().len() - self.payload;
-        match self.layout.stride {
-            Some(stride) => {
-                let have = (available / stride.max(1)) as u64;
-                if have < self.vertices {
-                    return Err(Error::Truncated {
-                        path: self.path().into(),
-                        what: "vertices",
-                        expected: self.vertices,
-                        actual: have,
-                    });
-                }
+        // Records with lists are measured while walking; that decoder reports a short file.
+        if let Some(stride) = self.layout.stride {
+            let have = (available / stride.max(1)) as u64;
+            if have < self.vertices {
+                return Err(Error::Truncated {
+                    path: self.path().into(),
+                    what: "vertices",
+                    expected: self.vertices,
+                    actual: have,
+                });
             }
-            // Records with lists are measured while walking; the decoder reports a short file.
-            None => {}
         }
         Ok(())
     }

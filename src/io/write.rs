@@ -366,15 +366,12 @@ impl PointWriter for LasWriter {
         self.buf.clear();
         for i in 0..c.len() {
             let p = c.absolute(i);
-            for a in 0..3 {
-                let q = ((p[a] - self.offset[a]) / self.scale[a]).round();
+            for ((v, offset), scale) in p.iter().zip(self.offset).zip(self.scale) {
+                let q = ((v - offset) / scale).round();
                 if !(f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&q) {
                     return Err(Error::output(
                         &self.out.target,
-                        format!(
-                            "coordinate {} does not fit LAS with scale {} and offset {}",
-                            p[a], self.scale[a], self.offset[a]
-                        ),
+                        format!("coordinate {v} does not fit LAS with scale {scale} and offset {offset}"),
                     ));
                 }
                 self.buf.extend_from_slice(&(q as i32).to_le_bytes());

@@ -138,7 +138,7 @@ where
             .send(empty)
             .expect("invariant: the pool has room for every buffer");
     }
-    let (res_tx, res_rx) = bounded::<Result<PointChunk>>(buffers);
+    let (res_tx, res_rx) = bounded::<(u64, Result<PointChunk>)>(buffers);
     let nonfinite = opts.nonfinite;
     let path = meta.path.as_path();
 
@@ -181,7 +181,7 @@ where
                                 .decode(start, n, columns, &mut buf)
                                 .and_then(|()| finish(buf));
                             let failed = r.is_err();
-                            if res_tx.send(r).is_err() || failed {
+                            if res_tx.send((i, r)).is_err() || failed {
                                 quit.store(true, Ordering::Relaxed);
                                 break;
                             }
@@ -196,7 +196,7 @@ where
                     let mut decoder = match open() {
                         Ok(d) => d,
                         Err(e) => {
-                            let _ = res_tx.send(Err(e));
+                            let _ = res_tx.send((0, Err(e)));
                             return;
                         }
                     };
@@ -207,16 +207,16 @@ where
                         }
                         buf.clear();
                         buf.seq = seq;
-                        seq += 1;
                         let r = match decoder.next_chunk(chunk_points, &mut buf) {
                             Ok(true) => finish(buf),
                             Ok(false) => break,
                             Err(e) => Err(e),
                         };
                         let failed = r.is_err();
-                        if res_tx.send(r).is_err() || failed {
+                        if res_tx.send((seq, r)).is_err() || failed {
                             break;
                         }
+                        seq += 1;
                     }
                 });
             }
@@ -232,11 +232,12 @@ where
     })
 }
 
-/// Receives chunks, delivers them in `seq` order, and returns their buffers to the pool. Takes the
-/// channel ends by value: dropping them on return (also on error) is what releases blocked
-/// decoders.
+/// Receives chunks, delivers them in `seq` order, and returns their buffers to the pool. Errors
+/// are ordered too, so the error reported is the first in file order whatever the threads did.
+/// Takes the channel ends by value: dropping them on return (also on error) is what releases
+/// blocked decoders.
 fn consume<F>(
-    results: crossbeam_channel::Receiver<Result<PointChunk>>,
+    results: crossbeam_channel::Receiver<(u64, Result<PointChunk>)>,
     pool: crossbeam_channel::Sender<PointChunk>,
     progress: &Progress,
     f: &mut F,
@@ -245,12 +246,12 @@ where
     F: FnMut(&PointChunk) -> Result<()>,
 {
     let mut summary = StreamSummary::default();
-    let mut pending: BTreeMap<u64, PointChunk> = BTreeMap::new();
+    let mut pending: BTreeMap<u64, Result<PointChunk>> = BTreeMap::new();
     let mut want = 0u64;
-    for result in results.iter() {
-        let chunk = result?;
-        pending.insert(chunk.seq, chunk);
-        while let Some(chunk) = pending.remove(&want) {
+    for (seq, result) in results.iter() {
+        pending.insert(seq, result);
+        while let Some(result) = pending.remove(&want) {
+            let chunk = result?;
             want += 1;
             summary.records += chunk.records;
             summary.nonfinite += chunk.records - chunk.len() as u64;
@@ -264,6 +265,10 @@ where
             let _ = pool.send(chunk);
         }
     }
-    debug_assert!(pending.is_empty(), "every decoded chunk is delivered");
+    // Decoders stop at their first error, so later chunks may wait for a seq that never comes:
+    // the first pending error in file order is the answer.
+    if let Some((_, Err(e))) = pending.into_iter().find(|(_, r)| r.is_err()) {
+        return Err(e);
+    }
     Ok(summary)
 }

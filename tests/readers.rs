@@ -1,0 +1,196 @@
+//! Every reader gives the points that were written, in order, whatever the threads and chunking.
+
+use crate::util::*;
+use zedi::stream::StreamOptions;
+
+fn opts(threads: usize, chunk: usize) -> StreamOptions {
+    let mut o = StreamOptions::with_threads(threads);
+    o.chunk_points = chunk;
+    o
+}
+
+/// Writes `c` in every format, reads each back, and checks coordinates within `tol` and colours.
+#[test]
+fn every_format_reads_back_what_was_written() {
+    let c = cloud(1500, 690_000.0, 2_340_000.0);
+    let files = [
+        ("a.ply", ply_bytes(&c, "ascii", "double"), "ply-ascii"),
+        (
+            "le.ply",
+            ply_bytes(&c, "binary_little_endian", "double"),
+            "ply-binary-le",
+        ),
+        (
+            "be.ply",
+            ply_bytes(&c, "binary_big_endian", "double"),
+            "ply-binary-be",
+        ),
+        ("p.xyz", xyz_bytes(&c), "xyz"),
+        ("p.las", las_bytes(&c, false), "las"),
+        ("p.laz", las_bytes(&c, true), "laz"),
+    ];
+    for (name, bytes, format) in files {
+        // A misleading extension: detection is by content.
+        let (_d, path) = file(&format!("{name}.bin"), &bytes);
+        let src = zedi::io::open(&path).unwrap();
+        assert_eq!(src.meta().format.name(), format, "{name}");
+        let got = collect(&path, &opts(2, 333)).unwrap();
+        assert_eq!(got.pts.len(), c.pts.len(), "{name}");
+        for (g, w) in got.pts.iter().zip(&c.pts) {
+            for a in 0..3 {
+                // f32 relative to a 1024 m origin: well below 1 mm within 1 km.
+                assert!((g[a] - w[a]).abs() < 2e-4, "{name}: {g:?} vs {w:?}");
+            }
+        }
+        let want: Vec<[u16; 3]> = c
+            .rgb
+            .as_ref()
+            .unwrap()
+            .iter()
+            .map(|p| p.map(|v| u16::from(v) * 257))
+            .collect();
+        assert_eq!(got.rgb, want, "{name}");
+    }
+}
+
+/// Float PLY coordinates are kept bit for bit, even at UTM magnitudes.
+#[test]
+fn float_ply_coordinates_are_exact() {
+    let c = cloud(999, 690_123.0, 2_340_456.0);
+    for enc in ["binary_little_endian", "binary_big_endian"] {
+        let (_d, path) = file("f.ply", &ply_bytes(&c, enc, "float"));
+        let got = collect(&path, &opts(2, 100)).unwrap();
+        for (g, w) in got.pts.iter().zip(&c.pts) {
+            assert_eq!(*g, w.map(|v| f64::from(v as f32)), "{enc}");
+        }
+    }
+}
+
+/// The central streaming property: the same points in the same order for any thread count and
+/// chunk size, including one point per chunk and one chunk for everything.
+#[test]
+fn threads_and_chunk_sizes_do_not_change_the_stream() {
+    let c = cloud(2000, 500_000.0, 4_000_000.0);
+    for (name, bytes) in [
+        ("le.ply", ply_bytes(&c, "binary_little_endian", "float")),
+        ("a.ply", ply_bytes(&c, "ascii", "double")),
+        ("p.las", las_bytes(&c, false)),
+        ("p.laz", las_bytes(&c, true)),
+        ("p.xyz", xyz_bytes(&c)),
+    ] {
+        let (_d, path) = file(name, &bytes);
+        let reference = collect(&path, &opts(1, 1 << 20)).unwrap();
+        assert_eq!(reference.pts.len(), 2000);
+        for threads in [1, 2, 4] {
+            for chunk in [1, 7, 1000, 2000, 5000] {
+                let got = collect(&path, &opts(threads, chunk)).unwrap();
+                assert_eq!(got, reference, "{name} threads {threads} chunk {chunk}");
+            }
+        }
+    }
+}
+
+/// Memory in flight is bounded by the buffers, not by the file: a consumer that holds the
+/// stream sees at most `buffers` chunks alive, checked through the chunk sizes it is handed.
+#[test]
+fn chunks_never_exceed_the_configured_size() {
+    let c = cloud(10_000, 0.0, 0.0);
+    let (_d, path) = file("le.ply", &ply_bytes(&c, "binary_little_endian", "float"));
+    let src = zedi::io::open(&path).unwrap();
+    let o = opts(3, 999);
+    let mut seen = Vec::new();
+    zedi::stream::for_each_chunk(src.as_ref(), &o, |c| {
+        assert!(c.len() <= 999);
+        seen.push((c.seq, c.first_record, c.len()));
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(seen.len(), 11);
+    for (i, (seq, first, _)) in seen.iter().enumerate() {
+        assert_eq!(*seq, i as u64);
+        assert_eq!(*first, i as u64 * 999);
+    }
+    assert_eq!(seen.iter().map(|s| s.2).sum::<usize>(), 10_000);
+}
+
+/// Elements before the vertices are skipped, lists included, and properties may come in any
+/// order and type.
+#[test]
+fn ply_with_leading_list_element_and_odd_property_order() {
+    let mut bytes = b"ply\nformat binary_little_endian 1.0\nelement junk 2\nproperty list uchar int idx\nelement vertex 2\nproperty ushort green\nproperty double z\nproperty short q\nproperty float x\nproperty uchar red\nproperty float y\nproperty ushort blue\nend_header\n".to_vec();
+    // junk: [2: 7, 8], [0]
+    bytes.push(2);
+    bytes.extend_from_slice(&7i32.to_le_bytes());
+    bytes.extend_from_slice(&8i32.to_le_bytes());
+    bytes.push(0);
+    for (g, z, x, r, y, b) in [
+        (1000u16, 5.5f64, 1.25f32, 9u8, -2.5f32, 65535u16),
+        (0, -1.0, 3.0, 255, 4.0, 7),
+    ] {
+        bytes.extend_from_slice(&g.to_le_bytes());
+        bytes.extend_from_slice(&z.to_le_bytes());
+        bytes.extend_from_slice(&(-3i16).to_le_bytes());
+        bytes.extend_from_slice(&x.to_le_bytes());
+        bytes.push(r);
+        bytes.extend_from_slice(&y.to_le_bytes());
+        bytes.extend_from_slice(&b.to_le_bytes());
+    }
+    let (_d, path) = file("odd.ply", &bytes);
+    let got = collect(&path, &opts(2, 1)).unwrap();
+    assert_eq!(got.pts, vec![[1.25, -2.5, 5.5], [3.0, 4.0, -1.0]]);
+    // red is 8-bit (scaled to 16), green and blue 16-bit (kept).
+    assert_eq!(got.rgb, vec![[9 * 257, 1000, 65535], [255 * 257, 0, 7]]);
+}
+
+/// A vertex element holding a list is walked record by record.
+#[test]
+fn ply_vertex_with_list_property() {
+    let mut bytes = b"ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty list uchar float extra\nproperty float y\nproperty float z\nend_header\n".to_vec();
+    for (i, n) in [0u8, 2, 1].iter().enumerate() {
+        bytes.extend_from_slice(&(i as f32).to_be_bytes());
+        bytes.push(*n);
+        for _ in 0..*n {
+            bytes.extend_from_slice(&99f32.to_be_bytes());
+        }
+        bytes.extend_from_slice(&(10.0 + i as f32).to_be_bytes());
+        bytes.extend_from_slice(&(20.0 + i as f32).to_be_bytes());
+    }
+    let (_d, path) = file("list.ply", &bytes);
+    let got = collect(&path, &opts(1, 2)).unwrap();
+    assert_eq!(
+        got.pts,
+        vec![[0.0, 10.0, 20.0], [1.0, 11.0, 21.0], [2.0, 12.0, 22.0]]
+    );
+}
+
+/// NaN and infinite coordinates are counted and dropped by default, rejected on request.
+#[test]
+fn nonfinite_points_are_skipped_or_rejected() {
+    let mut c = cloud(100, 0.0, 0.0);
+    c.pts[10][0] = f64::NAN;
+    c.pts[50][2] = f64::INFINITY;
+    c.pts[99][1] = f64::NEG_INFINITY;
+    for (name, bytes) in [
+        ("a.ply", ply_bytes(&c, "ascii", "double")),
+        ("b.ply", ply_bytes(&c, "binary_little_endian", "float")),
+    ] {
+        let (_d, path) = file(name, &bytes);
+        let got = collect(&path, &opts(2, 30)).unwrap();
+        assert_eq!(got.pts.len(), 97, "{name}");
+        assert_eq!(got.nonfinite, 3, "{name}");
+        assert_eq!(got.rgb.len(), 97, "{name}");
+        for a in 0..3 {
+            assert!(
+                (got.pts[10][a] - c.pts[11][a]).abs() < 1e-5,
+                "{name}: the 11th point moved up"
+            );
+        }
+        let mut o = opts(2, 30);
+        o.nonfinite = zedi::stream::NonFinite::Reject;
+        let err = collect(&path, &o).unwrap_err().to_string();
+        assert!(
+            err.contains("point 10 has a non-finite coordinate"),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,10 @@
+//! zedi's integration tests: one binary, one module per concern.
+
+mod util;
+
+mod cli;
+mod errors;
+mod fuzz;
+mod readers;
+mod roundtrip;
+mod shared;

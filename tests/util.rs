@@ -1,0 +1,192 @@
+//! Helpers shared by the integration tests: file builders, a collector, and the binary runner.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use zedi::stream::{for_each_chunk, StreamOptions};
+
+/// A small cloud to write in any format.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cloud {
+    pub pts: Vec<[f64; 3]>,
+    pub rgb: Option<Vec<[u8; 3]>>,
+}
+
+/// A deterministic cloud of `n` points around (`x0`, `y0`), with colours.
+pub fn cloud(n: usize, x0: f64, y0: f64) -> Cloud {
+    let mut s = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let pts = (0..n)
+        .map(|_| {
+            // Quantised to 1 mm so every format (LAS at 0.001, text with 3 decimals) holds it exactly.
+            let q = |v: f64| (v * 1000.0).round() / 1000.0;
+            [
+                q(x0 + 100.0 * next()),
+                q(y0 + 100.0 * next()),
+                q(30.0 * next()),
+            ]
+        })
+        .collect();
+    let rgb = (0..n)
+        .map(|i| [(i % 256) as u8, (i * 7 % 256) as u8, 255 - (i % 256) as u8])
+        .collect();
+    Cloud {
+        pts,
+        rgb: Some(rgb),
+    }
+}
+
+/// PLY bytes. `encoding` is `ascii`, `binary_little_endian` or `binary_big_endian`; `ty` the
+/// coordinate type (`float` or `double`).
+pub fn ply_bytes(c: &Cloud, encoding: &str, ty: &str) -> Vec<u8> {
+    let mut h = format!(
+        "ply\nformat {encoding} 1.0\ncomment test\nelement vertex {}\n",
+        c.pts.len()
+    );
+    for a in ["x", "y", "z"] {
+        h += &format!("property {ty} {a}\n");
+    }
+    if c.rgb.is_some() {
+        h += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+    }
+    h += "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    let mut out = h.into_bytes();
+    let be = encoding == "binary_big_endian";
+    for (i, p) in c.pts.iter().enumerate() {
+        if encoding == "ascii" {
+            let mut line = format!("{} {} {}", p[0], p[1], p[2]);
+            if let Some(rgb) = &c.rgb {
+                line += &format!(" {} {} {}", rgb[i][0], rgb[i][1], rgb[i][2]);
+            }
+            out.extend_from_slice(line.as_bytes());
+            out.push(b'\n');
+            continue;
+        }
+        for v in p {
+            match (ty, be) {
+                ("float", false) => out.extend_from_slice(&(*v as f32).to_le_bytes()),
+                ("float", true) => out.extend_from_slice(&(*v as f32).to_be_bytes()),
+                (_, false) => out.extend_from_slice(&v.to_le_bytes()),
+                (_, true) => out.extend_from_slice(&v.to_be_bytes()),
+            }
+        }
+        if let Some(rgb) = &c.rgb {
+            out.extend_from_slice(&rgb[i]);
+        }
+    }
+    if encoding == "ascii" {
+        out.extend_from_slice(b"3 0 1 2\n");
+    } else {
+        out.push(3);
+        for k in 0..3i32 {
+            out.extend_from_slice(&if be { k.to_be_bytes() } else { k.to_le_bytes() });
+        }
+    }
+    out
+}
+
+/// XYZ text with a header line and comma separators.
+pub fn xyz_bytes(c: &Cloud) -> Vec<u8> {
+    let mut s = String::from("//X,Y,Z,R,G,B\n");
+    for (i, p) in c.pts.iter().enumerate() {
+        let rgb = c.rgb.as_ref().map_or([0; 3], |r| r[i]);
+        s += &format!(
+            "{:.3},{:.3},{:.3},{},{},{}\n",
+            p[0], p[1], p[2], rgb[0], rgb[1], rgb[2]
+        );
+    }
+    s.into_bytes()
+}
+
+/// LAS bytes written by the `las` crate itself (an independent writer), format 2, scale 0.001.
+pub fn las_bytes(c: &Cloud, compressed: bool) -> Vec<u8> {
+    let mut b = las::Builder::from((1, 2));
+    b.point_format = las::point::Format::new(2).unwrap();
+    b.point_format.is_compressed = compressed;
+    let first = c.pts.first().copied().unwrap_or([0.0; 3]);
+    let t = |v: f64| las::Transform {
+        scale: 0.001,
+        offset: (v / 1000.0).floor() * 1000.0,
+    };
+    b.transforms = las::Vector {
+        x: t(first[0]),
+        y: t(first[1]),
+        z: t(0.0),
+    };
+    let header = b.into_header().unwrap();
+    let mut w = las::Writer::new(std::io::Cursor::new(Vec::new()), header).unwrap();
+    for (i, p) in c.pts.iter().enumerate() {
+        let rgb = c.rgb.as_ref().map_or([0; 3], |r| r[i]);
+        let point = las::Point {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+            intensity: i as u16,
+            classification: las::point::Classification::Ground,
+            color: Some(las::Color::new(
+                u16::from(rgb[0]) * 257,
+                u16::from(rgb[1]) * 257,
+                u16::from(rgb[2]) * 257,
+            )),
+            ..Default::default()
+        };
+        w.write_point(point).unwrap();
+    }
+    w.into_inner().unwrap().into_inner()
+}
+
+/// Everything a stream delivers, as absolute coordinates and 16-bit colours, in order.
+#[derive(Debug, Default, PartialEq)]
+pub struct Collected {
+    pub pts: Vec<[f64; 3]>,
+    pub rgb: Vec<[u16; 3]>,
+    pub nonfinite: u64,
+}
+
+pub fn collect(path: &Path, opts: &StreamOptions) -> zedi::Result<Collected> {
+    let src = zedi::io::open(path)?;
+    let mut out = Collected::default();
+    let summary = for_each_chunk(src.as_ref(), opts, |c| {
+        out.pts.extend((0..c.len()).map(|i| c.absolute(i)));
+        out.rgb.extend_from_slice(&c.rgb);
+        Ok(())
+    })?;
+    out.nonfinite = summary.nonfinite;
+    Ok(out)
+}
+
+/// A temporary directory holding `name` with `bytes`.
+pub fn file(name: &str, bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(name);
+    std::fs::write(&path, bytes).unwrap();
+    (dir, path)
+}
+
+/// Runs the `zedi` binary.
+pub fn zedi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_zedi"))
+        .args(args)
+        .output()
+        .expect("zedi runs")
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The shared real data folder, or `None` (and a note on stderr) when it is absent.
+pub fn shared_data() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if p.join("manifest.json").exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: ../shared/data is absent");
+        None
+    }
+}
