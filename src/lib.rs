@@ -11,6 +11,7 @@ pub mod cloud;
 pub mod error;
 pub mod io;
 pub mod memory;
+pub mod profile;
 pub mod stream;
 
 pub use error::{Error, Result};

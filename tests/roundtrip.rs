@@ -118,3 +118,29 @@ fn output_onto_input_is_refused() {
     assert_eq!(r.status.code(), Some(1));
     assert_eq!(std::fs::read(&src).unwrap(), b"1 2 3\n");
 }
+
+#[test]
+fn coordinates_that_do_not_fit_las_fail_cleanly() {
+    let c = cloud(100, 690_000.0, 2_340_000.0);
+    let (dir, src) = file("in.ply", &ply_bytes(&c, "binary_little_endian", "double"));
+    let out = dir.path().join("out.laz");
+    let r = zedi(&[
+        "convert",
+        "--las-scale",
+        "1e-9",
+        src.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = stderr(&r);
+    assert!(
+        err.contains("does not fit LAS") && !err.contains("panicked"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temporary left"
+    );
+}

@@ -40,6 +40,7 @@ impl Global {
 
 pub(crate) fn main() -> ExitCode {
     let cli = Cli::parse();
+    quiet_panics(cli.verbose);
     let threads = cli
         .threads
         .unwrap_or_else(zedi::stream::default_threads)
@@ -70,6 +71,22 @@ pub(crate) fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
+}
+
+/// Panics that the library catches (see `stream::guard`) become ordinary one-line errors; the
+/// default hook would print a second, multi-line message first. With `-v` the hook's message
+/// stays, for bug reports. A panic nobody catches still ends the process with code 101, after
+/// one line naming it.
+fn quiet_panics(verbose: u8) {
+    if verbose > 0 {
+        return;
+    }
+    std::panic::set_hook(Box::new(|info| {
+        let caught = std::thread::current().name().is_none();
+        if !caught {
+            eprintln!("zedi: internal error: {info}");
+        }
+    }));
 }
 
 /// The error and its causes on one line.

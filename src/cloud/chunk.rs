@@ -86,6 +86,11 @@ impl PointChunk {
     /// A coordinate too large for f32 relative to the origin became infinite when decoded, so it
     /// is caught here too.
     pub fn drop_nonfinite(&mut self) -> Option<(usize, usize)> {
+        // Almost every chunk is all finite: a branch-free scan of each column decides that at
+        // memory speed; only a chunk that has a bad point pays for finding and removing it.
+        if all_finite(&self.x) && all_finite(&self.y) && all_finite(&self.z) {
+            return None;
+        }
         let bad =
             |i: usize| !(self.x[i].is_finite() && self.y[i].is_finite() && self.z[i].is_finite());
         let first = (0..self.len()).find(|&i| bad(i))?;
@@ -105,6 +110,36 @@ impl PointChunk {
         retain(&mut self.intensity, &keep);
         retain(&mut self.classification, &keep);
         Some((first, removed))
+    }
+}
+
+/// True when no value is NaN or infinite. Eight independent lanes without early exit, so the
+/// loop vectorises.
+fn all_finite(v: &[f32]) -> bool {
+    let mut bad = [false; 8];
+    let mut blocks = v.chunks_exact(8);
+    for b in &mut blocks {
+        for l in 0..8 {
+            bad[l] |= !b[l].is_finite();
+        }
+    }
+    !(bad.iter().any(|&b| b) || blocks.remainder().iter().any(|v| !v.is_finite()))
+}
+
+/// Reserves room for exactly `n` more points in the columns asked for, so a chunk's buffers
+/// never grow past the configured chunk size (plain `reserve` may double them).
+pub fn reserve(chunk: &mut PointChunk, n: usize, columns: crate::cloud::Columns) {
+    chunk.x.reserve_exact(n);
+    chunk.y.reserve_exact(n);
+    chunk.z.reserve_exact(n);
+    if columns.rgb {
+        chunk.rgb.reserve_exact(n);
+    }
+    if columns.intensity {
+        chunk.intensity.reserve_exact(n);
+    }
+    if columns.classification {
+        chunk.classification.reserve_exact(n);
     }
 }
 

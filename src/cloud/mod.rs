@@ -6,5 +6,5 @@ mod chunk;
 mod schema;
 
 pub use bounds::Bounds;
-pub use chunk::PointChunk;
+pub use chunk::{reserve, PointChunk};
 pub use schema::{Columns, CoordKind, Schema};

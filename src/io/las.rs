@@ -18,6 +18,13 @@ use std::sync::Arc;
 use las::{PointData, PointDataBuilder, Reader};
 
 use super::mmap::{Map, MapCursor, RELEASE_STEP};
+
+/// Records per block of the uncompressed decoder: a block (≤ 256 KiB) stays in cache while its
+/// columns are extracted.
+const BLOCK: usize = 4096;
+
+/// Most points decompressed per call into the crate's record buffer (see `laz_batch`).
+const LAZ_BATCH: u64 = 1 << 18;
 use super::{Access, Format, Meta, RangeDecoder, SequentialDecoder, Source};
 use crate::cloud::{Columns, CoordKind, PointChunk, Schema};
 use crate::error::{Error, Result};
@@ -29,6 +36,25 @@ struct Records {
     len: usize,
     rgb_at: Option<usize>,
     class_at: usize,
+}
+
+impl Records {
+    /// The layout of point format `fmt` in records of `len` bytes starting at `start`.
+    fn for_format(fmt: &las::point::Format, start: usize, len: usize) -> Records {
+        // Colour follows the 20-byte legacy core (plus 8 bytes of GPS time), or the 30-byte
+        // core of the 1.4 formats.
+        let base = if fmt.is_extended {
+            30
+        } else {
+            20 + if fmt.has_gps_time { 8 } else { 0 }
+        };
+        Records {
+            start,
+            len,
+            rgb_at: fmt.has_color.then_some(base),
+            class_at: if fmt.is_extended { 16 } else { 15 },
+        }
+    }
 }
 
 /// An opened LAS or LAZ file.
@@ -89,6 +115,7 @@ impl LasSource {
             properties.push(format!("extra_bytes[{}]", fmt.extra_bytes));
         }
         let records = if fmt.is_compressed {
+            check_laszip_items(header, &path)?;
             None
         } else {
             let raw = las::raw::Header::read_from(map.bytes())
@@ -110,17 +137,7 @@ impl LasSource {
                     actual: available,
                 });
             }
-            let base = if fmt.is_extended {
-                30
-            } else {
-                20 + if fmt.has_gps_time { 8 } else { 0 }
-            };
-            Some(Records {
-                start,
-                len,
-                rgb_at: fmt.has_color.then_some(base),
-                class_at: if fmt.is_extended { 16 } else { 15 },
-            })
+            Some(Records::for_format(&fmt, start, len))
         };
         let v = header.version();
         let meta = Meta {
@@ -170,12 +187,16 @@ impl Source for LasSource {
             let reader = Reader::new(MapCursor::new(self.map.clone()))
                 .map_err(|e| Error::malformed(&self.meta.path, format!("bad LAZ header: {e}")))?;
             let data = PointDataBuilder::new().for_header(reader.header()).build();
+            let layout = Records::for_format(reader.header().point_format(), 0, data.record_len());
+            let batch = laz_batch(reader.header(), LAZ_BATCH);
             Ok(Box::new(LazDecoder {
                 src: self,
                 reader,
                 data,
                 done: 0,
                 columns,
+                layout,
+                batch,
             }) as _)
         })))
     }
@@ -190,49 +211,53 @@ impl RangeDecoder for LasSource {
         let all = &self.map.bytes()[lo..lo + n * r.len];
         chunk.first_record = start;
         chunk.records = n as u64;
-        // `value = X * scale + offset`, relative to the origin: fold the origin into the offset.
-        let rel = [0, 1, 2].map(|a| self.offset[a] - chunk.origin[a]);
-        let s = self.scale;
+        crate::cloud::reserve(chunk, n, columns);
         let per_step = (RELEASE_STEP / r.len).max(1);
         for (k, part) in all.chunks(per_step * r.len).enumerate() {
-            for rec in part.chunks_exact(r.len) {
-                let i = |o: usize| {
-                    f64::from(i32::from_le_bytes(
-                        rec[o..o + 4].try_into().expect("invariant: 4 bytes"),
-                    ))
-                };
-                chunk.x.push((i(0) * s[0] + rel[0]) as f32);
-                chunk.y.push((i(4) * s[1] + rel[1]) as f32);
-                chunk.z.push((i(8) * s[2] + rel[2]) as f32);
-            }
-            let u16_at = |rec: &[u8], o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
-            if columns.intensity {
-                chunk
-                    .intensity
-                    .extend(part.chunks_exact(r.len).map(|rec| u16_at(rec, 12)));
-            }
-            if columns.classification {
-                let legacy = r.class_at == 15;
-                chunk
-                    .classification
-                    .extend(part.chunks_exact(r.len).map(|rec| {
-                        if legacy {
-                            rec[15] & 0x1f
-                        } else {
-                            rec[16]
-                        }
-                    }));
-            }
-            if let (true, Some(at)) = (columns.rgb, r.rgb_at) {
-                chunk.rgb.extend(
-                    part.chunks_exact(r.len)
-                        .map(|rec| [u16_at(rec, at), u16_at(rec, at + 2), u16_at(rec, at + 4)]),
-                );
-            }
+            self.decode_records(part, &r, columns, chunk);
             let off = lo + k * per_step * r.len;
             self.map.release(off, off + part.len());
         }
         Ok(())
+    }
+}
+
+impl LasSource {
+    /// Appends the points of whole point records (`recs`, laid out as `r` says) to `chunk`.
+    /// Shared by the map decoder and the LAZ decoder, whose records are the same bytes.
+    fn decode_records(&self, recs: &[u8], r: &Records, columns: Columns, chunk: &mut PointChunk) {
+        // `value = X * scale + offset`, relative to the origin: fold the origin into the offset.
+        let rel = [0, 1, 2].map(|a| self.offset[a] - chunk.origin[a]);
+        let s = self.scale;
+        // Column by column over cache-sized blocks (see `ply::xyz_loop`).
+        for block in recs.chunks(BLOCK * r.len) {
+            let coord = |o: usize, a: usize| {
+                block.chunks_exact(r.len).map(move |rec| {
+                    let v =
+                        i32::from_le_bytes(rec[o..o + 4].try_into().expect("invariant: 4 bytes"));
+                    (f64::from(v) * s[a] + rel[a]) as f32
+                })
+            };
+            chunk.x.extend(coord(0, 0));
+            chunk.y.extend(coord(4, 1));
+            chunk.z.extend(coord(8, 2));
+        }
+        let u16_at = |rec: &[u8], o: usize| u16::from_le_bytes([rec[o], rec[o + 1]]);
+        let each = || recs.chunks_exact(r.len);
+        if columns.intensity {
+            chunk.intensity.extend(each().map(|rec| u16_at(rec, 12)));
+        }
+        if columns.classification {
+            let legacy = r.class_at == 15;
+            chunk
+                .classification
+                .extend(each().map(|rec| if legacy { rec[15] & 0x1f } else { rec[16] }));
+        }
+        if let (true, Some(at)) = (columns.rgb, r.rgb_at) {
+            chunk.rgb.extend(
+                each().map(|rec| [u16_at(rec, at), u16_at(rec, at + 2), u16_at(rec, at + 4)]),
+            );
+        }
     }
 }
 
@@ -243,14 +268,23 @@ struct LazDecoder<'a> {
     data: PointData,
     done: u64,
     columns: Columns,
+    /// Where the fields are in a decompressed record.
+    layout: Records,
+    /// Points per decompression call.
+    batch: u64,
 }
 
 impl SequentialDecoder for LazDecoder<'_> {
     fn next_chunk(&mut self, n: usize, chunk: &mut PointChunk) -> Result<bool> {
-        let want = (n as u64).min(self.src.points - self.done);
+        // One decompression call per chunk, of a whole number of LAZ chunks that the rayon
+        // threads share evenly (see `laz_batch`): a call of 5 LAZ chunks on 2 threads leaves one
+        // thread idle a fifth of the time. Fewer points than `n` per chunk are allowed.
+        let want = (n as u64).min(self.batch).min(self.src.points - self.done);
         if want == 0 {
             return Ok(false);
         }
+        chunk.first_record = self.done;
+        crate::cloud::reserve(chunk, want as usize, self.columns);
         let got = self.reader.fill_points(want, &mut self.data).map_err(|e| {
             Error::malformed(
                 &self.src.meta.path,
@@ -265,22 +299,61 @@ impl SequentialDecoder for LazDecoder<'_> {
                 actual: self.done + got,
             });
         }
-        let o = chunk.origin;
-        chunk.first_record = self.done;
-        chunk.records = got;
-        chunk.x.extend(self.data.x().map(|v| (v - o[0]) as f32));
-        chunk.y.extend(self.data.y().map(|v| (v - o[1]) as f32));
-        chunk.z.extend(self.data.z().map(|v| (v - o[2]) as f32));
-        if self.columns.intensity {
-            chunk.intensity.extend(self.data.intensity());
-        }
-        if self.columns.classification {
-            chunk.classification.extend(self.data.classification());
-        }
-        if let (true, Some(rgb)) = (self.columns.rgb, self.data.rgb()) {
-            chunk.rgb.extend(rgb.map(|(r, g, b)| [r, g, b]));
-        }
+        self.src
+            .decode_records(self.data.raw_bytes(), &self.layout, self.columns, chunk);
         self.done += got;
+        chunk.records = got;
         Ok(true)
     }
+}
+
+/// Checks that the LASzip VLR describes records of the header's length. The decompressor asserts
+/// this (and panics) rather than returning an error, so a damaged header must be caught here.
+fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()> {
+    let vlr = header
+        .all_vlrs()
+        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+        .ok_or_else(|| Error::malformed(path, "LAZ file has no LASzip VLR"))?;
+    // compressor, coder, version (4 bytes), revision, options, chunk size, two EVLR fields, then
+    // the item count at byte 32 and 6 bytes per item (type, size, version).
+    let d = &vlr.data;
+    let u16_at = |o: usize| {
+        d.get(o..o + 2)
+            .map(|b| usize::from(u16::from_le_bytes([b[0], b[1]])))
+    };
+    let items = u16_at(32).ok_or_else(|| Error::malformed(path, "LASzip VLR is too short"))?;
+    let size: Option<usize> = (0..items).map(|i| u16_at(34 + 6 * i + 2)).sum();
+    let size =
+        size.ok_or_else(|| Error::malformed(path, "LASzip VLR is too short for its items"))?;
+    let record = usize::from(header.point_format().len());
+    if size != record {
+        return Err(Error::malformed(
+            path,
+            format!("LASzip items describe {size}-byte points but the header's point format has {record} bytes"),
+        ));
+    }
+    Ok(())
+}
+
+/// Points per decompression call: the largest multiple of (LAZ chunk size × threads) that fits
+/// in `limit`, else a multiple of the LAZ chunk size, else `limit`. The crate's record buffer
+/// holds one call's points (20–67 bytes each), so `limit` also bounds that memory.
+fn laz_batch(header: &las::Header, limit: u64) -> u64 {
+    let chunk_size = header
+        .all_vlrs()
+        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+        .and_then(|v| {
+            v.data
+                .get(12..16)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        })
+        .map_or(0, u64::from);
+    // Variable-size chunking (LAZ 1.4) stores u32::MAX here.
+    if chunk_size == 0 || chunk_size > limit {
+        return limit;
+    }
+    let chunks = limit / chunk_size;
+    let threads = rayon::current_num_threads() as u64;
+    let even = chunks / threads * threads;
+    chunk_size * if even > 0 { even } else { chunks }
 }

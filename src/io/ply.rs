@@ -91,6 +91,18 @@ struct Layout {
     types: Vec<PropertyType>,
 }
 
+impl Layout {
+    /// This layout without the optional columns that were not asked for.
+    fn masked(&self, columns: Columns) -> Layout {
+        Layout {
+            rgb: self.rgb.filter(|_| columns.rgb),
+            intensity: self.intensity.filter(|_| columns.intensity),
+            classification: self.classification.filter(|_| columns.classification),
+            ..self.clone()
+        }
+    }
+}
+
 /// An opened PLY file.
 #[derive(Debug)]
 pub struct PlySource {
@@ -284,18 +296,19 @@ impl Source for PlySource {
         &self.meta
     }
 
-    fn access(&self, _columns: Columns) -> Result<Access<'_>> {
+    fn access(&self, columns: Columns) -> Result<Access<'_>> {
         Ok(match (self.meta.format, self.layout.stride) {
-            (Format::PlyAscii, _) => {
-                Access::Sequential(Box::new(|| Ok(Box::new(AsciiDecoder::new(self)) as _)))
-            }
+            (Format::PlyAscii, _) => Access::Sequential(Box::new(move || {
+                Ok(Box::new(AsciiDecoder::new(self, columns)) as _)
+            })),
             (_, Some(_)) => Access::Ranges {
                 records: self.vertices,
                 decoder: self,
             },
-            (_, None) => Access::Sequential(Box::new(|| {
+            (_, None) => Access::Sequential(Box::new(move || {
                 Ok(Box::new(WalkDecoder {
                     src: self,
+                    layout: self.layout.masked(columns),
                     pos: self.payload,
                     done: 0,
                     released: self.payload,
@@ -316,6 +329,7 @@ impl RangeDecoder for PlySource {
         let records = &self.map.bytes()[lo..hi];
         chunk.first_record = start;
         chunk.records = n as u64;
+        crate::cloud::reserve(chunk, n, columns);
         // Decode in slices of about RELEASE_STEP bytes and release each slice's pages behind us,
         // so a chunk in progress keeps only a few MiB of the file resident.
         let per_step = (RELEASE_STEP / stride).max(1);
@@ -388,37 +402,50 @@ fn decode_fixed(
     }
 }
 
-/// A float type PLY stores coordinates in.
+/// A float type PLY stores coordinates in, and how to make it relative to the origin.
 trait Coord: Copy {
     const SIZE: usize;
-    fn read<const BE: bool>(b: &[u8]) -> f64;
+    /// Reads the value at the start of `b` and subtracts `origin`, rounding once to f32.
+    fn relative<const BE: bool>(b: &[u8], origin: f64) -> f32;
 }
 
 impl Coord for f32 {
     const SIZE: usize = 4;
     #[inline(always)]
-    fn read<const BE: bool>(b: &[u8]) -> f64 {
+    fn relative<const BE: bool>(b: &[u8], origin: f64) -> f32 {
         let a: [u8; 4] = b[..4].try_into().expect("invariant: 4 bytes");
-        f64::from(if BE {
+        let v = if BE {
             f32::from_be_bytes(a)
         } else {
             f32::from_le_bytes(a)
-        })
+        };
+        // A multiple of 1024 below 2^34 is an exact f32, and an IEEE subtraction rounds the
+        // exact difference once: the same result as subtracting in f64, and cheaper.
+        if origin.abs() < 1.7e10 {
+            v - origin as f32
+        } else {
+            (f64::from(v) - origin) as f32
+        }
     }
 }
 
 impl Coord for f64 {
     const SIZE: usize = 8;
     #[inline(always)]
-    fn read<const BE: bool>(b: &[u8]) -> f64 {
+    fn relative<const BE: bool>(b: &[u8], origin: f64) -> f32 {
         let a: [u8; 8] = b[..8].try_into().expect("invariant: 8 bytes");
-        if BE {
+        let v = if BE {
             f64::from_be_bytes(a)
         } else {
             f64::from_le_bytes(a)
-        }
+        };
+        (v - origin) as f32
     }
 }
+
+/// Records decoded per block: a block's records (≤ 64 KiB at 16 bytes each) stay in cache while
+/// its three coordinate columns are extracted one after the other.
+const BLOCK: usize = 4096;
 
 #[inline(always)]
 fn xyz_loop<T: Coord, const BE: bool>(
@@ -428,16 +455,19 @@ fn xyz_loop<T: Coord, const BE: bool>(
     chunk: &mut PointChunk,
 ) {
     let o = chunk.origin;
-    for r in records.chunks_exact(stride) {
+    // One column at a time over a cached block: each `extend` knows its exact length (no
+    // per-point capacity check) and its loop has a single output stream.
+    for block in records.chunks(BLOCK * stride) {
+        let recs = || block.chunks_exact(stride);
         chunk
             .x
-            .push((T::read::<BE>(&r[offs[0]..offs[0] + T::SIZE]) - o[0]) as f32);
+            .extend(recs().map(|r| T::relative::<BE>(&r[offs[0]..offs[0] + T::SIZE], o[0])));
         chunk
             .y
-            .push((T::read::<BE>(&r[offs[1]..offs[1] + T::SIZE]) - o[1]) as f32);
+            .extend(recs().map(|r| T::relative::<BE>(&r[offs[1]..offs[1] + T::SIZE], o[1])));
         chunk
             .z
-            .push((T::read::<BE>(&r[offs[2]..offs[2] + T::SIZE]) - o[2]) as f32);
+            .extend(recs().map(|r| T::relative::<BE>(&r[offs[2]..offs[2] + T::SIZE], o[2])));
     }
 }
 
@@ -613,6 +643,7 @@ pub(crate) fn decimals_of(tok: &[u8]) -> u8 {
 /// Binary records with lists, walked front to back.
 struct WalkDecoder<'a> {
     src: &'a PlySource,
+    layout: Layout,
     pos: usize,
     done: u64,
     released: usize,
@@ -620,7 +651,7 @@ struct WalkDecoder<'a> {
 
 impl SequentialDecoder for WalkDecoder<'_> {
     fn next_chunk(&mut self, n: usize, chunk: &mut PointChunk) -> Result<bool> {
-        let (src, l, be) = (self.src, &self.src.layout, self.src.big_endian);
+        let (src, l, be) = (self.src, &self.layout, self.src.big_endian);
         let bytes = src.map.bytes();
         chunk.first_record = self.done;
         let o = chunk.origin;
@@ -666,6 +697,7 @@ impl SequentialDecoder for WalkDecoder<'_> {
 /// ASCII vertex lines, parsed front to back.
 struct AsciiDecoder<'a> {
     src: &'a PlySource,
+    layout: Layout,
     pos: usize,
     line: u64,
     done: u64,
@@ -674,9 +706,10 @@ struct AsciiDecoder<'a> {
 }
 
 impl<'a> AsciiDecoder<'a> {
-    fn new(src: &'a PlySource) -> Self {
+    fn new(src: &'a PlySource, columns: Columns) -> Self {
         AsciiDecoder {
             src,
+            layout: src.layout.masked(columns),
             pos: src.payload,
             line: src.header_lines,
             done: 0,
@@ -722,7 +755,7 @@ impl SequentialDecoder for AsciiDecoder<'_> {
             }
             self.skipped = true;
         }
-        let l = &self.src.layout;
+        let l = self.layout.clone();
         chunk.first_record = self.done;
         let o = chunk.origin;
         let mut values = vec![0f64; l.types.len()];

@@ -138,11 +138,20 @@ impl Output {
         if target.is_dir() {
             return Err(Error::output(target, "is a directory"));
         }
-        let tmp = tempfile::Builder::new()
-            .prefix(".zedi-")
-            .suffix(".part")
-            .tempfile_in(dir)
-            .map_err(|e| Error::io(target, e))?;
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".zedi-").suffix(".part");
+        // A temporary file is private (0600) by default; the output should get the permissions
+        // of the file it replaces, or those of any new file (0666 less the umask).
+        #[cfg(unix)]
+        let perms = {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::metadata(target)
+                .map(|m| m.permissions())
+                .unwrap_or_else(|_| std::fs::Permissions::from_mode(0o666))
+        };
+        #[cfg(unix)]
+        builder.permissions(perms);
+        let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(target, e))?;
         Ok(Output {
             target: target.into(),
             tmp,
@@ -305,11 +314,11 @@ impl PointWriter for PlyWriter {
 /// LAS 1.2 / LAZ through the `las` crate: point format 2 with colour, else 0.
 struct LasWriter {
     out: Output,
-    w: las::Writer<BufWriter<File>>,
+    /// `None` once closed.
+    w: Unclosed,
     rgb: bool,
     scale: [f64; 3],
     offset: [f64; 3],
-    buf: Vec<u8>,
     format: las::point::Format,
     transforms: las::Vector<las::Transform>,
     n: u64,
@@ -349,11 +358,10 @@ impl LasWriter {
             .map_err(|e| Error::output(&out.target, e.to_string()))?;
         Ok(LasWriter {
             out,
-            w,
+            w: Unclosed(Some(w)),
             rgb,
             scale,
             offset,
-            buf: Vec::new(),
             format,
             transforms,
             n: 0,
@@ -363,7 +371,9 @@ impl LasWriter {
 
 impl PointWriter for LasWriter {
     fn write(&mut self, c: &PointChunk) -> Result<()> {
-        self.buf.clear();
+        let mut fmt = self.format;
+        fmt.is_compressed = false;
+        let mut buf = Vec::with_capacity(c.len() * usize::from(fmt.len()));
         for i in 0..c.len() {
             let p = c.absolute(i);
             for ((v, offset), scale) in p.iter().zip(self.offset).zip(self.scale) {
@@ -374,48 +384,56 @@ impl PointWriter for LasWriter {
                         format!("coordinate {v} does not fit LAS with scale {scale} and offset {offset}"),
                     ));
                 }
-                self.buf.extend_from_slice(&(q as i32).to_le_bytes());
+                buf.extend_from_slice(&(q as i32).to_le_bytes());
             }
-            self.buf
-                .extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
-            self.buf.push(0b0000_1001); // return 1 of 1
-            self.buf
-                .push(c.classification.get(i).copied().unwrap_or(0) & 0x1f);
-            self.buf.extend_from_slice(&[0, 0, 0, 0]); // scan angle, user data, point source id
+            buf.extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
+            buf.push(0b0000_1001); // return 1 of 1
+            buf.push(c.classification.get(i).copied().unwrap_or(0) & 0x1f);
+            buf.extend_from_slice(&[0, 0, 0, 0]); // scan angle, user data, point source id
             if self.rgb {
                 let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
                 rgb.iter()
-                    .for_each(|v| self.buf.extend_from_slice(&v.to_le_bytes()));
+                    .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
             }
         }
-        let mut fmt = self.format;
-        fmt.is_compressed = false;
         let data = las::PointDataBuilder::new()
             .with_format(fmt)
             .with_transforms(self.transforms)
-            .build_from_bytes(std::mem::take(&mut self.buf))
+            .build_from_bytes(buf)
             .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
-        self.w
-            .write_points(&data)
+        let w = self.w.0.as_mut().expect("invariant: open until finish");
+        w.write_points(&data)
             .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
-        self.buf = data.raw_bytes().to_vec();
         self.n += c.len() as u64;
         Ok(())
     }
 
     fn finish(mut self: Box<Self>) -> Result<u64> {
-        self.w
-            .close()
-            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
-        let n = self.n;
-        let LasWriter { out, w, .. } = *self;
-        let mut inner = w
-            .into_inner()
-            .map_err(|e| Error::output(&out.target, e.to_string()))?;
-        inner.flush().map_err(|e| out.err(e))?;
+        let mut w = self.w.0.take().expect("invariant: open until finish");
+        let inner = w.close().and_then(|()| w.into_inner());
+        let mut inner = match inner {
+            Ok(inner) => inner,
+            Err(e) => return Err(Error::output(&self.out.target, e.to_string())),
+        };
+        inner.flush().map_err(|e| self.out.err(e))?;
         drop(inner);
+        let n = self.n;
+        let LasWriter { out, .. } = *self;
         out.commit()?;
         Ok(n)
+    }
+}
+
+/// The crate's LAS writer, which is never dropped unclosed: it closes itself on drop and panics
+/// if that fails. An unfinished writer (an error upstream) is forgotten instead; its output is
+/// abandoned anyway, and its buffers are leaked once.
+struct Unclosed(Option<las::Writer<BufWriter<File>>>);
+
+impl Drop for Unclosed {
+    fn drop(&mut self) {
+        if let Some(w) = self.0.take() {
+            std::mem::forget(w);
+        }
     }
 }
 

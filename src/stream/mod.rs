@@ -26,9 +26,11 @@ use crate::error::{Error, Result};
 use crate::io::{Access, Source};
 pub use progress::Progress;
 
-/// Default points per chunk: about a million, so per-chunk overhead vanishes and a chunk of
-/// x, y, z is 12 MiB.
-pub const DEFAULT_CHUNK_POINTS: usize = 1 << 20;
+/// Default points per chunk: 2^18. Measured on 25 M points (docs/performance.md): 2^18 reads
+/// binary PLY at ≈240 M points/s in 21 MiB, 2^20 at ≈160 M points/s in 56 MiB, because a chunk
+/// of 2^18 points (3 MiB of x, y, z) is still in cache when its consumer reads it. Per-chunk
+/// overhead is already negligible at this size.
+pub const DEFAULT_CHUNK_POINTS: usize = 1 << 18;
 
 /// What to do with points whose coordinates are NaN or infinite.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -177,8 +179,7 @@ where
                             buf.seq = i;
                             let start = i * chunk_points as u64;
                             let n = (records - start).min(chunk_points as u64) as usize;
-                            let r = decoder
-                                .decode(start, n, columns, &mut buf)
+                            let r = guard(path, || decoder.decode(start, n, columns, &mut buf))
                                 .and_then(|()| finish(buf));
                             let failed = r.is_err();
                             if res_tx.send((i, r)).is_err() || failed {
@@ -193,7 +194,7 @@ where
                 let (pool_rx, res_tx, quit, finish) =
                     (pool_rx.clone(), res_tx.clone(), &quit, &finish);
                 s.spawn(move || {
-                    let mut decoder = match open() {
+                    let mut decoder = match guard(path, open) {
                         Ok(d) => d,
                         Err(e) => {
                             let _ = res_tx.send((0, Err(e)));
@@ -207,7 +208,7 @@ where
                         }
                         buf.clear();
                         buf.seq = seq;
-                        let r = match decoder.next_chunk(chunk_points, &mut buf) {
+                        let r = match guard(path, || decoder.next_chunk(chunk_points, &mut buf)) {
                             Ok(true) => finish(buf),
                             Ok(false) => break,
                             Err(e) => Err(e),
@@ -230,6 +231,23 @@ where
         progress.finish();
         outcome
     })
+}
+
+/// Runs a decoder step, turning a panic inside it (a bug here, or an assertion in a decoding
+/// crate reached by a malformed file) into an error naming the file, so that one bad file can
+/// never bring down a long run with a panic.
+fn guard<T>(path: &std::path::Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown cause".into());
+            Err(Error::malformed(path, format!("decoding failed: {msg}")))
+        }
+    }
 }
 
 /// Receives chunks, delivers them in `seq` order, and returns their buffers to the pool. Errors
