@@ -74,6 +74,9 @@ pub enum Error {
         /// The file concerned.
         path: PathBuf,
     },
+    /// Parameters that cannot work together (a damage the monument cannot have, say).
+    #[error("{0}")]
+    Invalid(String),
     /// An output cannot be written as asked.
     #[error("{}: cannot write: {msg}", path.display())]
     Output {

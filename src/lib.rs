@@ -13,5 +13,6 @@ pub mod io;
 pub mod memory;
 pub mod profile;
 pub mod stream;
+pub mod synth;
 
 pub use error::{Error, Result};

@@ -8,3 +8,4 @@ mod fuzz;
 mod readers;
 mod roundtrip;
 mod shared;
+mod synth;

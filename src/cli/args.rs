@@ -50,6 +50,16 @@ pub(crate) enum Command {
     /// Coordinates, colour, intensity and classification are kept. The output is written to a
     /// temporary file beside OUT and renamed when complete.
     Convert(ConvertArgs),
+    /// Make a synthetic survey scene with exact ground truth.
+    ///
+    /// Writes OUT (the cloud), OUT.profile.toml (the intact monument), OUT.elevation.png (its
+    /// elevation drawing) and OUT.truth.json (intact, remaining and damaged volume, counts by
+    /// kind). The cloud: a monument sampled as a drone sees it (2 cm noise, no points inside
+    /// masonry or under ground), tilted bumpy ground, trees, a building, a wall, a debris pile at
+    /// the foot of any damage, 1 % outliers and a few floaters, in UTM zone 46N coordinates.
+    /// Classification holds each point's kind (docs/formats.md). The same seed gives the same
+    /// bytes.
+    Synth(SynthArgs),
 }
 
 #[derive(Debug, Args)]
@@ -81,6 +91,79 @@ pub(crate) struct ConvertArgs {
     /// LAS/LAZ output scale in the cloud's units [default: the input's LAS scale, else 0.001].
     #[arg(long, value_name = "S")]
     pub(crate) las_scale: Option<f64>,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct SynthArgs {
+    /// The cloud to write; its extension gives the format unless --format does.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) out: PathBuf,
+
+    /// Points in the cloud.
+    #[arg(long, value_name = "N", default_value_t = 2_000_000)]
+    pub(crate) points: u64,
+
+    /// Seed of the scene (layout, damage debris, sampling).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub(crate) seed: u64,
+
+    /// The intact monument as a profile file (docs/formats.md) [default: a built-in 24 m
+    /// Bagan-style pagoda: three square terraces, an octagonal drum, a bell and a spire].
+    #[arg(long, value_name = "P.toml")]
+    pub(crate) profile: Option<PathBuf>,
+
+    /// Damage, repeatable or comma-separated; tiers count from 1 at the bottom:
+    /// `spire:H` or `spire:P%` (broken off above H m or P % of the height),
+    /// `corner:T:D[:Q]` (corner of square tier T gone, D m deep, quadrant Q = 1..4),
+    /// `wedge:T:A[:B[:Z]]` (A° sector of circle tier T gone, centred on azimuth B°, from height
+    /// Z m). [default: none, an intact monument]
+    #[arg(long, value_name = "SPEC")]
+    pub(crate) damage: Vec<String>,
+
+    /// Output format [default: from the extension of --out].
+    #[arg(long, value_enum)]
+    pub(crate) format: Option<FormatArg>,
+
+    /// Replace existing outputs [default: refuse].
+    #[arg(long)]
+    pub(crate) force: bool,
+
+    /// Print the truth as JSON on stdout.
+    #[arg(long)]
+    pub(crate) json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub(crate) enum FormatArg {
+    /// Binary little-endian PLY (double x, y, z; uchar colour; uchar classification).
+    Ply,
+    /// LAS 1.2, point format 2.
+    Las,
+    /// LAZ.
+    Laz,
+    /// Text.
+    Xyz,
+}
+
+impl FormatArg {
+    pub(crate) fn format(self) -> zedi::io::write::OutFormat {
+        use zedi::io::write::OutFormat;
+        match self {
+            FormatArg::Ply => OutFormat::Ply,
+            FormatArg::Las => OutFormat::Las,
+            FormatArg::Laz => OutFormat::Laz,
+            FormatArg::Xyz => OutFormat::Xyz,
+        }
+    }
+
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            FormatArg::Ply => "ply",
+            FormatArg::Las => "las",
+            FormatArg::Laz => "laz",
+            FormatArg::Xyz => "xyz",
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -6,6 +6,7 @@
 mod args;
 mod convert;
 mod info;
+mod synth;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -14,6 +15,18 @@ use clap::Parser;
 
 use args::{Cli, Command};
 use zedi::stream::StreamOptions;
+
+/// A usage error found after parsing (an option value that cannot work): exit code 2.
+#[derive(Debug)]
+pub(crate) struct Usage(pub(crate) String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
 
 /// Settings every subcommand shares, from the global flags.
 pub(crate) struct Global {
@@ -61,10 +74,15 @@ pub(crate) fn main() -> ExitCode {
     let outcome = match &cli.command {
         Command::Info(a) => info::run(&global, a),
         Command::Convert(a) => convert::run(&global, a),
+        Command::Synth(a) => synth::run(&global, a),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Usage>().is_some() => {
+            eprintln!("zedi: {}", one_line(&e));
+            ExitCode::from(2)
+        }
         Err(e) => {
             let _ = std::io::stdout().flush();
             eprintln!("zedi: {}", one_line(&e));

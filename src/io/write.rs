@@ -123,6 +123,17 @@ fn decimals_for_scale(scale: f64) -> usize {
     }
 }
 
+/// Writes `bytes` to `path` through a temporary file beside it, renamed into place when complete.
+pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let out = Output::new(path)?;
+    let mut w = out.buffered()?;
+    w.write_all(bytes)
+        .and_then(|()| w.flush())
+        .map_err(|e| out.err(e))?;
+    drop(w);
+    out.commit()
+}
+
 /// A temporary file beside the target, renamed over it on `commit`.
 struct Output {
     target: PathBuf,

@@ -281,3 +281,177 @@ fn flat(s: &str) -> String {
 }
 
 pub use image::render_elevation;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Profile> {
+        Profile::parse(text, Path::new("p.toml"), Path::new("."))
+    }
+
+    #[test]
+    fn frustum_volumes_match_hand_computed_values() {
+        let t = |shape, w0: f64, w1: f64, h: f64| Tier {
+            shape,
+            from_m: 0.0,
+            to_m: h,
+            width_bottom_m: w0,
+            width_top_m: w1,
+        };
+        // Prism 18 × 18 × 3.
+        assert!((t(Shape::Square, 18.0, 18.0, 3.0).volume() - 972.0).abs() < 1e-9);
+        // Square frustum 10 → 8, 9 high: 9·(100 + 80 + 64)/3 = 732.
+        assert!((t(Shape::Square, 10.0, 8.0, 9.0).volume() - 732.0).abs() < 1e-9);
+        // Cone of base diameter 6, height 12: π·3²·12/3 = 36π.
+        assert!(
+            (t(Shape::Circle, 6.0, 0.0, 12.0).volume() - 36.0 * std::f64::consts::PI).abs() < 1e-9
+        );
+        // Octagon prism across flats 2, height 1: area 2(√2−1)·4 = 8(√2−1).
+        assert!(
+            (t(Shape::Octagon, 2.0, 2.0, 1.0).volume() - 8.0 * (2f64.sqrt() - 1.0)).abs() < 1e-12
+        );
+        // Cylinder: π r² h.
+        assert!(
+            (t(Shape::Circle, 4.0, 4.0, 5.0).volume() - std::f64::consts::PI * 4.0 * 5.0).abs()
+                < 1e-9
+        );
+        // A part of a frustum plus the rest is the whole.
+        let f = t(Shape::Square, 10.0, 2.0, 6.0);
+        assert!(
+            (f.volume_between(0.0, 2.5) + f.volume_between(2.5, 6.0) - f.volume()).abs() < 1e-9
+        );
+    }
+
+    #[test]
+    fn octagon_area_matches_its_membership_test() {
+        // Count a fine grid of the octagon's square and compare with k·w².
+        let (w, n) = (2.0, 2000);
+        let inside = (0..n * n)
+            .filter(|i| {
+                let x = -1.0 + 2.0 * ((i % n) as f64 + 0.5) / n as f64;
+                let y = -1.0 + 2.0 * ((i / n) as f64 + 0.5) / n as f64;
+                Shape::Octagon.contains(w, x, y)
+            })
+            .count() as f64;
+        let area = 4.0 * inside / (n * n) as f64;
+        assert!((area - Shape::Octagon.area(w)).abs() < 2e-3, "{area}");
+    }
+
+    #[test]
+    fn the_issue_example_parses() {
+        let p = parse(
+            r#"name = "Sula Ma Ni (example)"
+[[tier]]
+shape = "square"
+from_m = 0.0
+to_m = 3.0
+width_bottom_m = 18.0
+width_top_m = 18.0
+[[tier]]
+shape = "circle"
+from_m = 12.0
+to_m = 24.0
+width_bottom_m = 6.0
+width_top_m = 0.0
+gap_ok = true
+"#,
+        );
+        // `gap_ok` sits inside the last [[tier]] table there, which is not where it belongs.
+        assert!(p.unwrap_err().to_string().contains("gap_ok"));
+        let p = parse(
+            "name = \"x\"\ngap_ok = true\n[[tier]]\nshape = \"square\"\nfrom_m = 0.0\nto_m = 3.0\nwidth_bottom_m = 18.0\nwidth_top_m = 18.0\n[[tier]]\nshape = \"circle\"\nfrom_m = 12.0\nto_m = 24.0\nwidth_bottom_m = 6.0\nwidth_top_m = 0.0\n",
+        )
+        .unwrap();
+        assert!((p.volume() - (972.0 + 36.0 * std::f64::consts::PI)).abs() < 1e-9);
+        assert_eq!(p.height(), 24.0);
+        assert_eq!(p.section_at(13.0), Some((Shape::Circle, 5.5)));
+        assert_eq!(p.section_at(6.0), None);
+    }
+
+    #[test]
+    fn bad_profiles_are_explained() {
+        let tier = |shape: &str, a: f64, b: f64, w0: f64, w1: f64| {
+            format!("[[tier]]\nshape = \"{shape}\"\nfrom_m = {a:?}\nto_m = {b:?}\nwidth_bottom_m = {w0:?}\nwidth_top_m = {w1:?}\n")
+        };
+        for (text, msg) in [
+            (tier("hexagon", 0.0, 1.0, 1.0, 1.0), "hexagon"),
+            (tier("square", 0.0, 1.0, -1.0, 1.0), "negative width"),
+            (
+                tier("square", 0.0, 2.0, 1.0, 1.0) + &tier("circle", 1.0, 3.0, 1.0, 1.0),
+                "overlaps tier 1",
+            ),
+            (
+                tier("square", 0.0, 1.0, 1.0, 1.0) + &tier("circle", 2.0, 3.0, 1.0, 1.0),
+                "leaves a gap",
+            ),
+            (tier("square", 2.0, 1.0, 1.0, 1.0), "must be above from_m"),
+            (String::from("name = \"empty\"\n"), "no [[tier]]"),
+            (
+                tier("square", 0.0, 1.0, 1.0, 1.0) + "colour = 3\n",
+                "colour",
+            ),
+        ] {
+            let err = parse(&text).unwrap_err().to_string();
+            assert!(
+                err.contains(msg) && err.starts_with("p.toml: "),
+                "{msg}: {err}"
+            );
+        }
+    }
+
+    #[test]
+    fn toml_round_trip() {
+        let p = crate::synth::example_profile();
+        let back = parse(&p.to_toml()).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn elevation_drawing_gives_the_profile_volume() {
+        let p = crate::synth::example_profile();
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("e.png"), render_elevation(&p, 40.0, 12)).unwrap();
+        let text = "name = \"drawn\"\n[image]\npath = \"e.png\"\nheight_m = 24.0\nsections = [ { to_m = 7.5, shape = \"square\" }, { to_m = 9.0, shape = \"octagon\" }, { to_m = 24.0, shape = \"circle\" } ]\n";
+        let drawn = Profile::parse(text, &dir.path().join("p.toml"), dir.path()).unwrap();
+        let (got, want) = (drawn.volume(), p.volume());
+        eprintln!(
+            "elevation drawing: {got} m³ vs profile {want} m³ ({:+.3} %)",
+            100.0 * (got - want) / want
+        );
+        assert!(
+            (got - want).abs() / want < 0.01,
+            "drawing {got} vs profile {want}"
+        );
+        assert!((drawn.height() - 24.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn drawing_without_silhouette_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        // An all-white image.
+        let mut png_bytes = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut png_bytes, 10, 10);
+            enc.set_color(png::ColorType::Grayscale);
+            let mut w = enc.write_header().unwrap();
+            w.write_image_data(&[255u8; 100]).unwrap();
+        }
+        std::fs::write(dir.path().join("white.png"), png_bytes).unwrap();
+        let text = "[image]\npath = \"white.png\"\nheight_m = 10.0\nsections = [ { to_m = 10.0, shape = \"square\" } ]\n";
+        let err = Profile::parse(text, &dir.path().join("p.toml"), dir.path())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("no dark silhouette"), "{err}");
+        let text = "[image]\npath = \"missing.png\"\nheight_m = 10.0\nsections = [ { to_m = 10.0, shape = \"square\" } ]\n";
+        let err = Profile::parse(text, &dir.path().join("p.toml"), dir.path())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("missing.png"), "{err}");
+        let text = "[image]\npath = \"white.png\"\nheight_m = 10.0\nsections = [ { to_m = 5.0, shape = \"square\" } ]\n";
+        let err = Profile::parse(text, &dir.path().join("p.toml"), dir.path())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("sections end at 5"), "{err}");
+    }
+}

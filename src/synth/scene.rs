@@ -1,0 +1,532 @@
+//! The survey scene around the monument: tilted, gently bumpy ground, trees, a neighbouring
+//! building and a wall, a debris pile at the foot of the damage, scattered outliers and a few
+//! floaters; and the generation of the cloud chunk by chunk.
+//!
+//! Coordinates here are metres relative to the monument's base centre, x east, y north, z up;
+//! the monument's own frame is this one turned by its yaw.
+
+use super::damage::{rotate, Damage, Region};
+use super::monument::{intact_contains, Surface};
+use super::rng::Rng;
+use crate::cloud::PointChunk;
+use crate::profile::Profile;
+
+/// What a point is. The discriminant is the label written in the classification column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Kind {
+    /// The monument's surface, intact or fractured.
+    Monument = 20,
+    /// Bare ground.
+    Ground = 2,
+    /// Trees: trunks and canopies.
+    Vegetation = 5,
+    /// Neighbouring building and wall.
+    Building = 6,
+    /// The debris pile.
+    Debris = 21,
+    /// Scattered outliers and floaters.
+    Outlier = 7,
+}
+
+impl Kind {
+    /// Every kind, in the order points of a chunk are generated.
+    pub const ALL: [Kind; 6] = [
+        Kind::Monument,
+        Kind::Ground,
+        Kind::Vegetation,
+        Kind::Building,
+        Kind::Debris,
+        Kind::Outlier,
+    ];
+
+    /// Name used in the truth file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Monument => "monument",
+            Kind::Ground => "ground",
+            Kind::Vegetation => "vegetation",
+            Kind::Building => "building",
+            Kind::Debris => "debris",
+            Kind::Outlier => "outlier",
+        }
+    }
+}
+
+/// Gaussian noise of photogrammetric surfaces, metres (σ per axis).
+pub const NOISE_M: f64 = 0.02;
+
+#[derive(Debug, Clone)]
+struct Tree {
+    x: f64,
+    y: f64,
+    trunk_r: f64,
+    trunk_h: f64,
+    crown: [f64; 3],
+}
+
+/// A box (building) or a long thin box (wall): centre, half sizes, height, rotation.
+#[derive(Debug, Clone)]
+struct Block {
+    x: f64,
+    y: f64,
+    hx: f64,
+    hy: f64,
+    h: f64,
+    rot: f64,
+    roof: bool,
+}
+
+#[derive(Debug, Clone)]
+struct Mound {
+    x: f64,
+    y: f64,
+    r: f64,
+    h: f64,
+}
+
+/// Everything needed to generate any chunk of the cloud, independently of the others.
+#[derive(Debug, Clone)]
+pub(crate) struct Scene {
+    pub(crate) profile: Profile,
+    regions: Vec<Region>,
+    surface: Surface,
+    pub(crate) seed: u64,
+    /// Absolute coordinates of the base centre (UTM zone 46N, around Bagan).
+    pub(crate) centre: [f64; 3],
+    pub(crate) yaw: f64,
+    pub(crate) slope: [f64; 2],
+    bumps: Vec<[f64; 4]>,
+    fade: (f64, f64),
+    pub(crate) half_extent: f64,
+    trees: Vec<Tree>,
+    blocks: Vec<Block>,
+    mound: Option<Mound>,
+    /// Total points of each kind, in `Kind::ALL` order.
+    pub(crate) totals: [u64; 6],
+    pub(crate) points: u64,
+}
+
+impl Scene {
+    pub(crate) fn new(
+        profile: Profile,
+        damages: &[Damage],
+        points: u64,
+        seed: u64,
+    ) -> Result<Scene, String> {
+        let regions = super::damage::regions(damages, &profile)?;
+        let mut rng = Rng::new(seed, u64::MAX);
+        let centre = [
+            690_000.0 + rng.range(0.0, 3000.0),
+            2_340_000.0 + rng.range(0.0, 3000.0),
+            45.0 + rng.range(0.0, 15.0),
+        ];
+        // Square symmetry: a yaw in [0°, 90°) covers every orientation.
+        let yaw = rng.range(0.0, std::f64::consts::FRAC_PI_2);
+        let bottom = profile.tiers[0];
+        // The profile's volume holds on tilted ground only for a prism bottom tier (see
+        // `profile`): otherwise the ground under the monument is level.
+        let tilt = if (bottom.width_bottom_m - bottom.width_top_m).abs() < 1e-12 {
+            rng.range(1.0, 3.0).to_radians()
+        } else {
+            0.0
+        };
+        let dir = rng.range(0.0, std::f64::consts::TAU);
+        let slope = [tilt.tan() * dir.cos(), tilt.tan() * dir.sin()];
+        let footprint = profile.max_width() / 2.0 * std::f64::consts::SQRT_2;
+        let half_extent = (2.5 * profile.max_width()).max(30.0);
+        let fade = (footprint + 2.0, footprint + 12.0);
+        let bumps = (0..4)
+            .map(|_| {
+                let wl = rng.range(8.0, 25.0);
+                let a = rng.range(0.0, std::f64::consts::TAU);
+                let k = std::f64::consts::TAU / wl;
+                [
+                    k * a.cos(),
+                    k * a.sin(),
+                    rng.range(0.0, std::f64::consts::TAU),
+                    rng.range(0.03, 0.08),
+                ]
+            })
+            .collect();
+        let ring = |rng: &mut Rng, lo: f64, hi: f64| {
+            let a = rng.range(0.0, std::f64::consts::TAU);
+            let r = rng.range(lo, hi);
+            (r * a.cos(), r * a.sin(), a)
+        };
+        let mut blocks = Vec::new();
+        let (bx, by, ba) = ring(&mut rng, fade.1 + 4.0, half_extent - 8.0);
+        blocks.push(Block {
+            x: bx,
+            y: by,
+            hx: rng.range(3.0, 5.0),
+            hy: rng.range(2.5, 4.0),
+            h: rng.range(3.0, 6.0),
+            rot: rng.range(0.0, 3.2),
+            roof: true,
+        });
+        let (wx, wy, wa) = ring(&mut rng, half_extent - 6.0, half_extent - 4.0);
+        let _ = ba;
+        blocks.push(Block {
+            x: wx,
+            y: wy,
+            hx: rng.range(7.0, 12.0),
+            hy: 0.25,
+            h: rng.range(1.5, 2.5),
+            rot: wa + std::f64::consts::FRAC_PI_2,
+            roof: false,
+        });
+        let mut trees = Vec::new();
+        while trees.len() < 8 {
+            let (x, y, _) = ring(&mut rng, fade.0 + 4.0, half_extent - 3.0);
+            if blocks
+                .iter()
+                .any(|b| (b.x - x).hypot(b.y - y) < b.hx.max(b.hy) + 4.0)
+            {
+                continue;
+            }
+            let trunk_h = rng.range(2.5, 5.0);
+            let cr = rng.range(1.5, 3.5);
+            trees.push(Tree {
+                x,
+                y,
+                trunk_r: rng.range(0.15, 0.3),
+                trunk_h,
+                crown: [cr, cr * rng.range(0.8, 1.2), cr * 0.8],
+            });
+        }
+        let mound = damages.first().map(|d| {
+            let dir = match *d {
+                Damage::Corner { quadrant, .. } => {
+                    std::f64::consts::FRAC_PI_4 + f64::from(quadrant) * std::f64::consts::FRAC_PI_2
+                }
+                Damage::Wedge { azimuth_deg, .. } => azimuth_deg.to_radians(),
+                Damage::Spire { .. } => rng.range(0.0, std::f64::consts::TAU),
+            } + yaw;
+            let r = rng.range(2.5, 4.0);
+            let dist = bottom.width_bottom_m / 2.0
+                * if matches!(d, Damage::Corner { .. }) {
+                    std::f64::consts::SQRT_2
+                } else {
+                    1.0
+                }
+                + 0.5 * r;
+            Mound {
+                x: dist * dir.cos(),
+                y: dist * dir.sin(),
+                r,
+                h: rng.range(0.8, 1.6),
+            }
+        });
+        // Shares of the points: the monument gets what the others leave.
+        let share = |f: f64| (points as f64 * f).round() as u64;
+        let outlier = share(0.01);
+        let debris = if mound.is_some() { share(0.05) } else { 0 };
+        let (ground, vegetation, building) = (share(0.30), share(0.08), share(0.07));
+        let others = outlier + debris + ground + vegetation + building;
+        let monument = points.saturating_sub(others);
+        let totals = if others > points {
+            [points, 0, 0, 0, 0, 0]
+        } else {
+            [monument, ground, vegetation, building, debris, outlier]
+        };
+        let z_low = -(slope[0].hypot(slope[1])) * footprint - 0.1;
+        let surface = Surface::new(&profile, &regions, z_low);
+        Ok(Scene {
+            profile,
+            regions,
+            surface,
+            seed,
+            centre,
+            yaw,
+            slope,
+            bumps,
+            fade,
+            half_extent,
+            trees,
+            blocks,
+            mound,
+            totals,
+            points,
+        })
+    }
+
+    /// Ground height at (x, y): the tilted plane through the base centre, plus bumps that fade in
+    /// only away from the monument (so the plane, and the profile's volume, hold under it).
+    pub(crate) fn ground(&self, x: f64, y: f64) -> f64 {
+        let plane = self.slope[0] * x + self.slope[1] * y;
+        let r = x.hypot(y);
+        let t = ((r - self.fade.0) / (self.fade.1 - self.fade.0)).clamp(0.0, 1.0);
+        let w = t * t * (3.0 - 2.0 * t);
+        if w == 0.0 {
+            return plane;
+        }
+        plane
+            + w * self
+                .bumps
+                .iter()
+                .map(|b| b[3] * (b[0] * x + b[1] * y + b[2]).sin())
+                .sum::<f64>()
+    }
+
+    /// Scene frame → monument frame.
+    fn to_monument(&self, x: f64, y: f64) -> (f64, f64) {
+        rotate(x, y, -self.yaw)
+    }
+
+    fn removed(&self, u: f64, v: f64, z: f64) -> bool {
+        self.regions.iter().any(|r| r.contains(u, v, z))
+    }
+
+    /// Whether masonry of the remaining monument occupies the scene point (x, y, z).
+    fn in_masonry(&self, x: f64, y: f64, z: f64) -> bool {
+        let (u, v) = self.to_monument(x, y);
+        intact_contains(&self.profile, u, v, z) && !self.removed(u, v, z)
+    }
+
+    fn mound_height(&self, x: f64, y: f64) -> f64 {
+        self.mound.as_ref().map_or(0.0, |m| {
+            let q = 1.0 - ((x - m.x).powi(2) + (y - m.y).powi(2)) / (m.r * m.r);
+            if q > 0.0 {
+                m.h * q * q
+            } else {
+                0.0
+            }
+        })
+    }
+
+    fn in_block_footprint(&self, x: f64, y: f64) -> bool {
+        self.blocks.iter().any(|b| {
+            let (a, c) = rotate(x - b.x, y - b.y, -b.rot);
+            a.abs() <= b.hx && c.abs() <= b.hy
+        })
+    }
+
+    /// Points of each kind in chunk `index` (see `chunk`), in `Kind::ALL` order.
+    fn chunk_counts(&self, index: u64, size: u64) -> [u64; 6] {
+        let start = index * size;
+        let end = (start + size).min(self.points);
+        let mut left = end - start;
+        let mut out = [0; 6];
+        for k in (0..6).rev() {
+            // Telescoping shares: summed over chunks they give each kind's total exactly.
+            let t = u128::from(self.totals[k]);
+            let n = u128::from(self.points.max(1));
+            let share = (t * u128::from(end) / n - t * u128::from(start) / n) as u64;
+            out[k] = if k == 0 { left } else { share.min(left) };
+            left -= out[k];
+        }
+        out
+    }
+
+    /// Points of each kind in the whole cloud written in chunks of `size`.
+    pub(crate) fn counts(&self, size: u64) -> [u64; 6] {
+        let mut total = [0; 6];
+        for i in 0..self.points.div_ceil(size.max(1)) {
+            for (t, c) in total.iter_mut().zip(self.chunk_counts(i, size)) {
+                *t += c;
+            }
+        }
+        total
+    }
+
+    /// Generates chunk `index` (points `index·size ..`) of the cloud into `chunk`, with labels in
+    /// the classification column. Deterministic for (seed, index) whatever thread runs it.
+    pub(crate) fn chunk(&self, index: u64, size: u64, chunk: &mut PointChunk) {
+        let start = index * size;
+        let end = (start + size).min(self.points);
+        let mut rng = Rng::new(self.seed, index);
+        let counts = self.chunk_counts(index, size);
+        for (kind, count) in Kind::ALL.iter().zip(counts) {
+            for _ in 0..count {
+                let (p, rgb) = self.sample(*kind, &mut rng);
+                chunk.push_absolute(p);
+                chunk.rgb.push(rgb.map(|c| u16::from(c) * 257));
+                chunk.classification.push(*kind as u8);
+            }
+        }
+        chunk.records = end - start;
+        chunk.first_record = start;
+    }
+
+    /// One point of `kind`, in absolute coordinates (the chunk's origin is added by the caller's
+    /// `push_absolute`, so here they are scene coordinates plus the base centre).
+    fn sample(&self, kind: Kind, rng: &mut Rng) -> ([f64; 3], [u8; 3]) {
+        let (p, rgb, noise) = match kind {
+            Kind::Monument => self.monument_point(rng),
+            Kind::Ground => self.ground_point(rng),
+            Kind::Vegetation => self.tree_point(rng),
+            Kind::Building => self.block_point(rng),
+            Kind::Debris => self.debris_point(rng),
+            Kind::Outlier => self.outlier_point(rng),
+        };
+        let jitter = |r: &mut Rng| if noise > 0.0 { noise * r.normal() } else { 0.0 };
+        let c = self.centre;
+        (
+            [
+                c[0] + p[0] + jitter(rng),
+                c[1] + p[1] + jitter(rng),
+                c[2] + p[2] + jitter(rng),
+            ],
+            rgb,
+        )
+    }
+
+    fn monument_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        const EPS: f64 = 1e-6;
+        loop {
+            let Some(q) = self.surface.propose(&self.profile, rng) else {
+                continue;
+            };
+            let [u, v, z] = q.p;
+            let (x, y) = rotate(u, v, self.yaw);
+            if z < self.ground(x, y) {
+                continue;
+            }
+            let inside = [u - EPS * q.n[0], v - EPS * q.n[1], z - EPS * q.n[2]];
+            let ok = if q.fracture {
+                let outside = [u + EPS * q.n[0], v + EPS * q.n[1], z + EPS * q.n[2]];
+                self.removed(outside[0], outside[1], outside[2])
+                    && !self.removed(inside[0], inside[1], inside[2])
+                    && intact_contains(&self.profile, inside[0], inside[1], inside[2])
+            } else {
+                !self.removed(inside[0], inside[1], inside[2])
+            };
+            if !ok {
+                continue;
+            }
+            let rgb = if q.fracture {
+                vary(rng, [188, 104, 74], 18)
+            } else if z > self.profile.height() * 0.4 {
+                vary(rng, [214, 204, 186], 14)
+            } else {
+                vary(rng, [166, 92, 66], 16)
+            };
+            return ([x, y, z], rgb, NOISE_M);
+        }
+    }
+
+    fn ground_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        let e = self.half_extent;
+        loop {
+            let (x, y) = (rng.range(-e, e), rng.range(-e, e));
+            let z = self.ground(x, y);
+            if self.in_masonry(x, y, z + 1e-3)
+                || self.in_block_footprint(x, y)
+                || self.mound_height(x, y) > 0.02
+            {
+                continue;
+            }
+            return ([x, y, z], vary(rng, [138, 122, 96], 20), NOISE_M);
+        }
+    }
+
+    fn tree_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        let t = &self.trees[(rng.f64() * self.trees.len() as f64) as usize % self.trees.len()];
+        let base = self.ground(t.x, t.y);
+        if rng.f64() < 0.12 {
+            let a = rng.range(0.0, std::f64::consts::TAU);
+            let z = base + rng.range(0.0, t.trunk_h);
+            return (
+                [t.x + t.trunk_r * a.cos(), t.y + t.trunk_r * a.sin(), z],
+                vary(rng, [92, 72, 52], 12),
+                NOISE_M,
+            );
+        }
+        // A leafy crown: a random direction on an ellipsoid, pushed in or out by the foliage.
+        let d = [rng.normal(), rng.normal(), rng.normal()];
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+        let leaf = 1.0 + 0.15 * rng.normal();
+        let c = [t.x, t.y, base + t.trunk_h + t.crown[2] * 0.7];
+        let p = [0, 1, 2].map(|k| c[k] + t.crown[k] * leaf * d[k] / n);
+        (p, vary(rng, [64, 112, 52], 24), 0.05)
+    }
+
+    fn block_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        // Choose a block by its wall and roof area, then a face.
+        let area =
+            |b: &Block| 4.0 * (b.hx + b.hy) * b.h + if b.roof { 4.0 * b.hx * b.hy } else { 0.0 };
+        let total: f64 = self.blocks.iter().map(area).sum();
+        let mut t = rng.f64() * total;
+        let b = self.blocks.iter().find(|b| {
+            t -= area(b);
+            t < 0.0
+        });
+        let b = b.unwrap_or(&self.blocks[0]);
+        let base = self.ground(b.x, b.y) - 0.3;
+        loop {
+            let walls = 4.0 * (b.hx + b.hy) * b.h;
+            let (a, c, z, roof) = if b.roof && rng.f64() * area(b) > walls {
+                (
+                    rng.range(-b.hx, b.hx),
+                    rng.range(-b.hy, b.hy),
+                    base + b.h,
+                    true,
+                )
+            } else {
+                let s = rng.range(0.0, 2.0 * (b.hx + b.hy));
+                let sign = if rng.f64() < 0.5 { 1.0 } else { -1.0 };
+                let (a, c) = if s < b.hx * 2.0 {
+                    (s - b.hx, sign * b.hy)
+                } else {
+                    (sign * b.hx, s - 2.0 * b.hx - b.hy)
+                };
+                (a, c, base + rng.range(0.0, b.h), false)
+            };
+            let (dx, dy) = rotate(a, c, b.rot);
+            let (x, y) = (b.x + dx, b.y + dy);
+            if z < self.ground(x, y) {
+                continue;
+            }
+            let rgb = if roof {
+                vary(rng, [150, 64, 52], 12)
+            } else {
+                vary(rng, [204, 202, 196], 10)
+            };
+            return ([x, y, z], rgb, NOISE_M);
+        }
+    }
+
+    fn debris_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        let Some(m) = &self.mound else {
+            return self.ground_point(rng);
+        };
+        loop {
+            let r = m.r * rng.f64().sqrt();
+            let a = rng.range(0.0, std::f64::consts::TAU);
+            let (x, y) = (m.x + r * a.cos(), m.y + r * a.sin());
+            // Rubble is rough: a few centimetres of extra relief.
+            let z = self.ground(x, y) + self.mound_height(x, y) + 0.05 * rng.normal().abs();
+            if self.in_masonry(x, y, z) {
+                continue;
+            }
+            return ([x, y, z], vary(rng, [152, 88, 68], 30), NOISE_M);
+        }
+    }
+
+    fn outlier_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        let e = self.half_extent;
+        let top = self.profile.height();
+        let rgb = [0, 0, 0].map(|_: u8| (rng.f64() * 255.0) as u8);
+        if rng.f64() < 0.01 {
+            // Floaters far above the scene (sky mismatches in photogrammetry).
+            let p = [
+                rng.range(-e / 2.0, e / 2.0),
+                rng.range(-e / 2.0, e / 2.0),
+                top + rng.range(40.0, 120.0),
+            ];
+            return (p, rgb, 0.0);
+        }
+        let (x, y) = (rng.range(-e, e), rng.range(-e, e));
+        (
+            ([x, y, self.ground(x, y) + rng.range(-1.0, top + 8.0)]),
+            rgb,
+            0.0,
+        )
+    }
+}
+
+fn vary(rng: &mut Rng, c: [u8; 3], by: i32) -> [u8; 3] {
+    let d = (rng.f64() * f64::from(2 * by + 1)) as i32 - by;
+    c.map(|v| (i32::from(v) + d).clamp(0, 255) as u8)
+}
