@@ -28,7 +28,7 @@ pub enum Damage {
     },
     /// A corner of a square tier.
     Corner {
-        /// Tier index, 0 at the bottom.
+        /// Tier number, 1 at the bottom.
         tier: usize,
         /// Depth along both faces.
         depth_m: f64,
@@ -37,7 +37,7 @@ pub enum Damage {
     },
     /// A sector of a circular tier.
     Wedge {
-        /// Tier index, 0 at the bottom.
+        /// Tier number, 1 at the bottom.
         tier: usize,
         /// Opening angle.
         degrees: f64,
@@ -179,7 +179,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
                 return Err(format!("damage '{spec}': quadrant must be 1, 2, 3 or 4"));
             }
             Damage::Corner {
-                tier: t,
+                tier: t + 1,
                 depth_m,
                 quadrant: q as u8 - 1,
             }
@@ -218,7 +218,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
                 ));
             }
             Damage::Wedge {
-                tier: t,
+                tier: t + 1,
                 degrees,
                 azimuth_deg,
                 from_m,
@@ -246,6 +246,7 @@ pub(crate) fn regions(damages: &[Damage], profile: &Profile) -> Result<Vec<Regio
                 depth_m,
                 quadrant,
             } => {
+                let tier = tier - 1;
                 let t = &profile.tiers[tier];
                 let half_width = t.width_bottom_m.max(t.width_top_m) / 2.0;
                 let c = t.width_bottom_m.min(t.width_top_m) / 2.0 - depth_m;
@@ -283,6 +284,7 @@ pub(crate) fn regions(damages: &[Damage], profile: &Profile) -> Result<Vec<Regio
                 azimuth_deg,
                 from_m,
             } => {
+                let tier = tier - 1;
                 let t = &profile.tiers[tier];
                 let r_in = match profile.tiers.get(tier + 1) {
                     Some(above) if above.from_m <= t.to_m + 1e-9 => above.width_bottom_m / 2.0,
