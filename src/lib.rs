@@ -8,10 +8,15 @@
 #![warn(missing_docs, unreachable_pub)]
 
 pub mod cloud;
+pub mod cluster;
 pub mod error;
+pub mod filter;
+pub mod fit;
+pub mod index;
 pub mod io;
 pub mod memory;
 pub mod profile;
+pub(crate) mod rng;
 pub mod stream;
 pub mod synth;
 

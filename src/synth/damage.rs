@@ -571,9 +571,9 @@ pub(crate) fn norm(a: [f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng::Rng;
     use crate::synth::example_profile;
     use crate::synth::monument::intact_contains;
-    use crate::synth::rng::Rng;
 
     /// Monte Carlo volume of intact ∧ removed, as an oracle independent of the quadrature.
     fn monte_carlo(profile: &Profile, regions: &[Region], n: usize) -> (f64, f64) {

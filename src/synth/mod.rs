@@ -8,7 +8,7 @@
 
 mod damage;
 mod monument;
-mod rng;
+
 mod scene;
 
 use rayon::prelude::*;

@@ -7,8 +7,8 @@
 //! the real surfaces, which is what a photogrammetric cloud of even density looks like.
 
 use super::damage::{Face, Region};
-use super::rng::Rng;
 use crate::profile::{Profile, Shape};
+use crate::rng::Rng;
 
 /// A proposal: a point, its outward normal (into the removed region for fracture faces), and
 /// whether it lies on a fracture (for colour and validity).

@@ -7,9 +7,9 @@
 
 use super::damage::{rotate, Damage, Region};
 use super::monument::{intact_contains, Surface};
-use super::rng::Rng;
 use crate::cloud::PointChunk;
 use crate::profile::Profile;
+use crate::rng::Rng;
 
 /// What a point is. The discriminant is the label written in the classification column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

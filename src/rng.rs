@@ -1,5 +1,5 @@
-//! A small seeded generator (SplitMix64): fast, well mixed, and the same on every platform, so a
-//! scene is byte-identical for a seed.
+//! A small seeded generator (SplitMix64): fast, well mixed, and the same on every platform, so
+//! scenes and sample-based fits are reproducible for a seed.
 
 /// SplitMix64 (Steele, Lea & Flood, "Fast splittable pseudorandom number generators", 2014).
 #[derive(Debug, Clone)]

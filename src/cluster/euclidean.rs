@@ -1,0 +1,172 @@
+//! Clusters as connected components of the graph whose edges join points at most `distance`
+//! apart: exactly MATLAB's `pcsegdist(..., "exhaustive")` (DBSCAN with minPts 1) and PCL's
+//! `EuclideanClusterExtraction`, which both find these components (MATLAB's default
+//! "approximate" search can split a component; zedi never does).
+
+use rayon::prelude::*;
+
+use super::UnionFind;
+use crate::index::KdTree;
+
+/// Points whose neighbours are searched in one parallel step before their unions are applied.
+const BLOCK: usize = 1 << 16;
+
+/// Cluster labels of a point set.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Clusters {
+    /// Per point: its cluster, numbered 0.. by decreasing size (ties: by smallest point index),
+    /// or `None` for points in clusters smaller than the minimum.
+    pub labels: Vec<Option<u32>>,
+    /// Size of each cluster, largest first.
+    pub sizes: Vec<u32>,
+}
+
+/// Connected components at `distance` (inclusive) of `points`, keeping clusters of at least
+/// `min_points` points.
+pub fn euclidean_clusters(points: &[[f32; 3]], distance: f32, min_points: usize) -> Clusters {
+    let n = points.len();
+    let mut sets = UnionFind::new(n);
+    if let Some(tree) = KdTree::new(points) {
+        for start in (0..n).step_by(BLOCK) {
+            let end = (start + BLOCK).min(n);
+            // Neighbour searches in parallel; unions (cheap) in order, so the result does not
+            // depend on the thread count.
+            let edges: Vec<Vec<u32>> = (start..end)
+                .into_par_iter()
+                .map_init(Vec::new, |buf, i| {
+                    tree.within(&points[i], distance, buf);
+                    // Each edge once: from its lower end.
+                    buf.iter().copied().filter(|&j| j as usize > i).collect()
+                })
+                .collect();
+            for (i, js) in (start..end).zip(edges) {
+                for j in js {
+                    sets.union(i as u32, j);
+                }
+            }
+        }
+    }
+    label(&mut sets, n, min_points)
+}
+
+/// Numbers the sets of `sets` by decreasing size (ties by their smallest member), dropping sets
+/// smaller than `min_points`.
+pub(crate) fn label(sets: &mut UnionFind, n: usize, min_points: usize) -> Clusters {
+    // Each root with its size and smallest member (the first member seen in index order).
+    let mut first = vec![u32::MAX; n];
+    for i in 0..n as u32 {
+        let r = sets.find(i) as usize;
+        if first[r] == u32::MAX {
+            first[r] = i;
+        }
+    }
+    let mut roots: Vec<(u32, u32, u32)> = (0..n as u32)
+        .filter(|&r| first[r as usize] != u32::MAX)
+        .map(|r| (sets.set_size(r), first[r as usize], r))
+        .filter(|&(size, _, _)| size as usize >= min_points.max(1))
+        .collect();
+    roots.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    let mut id = vec![None; n];
+    for (k, &(_, _, r)) in roots.iter().enumerate() {
+        id[r as usize] = Some(k as u32);
+    }
+    let labels = (0..n as u32).map(|i| id[sets.find(i) as usize]).collect();
+    Clusters {
+        labels,
+        sizes: roots.iter().map(|r| r.0).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// Brute force: components by repeated flooding over all pairs.
+    fn oracle(points: &[[f32; 3]], d: f32) -> Vec<usize> {
+        let n = points.len();
+        let mut comp = vec![usize::MAX; n];
+        let mut next = 0;
+        for s in 0..n {
+            if comp[s] != usize::MAX {
+                continue;
+            }
+            let mut stack = vec![s];
+            comp[s] = next;
+            while let Some(i) = stack.pop() {
+                for j in 0..n {
+                    let dd: f32 = (0..3).map(|k| (points[i][k] - points[j][k]).powi(2)).sum();
+                    if comp[j] == usize::MAX && dd <= d * d {
+                        comp[j] = next;
+                        stack.push(j);
+                    }
+                }
+            }
+            next += 1;
+        }
+        comp
+    }
+
+    /// Two labelings are the same partition.
+    fn same_partition(a: &[Option<u32>], b: &[usize]) -> bool {
+        let mut ab = std::collections::HashMap::new();
+        let mut ba = std::collections::HashMap::new();
+        a.iter().zip(b).all(|(x, y)| {
+            let x = x.expect("min_points 1 keeps every point");
+            *ab.entry(x).or_insert(*y) == *y && *ba.entry(*y).or_insert(x) == x
+        })
+    }
+
+    #[test]
+    fn matches_brute_force_on_random_points() {
+        for seed in 0..5 {
+            let mut rng = Rng::new(seed, 1);
+            let pts: Vec<[f32; 3]> = (0..600)
+                .map(|_| {
+                    [
+                        rng.range(0.0, 4.0) as f32,
+                        rng.range(0.0, 4.0) as f32,
+                        rng.range(0.0, 1.0) as f32,
+                    ]
+                })
+                .collect();
+            for d in [0.1f32, 0.2, 0.35] {
+                let got = euclidean_clusters(&pts, d, 1);
+                assert!(
+                    same_partition(&got.labels, &oracle(&pts, d)),
+                    "seed {seed} d {d}"
+                );
+                assert_eq!(got.sizes.iter().sum::<u32>(), 600);
+                assert!(got.sizes.windows(2).all(|w| w[0] >= w[1]));
+            }
+        }
+    }
+
+    #[test]
+    fn two_clusters_point_18_cm_apart() {
+        // Two dense lines 0.18 m apart: two clusters at 0.17 m, one at 0.19 m.
+        let mut pts = Vec::new();
+        for i in 0..100 {
+            let y = i as f32 * 0.05;
+            pts.push([0.0, y, 0.0]);
+            pts.push([0.18, y, 0.0]);
+        }
+        assert_eq!(euclidean_clusters(&pts, 0.17, 1).sizes, vec![100, 100]);
+        assert_eq!(euclidean_clusters(&pts, 0.19, 1).sizes, vec![200]);
+    }
+
+    #[test]
+    fn small_clusters_are_dropped_and_numbering_is_by_size() {
+        let mut pts: Vec<[f32; 3]> = (0..10).map(|i| [i as f32 * 0.1, 0.0, 0.0]).collect();
+        pts.extend((0..3).map(|i| [100.0 + i as f32 * 0.1, 0.0, 0.0]));
+        pts.push([50.0, 50.0, 50.0]);
+        pts.splice(0..0, (0..20).map(|i| [-50.0, i as f32 * 0.1, 0.0]));
+        let c = euclidean_clusters(&pts, 0.15, 3);
+        assert_eq!(c.sizes, vec![20, 10, 3]);
+        assert_eq!(c.labels[0], Some(0));
+        assert_eq!(c.labels[20], Some(1));
+        assert_eq!(c.labels[30], Some(2));
+        assert_eq!(c.labels[33], None);
+        assert!(euclidean_clusters(&[], 1.0, 1).sizes.is_empty());
+    }
+}

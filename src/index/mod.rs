@@ -1,0 +1,5 @@
+//! Spatial indexes over a set of points.
+
+mod kdtree;
+
+pub use kdtree::KdTree;
