@@ -7,6 +7,7 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs, unreachable_pub)]
 
+pub mod clean;
 pub mod cloud;
 pub mod cluster;
 pub mod error;
@@ -19,5 +20,6 @@ pub mod profile;
 pub(crate) mod rng;
 pub mod stream;
 pub mod synth;
+pub mod tiles;
 
 pub use error::{Error, Result};

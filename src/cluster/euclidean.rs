@@ -46,31 +46,43 @@ pub fn euclidean_clusters(points: &[[f32; 3]], distance: f32, min_points: usize)
             }
         }
     }
-    label(&mut sets, n, min_points)
+    label_where(&mut sets, &vec![true; n], min_points)
 }
 
-/// Numbers the sets of `sets` by decreasing size (ties by their smallest member), dropping sets
-/// smaller than `min_points`.
-pub(crate) fn label(sets: &mut UnionFind, n: usize, min_points: usize) -> Clusters {
-    // Each root with its size and smallest member (the first member seen in index order).
+/// Numbers the sets of `sets` restricted to the points where `keep` is true, by decreasing size
+/// (ties by their smallest member), dropping sets smaller than `min_points`. Points not kept get
+/// no label (their sets must hold no kept point).
+pub(crate) fn label_where(sets: &mut UnionFind, keep: &[bool], min_points: usize) -> Clusters {
+    let n = keep.len();
+    // Each root's kept size and smallest kept member.
     let mut first = vec![u32::MAX; n];
-    for i in 0..n as u32 {
+    let mut size = vec![0u32; n];
+    for i in (0..n as u32).filter(|&i| keep[i as usize]) {
         let r = sets.find(i) as usize;
         if first[r] == u32::MAX {
             first[r] = i;
         }
+        size[r] += 1;
     }
     let mut roots: Vec<(u32, u32, u32)> = (0..n as u32)
         .filter(|&r| first[r as usize] != u32::MAX)
-        .map(|r| (sets.set_size(r), first[r as usize], r))
-        .filter(|&(size, _, _)| size as usize >= min_points.max(1))
+        .map(|r| (size[r as usize], first[r as usize], r))
+        .filter(|&(s, _, _)| s as usize >= min_points.max(1))
         .collect();
     roots.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut id = vec![None; n];
     for (k, &(_, _, r)) in roots.iter().enumerate() {
         id[r as usize] = Some(k as u32);
     }
-    let labels = (0..n as u32).map(|i| id[sets.find(i) as usize]).collect();
+    let labels = (0..n as u32)
+        .map(|i| {
+            if keep[i as usize] {
+                id[sets.find(i) as usize]
+            } else {
+                None
+            }
+        })
+        .collect();
     Clusters {
         labels,
         sizes: roots.iter().map(|r| r.0).collect(),

@@ -1,7 +1,9 @@
-//! Point filters that mark points to drop: statistical and radius outlier removal.
+//! Point filters: the region of interest, statistical and radius outlier removal.
 
 mod radius;
+mod roi;
 mod statistical;
 
 pub use radius::radius_outliers;
+pub use roi::{parse_roi, resolve as resolve_roi, Roi, RoiSpec};
 pub use statistical::{mean_neighbour_distances, sor_threshold, statistical_outliers, SorStats};

@@ -204,13 +204,11 @@ impl Scene {
                 Damage::Spire { .. } => rng.range(0.0, std::f64::consts::TAU),
             } + yaw;
             let r = rng.range(2.5, 4.0);
-            let dist = bottom.width_bottom_m / 2.0
-                * if matches!(d, Damage::Corner { .. }) {
-                    std::f64::consts::SQRT_2
-                } else {
-                    1.0
-                }
-                + 0.5 * r;
+            // At the foot of the damaged side, its edge half a metre from the wall: rubble that
+            // fell clear of the masonry (so that it is a separate object, as surveyors see it).
+            // The circumscribed radius: clear of the walls in every direction.
+            let wall = bottom.width_bottom_m / 2.0 * std::f64::consts::SQRT_2;
+            let dist = wall + r + 0.5;
             Mound {
                 x: dist * dir.cos(),
                 y: dist * dir.sin(),
