@@ -1,3 +1,3 @@
 //! Cleaning a survey cloud down to the monument (placeholder: see `tiled`).
 
-pub(crate) mod tiled;
+pub mod tiled;

@@ -19,11 +19,11 @@ use crate::index::KdTree;
 
 /// Candidate points sorted by tile.
 #[derive(Debug, Clone)]
-pub(crate) struct Tiled {
+pub struct Tiled {
     /// Coordinates, tile by tile.
-    pub(crate) pts: Vec<[f32; 3]>,
+    pub pts: Vec<[f32; 3]>,
     /// Each point's id (its index in the input order).
-    pub(crate) ids: Vec<u32>,
+    pub ids: Vec<u32>,
     /// Points of tile t are `start[t]..start[t + 1]`.
     start: Vec<usize>,
     x0: f64,
@@ -35,7 +35,7 @@ pub(crate) struct Tiled {
 
 impl Tiled {
     /// Sorts `pts` (with their `ids`) into tiles of side `size` (a stable counting sort).
-    pub(crate) fn new(pts: Vec<[f32; 3]>, ids: Vec<u32>, size: f64) -> Tiled {
+    pub fn new(pts: Vec<[f32; 3]>, ids: Vec<u32>, size: f64) -> Tiled {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &pts {
             for a in 0..2 {
@@ -87,7 +87,7 @@ impl Tiled {
     }
 
     /// Number of tiles.
-    pub(crate) fn tiles(&self) -> usize {
+    pub fn tiles(&self) -> usize {
         self.nx * self.ny
     }
 
@@ -147,7 +147,7 @@ impl Tiled {
     /// Mean distance to the k nearest neighbours (the point itself excluded) of every point, in
     /// tile order: exactly what the whole cloud gives (see the module docs). `h0` is the first
     /// halo width to try.
-    pub(crate) fn mean_distances(&self, k: usize, h0: f64) -> Vec<f32> {
+    pub fn mean_distances(&self, k: usize, h0: f64) -> Vec<f32> {
         let per_tile: Vec<Vec<f32>> = (0..self.tiles())
             .into_par_iter()
             .map(|t| {
@@ -194,7 +194,7 @@ impl Tiled {
 
     /// Connected components at `distance` of the points where `keep` is true (positions in tile
     /// order): exactly the whole cloud's components. Others get no label.
-    pub(crate) fn clusters(&self, distance: f32, keep: &[bool], min_points: usize) -> Clusters {
+    pub fn clusters(&self, distance: f32, keep: &[bool], min_points: usize) -> Clusters {
         let n = self.pts.len();
         let mut sets = UnionFind::new(n);
         let batch = 2 * rayon::current_num_threads().max(1);
@@ -212,8 +212,8 @@ impl Tiled {
                     };
                     let mut uf = UnionFind::new(local.len());
                     let mut buf = Vec::new();
-                    for i in 0..core {
-                        tree.within(&local[i], distance, &mut buf);
+                    for (i, p) in local.iter().enumerate().take(core) {
+                        tree.within(p, distance, &mut buf);
                         for &j in &buf {
                             uf.union(i as u32, j);
                         }
