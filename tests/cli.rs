@@ -53,17 +53,18 @@ fn text_info_names_format_and_count() {
 }
 
 #[test]
-fn every_subcommand_has_help_with_defaults() {
-    for cmd in [
-        vec!["--help"],
-        vec!["info", "--help"],
-        vec!["convert", "--help"],
+fn every_subcommand_has_help_with_its_own_defaults() {
+    for (cmd, own) in [
+        (vec!["--help"], "[default: all cores]"),
+        (vec!["info", "--help"], "Print one JSON object"),
+        (vec!["convert", "--help"], "[default: refuse]"),
+        (vec!["synth", "--help"], "[default: 2000000]"),
     ] {
         let out = zedi(&cmd);
         assert_eq!(out.status.code(), Some(0));
         let text = String::from_utf8(out.stdout).unwrap();
         assert!(text.contains("--threads"), "{cmd:?}");
-        assert!(text.contains("default"), "{cmd:?}");
+        assert!(text.contains(own), "{cmd:?} lacks {own}");
     }
 }
 

@@ -205,3 +205,54 @@ fn bad_usage_exits_2() {
         Some(2)
     );
 }
+
+#[test]
+fn duplicate_ply_property_names_are_refused() {
+    let h = "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty float x\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+    let mut b = h.as_bytes().to_vec();
+    b.extend_from_slice(&[0u8; 16]);
+    assert!(info_fails("dup.ply", &b).contains("declares property 'x' twice"));
+}
+
+#[test]
+fn overflowing_element_counts_are_refused() {
+    let h = "ply\nformat ascii 1.0\nelement foo 9223372036854775808\nproperty float a\nelement bar 9223372036854775808\nproperty float a\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n7 8 9\n";
+    info_fails("wrap.ply", h.as_bytes());
+}
+
+#[test]
+fn las_holding_more_records_than_declared_warns() {
+    let mut b = las_bytes(&cloud(50, 0.0, 0.0), false);
+    b[107..111].copy_from_slice(&40u32.to_le_bytes());
+    let (_d, path) = file("more.las", &b);
+    let out = zedi(&["info", "--json", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        stderr(&out).contains("holds 50 point records but its header declares 40"),
+        "{}",
+        stderr(&out)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["points"], 40);
+}
+
+#[test]
+fn convert_usage_errors_exit_2() {
+    let (_d, src) = file("in.xyz", b"1 2 3\n");
+    let out = src.with_file_name("out.foo");
+    assert_eq!(
+        zedi(&["convert", src.to_str().unwrap(), out.to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
+    let las = src.with_file_name("out.las");
+    let r = zedi(&[
+        "convert",
+        "--las-scale",
+        "0",
+        src.to_str().unwrap(),
+        las.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+}

@@ -11,8 +11,13 @@ fn read_all(bytes: &[u8], name: &str) {
     let (_d, path) = file(name, bytes);
     let mut o = StreamOptions::with_threads(2);
     o.chunk_points = 64;
-    if let Ok(c) = collect(&path, &o) {
-        assert!(c.pts.iter().all(|p| p.iter().all(|v| v.is_finite())));
+    match collect(&path, &o) {
+        Ok(c) => assert!(c.pts.iter().all(|p| p.iter().all(|v| v.is_finite()))),
+        // The stream turns a panic inside a decoder into this error: still a bug.
+        Err(e) => assert!(
+            !e.to_string().contains("decoding failed"),
+            "a decoder panicked: {e}"
+        ),
     }
 }
 

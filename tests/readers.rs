@@ -90,10 +90,10 @@ fn threads_and_chunk_sizes_do_not_change_the_stream() {
     }
 }
 
-/// Memory in flight is bounded by the buffers, not by the file: a consumer that holds the
-/// stream sees at most `buffers` chunks alive, checked through the chunk sizes it is handed.
+/// Chunks hold at most the configured number of points, arrive in file order, and together
+/// cover every record once.
 #[test]
-fn chunks_never_exceed_the_configured_size() {
+fn chunks_are_bounded_ordered_and_complete() {
     let c = cloud(10_000, 0.0, 0.0);
     let (_d, path) = file("le.ply", &ply_bytes(&c, "binary_little_endian", "float"));
     let src = zedi::io::open(&path).unwrap();
@@ -193,4 +193,74 @@ fn nonfinite_points_are_skipped_or_rejected() {
             "{err}"
         );
     }
+}
+
+/// A NaN first point must not move the origin to 0: with an origin of 0, x ≈ 690 000 in f32 is
+/// off by centimetres. Every reader takes its origin from the first finite point.
+#[test]
+fn nan_first_point_keeps_precision() {
+    let mut c = cloud(50, 690_123.0, 2_340_456.0);
+    c.pts[0] = [f64::NAN; 3];
+    for (name, bytes) in [
+        ("a.ply", ply_bytes(&c, "ascii", "double")),
+        ("b.ply", ply_bytes(&c, "binary_little_endian", "double")),
+        ("c.xyz", xyz_bytes(&c).into_iter().collect::<Vec<u8>>()),
+    ] {
+        let (_d, path) = file(name, &bytes);
+        let src = zedi::io::open(&path).unwrap();
+        assert!(
+            src.meta().origin[0] > 600_000.0,
+            "{name}: origin {:?}",
+            src.meta().origin
+        );
+        let got = collect(&path, &opts(2, 16)).unwrap();
+        assert_eq!(got.pts.len(), 49);
+        for (g, w) in got.pts.iter().zip(&c.pts[1..]) {
+            assert!(
+                (g[0] - w[0]).abs() < 1e-3 && (g[1] - w[1]).abs() < 1e-3,
+                "{name}: {g:?} vs {w:?}"
+            );
+        }
+    }
+}
+
+/// LAS headers whose bounds are zero (some writers leave them) do not make the origin 0.
+#[test]
+fn las_with_zero_header_bounds_keeps_precision() {
+    let c = cloud(50, 690_123.0, 2_340_456.0);
+    let mut b = las_bytes(&c, false);
+    b[179..227].fill(0);
+    let (_d, path) = file("zero.las", &b);
+    let got = collect(&path, &opts(1, 10)).unwrap();
+    for (g, w) in got.pts.iter().zip(&c.pts) {
+        assert!(
+            (g[0] - w[0]).abs() < 1e-3 && (g[1] - w[1]).abs() < 1e-3,
+            "{g:?} vs {w:?}"
+        );
+    }
+}
+
+/// XYZ columns come from the header's names when it has them; a byte order mark is skipped.
+#[test]
+fn xyz_header_names_choose_the_columns() {
+    let (_d, path) = file(
+        "named.xyz",
+        b"\xEF\xBB\xBFx y z intensity red green blue\n1 2 3 900 10 20 30\n4 5 6 100 40 50 60\n",
+    );
+    let got = collect(&path, &opts(1, 10)).unwrap();
+    assert_eq!(got.pts, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+    assert_eq!(
+        got.rgb,
+        vec![
+            [10 * 257, 20 * 257, 30 * 257],
+            [40 * 257, 50 * 257, 60 * 257]
+        ]
+    );
+    let (_d, path) = file("swapped.csv", b"Z,Y,X\n3,2,1\n");
+    assert_eq!(
+        collect(&path, &opts(1, 10)).unwrap().pts,
+        vec![[1.0, 2.0, 3.0]]
+    );
+    let (_d, path) = file("bom.xyz", b"\xEF\xBB\xBF1 2 3\n4 5 6\n");
+    assert_eq!(collect(&path, &opts(1, 10)).unwrap().pts.len(), 2);
 }

@@ -2,20 +2,21 @@
 
 use anyhow::{bail, Result};
 
-use super::{args::ConvertArgs, args::PlyCoordsArg, Global};
+use super::{args::ConvertArgs, args::PlyCoordsArg, Global, Usage};
 use zedi::io::write::{self, OutFormat, PlyCoords, WriteOptions};
 use zedi::stream::for_each_chunk;
 
 pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
     let Some(format) = OutFormat::from_path(&a.output) else {
-        bail!(
+        return Err(Usage(format!(
             "{}: unknown output format: use the extension .ply, .las, .laz, .xyz, .txt or .csv",
             a.output.display()
-        );
+        ))
+        .into());
     };
     if let Some(s) = a.las_scale {
         if !(s.is_finite() && s > 0.0) {
-            bail!("--las-scale must be a positive number, not {s}");
+            return Err(Usage(format!("--las-scale must be a positive number, not {s}")).into());
         }
     }
     let same = match (a.input.canonicalize(), a.output.canonicalize()) {
@@ -35,6 +36,7 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
         );
     }
     let source = zedi::io::open(&a.input)?;
+    source.meta().warnings.iter().for_each(|w| g.warn(w));
     let opts = WriteOptions {
         ply_coords: a.ply_coords.map(|c| match c {
             PlyCoordsArg::Float => PlyCoords::Float,

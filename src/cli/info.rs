@@ -44,6 +44,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let started = Instant::now();
     let source = zedi::io::open(&a.file)?;
     let meta = source.meta().clone();
+    meta.warnings.iter().for_each(|w| g.warn(w));
     // Info needs coordinates only: skipping the other columns makes the scan faster and lighter.
     let mut opts = g.stream.clone();
     opts.columns = Columns::XYZ;

@@ -71,10 +71,20 @@ pub(crate) fn main() -> ExitCode {
         verbose: cli.verbose,
         stream,
     };
-    let outcome = match &cli.command {
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &cli.command {
         Command::Info(a) => info::run(&global, a),
         Command::Convert(a) => convert::run(&global, a),
         Command::Synth(a) => synth::run(&global, a),
+    }));
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(payload) => {
+            eprintln!(
+                "zedi: internal error (a bug, please report it): {}",
+                panic_message(payload.as_ref()).replace('\n', " ")
+            );
+            return ExitCode::from(101);
+        }
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
@@ -91,20 +101,23 @@ pub(crate) fn main() -> ExitCode {
     }
 }
 
-/// Panics that the library catches (see `stream::guard`) become ordinary one-line errors; the
-/// default hook would print a second, multi-line message first. With `-v` the hook's message
-/// stays, for bug reports. A panic nobody catches still ends the process with code 101, after
-/// one line naming it.
+/// Panics inside decoders are caught by the library and become ordinary one-line errors (see
+/// `stream::guard`); the default hook would first print a multi-line message. So the hook is
+/// silent (with `-v` it prints the full message, for bug reports), and `main` turns any panic
+/// that reaches it into one line and exit code 101.
 fn quiet_panics(verbose: u8) {
-    if verbose > 0 {
-        return;
+    if verbose == 0 {
+        std::panic::set_hook(Box::new(|_| {}));
     }
-    std::panic::set_hook(Box::new(|info| {
-        let caught = std::thread::current().name().is_none();
-        if !caught {
-            eprintln!("zedi: internal error: {info}");
-        }
-    }));
+}
+
+/// The message of a panic payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown cause".into())
 }
 
 /// The error and its causes on one line.

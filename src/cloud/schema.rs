@@ -38,10 +38,9 @@ impl CoordKind {
                 (q * m).round() / m
             }
             CoordKind::Scaled { .. } => v,
-            CoordKind::Text { decimals } => {
-                let m = 10f64.powi(i32::from(decimals.min(15)));
-                (v * m).round() / m
-            }
+            // Text decimals are only sniffed from the first lines: rounding to them could cut
+            // digits that later lines have.
+            CoordKind::Text { .. } => v,
         }
     }
 }

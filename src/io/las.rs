@@ -82,11 +82,14 @@ impl LasSource {
         let offset = [t.x.offset, t.y.offset, t.z.offset];
         let points = header.number_of_points();
         let b = header.bounds();
-        let origin = if [b.min.x, b.min.y, b.min.z].iter().all(|v| v.is_finite()) {
-            super::origin_near([b.min.x, b.min.y, b.min.z])
+        // Until the first point is read: the header's minimum, which some writers leave at 0.
+        let header_min = [b.min.x, b.min.y, b.min.z];
+        let fallback = if header_min.iter().all(|v| v.is_finite()) {
+            header_min
         } else {
-            super::origin_near(offset)
+            offset
         };
+        let mut warnings = Vec::new();
         let format_number = fmt.to_u8().unwrap_or(0);
         let mut properties: Vec<String> = [
             "x",
@@ -137,6 +140,12 @@ impl LasSource {
                     actual: available,
                 });
             }
+            if available > points && header.evlrs().is_empty() {
+                warnings.push(format!(
+                    "{}: the file holds {available} point records but its header declares {points}; reading {points}",
+                    path.display()
+                ));
+            }
             Some(Records::for_format(&fmt, start, len))
         };
         let v = header.version();
@@ -156,18 +165,42 @@ impl LasSource {
                 classification: true,
                 coords: CoordKind::Scaled { scale, offset },
             },
-            origin,
+            origin: [0.0; 3],
             file_bytes: map.bytes().len() as u64,
             las_point_format: Some(format_number),
+            warnings,
         };
-        Ok(LasSource {
+        let mut src = LasSource {
             map,
             meta,
             scale,
             offset,
             points,
             records,
-        })
+        };
+        src.meta.origin = super::origin_near(src.first_point().unwrap_or(fallback));
+        Ok(src)
+    }
+}
+
+impl LasSource {
+    /// The first finite point among the first records (decoded with origin 0: only its rounded
+    /// position matters).
+    fn first_point(&self) -> Option<[f64; 3]> {
+        let n = self.points.min(1024) as usize;
+        if n == 0 {
+            return None;
+        }
+        let mut chunk = PointChunk::default();
+        match self.access(Columns::XYZ).ok()? {
+            Access::Ranges { decoder, .. } => {
+                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
+            }
+            Access::Sequential(open) => {
+                open().ok()?.next_chunk(n, &mut chunk).ok()?;
+            }
+        }
+        super::first_finite(&chunk)
     }
 }
 

@@ -71,6 +71,8 @@ pub struct Meta {
     pub file_bytes: u64,
     /// LAS point data record format, for LAS and LAZ.
     pub las_point_format: Option<u8>,
+    /// Things about the file a user should hear (the file is still read).
+    pub warnings: Vec<String>,
 }
 
 /// Decodes any run of records on its own: the stream calls it from several threads at once.
@@ -135,6 +137,13 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
                 .into(),
         })
     }
+}
+
+/// The first point of `chunk` whose coordinates are all finite, in absolute coordinates.
+pub(crate) fn first_finite(chunk: &PointChunk) -> Option<[f64; 3]> {
+    (0..chunk.len())
+        .map(|i| chunk.absolute(i))
+        .find(|p| p.iter().all(|v| v.is_finite()))
 }
 
 /// The origin for a source whose first point is `p`: each coordinate rounded down to a multiple

@@ -137,6 +137,7 @@ impl PlySource {
                 )
             })?;
         let payload = header_end - reader.get_ref().len();
+        check_unique_properties(&path, &bytes[..payload])?;
         let header_lines = bytes[..payload].iter().filter(|&&b| b == b'\n').count() as u64;
 
         let (vpos, vertex) = header
@@ -179,6 +180,7 @@ impl PlySource {
                 origin: [0.0; 3],
                 file_bytes: bytes.len() as u64,
                 las_point_format: None,
+                warnings: Vec::new(),
             },
             layout,
             big_endian,
@@ -189,7 +191,12 @@ impl PlySource {
             map: map.clone(),
         };
         if format == Format::PlyAscii {
-            src.skip_lines = before.iter().map(|e| e.count as u64).sum();
+            src.skip_lines = before
+                .iter()
+                .try_fold(0u64, |a, e| a.checked_add(e.count as u64))
+                .ok_or_else(|| {
+                    Error::malformed(&path, "element counts before the vertices overflow")
+                })?;
         } else {
             src.payload = src.skip_binary_elements(&before)?;
             src.check_binary_length()?;
@@ -260,19 +267,22 @@ impl PlySource {
 
     /// The first vertex's absolute coordinates, to choose the origin.
     fn first_point(&self) -> Option<[f64; 3]> {
-        if self.vertices == 0 {
+        // The first finite one among the first records: a NaN first vertex must not make the
+        // origin 0 (an absolute f32 at UTM magnitudes is off by centimetres).
+        let n = self.vertices.min(1024) as usize;
+        if n == 0 {
             return None;
         }
         let mut chunk = PointChunk::default();
         match self.access(Columns::XYZ).ok()? {
             Access::Ranges { decoder, .. } => {
-                decoder.decode(0, 1, Columns::XYZ, &mut chunk).ok()?
+                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
             }
             Access::Sequential(open) => {
-                open().ok()?.next_chunk(1, &mut chunk).ok()?;
+                open().ok()?.next_chunk(n, &mut chunk).ok()?;
             }
         }
-        (!chunk.is_empty()).then(|| chunk.absolute(0))
+        super::first_finite(&chunk)
     }
 
     /// Most decimals in the coordinates of the first ascii vertex lines.
@@ -280,7 +290,7 @@ impl PlySource {
         let text = &self.map.bytes()[self.payload..];
         text.split(|&b| b == b'\n')
             .skip(self.skip_lines as usize)
-            .take(64)
+            .take(1024)
             .flat_map(|line| {
                 line.split(|b| b.is_ascii_whitespace())
                     .take(3)
@@ -607,6 +617,35 @@ fn locate(path: &Path, vertex: &ElementDef) -> Result<Layout> {
         stride,
         types,
     })
+}
+
+/// ply-rs-bw keys properties by name, so a repeated name would silently merge two properties
+/// and shift every offset after it: refuse such headers.
+fn check_unique_properties(path: &Path, header: &[u8]) -> Result<()> {
+    let text = String::from_utf8_lossy(header);
+    let mut element = String::new();
+    let mut seen = std::collections::HashSet::new();
+    for line in text.lines() {
+        let mut w = line.split_whitespace();
+        match w.next() {
+            Some("element") => {
+                element = w.next().unwrap_or("").to_string();
+                seen.clear();
+            }
+            Some("property") => {
+                if let Some(name) = line.split_whitespace().last() {
+                    if !seen.insert(name.to_string()) {
+                        return Err(Error::malformed(
+                            path,
+                            format!("PLY element '{element}' declares property '{name}' twice"),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// Offset just past the `end_header` line, if there is one in the first 16 MiB.

@@ -14,7 +14,7 @@ use crate::cloud::{Columns, CoordKind, PointChunk, Schema};
 use crate::error::{Error, Result};
 
 /// Lines looked at to decide the header, the columns and the colour depth.
-const SNIFF_LINES: usize = 64;
+const SNIFF_LINES: usize = 1024;
 
 /// An opened XYZ file.
 #[derive(Debug)]
@@ -24,7 +24,53 @@ pub struct XyzSource {
     /// Byte offset of the first data line (after a header line, if any).
     data_start: usize,
     data_line: u64,
-    has_rgb: bool,
+    cols: Layout,
+}
+
+/// Which columns hold x, y, z and colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layout {
+    xyz: [usize; 3],
+    rgb: Option<[usize; 3]>,
+}
+
+impl Layout {
+    /// From the header's names when it names x, y and z (and r/red, g/green, b/blue for colour);
+    /// otherwise x y z first and colour in columns 4–6 when every line has six.
+    fn from_header(header: Option<&[String]>, min_cols: usize) -> Layout {
+        let find = |names: &[&str]| {
+            header.and_then(|h| h.iter().position(|n| names.contains(&n.as_str())))
+        };
+        match (find(&["x"]), find(&["y"]), find(&["z"])) {
+            (Some(x), Some(y), Some(z)) => Layout {
+                xyz: [x, y, z],
+                rgb: match (
+                    find(&["r", "red"]),
+                    find(&["g", "green"]),
+                    find(&["b", "blue"]),
+                ) {
+                    (Some(r), Some(g), Some(b)) if r.max(g).max(b) < min_cols => Some([r, g, b]),
+                    _ => None,
+                },
+            },
+            _ => Layout {
+                xyz: [0, 1, 2],
+                rgb: (min_cols >= 6).then_some([3, 4, 5]),
+            },
+        }
+    }
+
+    /// Tokens a line must have.
+    fn needed(&self) -> usize {
+        let m = self
+            .xyz
+            .iter()
+            .chain(self.rgb.iter().flatten())
+            .max()
+            .copied()
+            .unwrap_or(2);
+        m + 1
+    }
 }
 
 /// True when the first bytes of a file look like text (no NUL, few control characters).
@@ -68,15 +114,17 @@ impl XyzSource {
     pub fn open(map: Arc<Map>) -> Result<XyzSource> {
         let path = map.path().to_path_buf();
         let bytes = map.bytes();
+        // A UTF-8 byte order mark (Windows exports) is not part of the first line.
+        let body = if bytes.starts_with(b"\xEF\xBB\xBF") {
+            3
+        } else {
+            0
+        };
         let mut data_start = None;
         let mut data_line = 0;
         let mut header: Option<Vec<String>> = None;
-        let mut min_cols = usize::MAX;
-        let mut max_colour = 0f64;
-        let mut decimals = 0u8;
-        let mut first = None;
-        let mut seen = 0;
-        for (n, (start, line)) in lines(bytes).enumerate() {
+        let mut rows: Vec<(Vec<f64>, Vec<u8>)> = Vec::new();
+        for (n, (start, line)) in lines(&bytes[body..]).enumerate() {
             if is_comment(line) {
                 continue;
             }
@@ -85,27 +133,18 @@ impl XyzSource {
             match nums {
                 Some(v) if v.len() >= 3 => {
                     if data_start.is_none() {
-                        data_start = Some(start);
+                        data_start = Some(body + start);
                         data_line = n as u64;
-                        first = Some([v[0], v[1], v[2]]);
                     }
-                    min_cols = min_cols.min(v.len());
-                    if v.len() >= 6 {
-                        max_colour = v[3..6].iter().fold(max_colour, |m, c| m.max(*c));
-                    }
-                    decimals = toks
-                        .iter()
-                        .take(3)
-                        .map(|t| decimals_of(t))
-                        .fold(decimals, u8::max);
-                    seen += 1;
+                    let decimals = toks.iter().map(|t| decimals_of(t)).collect();
+                    rows.push((v, decimals));
                 }
                 _ if data_start.is_none() && header.is_none() => {
                     header = Some(
                         toks.iter()
                             .map(|t| {
                                 String::from_utf8_lossy(t)
-                                    .trim_start_matches("//")
+                                    .trim_start_matches(['/', '#'])
                                     .to_lowercase()
                             })
                             .collect(),
@@ -125,17 +164,38 @@ impl XyzSource {
                     ))
                 }
             }
-            if seen >= SNIFF_LINES {
+            if rows.len() >= SNIFF_LINES {
                 break;
             }
         }
         let data_start = data_start.ok_or_else(|| Error::NoPoints { path: path.clone() })?;
-        let has_rgb = min_cols >= 6 && min_cols != usize::MAX;
+        let min_cols = rows.iter().map(|r| r.0.len()).min().unwrap_or(3);
+        let cols = Layout::from_header(header.as_deref(), min_cols);
+        let max_colour = cols
+            .rgb
+            .map(|c| {
+                rows.iter()
+                    .flat_map(|r| c.iter().filter_map(|&k| r.0.get(k).copied()))
+                    .fold(0.0, f64::max)
+            })
+            .unwrap_or(0.0);
+        let decimals = rows
+            .iter()
+            .flat_map(|r| cols.xyz.iter().filter_map(|&k| r.1.get(k).copied()))
+            .max()
+            .unwrap_or(0);
+        let first = rows
+            .iter()
+            .filter_map(|r| {
+                let p = cols.xyz.map(|k| r.0.get(k).copied().unwrap_or(f64::NAN));
+                p.iter().all(|v| v.is_finite()).then_some(p)
+            })
+            .next();
         let properties = match header {
             Some(h) if h.len() >= 3 => h,
             _ => {
                 let mut p: Vec<String> = ["x", "y", "z"].map(String::from).into();
-                if has_rgb {
+                if cols.rgb.is_some() {
                     p.extend(["red", "green", "blue"].map(String::from));
                 }
                 p
@@ -148,7 +208,7 @@ impl XyzSource {
             declared_points: None,
             properties,
             schema: Schema {
-                rgb_bits: has_rgb.then_some(if max_colour > 255.0 { 16 } else { 8 }),
+                rgb_bits: cols.rgb.map(|_| if max_colour > 255.0 { 16 } else { 8 }),
                 intensity: false,
                 classification: false,
                 coords: CoordKind::Text { decimals },
@@ -156,13 +216,14 @@ impl XyzSource {
             origin: first.map_or([0.0; 3], super::origin_near),
             file_bytes: bytes.len() as u64,
             las_point_format: None,
+            warnings: Vec::new(),
         };
         Ok(XyzSource {
             map,
             meta,
             data_start,
             data_line,
-            has_rgb,
+            cols,
         })
     }
 
@@ -177,7 +238,10 @@ impl Source for XyzSource {
     }
 
     fn access(&self, columns: Columns) -> Result<Access<'_>> {
-        let rgb = columns.rgb && self.has_rgb;
+        let mut cols = self.cols;
+        if !columns.rgb {
+            cols.rgb = None;
+        }
         Ok(Access::Sequential(Box::new(move || {
             Ok(Box::new(XyzDecoder {
                 src: self,
@@ -185,7 +249,7 @@ impl Source for XyzSource {
                 line: self.data_line,
                 done: 0,
                 released: 0,
-                rgb,
+                cols,
             }) as _)
         })))
     }
@@ -197,7 +261,7 @@ struct XyzDecoder<'a> {
     line: u64,
     done: u64,
     released: usize,
-    rgb: bool,
+    cols: Layout,
 }
 
 impl SequentialDecoder for XyzDecoder<'_> {
@@ -216,31 +280,36 @@ impl SequentialDecoder for XyzDecoder<'_> {
             if is_comment(line) {
                 continue;
             }
-            let mut v = [0f64; 6];
-            let want = if self.rgb { 6 } else { 3 };
-            let mut toks = tokens(line);
-            for (k, slot) in v.iter_mut().enumerate().take(want) {
-                let tok = toks.next().ok_or_else(|| {
-                    Error::malformed(
-                        self.src.path(),
-                        format!("line {}: {} values, expected at least {want}", self.line, k),
-                    )
-                })?;
-                *slot = parse_number(tok).ok_or_else(|| {
+            let need = self.cols.needed();
+            let mut toks: [&[u8]; 16] = [&[]; 16];
+            let mut got = 0;
+            for t in tokens(line).take(need.min(16)) {
+                toks[got] = t;
+                got += 1;
+            }
+            if got < need {
+                return Err(Error::malformed(
+                    self.src.path(),
+                    format!("line {}: {got} values, expected at least {need}", self.line),
+                ));
+            }
+            let value = |k: usize| {
+                parse_number(toks[k]).ok_or_else(|| {
                     Error::malformed(
                         self.src.path(),
                         format!(
                             "line {}: '{}' is not a number",
                             self.line,
-                            String::from_utf8_lossy(tok)
+                            String::from_utf8_lossy(toks[k])
                         ),
                     )
-                })?;
-            }
-            chunk.x.push((v[0] - o[0]) as f32);
-            chunk.y.push((v[1] - o[1]) as f32);
-            chunk.z.push((v[2] - o[2]) as f32);
-            if self.rgb {
+                })
+            };
+            let [x, y, z] = self.cols.xyz;
+            chunk.x.push((value(x)? - o[0]) as f32);
+            chunk.y.push((value(y)? - o[1]) as f32);
+            chunk.z.push((value(z)? - o[2]) as f32);
+            if let Some([r, g, b]) = self.cols.rgb {
                 let c = |x: f64| {
                     if eight_bit {
                         (x.clamp(0.0, 255.0) as u16) * 257
@@ -248,7 +317,7 @@ impl SequentialDecoder for XyzDecoder<'_> {
                         x.clamp(0.0, 65535.0) as u16
                     }
                 };
-                chunk.rgb.push([c(v[3]), c(v[4]), c(v[5])]);
+                chunk.rgb.push([c(value(r)?), c(value(g)?), c(value(b)?)]);
             }
             chunk.records += 1;
             self.done += 1;

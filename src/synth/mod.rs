@@ -167,6 +167,7 @@ impl Synth {
             origin: crate::io::origin_near(self.scene.centre),
             file_bytes: 0,
             las_point_format: None,
+            warnings: Vec::new(),
         }
     }
 

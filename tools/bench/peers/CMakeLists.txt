@@ -1,9 +1,11 @@
 cmake_minimum_required(VERSION 3.16)
-project(zedi_peer_pcl CXX)
+project(zedi_peer_pcl C CXX)
 set(CMAKE_CXX_STANDARD 17)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
+# Debian 12: PCLConfig pulls in VTK, whose VTK::mpi target needs MPI::MPI_C defined first.
+find_package(MPI QUIET COMPONENTS C)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io search kdtree filters sample_consensus segmentation)
 add_executable(pcl_clean pcl_clean.cpp)
 target_include_directories(pcl_clean PRIVATE ${PCL_INCLUDE_DIRS})
