@@ -48,12 +48,28 @@ pub enum Damage {
     },
 }
 
+/// The ground under the monument, in its frame: z = slope · (u, v), lowest at `z_low` under the
+/// footprint. A removed region on the bottom tier reaches down to it: what fell away is the
+/// masonry above the real ground.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Ground {
+    pub(crate) slope: [f64; 2],
+    pub(crate) z_low: f64,
+}
+
+impl Ground {
+    pub(crate) fn at(&self, u: f64, v: f64) -> f64 {
+        self.slope[0] * u + self.slope[1] * v
+    }
+}
+
 /// A removed region, resolved against the profile.
 #[derive(Debug, Clone)]
 pub(crate) enum Region {
     /// z > z0.
     Above { z0: f64 },
-    /// In quadrant frame (u', v'): u' > c and v' > c, z0 < z ≤ z1.
+    /// In quadrant frame (u', v'): u' > c and v' > c, z0 < z ≤ z1 (above the ground instead of
+    /// z0 when `floor` is set: the region reaches down to it).
     Corner {
         z0: f64,
         z1: f64,
@@ -61,8 +77,9 @@ pub(crate) enum Region {
         rot: f64,
         half_width: f64,
         tier: usize,
+        floor: Option<Ground>,
     },
-    /// r > r_in, |angle − mid| < half, z0 < z ≤ z1.
+    /// r > r_in, |angle − mid| < half, z0 < z ≤ z1 (or above the ground, as for corners).
     Wedge {
         z0: f64,
         z1: f64,
@@ -71,6 +88,7 @@ pub(crate) enum Region {
         mid: f64,
         half: f64,
         tier: usize,
+        floor: Option<Ground>,
     },
 }
 
@@ -235,7 +253,11 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
 
 /// Resolves damages into regions and checks that they are physically possible: a removed region
 /// must not undercut the tier above, and one tier takes at most one corner or wedge.
-pub(crate) fn regions(damages: &[Damage], profile: &Profile) -> Result<Vec<Region>, String> {
+pub(crate) fn regions(
+    damages: &[Damage],
+    profile: &Profile,
+    ground: Ground,
+) -> Result<Vec<Region>, String> {
     let mut used = vec![false; profile.tiers.len()];
     let mut out = Vec::new();
     for d in damages {
@@ -276,6 +298,7 @@ pub(crate) fn regions(damages: &[Damage], profile: &Profile) -> Result<Vec<Regio
                     rot,
                     half_width,
                     tier,
+                    floor: (tier == 0).then_some(ground),
                 });
             }
             Damage::Wedge {
@@ -308,6 +331,7 @@ pub(crate) fn regions(damages: &[Damage], profile: &Profile) -> Result<Vec<Regio
                     mid: azimuth_deg.to_radians(),
                     half: degrees.to_radians() / 2.0,
                     tier,
+                    floor: (tier == 0 && from_m <= t.from_m).then_some(ground),
                 });
             }
         }
@@ -320,9 +344,16 @@ impl Region {
     pub(crate) fn contains(&self, u: f64, v: f64, z: f64) -> bool {
         match *self {
             Region::Above { z0 } => z > z0,
-            Region::Corner { z0, z1, c, rot, .. } => {
+            Region::Corner {
+                z0,
+                z1,
+                c,
+                rot,
+                floor,
+                ..
+            } => {
                 let (a, b) = rotate(u, v, -rot);
-                z > z0 && z <= z1 && a > c && b > c
+                z > bottom(floor, z0, u, v) && z <= z1 && a > c && b > c
             }
             Region::Wedge {
                 z0,
@@ -330,9 +361,10 @@ impl Region {
                 r_in,
                 mid,
                 half,
+                floor,
                 ..
             } => {
-                z > z0
+                z > bottom(floor, z0, u, v)
                     && z <= z1
                     && u * u + v * v > r_in * r_in
                     && angle_diff(v.atan2(u), mid).abs() < half
@@ -391,6 +423,7 @@ impl Region {
                 c,
                 rot,
                 half_width,
+                floor,
                 ..
             } => {
                 let r = |a: f64, b: f64, z: f64| {
@@ -398,7 +431,9 @@ impl Region {
                     [x, y, z]
                 };
                 let span = half_width - c;
-                vec![
+                // Down to the lowest ground when the region reaches it: no floor face then.
+                let z0 = floor.map_or(z0, |g| g.z_low.min(z0));
+                let mut faces = vec![
                     Face::Plane {
                         origin: r(c, c, z0),
                         e1: r(0.0, span, 0.0),
@@ -411,13 +446,16 @@ impl Region {
                         e2: [0.0, 0.0, z1 - z0],
                         normal: r(0.0, 1.0, 0.0),
                     },
-                    Face::Plane {
+                ];
+                if floor.is_none() {
+                    faces.push(Face::Plane {
                         origin: r(c, c, z0),
                         e1: r(span, 0.0, 0.0),
                         e2: r(0.0, span, 0.0),
                         normal: [0.0, 0.0, 1.0],
-                    },
-                ]
+                    });
+                }
+                faces
             }
             Region::Wedge {
                 z0,
@@ -426,9 +464,12 @@ impl Region {
                 r_out,
                 mid,
                 half,
+                floor,
                 ..
             } => {
                 let (a0, a1) = (mid - half, mid + half);
+                let floor_z = z0;
+                let z0 = floor.map_or(z0, |g| g.z_low.min(z0));
                 let radial = |a: f64, normal: [f64; 3]| Face::Plane {
                     origin: [r_in * a.cos(), r_in * a.sin(), z0],
                     e1: [(r_out - r_in) * a.cos(), (r_out - r_in) * a.sin(), 0.0],
@@ -438,14 +479,16 @@ impl Region {
                 let mut f = vec![
                     radial(a0, [-a0.sin(), a0.cos(), 0.0]),
                     radial(a1, [a1.sin(), -a1.cos(), 0.0]),
-                    Face::Sector {
-                        z: z0,
+                ];
+                if floor.is_none() {
+                    f.push(Face::Sector {
+                        z: floor_z,
                         r0: r_in,
                         r1: r_out,
                         a0,
                         a1,
-                    },
-                ];
+                    });
+                }
                 if r_in > 0.0 {
                     f.push(Face::Cylinder {
                         radius: r_in,
@@ -491,6 +534,49 @@ impl Region {
     }
 }
 
+/// The lower bound of a region: the ground when it reaches down to it, else its start height.
+fn bottom(floor: Option<Ground>, z0: f64, u: f64, v: f64) -> f64 {
+    floor.map_or(z0, |g| g.at(u, v))
+}
+
+impl Region {
+    /// For a region that reaches the ground: ∫∫ (0 − ground) over its footprint, the volume it
+    /// removes below height 0 (negative where the ground is above 0). The footprint is constant
+    /// (the bottom tier is a prism whenever the ground is tilted), so this is −area · ground at
+    /// the footprint's centroid, exactly.
+    fn below_zero_volume(&self) -> f64 {
+        match *self {
+            Region::Corner {
+                c,
+                rot,
+                half_width,
+                floor: Some(g),
+                ..
+            } => {
+                let side = (half_width - c).max(0.0);
+                let m = (c + half_width) / 2.0;
+                let (u, v) = rotate(m, m, rot);
+                -side * side * g.at(u, v)
+            }
+            Region::Wedge {
+                r_in,
+                r_out,
+                mid,
+                half,
+                floor: Some(g),
+                ..
+            } => {
+                let area = half * (r_out * r_out - r_in * r_in);
+                let r = 2.0 / 3.0 * (r_out.powi(3) - r_in.powi(3)) / (r_out * r_out - r_in * r_in)
+                    * half.sin()
+                    / half;
+                -area * g.at(r * mid.cos(), r * mid.sin())
+            }
+            _ => 0.0,
+        }
+    }
+}
+
 /// Exact volume removed by the union of `regions`, per tier. Within one tier the removed area is
 /// the whole section above a spire break, else the one corner's or wedge's area: a polynomial of
 /// degree ≤ 2 in z between break points, which 3-point Gauss–Legendre integrates exactly.
@@ -528,9 +614,15 @@ pub(crate) fn removed_volume_by_tier(regions: &[Region], profile: &Profile) -> V
                     mine.iter().map(|r| r.area_at(profile, z)).sum()
                 }
             };
-            zs.windows(2)
+            let above = zs
+                .windows(2)
                 .map(|w| gauss3(area, w[0], w[1]))
-                .fold(0.0, |a, b| a + b)
+                .fold(0.0, |a, b| a + b);
+            above
+                + mine
+                    .iter()
+                    .map(|r| r.below_zero_volume())
+                    .fold(0.0, |a, b| a + b)
         })
         .collect()
 }
@@ -602,7 +694,7 @@ mod tests {
             vec!["spire:20", "corner:2:1.9:2", "wedge:5:100:200"],
         ] {
             let damages: Vec<Damage> = specs.iter().map(|s| parse(s, &profile).unwrap()).collect();
-            let regions = regions(&damages, &profile).unwrap();
+            let regions = regions(&damages, &profile, Ground::default()).unwrap();
             let exact: f64 = removed_volume_by_tier(&regions, &profile).iter().sum();
             let (mc, sd) = monte_carlo(&profile, &regions, 2_000_000);
             assert!(
@@ -614,9 +706,63 @@ mod tests {
     }
 
     #[test]
+    fn bottom_tier_damage_on_tilted_ground_counts_what_stood_above_the_ground() {
+        let profile = example_profile();
+        let ground = Ground {
+            slope: [0.04, -0.03],
+            z_low: -0.8,
+        };
+        for spec in [
+            "corner:1:1.9:1",
+            "corner:1:1.5:2",
+            "corner:1:1.9:3",
+            "corner:1:1.2:4",
+        ] {
+            let d = [parse(spec, &profile).unwrap()];
+            let regions = regions(&d, &profile, ground).unwrap();
+            let exact: f64 = removed_volume_by_tier(&regions, &profile).iter().sum();
+            // Oracle: points of the monument above the ground that the region removes.
+            let mut rng = Rng::new(7, 0);
+            let (m, n) = (profile.max_width() / 2.0, 4_000_000);
+            let (lo, hi) = (ground.z_low, 2.5);
+            let hits = (0..n)
+                .filter(|_| {
+                    let (u, v, z) = (rng.range(-m, m), rng.range(-m, m), rng.range(lo, hi));
+                    z >= ground.at(u, v)
+                        && intact_contains(&profile, u, v, z)
+                        && regions[0].contains(u, v, z)
+                })
+                .count() as f64;
+            let box_v = 4.0 * m * m * (hi - lo);
+            let p = hits / n as f64;
+            let (mc, sd) = (box_v * p, box_v * (p * (1.0 - p) / n as f64).sqrt());
+            assert!(
+                (exact - mc).abs() < 4.0 * sd,
+                "{spec}: exact {exact} vs Monte Carlo {mc} ± {sd}"
+            );
+            // And it differs from the level-ground figure: the slope matters.
+            let level: f64 = removed_volume_by_tier(
+                &super::regions(&d, &profile, Ground::default()).unwrap(),
+                &profile,
+            )
+            .iter()
+            .sum();
+            assert!(
+                (exact - level).abs() > 0.05,
+                "{spec}: {exact} vs level {level}"
+            );
+        }
+    }
+
+    #[test]
     fn spire_removal_is_the_frustum_above_the_break() {
         let profile = example_profile();
-        let regions = regions(&[parse("spire:15", &profile).unwrap()], &profile).unwrap();
+        let regions = regions(
+            &[parse("spire:15", &profile).unwrap()],
+            &profile,
+            Ground::default(),
+        )
+        .unwrap();
         let by_tier = removed_volume_by_tier(&regions, &profile);
         // Exactly the spire tier (15..24 m) is gone.
         assert!((by_tier[5] - profile.tiers[5].volume()).abs() < 1e-9);
@@ -627,7 +773,7 @@ mod tests {
     }
 
     fn regions_of(profile: &Profile, spec: &str) -> Vec<Region> {
-        regions(&[parse(spec, profile).unwrap()], profile).unwrap()
+        regions(&[parse(spec, profile).unwrap()], profile, Ground::default()).unwrap()
     }
 
     #[test]
@@ -646,7 +792,7 @@ mod tests {
             ("corner:1:x", "not a number"),
         ] {
             let err = parse(spec, &p)
-                .and_then(|d| regions(&[d], &p).map(|_| ()))
+                .and_then(|d| regions(&[d], &p, Ground::default()).map(|_| ()))
                 .unwrap_err();
             assert!(err.contains(msg), "{spec}: {err}");
         }
@@ -654,7 +800,7 @@ mod tests {
             parse("corner:1:1", &p).unwrap(),
             parse("corner:1:1:3", &p).unwrap(),
         ];
-        assert!(regions(&two, &p)
+        assert!(regions(&two, &p, Ground::default())
             .unwrap_err()
             .contains("two corner or wedge"));
     }

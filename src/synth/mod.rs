@@ -136,8 +136,7 @@ impl Synth {
     pub fn new(opts: SynthOptions) -> Result<Synth> {
         let scene = scene::Scene::new(opts.profile, &opts.damages, opts.points, opts.seed)
             .map_err(Error::Invalid)?;
-        let regions = damage::regions(&opts.damages, &scene.profile).map_err(Error::Invalid)?;
-        let removed_by_tier = damage::removed_volume_by_tier(&regions, &scene.profile);
+        let removed_by_tier = damage::removed_volume_by_tier(&scene.regions, &scene.profile);
         Ok(Synth {
             scene,
             damages: opts.damages,

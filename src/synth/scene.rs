@@ -5,7 +5,7 @@
 //! Coordinates here are metres relative to the monument's base centre, x east, y north, z up;
 //! the monument's own frame is this one turned by its yaw.
 
-use super::damage::{rotate, Damage, Region};
+use super::damage::{rotate, Damage, Ground, Region};
 use super::monument::{intact_contains, Surface};
 use crate::cloud::PointChunk;
 use crate::profile::Profile;
@@ -89,7 +89,7 @@ struct Mound {
 #[derive(Debug, Clone)]
 pub(crate) struct Scene {
     pub(crate) profile: Profile,
-    regions: Vec<Region>,
+    pub(crate) regions: Vec<Region>,
     surface: Surface,
     pub(crate) seed: u64,
     /// Absolute coordinates of the base centre (UTM zone 46N, around Bagan).
@@ -114,7 +114,6 @@ impl Scene {
         points: u64,
         seed: u64,
     ) -> Result<Scene, String> {
-        let regions = super::damage::regions(damages, &profile)?;
         let mut rng = Rng::new(seed, u64::MAX);
         let centre = [
             690_000.0 + rng.range(0.0, 3000.0),
@@ -229,6 +228,13 @@ impl Scene {
             [monument, ground, vegetation, building, debris, outlier]
         };
         let z_low = -(slope[0].hypot(slope[1])) * footprint - 0.1;
+        // The ground's gradient in the monument's frame (turned by −yaw).
+        let (su, sv) = rotate(slope[0], slope[1], -yaw);
+        let ground = Ground {
+            slope: [su, sv],
+            z_low,
+        };
+        let regions = super::damage::regions(damages, &profile, ground)?;
         let surface = Surface::new(&profile, &regions, z_low);
         Ok(Scene {
             profile,
