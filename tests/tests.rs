@@ -2,6 +2,7 @@
 
 mod util;
 
+mod clean;
 mod cli;
 mod errors;
 mod fuzz;

@@ -1,3 +1,477 @@
-//! Cleaning a survey cloud down to the monument (placeholder: see `tiled`).
+//! Cleaning a survey cloud down to the monument, on the stream, as the published method does it:
+//! ROI crop → ground plane by MSAC → statistical outliers → Euclidean clusters → keep the
+//! monument (the largest cluster in the ROI).
+//!
+//! ```text
+//! pass 1  bounds                                   (stream)
+//! pass 2  voxel statistics + reservoir sample      (stream)   → MSAC plane, ROI
+//! pass 3  ROI ∩ above the plane → candidates       (stream)   → tiles
+//!         SOR distances, clusters                  (tiles with halos, rayon; exact)
+//! pass 4  the kept points written                  (stream, by the caller)
+//! ```
+//!
+//! Memory: the voxel grid, the sample, one class byte per input point, and ≈ 28 bytes per
+//! candidate (ROI points above the ground); `clean` refuses to start when the estimate exceeds
+//! the budget. Tiles are not yet spilled to disk.
 
 pub mod tiled;
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::cloud::{Bounds, Columns};
+use crate::error::{Error, Result};
+use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
+use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFit};
+use crate::io::Source;
+use crate::rng::Rng;
+use crate::stream::{for_each_chunk, StreamOptions};
+use crate::tiles::VoxelGrid;
+use tiled::Tiled;
+
+/// Class codes written with `--keep-classes` (ASPRS): never classified / other.
+pub const CLASS_OTHER: u8 = 1;
+/// Ground: plane inliers and everything below the plane.
+pub const CLASS_GROUND: u8 = 2;
+/// The monument.
+pub const CLASS_MONUMENT: u8 = 6;
+/// Noise: statistical outliers.
+pub const CLASS_NOISE: u8 = 7;
+
+/// Parameters of `clean`, with their defaults (see docs for where they come from).
+#[derive(Debug, Clone, Serialize)]
+pub struct CleanParams {
+    /// Region of interest.
+    #[serde(skip)]
+    pub roi: RoiSpec,
+    /// Margin around an automatic ROI, cloud units.
+    pub roi_margin_m: f64,
+    /// Ground plane fit.
+    #[serde(skip)]
+    pub plane: MsacParams,
+    /// Points sampled (reservoir) for the plane fit.
+    pub sample_points: usize,
+    /// Neighbours of statistical outlier removal.
+    pub sor_k: usize,
+    /// Threshold of statistical outlier removal: mean + ratio × sd.
+    pub sor_std_ratio: f64,
+    /// Points closer than this are in one cluster.
+    pub cluster_distance_m: f64,
+    /// Smallest cluster kept as a cluster.
+    pub min_cluster_points: usize,
+    /// Side of a voxel column.
+    pub voxel_m: f64,
+    /// Side of a tile (default: about a million candidate points per tile).
+    pub tile_m: Option<f64>,
+    /// Memory budget, bytes.
+    pub memory_bytes: u64,
+}
+
+impl Default for CleanParams {
+    fn default() -> Self {
+        CleanParams {
+            roi: RoiSpec::Auto,
+            roi_margin_m: 2.0,
+            plane: MsacParams::default(),
+            sample_points: 200_000,
+            sor_k: 8,
+            sor_std_ratio: 1.0,
+            cluster_distance_m: 0.17,
+            min_cluster_points: 1,
+            voxel_m: 1.0,
+            tile_m: None,
+            memory_bytes: 1 << 30,
+        }
+    }
+}
+
+/// Time and counts of one stage.
+#[derive(Debug, Clone, Serialize)]
+pub struct Stage {
+    /// Name.
+    pub name: &'static str,
+    /// Wall time, seconds.
+    pub seconds: f64,
+    /// Points in.
+    pub points_in: u64,
+    /// Points out.
+    pub points_out: u64,
+}
+
+/// The fitted ground plane, in absolute coordinates.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlaneReport {
+    /// Unit normal, pointing up.
+    pub normal: [f64; 3],
+    /// normal · p + offset = 0 on the plane.
+    pub offset: f64,
+    /// Points classified as ground (inliers and below the plane) in the ROI.
+    pub inliers: u64,
+    /// RMS distance of the sample's inliers, cloud units.
+    pub rms_m: f64,
+    /// Tilt from vertical, degrees.
+    pub tilt_deg: f64,
+}
+
+/// The ROI used.
+#[derive(Debug, Clone, Serialize)]
+pub struct RoiReport {
+    /// Lower corner (z may be −∞, printed as null).
+    pub min: [Option<f64>; 3],
+    /// Upper corner.
+    pub max: [Option<f64>; 3],
+    /// How it was chosen.
+    pub how: String,
+}
+
+/// What `clean` did: the JSON summary of `zedi clean` (stable keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct CleanReport {
+    /// Points read.
+    pub points_in: u64,
+    /// Points inside the ROI.
+    pub points_roi: u64,
+    /// Statistical outliers removed.
+    pub outliers: u64,
+    /// Ground points removed (plane inliers and below).
+    pub ground: u64,
+    /// Clusters found among the rest.
+    pub clusters: u64,
+    /// Points of the monument (the largest cluster).
+    pub points_kept: u64,
+    /// Sizes of the largest clusters, largest first (at most 10).
+    pub largest_clusters: Vec<u32>,
+    /// The ground plane, if one was found.
+    pub plane: Option<PlaneReport>,
+    /// The ROI.
+    pub roi: RoiReport,
+    /// Tiles used for the neighbourhood stages.
+    pub tiles: usize,
+    /// Stages in order.
+    pub stages: Vec<Stage>,
+    /// Parameters.
+    pub params: CleanParams,
+}
+
+/// The result: the report and a class per input point (in stream order).
+#[derive(Debug, Clone)]
+pub struct Cleaned {
+    /// Summary.
+    pub report: CleanReport,
+    /// Class code per point: `CLASS_*`.
+    pub classes: Vec<u8>,
+    /// Warnings for the user (no plane found, …).
+    pub warnings: Vec<String>,
+}
+
+/// The plane refitted by least squares on the sample's inliers inside the ROI (kept when the
+/// refit stays within the angle constraint and has enough support).
+fn refine_in_roi(
+    fit: PlaneFit,
+    sample: &[[f64; 3]],
+    sample_abs: &[[f64; 3]],
+    roi: &Roi,
+    p: &MsacParams,
+) -> PlaneFit {
+    let t = p.max_distance;
+    let near = || {
+        sample
+            .iter()
+            .zip(sample_abs)
+            .filter(|(q, a)| roi.contains(**a) && fit.plane.distance(**q).abs() < t)
+            .map(|(q, _)| *q)
+    };
+    if near().count() < 100 {
+        return fit;
+    }
+    let Some(refit) = least_squares_plane(near()) else {
+        return fit;
+    };
+    let refit = refit.oriented(p.reference.unwrap_or([0.0, 0.0, 1.0]));
+    if p.reference
+        .is_some_and(|r| refit.angle_to(r) >= p.max_angle_deg.to_radians())
+    {
+        return fit;
+    }
+    let (inliers, sq) = near()
+        .map(|q| refit.distance(q))
+        .filter(|e| e.abs() < t)
+        .fold((0usize, 0.0), |(n, s), e| (n + 1, s + e * e));
+    PlaneFit {
+        plane: refit,
+        inliers,
+        rms: (sq / inliers.max(1) as f64).sqrt(),
+        trials: fit.trials,
+    }
+}
+
+/// Runs passes 1–3 over `source` (the caller streams pass 4 with `classes`).
+pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Result<Cleaned> {
+    let path = source.meta().path.clone();
+    let mut o = opts.clone();
+    o.columns = Columns::XYZ;
+    let mut stages = Vec::new();
+    let mut warnings = Vec::new();
+
+    // Pass 1: bounds.
+    let t = Instant::now();
+    let mut bounds = Bounds::default();
+    let s1 = for_each_chunk(source, &o, |c| {
+        bounds.add_chunk(c);
+        Ok(())
+    })?;
+    let n = s1.points;
+    if n == 0 {
+        return Err(Error::NoPoints { path });
+    }
+    if n > u64::from(u32::MAX) {
+        return Err(Error::Invalid(format!(
+            "{}: {n} points: clean handles at most 2^32 − 1",
+            path.display()
+        )));
+    }
+    stages.push(Stage {
+        name: "bounds",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: n,
+        points_out: n,
+    });
+
+    // Pass 2: voxel statistics and a reservoir sample (Algorithm R, seeded: reproducible).
+    let t = Instant::now();
+    let origin = source.meta().origin;
+    let mut grid = VoxelGrid::new(&bounds, p.voxel_m);
+    let mut sample: Vec<[f64; 3]> = Vec::with_capacity(p.sample_points.min(n as usize));
+    let mut rng = Rng::new(p.plane.seed, 0x5a6d);
+    let mut seen = 0u64;
+    for_each_chunk(source, &o, |c| {
+        grid.add_chunk(c);
+        for i in 0..c.len() {
+            let a = c.absolute(i);
+            let rel = [a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]];
+            if sample.len() < p.sample_points {
+                sample.push(rel);
+            } else {
+                let j = (rng.f64() * (seen + 1) as f64) as u64;
+                if (j as usize) < p.sample_points {
+                    sample[j as usize] = rel;
+                }
+            }
+            seen += 1;
+        }
+        Ok(())
+    })?;
+    stages.push(Stage {
+        name: "voxels",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: n,
+        points_out: n,
+    });
+
+    // The ground: MSAC on the whole sample (where ground dominates) finds the plane and with it
+    // the ROI; the plane is then refined by least squares on the sample's inliers inside the ROI.
+    // (A free MSAC inside the ROI, as the published method does, can lock onto a terrace top
+    // when the monument fills the ROI.)
+    let t = Instant::now();
+    let to_abs = |pl: Plane| Plane {
+        normal: pl.normal,
+        offset: pl.offset - (0..3).map(|k| pl.normal[k] * origin[k]).sum::<f64>(),
+    };
+    let global = fit_plane_msac(&sample, &p.plane);
+    let sample_abs: Vec<[f64; 3]> = sample
+        .iter()
+        .map(|q| [q[0] + origin[0], q[1] + origin[1], q[2] + origin[2]])
+        .collect();
+    let roi = resolve_roi(
+        &p.roi,
+        &bounds,
+        &grid,
+        global.as_ref().map(|f| to_abs(f.plane)).as_ref(),
+        &sample_abs,
+        p.roi_margin_m,
+    )
+    .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+    let fit = global.map(|g| refine_in_roi(g, &sample, &sample_abs, &roi, &p.plane));
+    if fit.is_none() {
+        warnings.push(format!(
+            "{}: no ground plane within {}° of the reference; nothing is removed as ground",
+            path.display(),
+            p.plane.max_angle_deg
+        ));
+    }
+    stages.push(Stage {
+        name: "plane",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: sample.len() as u64,
+        points_out: fit.as_ref().map_or(0, |f| f.inliers as u64),
+    });
+
+    // Memory: refuse before allocating what would not fit.
+    let roi_estimate: u64 = grid
+        .cells
+        .iter()
+        .enumerate()
+        .filter(|(k, c)| {
+            c.count > 0 && {
+                let [x, y] = grid.centre(*k);
+                x >= roi.min[0] - grid.cell
+                    && x <= roi.max[0] + grid.cell
+                    && y >= roi.min[1] - grid.cell
+                    && y <= roi.max[1] + grid.cell
+            }
+        })
+        .map(|(_, c)| u64::from(c.count))
+        .sum();
+    let need = n
+        + roi_estimate * 28
+        + grid.cells.len() as u64 * 32
+        + p.sample_points as u64 * 48
+        + opts.memory_bound_bytes() as u64;
+    if need > p.memory_bytes {
+        return Err(Error::Invalid(format!(
+            "{}: cleaning needs about {} MiB ({} points in the ROI), over the --memory budget of {} MiB; raise --memory or narrow --roi (tiles are not yet spilled to disk)",
+            path.display(),
+            need >> 20,
+            roi_estimate,
+            p.memory_bytes >> 20
+        )));
+    }
+
+    // Pass 3: ROI and ground; the rest become candidates, relative to the ROI's corner.
+    let t = Instant::now();
+    let plane_rel = fit.as_ref().map(|f| f.plane);
+    let thr = p.plane.max_distance;
+    let roi_origin = [
+        roi.min[0].max(bounds.min[0]),
+        roi.min[1].max(bounds.min[1]),
+        bounds.min[2],
+    ];
+    let mut classes = vec![CLASS_OTHER; n as usize];
+    let (mut pts, mut ids) = (Vec::new(), Vec::new());
+    let (mut points_roi, mut ground) = (0u64, 0u64);
+    let mut pid = 0u32;
+    for_each_chunk(source, &o, |c| {
+        for i in 0..c.len() {
+            let a = c.absolute(i);
+            if roi.contains(a) {
+                points_roi += 1;
+                let d = plane_rel.map_or(f64::INFINITY, |pl| {
+                    pl.distance([a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]])
+                });
+                if d < thr {
+                    classes[pid as usize] = CLASS_GROUND;
+                    ground += 1;
+                } else {
+                    pts.push([
+                        (a[0] - roi_origin[0]) as f32,
+                        (a[1] - roi_origin[1]) as f32,
+                        (a[2] - roi_origin[2]) as f32,
+                    ]);
+                    ids.push(pid);
+                }
+            }
+            pid += 1;
+        }
+        Ok(())
+    })?;
+    if points_roi == 0 {
+        return Err(Error::Invalid(format!(
+            "{}: the ROI ({}) selects no point",
+            path.display(),
+            roi.how
+        )));
+    }
+    stages.push(Stage {
+        name: "roi+ground",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: n,
+        points_out: pts.len() as u64,
+    });
+
+    // Tiles of about a million candidates.
+    let candidates = pts.len();
+    let area = ((roi.max[0].min(bounds.max[0]) - roi_origin[0])
+        * (roi.max[1].min(bounds.max[1]) - roi_origin[1]))
+        .max(1.0);
+    let tile = p.tile_m.unwrap_or_else(|| {
+        (area * 1e6 / candidates.max(1) as f64)
+            .sqrt()
+            .clamp(5.0, 1e6)
+    });
+    let tiled = Tiled::new(pts, ids, tile);
+
+    // Statistical outliers.
+    let t = Instant::now();
+    let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5));
+    let mut stats = SorStats::default();
+    stats.add(&d);
+    let (mean, sd) = stats.mean_sd();
+    let limit = mean + p.sor_std_ratio * sd;
+    let keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
+    drop(d);
+    let mut outliers = 0u64;
+    for (i, &k) in keep.iter().enumerate() {
+        if !k {
+            classes[tiled.ids[i] as usize] = CLASS_NOISE;
+            outliers += 1;
+        }
+    }
+    stages.push(Stage {
+        name: "outliers",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: candidates as u64,
+        points_out: candidates as u64 - outliers,
+    });
+
+    // Clusters; the largest is the monument.
+    let t = Instant::now();
+    let clusters = tiled.clusters(p.cluster_distance_m as f32, &keep, p.min_cluster_points);
+    let mut kept = 0u64;
+    for (i, l) in clusters.labels.iter().enumerate() {
+        if *l == Some(0) {
+            classes[tiled.ids[i] as usize] = CLASS_MONUMENT;
+            kept += 1;
+        }
+    }
+    stages.push(Stage {
+        name: "clusters",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: candidates as u64 - outliers,
+        points_out: kept,
+    });
+
+    let plane = fit.as_ref().map(|f| {
+        let abs = to_abs(f.plane);
+        PlaneReport {
+            normal: abs.normal,
+            offset: abs.offset,
+            inliers: ground,
+            rms_m: f.rms,
+            tilt_deg: abs.normal[2].clamp(-1.0, 1.0).acos().to_degrees(),
+        }
+    });
+    let fin = |v: f64| v.is_finite().then_some(v);
+    Ok(Cleaned {
+        report: CleanReport {
+            points_in: n,
+            points_roi,
+            outliers,
+            ground,
+            clusters: clusters.sizes.len() as u64,
+            points_kept: kept,
+            largest_clusters: clusters.sizes.iter().take(10).copied().collect(),
+            plane,
+            roi: RoiReport {
+                min: roi.min.map(fin),
+                max: roi.max.map(fin),
+                how: roi.how.clone(),
+            },
+            tiles: tiled.tiles(),
+            stages,
+            params: p.clone(),
+        },
+        classes,
+        warnings,
+    })
+}

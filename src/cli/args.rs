@@ -60,6 +60,15 @@ pub(crate) enum Command {
     /// Classification holds each point's kind (docs/formats.md). The same seed gives the same
     /// bytes.
     Synth(SynthArgs),
+    /// Clean a survey cloud down to the monument: ROI, ground plane, outliers, clusters.
+    ///
+    /// The published method's order: crop to the region of interest, remove the ground plane
+    /// (MSAC; inliers and everything below it), remove statistical outliers, cluster the rest by
+    /// Euclidean distance and keep the largest cluster. Writes the monument's points to OUT (or,
+    /// with --keep-classes, every point with a class: ground 2, other 1, noise 7, monument 6) and
+    /// prints a summary (JSON with --json). Neighbourhood stages run on tiles with halos and give
+    /// the same answer as on the whole cloud.
+    Clean(CleanArgs),
 }
 
 #[derive(Debug, Args)]
@@ -131,6 +140,99 @@ pub(crate) struct SynthArgs {
     /// Print the truth as JSON on stdout.
     #[arg(long)]
     pub(crate) json: bool,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct CleanArgs {
+    /// The survey cloud.
+    pub(crate) input: PathBuf,
+
+    /// Where to write the monument's points (.ply .las .laz .xyz).
+    #[arg(long, value_name = "FILE")]
+    pub(crate) out: PathBuf,
+
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub(crate) json: bool,
+
+    /// Replace OUT if it exists [default: refuse].
+    #[arg(long)]
+    pub(crate) force: bool,
+
+    /// Write every point with its class in the classification field (OUT must be .las or .laz).
+    #[arg(long)]
+    pub(crate) keep_classes: bool,
+
+    /// Region of interest: `auto` (the tallest compact structure near the scene centre, from the
+    /// voxel heights above the ground), `thesis` (the published rule: ±20, ±35 or ±50 around the
+    /// centre by the x extent) or `xmin,xmax,ymin,ymax[,zmin,zmax]`.
+    #[arg(
+        long,
+        value_name = "ROI",
+        default_value = "auto",
+        allow_hyphen_values = true
+    )]
+    pub(crate) roi: String,
+
+    /// Read an explicit --roi box as offsets from the cloud's centre.
+    #[arg(long)]
+    pub(crate) roi_relative: bool,
+
+    /// Margin added around an automatic ROI, cloud units.
+    #[arg(long, value_name = "M", default_value_t = 2.0)]
+    pub(crate) roi_margin: f64,
+
+    /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance; the published
+    /// method used 0.2 m).
+    #[arg(long, value_name = "M", default_value_t = 0.2)]
+    pub(crate) plane_distance: f64,
+
+    /// Direction the ground's normal must be near.
+    #[arg(
+        long,
+        value_name = "X,Y,Z",
+        default_value = "0,0,1",
+        allow_hyphen_values = true
+    )]
+    pub(crate) plane_reference: String,
+
+    /// Largest angle between the ground's normal and the reference, degrees (pcfitplane's
+    /// default).
+    #[arg(long, value_name = "DEG", default_value_t = 5.0)]
+    pub(crate) plane_max_angle: f64,
+
+    /// Neighbours of statistical outlier removal (PCL's meanK; the point itself excluded).
+    #[arg(long, value_name = "K", default_value_t = 8)]
+    pub(crate) sor_k: usize,
+
+    /// Statistical outlier threshold: mean + RATIO × sd of the mean neighbour distances.
+    #[arg(long, value_name = "RATIO", default_value_t = 1.0)]
+    pub(crate) sor_std_ratio: f64,
+
+    /// Points closer than this are one cluster (MATLAB pcsegdist's minDistance; the published
+    /// method used 0.17 m).
+    #[arg(long, value_name = "M", default_value_t = 0.17)]
+    pub(crate) cluster_distance: f64,
+
+    /// Smallest cluster counted as a cluster.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub(crate) min_cluster_points: usize,
+
+    /// Side of a voxel column of the statistics grid, cloud units.
+    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    pub(crate) voxel: f64,
+
+    /// Side of a tile [default: about a million candidate points per tile].
+    #[arg(long, value_name = "M")]
+    pub(crate) tile: Option<f64>,
+
+    /// Memory budget, e.g. 256M or 1G; clean refuses to start above it.
+    #[arg(long, value_name = "SIZE", default_value = "1G")]
+    pub(crate) memory: String,
+
+    /// Seed of the plane fit's sampling.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub(crate) seed: u64,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -4,6 +4,7 @@
 //! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0.
 
 mod args;
+mod clean;
 mod convert;
 mod info;
 mod synth;
@@ -75,6 +76,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Info(a) => info::run(&global, a),
         Command::Convert(a) => convert::run(&global, a),
         Command::Synth(a) => synth::run(&global, a),
+        Command::Clean(a) => clean::run(&global, a),
     }));
     let outcome = match outcome {
         Ok(o) => o,

@@ -80,13 +80,15 @@ pub fn parse_roi(s: &str, relative: bool) -> Result<RoiSpec, String> {
     })
 }
 
-/// Resolves `spec` for a cloud with `bounds`, its voxel `grid` and its ground `plane` (absolute
-/// coordinates). `margin` widens an automatic region on every side.
+/// Resolves `spec` for a cloud with `bounds`, its voxel `grid`, its ground `plane` (absolute
+/// coordinates) and a uniform `sample` of its points (absolute). `margin` widens an automatic
+/// region on every side.
 pub fn resolve(
     spec: &RoiSpec,
     bounds: &Bounds,
     grid: &VoxelGrid,
     plane: Option<&Plane>,
+    sample: &[[f64; 3]],
     margin: f64,
 ) -> Result<Roi, String> {
     let centre = [0, 1, 2].map(|a| (bounds.min[a] + bounds.max[a]) / 2.0);
@@ -121,38 +123,50 @@ pub fn resolve(
                 how: format!("thesis rule: x half-extent {half_x:.1} → ±{h}"),
             })
         }
-        RoiSpec::Auto => auto(grid, plane, centre, margin),
+        RoiSpec::Auto => auto(grid, plane, sample, centre, margin),
     }
 }
 
-/// The monument as the strongest compact structure near the centre: cells whose mean height
-/// above the ground plane exceeds `STRUCTURE_M` are structure; 8-connected groups of them are
-/// candidate objects, scored by their volume proxy (Σ height × cell area) divided by
+/// The monument as the strongest compact structure near the centre. A grid column is structure
+/// when most of the sample's points in it stand more than `STRUCTURE_M` above the ground plane
+/// (a robust test: scattered outliers and floaters shift a column's mean, not its majority).
+/// 8-connected groups of structure columns are candidate objects, scored by a volume proxy
+/// (Σ mean height of the standing points × cell area) divided by
 /// 1 + (distance to the scene centre / half the scene's size)²; the best one's footprint, plus
 /// the margin, is the region.
 fn auto(
     grid: &VoxelGrid,
     plane: Option<&Plane>,
+    sample: &[[f64; 3]],
     centre: [f64; 3],
     margin: f64,
 ) -> Result<Roi, String> {
     const STRUCTURE_M: f64 = 0.5;
     let plane = plane
         .ok_or("--roi auto needs a ground plane, and none was found; give --roi explicitly")?;
-    let nz = plane.normal[2];
-    if nz.abs() < 1e-6 {
+    if plane.normal[2].abs() < 1e-6 {
         return Err("--roi auto: the ground plane is vertical".into());
     }
-    let ground_z =
-        |x: f64, y: f64| -(plane.normal[0] * x + plane.normal[1] * y + plane.offset) / nz;
+    // Per column: sampled points, those standing, and the sum of their heights.
+    let mut count = vec![0u32; grid.cells.len()];
+    let mut standing = vec![0u32; grid.cells.len()];
+    let mut sum = vec![0f64; grid.cells.len()];
+    for q in sample {
+        let k = grid.index(q[0], q[1]);
+        let h = plane.distance(*q) / plane.normal[2];
+        count[k] += 1;
+        if h > STRUCTURE_M {
+            standing[k] += 1;
+            sum[k] += h;
+        }
+    }
     let height: Vec<f64> = (0..grid.cells.len())
         .map(|k| {
-            let c = &grid.cells[k];
-            if c.count < 3 {
-                return 0.0;
+            if standing[k] > 0 && 2 * standing[k] > count[k] {
+                sum[k] / f64::from(standing[k])
+            } else {
+                0.0
             }
-            let [x, y] = grid.centre(k);
-            grid.origin[2] + c.mean() - ground_z(x, y)
         })
         .collect();
     let structure: Vec<bool> = height.iter().map(|&h| h > STRUCTURE_M).collect();
@@ -254,7 +268,7 @@ mod tests {
                 min: [1000.0 - half, 0.0, 0.0],
                 max: [1000.0 + half, 10.0, 5.0],
             };
-            let r = resolve(&RoiSpec::Thesis, &b, &grid, None, 0.0).unwrap();
+            let r = resolve(&RoiSpec::Thesis, &b, &grid, None, &[], 0.0).unwrap();
             assert_eq!(r.max[0] - 1000.0, h, "half extent {half}");
             assert_eq!(r.min[1], 5.0 - h);
             assert!(r.contains([1000.0, 5.0, 1e9]));

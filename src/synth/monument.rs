@@ -156,6 +156,11 @@ impl Surface {
         }
     }
 
+    /// Total area of the bounding domains proposals are drawn from.
+    pub(crate) fn bounding_area(&self) -> f64 {
+        self.cumulative.last().copied().unwrap_or(0.0)
+    }
+
     /// A proposal uniform over the bounding domains of all patches.
     pub(crate) fn propose(&self, profile: &Profile, rng: &mut Rng) -> Option<Proposal> {
         let i = rng.pick(&self.cumulative);

@@ -215,18 +215,6 @@ impl Scene {
                 h: rng.range(0.8, 1.6),
             }
         });
-        // Shares of the points: the monument gets what the others leave.
-        let share = |f: f64| (points as f64 * f).round() as u64;
-        let outlier = share(0.01);
-        let debris = if mound.is_some() { share(0.05) } else { 0 };
-        let (ground, vegetation, building) = (share(0.30), share(0.08), share(0.07));
-        let others = outlier + debris + ground + vegetation + building;
-        let monument = points.saturating_sub(others);
-        let totals = if others > points {
-            [points, 0, 0, 0, 0, 0]
-        } else {
-            [monument, ground, vegetation, building, debris, outlier]
-        };
         let z_low = -(slope[0].hypot(slope[1])) * footprint - 0.1;
         // The ground's gradient in the monument's frame (turned by −yaw).
         let (su, sv) = rotate(slope[0], slope[1], -yaw);
@@ -236,7 +224,8 @@ impl Scene {
         };
         let regions = super::damage::regions(damages, &profile, ground)?;
         let surface = Surface::new(&profile, &regions, z_low);
-        Ok(Scene {
+        let totals = [0; 6];
+        let mut scene = Scene {
             profile,
             regions,
             surface,
@@ -252,7 +241,68 @@ impl Scene {
             mound,
             totals,
             points,
-        })
+        };
+        scene.share_by_area();
+        Ok(scene)
+    }
+
+    /// Shares the points out by visible surface area, so that every surface has the same density
+    /// (as in a photogrammetric cloud, where density follows ground sampling distance); 1 % are
+    /// outliers. Areas are estimated with a fixed-seed Monte Carlo, so counts are reproducible.
+    fn share_by_area(&mut self) {
+        const N: usize = 40_000;
+        let mut rng = Rng::new(self.seed, u64::MAX - 1);
+        let monument = {
+            let ok = (0..N).filter(|_| self.monument_accepts(&mut rng)).count();
+            self.surface.bounding_area() * ok as f64 / N as f64
+        };
+        let e = self.half_extent;
+        let ground = {
+            let ok = (0..N)
+                .filter(|_| {
+                    let (x, y) = (rng.range(-e, e), rng.range(-e, e));
+                    !self.ground_hidden(x, y)
+                })
+                .count();
+            4.0 * e * e * ok as f64 / N as f64
+        };
+        let vegetation: f64 = self
+            .trees
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.crown;
+                let p = 1.6f64;
+                let crown = 4.0
+                    * std::f64::consts::PI
+                    * (((a * b).powf(p) + (a * c).powf(p) + (b * c).powf(p)) / 3.0).powf(1.0 / p);
+                crown + std::f64::consts::TAU * t.trunk_r * t.trunk_h
+            })
+            .sum();
+        let building: f64 = self
+            .blocks
+            .iter()
+            .map(|b| 4.0 * (b.hx + b.hy) * b.h + if b.roof { 4.0 * b.hx * b.hy } else { 0.0 })
+            .sum();
+        let debris = self
+            .mound
+            .as_ref()
+            .map_or(0.0, |m| std::f64::consts::PI * m.r * m.r);
+        let areas = [monument, ground, vegetation, building, debris];
+        let total: f64 = areas.iter().sum();
+        let outlier = (self.points as f64 * 0.01).round() as u64;
+        let surface_points = (self.points - outlier.min(self.points)) as f64;
+        let mut t = [0u64; 6];
+        for k in 1..5 {
+            t[k] = (surface_points * areas[k] / total).round() as u64;
+        }
+        t[5] = outlier;
+        let others: u64 = t[1..].iter().sum();
+        t[0] = self.points.saturating_sub(others);
+        self.totals = if others > self.points {
+            [self.points, 0, 0, 0, 0, 0]
+        } else {
+            t
+        };
     }
 
     /// Ground height at (x, y): the tilted plane through the base centre, plus bumps that fade in
@@ -376,38 +426,54 @@ impl Scene {
         )
     }
 
-    fn monument_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+    /// One proposal on the monument's surface, if it is visible (above ground, not removed, on
+    /// a real fracture face): the point in scene coordinates and whether it is a fracture.
+    fn monument_proposal(&self, rng: &mut Rng) -> Option<([f64; 3], bool)> {
         const EPS: f64 = 1e-6;
+        let q = self.surface.propose(&self.profile, rng)?;
+        let [u, v, z] = q.p;
+        let (x, y) = rotate(u, v, self.yaw);
+        if z < self.ground(x, y) {
+            return None;
+        }
+        let inside = [u - EPS * q.n[0], v - EPS * q.n[1], z - EPS * q.n[2]];
+        let ok = if q.fracture {
+            let outside = [u + EPS * q.n[0], v + EPS * q.n[1], z + EPS * q.n[2]];
+            self.removed(outside[0], outside[1], outside[2])
+                && !self.removed(inside[0], inside[1], inside[2])
+                && intact_contains(&self.profile, inside[0], inside[1], inside[2])
+        } else {
+            !self.removed(inside[0], inside[1], inside[2])
+        };
+        ok.then_some(([x, y, z], q.fracture))
+    }
+
+    fn monument_accepts(&self, rng: &mut Rng) -> bool {
+        self.monument_proposal(rng).is_some()
+    }
+
+    fn monument_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
         loop {
-            let Some(q) = self.surface.propose(&self.profile, rng) else {
+            let Some((p, fracture)) = self.monument_proposal(rng) else {
                 continue;
             };
-            let [u, v, z] = q.p;
-            let (x, y) = rotate(u, v, self.yaw);
-            if z < self.ground(x, y) {
-                continue;
-            }
-            let inside = [u - EPS * q.n[0], v - EPS * q.n[1], z - EPS * q.n[2]];
-            let ok = if q.fracture {
-                let outside = [u + EPS * q.n[0], v + EPS * q.n[1], z + EPS * q.n[2]];
-                self.removed(outside[0], outside[1], outside[2])
-                    && !self.removed(inside[0], inside[1], inside[2])
-                    && intact_contains(&self.profile, inside[0], inside[1], inside[2])
-            } else {
-                !self.removed(inside[0], inside[1], inside[2])
-            };
-            if !ok {
-                continue;
-            }
-            let rgb = if q.fracture {
+            let rgb = if fracture {
                 vary(rng, [188, 104, 74], 18)
-            } else if z > self.profile.height() * 0.4 {
+            } else if p[2] > self.profile.height() * 0.4 {
                 vary(rng, [214, 204, 186], 14)
             } else {
                 vary(rng, [166, 92, 66], 16)
             };
-            return ([x, y, z], rgb, NOISE_M);
+            return (p, rgb, NOISE_M);
         }
+    }
+
+    /// Ground at (x, y) covered by masonry, a building or the debris pile.
+    fn ground_hidden(&self, x: f64, y: f64) -> bool {
+        let z = self.ground(x, y);
+        self.in_masonry(x, y, z + 1e-3)
+            || self.in_block_footprint(x, y)
+            || self.mound_height(x, y) > 0.02
     }
 
     fn ground_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
@@ -415,10 +481,7 @@ impl Scene {
         loop {
             let (x, y) = (rng.range(-e, e), rng.range(-e, e));
             let z = self.ground(x, y);
-            if self.in_masonry(x, y, z + 1e-3)
-                || self.in_block_footprint(x, y)
-                || self.mound_height(x, y) > 0.02
-            {
+            if self.ground_hidden(x, y) {
                 continue;
             }
             return ([x, y, z], vary(rng, [138, 122, 96], 20), NOISE_M);

@@ -1,0 +1,182 @@
+//! `zedi clean`: the cleaning pipeline, then the monument's points written.
+
+use std::time::Instant;
+
+use anyhow::Result;
+
+use super::{args::CleanArgs, print, Global, Usage};
+use zedi::clean::{clean, CleanParams, Stage, CLASS_MONUMENT};
+use zedi::cloud::{Columns, PointChunk};
+use zedi::filter::parse_roi;
+use zedi::fit::MsacParams;
+use zedi::io::write::{self, OutFormat, WriteOptions};
+use zedi::stream::for_each_chunk;
+
+pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
+    let usage = |m: String| anyhow::Error::from(Usage(m));
+    let format = OutFormat::from_path(&a.out).ok_or_else(|| {
+        usage(format!(
+            "{}: give the extension .ply, .las, .laz or .xyz",
+            a.out.display()
+        ))
+    })?;
+    if a.keep_classes && !matches!(format, OutFormat::Las | OutFormat::Laz) {
+        return Err(usage(
+            "--keep-classes writes LAS: give --out a .las or .laz name".into(),
+        ));
+    }
+    let reference = parse_vector(&a.plane_reference).ok_or_else(|| {
+        usage(format!(
+            "--plane-reference '{}': expected x,y,z",
+            a.plane_reference
+        ))
+    })?;
+    let memory = parse_size(&a.memory).ok_or_else(|| {
+        usage(format!(
+            "--memory '{}': expected a size such as 256M or 1G",
+            a.memory
+        ))
+    })?;
+    for (v, name) in [
+        (a.plane_distance, "--plane-distance"),
+        (a.cluster_distance, "--cluster-distance"),
+        (a.voxel, "--voxel"),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(usage(format!("{name} must be a positive number, not {v}")));
+        }
+    }
+    if a.sor_k == 0 {
+        return Err(usage("--sor-k must be at least 1".into()));
+    }
+    if a.out.exists() && !a.force {
+        anyhow::bail!(
+            "{}: already exists; pass --force to replace it",
+            a.out.display()
+        );
+    }
+    let params = CleanParams {
+        roi: parse_roi(&a.roi, a.roi_relative).map_err(usage)?,
+        roi_margin_m: a.roi_margin,
+        plane: MsacParams {
+            max_distance: a.plane_distance,
+            reference: Some(reference),
+            max_angle_deg: a.plane_max_angle,
+            seed: a.seed,
+            ..MsacParams::default()
+        },
+        sor_k: a.sor_k,
+        sor_std_ratio: a.sor_std_ratio,
+        cluster_distance_m: a.cluster_distance,
+        min_cluster_points: a.min_cluster_points,
+        voxel_m: a.voxel,
+        tile_m: a.tile,
+        memory_bytes: memory,
+        ..CleanParams::default()
+    };
+    let source = zedi::io::open(&a.input)?;
+    source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let mut done = clean(source.as_ref(), &g.stream, &params)?;
+    done.warnings.iter().for_each(|w| g.warn(w));
+
+    // Pass 4: the kept points (or all, classified), in input order.
+    let t = Instant::now();
+    let mut meta = source.meta().clone();
+    if a.keep_classes {
+        meta.schema.classification = true;
+    }
+    let mut writer = write::create(&a.out, format, &meta, &WriteOptions::default())?;
+    let mut opts = g.stream.clone();
+    opts.columns = Columns::ALL;
+    let mut pid = 0usize;
+    let mut out = PointChunk::default();
+    let classes = &done.classes;
+    let mut written = 0u64;
+    for_each_chunk(source.as_ref(), &opts, |c| {
+        out.clear();
+        out.origin = c.origin;
+        for i in 0..c.len() {
+            let class = classes[pid + i];
+            if a.keep_classes || class == CLASS_MONUMENT {
+                out.x.push(c.x[i]);
+                out.y.push(c.y[i]);
+                out.z.push(c.z[i]);
+                if let Some(v) = c.rgb.get(i) {
+                    out.rgb.push(*v);
+                }
+                if let Some(v) = c.intensity.get(i) {
+                    out.intensity.push(*v);
+                }
+                if a.keep_classes {
+                    out.classification.push(class);
+                } else if let Some(v) = c.classification.get(i) {
+                    out.classification.push(*v);
+                }
+            }
+        }
+        pid += c.len();
+        written += out.len() as u64;
+        writer.write(&out)
+    })?;
+    writer.finish()?;
+    let r = &mut done.report;
+    r.stages.push(Stage {
+        name: "write",
+        seconds: t.elapsed().as_secs_f64(),
+        points_in: r.points_in,
+        points_out: written,
+    });
+    let mut json = serde_json::to_value(&*r)?;
+    json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
+    json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
+    if a.json {
+        print(&(serde_json::to_string_pretty(&json)? + "\n"))
+    } else {
+        let plane = r.plane.as_ref().map_or("none".to_string(), |p| {
+            format!(
+                "tilt {:.2}°, {} ground points, rms {:.3}",
+                p.tilt_deg, p.inliers, p.rms_m
+            )
+        });
+        let mut s = format!(
+            "read {} points; ROI {} ({}); ground: {plane}\noutliers {}; clusters {} (largest {:?}); kept {} points → {}\n",
+            r.points_in,
+            r.points_roi,
+            r.roi.how,
+            r.outliers,
+            r.clusters,
+            r.largest_clusters.iter().take(3).collect::<Vec<_>>(),
+            r.points_kept,
+            a.out.display()
+        );
+        for st in &r.stages {
+            s += &format!(
+                "  {:<11} {:>8.3} s  {:>11} → {:>11}\n",
+                st.name, st.seconds, st.points_in, st.points_out
+            );
+        }
+        print(&s)
+    }
+}
+
+fn parse_vector(s: &str) -> Option<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse().ok())
+        .collect::<Option<_>>()?;
+    let v: [f64; 3] = v.try_into().ok()?;
+    (v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0)).then_some(v)
+}
+
+/// `256M`, `1G`, `512k`, or bytes.
+fn parse_size(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (num, mult) = match s.char_indices().last()? {
+        (i, 'k' | 'K') => (&s[..i], 1u64 << 10),
+        (i, 'm' | 'M') => (&s[..i], 1 << 20),
+        (i, 'g' | 'G') => (&s[..i], 1 << 30),
+        _ => (s, 1),
+    };
+    let v: f64 = num.trim().parse().ok()?;
+    (v > 0.0 && v.is_finite()).then_some((v * mult as f64) as u64)
+}
