@@ -14,7 +14,7 @@
 use rayon::prelude::*;
 
 use crate::cluster::{Clusters, UnionFind};
-use crate::filter::mean_neighbour_distances;
+use crate::filter::neighbour_distances;
 use crate::index::KdTree;
 
 /// Candidate points sorted by tile.
@@ -164,20 +164,18 @@ impl Tiled {
                     let b = self.core_box(t);
                     // Core points come first in `set`, in tile order.
                     let queries: Vec<u32> = todo.iter().map(|&i| i as u32).collect();
-                    let d = mean_neighbour_distances(&tree, &local, &queries, k);
+                    let d = neighbour_distances(&tree, &local, &queries, k);
                     let everything = set.len() == self.pts.len();
                     let mut again = Vec::new();
-                    for (&i, &di) in todo.iter().zip(&d) {
+                    for (&i, &(di, rk, found)) in todo.iter().zip(&d) {
                         let p = local[i];
                         let edge = (f64::from(p[0]) - b[0])
                             .min(b[1] - f64::from(p[0]))
                             .min(f64::from(p[1]) - b[2])
                             .min(b[3] - f64::from(p[1]));
-                        let nn = tree.nearest(&p, k + 1);
-                        let rk = nn.last().map_or(0.0, |x| f64::from(x.0).sqrt());
                         // Exact when nothing outside the gathered set can be nearer than the k-th
                         // neighbour found (a set with fewer than k + 1 points proves nothing).
-                        if everything || (nn.len() == k + 1 && rk <= edge + h) {
+                        if everything || (found == k && f64::from(rk) <= edge + h) {
                             out[i] = di;
                         } else {
                             again.push(i);
@@ -205,19 +203,12 @@ impl Tiled {
             let pairs: Vec<Vec<(u32, u32)>> = (first..last)
                 .into_par_iter()
                 .map(|t| {
-                    let (set, core) = self.gather(t, f64::from(distance), Some(keep));
+                    let (set, _core) = self.gather(t, f64::from(distance), Some(keep));
                     let local: Vec<[f32; 3]> = set.iter().map(|&p| self.pts[p as usize]).collect();
-                    let Some(tree) = KdTree::new(&local) else {
-                        return Vec::new();
-                    };
+                    // Every pair within the distance among core and halo: halo-halo pairs are
+                    // true edges too, so joining them is still exact.
                     let mut uf = UnionFind::new(local.len());
-                    let mut buf = Vec::new();
-                    for (i, p) in local.iter().enumerate().take(core) {
-                        tree.within(p, distance, &mut buf);
-                        for &j in &buf {
-                            uf.union(i as u32, j);
-                        }
-                    }
+                    crate::cluster::connect(&local, distance, &mut uf);
                     (0..local.len() as u32)
                         .filter_map(|i| {
                             let r = uf.find(i);

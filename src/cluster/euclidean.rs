@@ -3,13 +3,7 @@
 //! `EuclideanClusterExtraction`, which both find these components (MATLAB's default
 //! "approximate" search can split a component; zedi never does).
 
-use rayon::prelude::*;
-
 use super::UnionFind;
-use crate::index::KdTree;
-
-/// Points whose neighbours are searched in one parallel step before their unions are applied.
-const BLOCK: usize = 1 << 16;
 
 /// Cluster labels of a point set.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -26,26 +20,7 @@ pub struct Clusters {
 pub fn euclidean_clusters(points: &[[f32; 3]], distance: f32, min_points: usize) -> Clusters {
     let n = points.len();
     let mut sets = UnionFind::new(n);
-    if let Some(tree) = KdTree::new(points) {
-        for start in (0..n).step_by(BLOCK) {
-            let end = (start + BLOCK).min(n);
-            // Neighbour searches in parallel; unions (cheap) in order, so the result does not
-            // depend on the thread count.
-            let edges: Vec<Vec<u32>> = (start..end)
-                .into_par_iter()
-                .map_init(Vec::new, |buf, i| {
-                    tree.within(&points[i], distance, buf);
-                    // Each edge once: from its lower end.
-                    buf.iter().copied().filter(|&j| j as usize > i).collect()
-                })
-                .collect();
-            for (i, js) in (start..end).zip(edges) {
-                for j in js {
-                    sets.union(i as u32, j);
-                }
-            }
-        }
-    }
+    super::connect(points, distance, &mut sets);
     label_where(&mut sets, &vec![true; n], min_points)
 }
 

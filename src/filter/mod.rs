@@ -6,4 +6,6 @@ mod statistical;
 
 pub use radius::radius_outliers;
 pub use roi::{parse_roi, resolve as resolve_roi, Roi, RoiSpec};
-pub use statistical::{mean_neighbour_distances, sor_threshold, statistical_outliers, SorStats};
+pub use statistical::{
+    mean_neighbour_distances, neighbour_distances, sor_threshold, statistical_outliers, SorStats,
+};

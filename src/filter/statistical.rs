@@ -66,6 +66,20 @@ pub fn mean_neighbour_distances(
     queries: &[u32],
     k: usize,
 ) -> Vec<f32> {
+    neighbour_distances(tree, points, queries, k)
+        .into_iter()
+        .map(|(d, _, _)| d)
+        .collect()
+}
+
+/// Per query: d̄, the distance to the k-th neighbour, and how many neighbours were found (less
+/// than k when the tree is small): what a tiled caller needs to prove its answer exact.
+pub fn neighbour_distances(
+    tree: &KdTree,
+    points: &[[f32; 3]],
+    queries: &[u32],
+    k: usize,
+) -> Vec<(f32, f32, usize)> {
     queries
         .par_iter()
         .map(|&i| {
@@ -73,10 +87,11 @@ pub fn mean_neighbour_distances(
             // The nearest is the point itself (or an exact duplicate: the same distance, 0).
             let others = &nn[1.min(nn.len())..];
             if others.is_empty() {
-                return 0.0;
+                return (0.0, 0.0, 0);
             }
             let s: f64 = others.iter().map(|(d2, _)| f64::from(*d2).sqrt()).sum();
-            (s / others.len() as f64) as f32
+            let last = others.last().map_or(0.0, |x| x.0.sqrt());
+            ((s / others.len() as f64) as f32, last, others.len())
         })
         .collect()
 }

@@ -1,0 +1,83 @@
+//! Connected components at a distance on a voxel grid: cells of side d/√3, so that any two points
+//! of one cell are within d of each other and are joined without a single distance computed;
+//! then each pair of cells close enough to hold a pair within d is checked, point pair by point
+//! pair, only while the two cells are still apart, and no further once one pair joins them. On
+//! dense surfaces that costs a few operations per point, where a radius query per point returns
+//! every one of its (often a hundred) neighbours.
+
+use std::collections::HashMap;
+
+use super::UnionFind;
+
+/// Joins in `sets` every two of `points` at most `distance` apart (inclusive).
+pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) {
+    if points.is_empty() {
+        return;
+    }
+    let d = f64::from(distance);
+    let side = d / 3f64.sqrt();
+    let key = |p: &[f32; 3]| p.map(|v| (f64::from(v) / side).floor() as i64);
+    // Points sorted by cell: each cell is a run.
+    let mut order: Vec<u32> = (0..points.len() as u32).collect();
+    let keys: Vec<[i64; 3]> = points.iter().map(key).collect();
+    order.sort_unstable_by_key(|&i| keys[i as usize]);
+    let mut cells: HashMap<[i64; 3], (usize, usize)> = HashMap::new();
+    let mut start = 0;
+    for i in 1..=order.len() {
+        if i == order.len() || keys[order[i] as usize] != keys[order[start] as usize] {
+            cells.insert(keys[order[start] as usize], (start, i));
+            // Within a cell every pair is within d.
+            for j in start + 1..i {
+                sets.union(order[start], order[j]);
+            }
+            start = i;
+        }
+    }
+    // Cells whose boxes can hold points within d: offsets up to ⌈d / side⌉ = 2 per axis, each
+    // unordered pair once (the offset is lexicographically positive).
+    let reach = (d / side).ceil() as i64;
+    let mut offsets = Vec::new();
+    for dx in -reach..=reach {
+        for dy in -reach..=reach {
+            for dz in -reach..=reach {
+                let o = [dx, dy, dz];
+                if o > [0, 0, 0] {
+                    // The nearest points of two cells are at least (|Δ| − 1)·side apart per axis.
+                    let gap2: f64 = o
+                        .iter()
+                        .map(|&c| ((c.abs() - 1).max(0) as f64 * side).powi(2))
+                        .sum();
+                    if gap2 <= d * d {
+                        offsets.push(o);
+                    }
+                }
+            }
+        }
+    }
+    let d2 = distance * distance;
+    let mut keys_sorted: Vec<&[i64; 3]> = cells.keys().collect();
+    keys_sorted.sort_unstable();
+    for k in keys_sorted {
+        let (a0, a1) = cells[k];
+        for o in &offsets {
+            let nk = [k[0] + o[0], k[1] + o[1], k[2] + o[2]];
+            let Some(&(b0, b1)) = cells.get(&nk) else {
+                continue;
+            };
+            if sets.find(order[a0]) == sets.find(order[b0]) {
+                continue;
+            }
+            'pairs: for &i in &order[a0..a1] {
+                let p = points[i as usize];
+                for &j in &order[b0..b1] {
+                    let q = points[j as usize];
+                    let dd = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+                    if dd <= d2 {
+                        sets.union(i, j);
+                        break 'pairs;
+                    }
+                }
+            }
+        }
+    }
+}
