@@ -75,3 +75,31 @@ fn quiet_prints_nothing_on_stderr() {
     assert_eq!(out.status.code(), Some(0));
     assert!(out.stderr.is_empty(), "{}", stderr(&out));
 }
+
+#[test]
+fn info_tiles_reports_voxel_statistics() {
+    let c = cloud(5000, 690_000.0, 2_340_000.0);
+    let (_d, path) = file("t.ply", &ply_bytes(&c, "binary_little_endian", "double"));
+    let out = zedi(&[
+        "info",
+        "--json",
+        "--tiles",
+        "--voxel",
+        "10",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let t = &v["tiles"];
+    // Just under 100 m × 100 m at 10 m: 10 × 10 columns, all occupied.
+    assert_eq!(t["size"], serde_json::json!([10, 10]));
+    let occupied = t["occupied"].as_f64().unwrap();
+    assert_eq!(occupied, 100.0);
+    let total = t["density"].as_f64().unwrap() * occupied * 100.0;
+    assert!((total - 5000.0).abs() < 1e-6, "{total}");
+    // z spans 0..30 in every column: all are "tall".
+    assert_eq!(t["tall_cells"].as_f64().unwrap(), occupied);
+    let plain = zedi(&["info", "--json", path.to_str().unwrap()]);
+    let v: serde_json::Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert!(v.get("tiles").is_none());
+}

@@ -79,6 +79,15 @@ pub(crate) struct InfoArgs {
     /// Print one JSON object on stdout instead of text.
     #[arg(long)]
     pub(crate) json: bool,
+
+    /// Also gather per-voxel statistics (a second pass): columns of --voxel metres with their
+    /// point count and z spread; shows density and how much of the scene stands above ground.
+    #[arg(long)]
+    pub(crate) tiles: bool,
+
+    /// Side of a voxel column for --tiles, cloud units.
+    #[arg(long, value_name = "M", default_value_t = 1.0)]
+    pub(crate) voxel: f64,
 }
 
 #[derive(Debug, Args)]

@@ -32,6 +32,8 @@ struct Report {
     bytes_per_second: f64,
     peak_rss_bytes: Option<u64>,
     zedi_version: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    tiles: Option<zedi::tiles::GridSummary>,
 }
 
 #[derive(Debug, Serialize)]
@@ -61,6 +63,23 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         Ok(())
     })?;
     let seconds = started.elapsed().as_secs_f64();
+    let tiles = if a.tiles && summary.points > 0 {
+        if !(a.voxel.is_finite() && a.voxel > 0.0) {
+            return Err(super::Usage(format!(
+                "--voxel must be a positive number, not {}",
+                a.voxel
+            ))
+            .into());
+        }
+        let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
+        for_each_chunk(source.as_ref(), &opts, |c| {
+            grid.add_chunk(c);
+            Ok(())
+        })?;
+        Some(grid.summary())
+    } else {
+        None
+    };
     if summary.points == 0 {
         return Err(zedi::Error::NoPoints {
             path: a.file.clone(),
@@ -104,6 +123,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
         peak_rss_bytes: zedi::memory::peak_rss_bytes(),
         zedi_version: env!("CARGO_PKG_VERSION"),
+        tiles,
     };
     if a.json {
         print(&(serde_json::to_string_pretty(&r)? + "\n"))
@@ -151,6 +171,12 @@ fn text(r: &Report) -> String {
         );
     }
     s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
+    if let Some(t) = &r.tiles {
+        s += &format!(
+            "voxels      {}×{} columns of {:.2}, {} occupied; points per column min {} median {} max {}; density {:.1} per unit²; {} columns with z spread > 2\n",
+            t.size[0], t.size[1], t.cell_m, t.occupied, t.points_per_cell[0], t.points_per_cell[1], t.points_per_cell[2], t.density, t.tall_cells
+        );
+    }
     s += &format!(
         "read        {:.3} s, {:.1} M points/s, {:.0} MB/s\n",
         r.seconds,
