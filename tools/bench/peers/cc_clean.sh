@@ -35,13 +35,14 @@ count() { sed -n 's/^element vertex //p' "$1" 2>/dev/null | head -n1; }
 # largest bbox dimension of the cloud
 level=$(python3 - "$pre" <<'PY'
 import sys, math, numpy as np
-f = open(sys.argv[1], "rb"); n = None; props = []
+f = open(sys.argv[1], "rb"); n = None; props = []; elems = []
 while True:
     t = f.readline().split()
-    if t[:2] == [b"element", b"vertex"]: n = int(t[2])
-    elif t[:1] == [b"property"]: props.append(t[1])
+    if t[:1] == [b"element"]: elems.append(t[1]); n = int(t[2]) if t[1] == b"vertex" else n
+    elif t[:1] == [b"property"] and elems[-1] == b"vertex": props.append(t[1])
     elif t[:1] == [b"end_header"]: break
-assert all(p == b"float" for p in props), props
+# vertex first and float-only (make_roi.py and PCL's savePLYFileBinary write that)
+assert elems[0] == b"vertex" and all(p == b"float" for p in props), (elems, props)
 a = np.fromfile(f, dtype="<f4", count=n * len(props)).reshape(n, len(props))[:, :3]
 side = float((a.max(0) - a.min(0)).max())
 print(max(1, min(21, round(math.log2(side / 0.17)))), side, file=sys.stdout)
