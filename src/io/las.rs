@@ -187,20 +187,7 @@ impl LasSource {
     /// The first finite point among the first records (decoded with origin 0: only its rounded
     /// position matters).
     fn first_point(&self) -> Option<[f64; 3]> {
-        let n = self.points.min(1024) as usize;
-        if n == 0 {
-            return None;
-        }
-        let mut chunk = PointChunk::default();
-        match self.access(Columns::XYZ).ok()? {
-            Access::Ranges { decoder, .. } => {
-                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
-            }
-            Access::Sequential(open) => {
-                open().ok()?.next_chunk(n, &mut chunk).ok()?;
-            }
-        }
-        super::first_finite(&chunk)
+        super::first_finite_point(self, self.points)
     }
 }
 

@@ -139,8 +139,21 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
     }
 }
 
-/// The first point of `chunk` whose coordinates are all finite, in absolute coordinates.
-pub(crate) fn first_finite(chunk: &PointChunk) -> Option<[f64; 3]> {
+/// The first point with finite coordinates among the first 1024 of `records` of `source`
+/// (decoded with the source's current origin), to choose the origin: a NaN first record must not
+/// make it 0 (an absolute f32 at UTM magnitudes is off by centimetres).
+pub(crate) fn first_finite_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
+    let n = records.min(1024) as usize;
+    if n == 0 {
+        return None;
+    }
+    let mut chunk = PointChunk::default();
+    match source.access(Columns::XYZ).ok()? {
+        Access::Ranges { decoder, .. } => decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?,
+        Access::Sequential(open) => {
+            open().ok()?.next_chunk(n, &mut chunk).ok()?;
+        }
+    }
     (0..chunk.len())
         .map(|i| chunk.absolute(i))
         .find(|p| p.iter().all(|v| v.is_finite()))

@@ -267,22 +267,7 @@ impl PlySource {
 
     /// The first vertex's absolute coordinates, to choose the origin.
     fn first_point(&self) -> Option<[f64; 3]> {
-        // The first finite one among the first records: a NaN first vertex must not make the
-        // origin 0 (an absolute f32 at UTM magnitudes is off by centimetres).
-        let n = self.vertices.min(1024) as usize;
-        if n == 0 {
-            return None;
-        }
-        let mut chunk = PointChunk::default();
-        match self.access(Columns::XYZ).ok()? {
-            Access::Ranges { decoder, .. } => {
-                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
-            }
-            Access::Sequential(open) => {
-                open().ok()?.next_chunk(n, &mut chunk).ok()?;
-            }
-        }
-        super::first_finite(&chunk)
+        super::first_finite_point(self, self.vertices)
     }
 
     /// Most decimals in the coordinates of the first ascii vertex lines.

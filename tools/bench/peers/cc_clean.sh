@@ -14,7 +14,8 @@
 #   cluster  (-O PRECLUST -EXTRACT_CC L 1) - (-O PRECLUST); L is the octree level whose cell
 #            is nearest 0.17 m. -EXTRACT_CC joins points in face/edge/corner-adjacent octree
 #            cells, which is not a 0.17 m distance criterion (see README).
-# Peak RSS of each invocation goes to OUT_DIR/cc_*.time (/usr/bin/time -v).
+# Peak RSS of each invocation goes to OUT_DIR/cc_*.time (/usr/bin/time -v). Each invocation is
+# bounded by timeout 1200; a stage that timed out shows "seconds": null.
 set -euo pipefail
 roi=$1 pre=$2 out=$3
 mkdir -p "$out"
@@ -23,13 +24,15 @@ cc=${CLOUDCOMPARE:-CloudCompare}
 
 run() { # name, args...
   local name=$1; shift
+  # CC_REUSE=1: keep the result of an invocation that already ran (its .time file exists)
+  [[ ${CC_REUSE:-0} == 1 && -s "$out/cc_$name.time" ]] && return 0
   /usr/bin/time -v -o "$out/cc_$name.time" timeout 1200 \
     "$cc" -SILENT -NO_TIMESTAMP -AUTO_SAVE OFF -C_EXPORT_FMT PLY -PLY_EXPORT_FMT BINARY_LE "$@" \
     > "$out/cc_$name.log" 2>&1 || echo "cc_$name failed (rc=$?)" >&2
 }
-secs() { sed -n 's/.*Processed finished in \([0-9.]*\) s.*/\1/p' "$out/cc_$1.log" | tail -n1; }
-rss() { sed -n 's/.*Maximum resident set size (kbytes): //p' "$out/cc_$1.time"; }
-count() { sed -n 's/^element vertex //p' "$1" 2>/dev/null | head -n1; }
+secs() { sed -n 's/.*Processed finished in \([0-9.]*\) s.*/\1/p' "$out/cc_$1.log" | tail -n1 || true; }
+rss() { sed -n 's/.*Maximum resident set size (kbytes): //p' "$out/cc_$1.time" || true; }
+count() { sed -n 's/^element vertex //p' "$1" 2>/dev/null | head -n1 || true; }
 
 # octree level whose cell (cube side / 2^L) is nearest 0.17 m; CC's octree cube spans the
 # largest bbox dimension of the cloud
