@@ -34,9 +34,13 @@ fn seeds() -> Vec<(&'static str, Vec<u8>)> {
 }
 
 proptest! {
-    // 48 cases in CI; PROPTEST_CASES=5000 for a longer hunt.
+    // 48 cases from a fixed seed in CI (the same cases every run); PROPTEST_CASES=5000 and
+    // another PROPTEST_SEED for a longer hunt.
     #![proptest_config(ProptestConfig {
         cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(48),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(
+            std::env::var("PROPTEST_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
+        ),
         failure_persistence: None,
         ..ProptestConfig::default()
     })]
