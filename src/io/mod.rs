@@ -147,13 +147,21 @@ pub(crate) fn first_finite_point(source: &dyn Source, records: u64) -> Option<[f
     if n == 0 {
         return None;
     }
-    let mut chunk = PointChunk::default();
-    match source.access(Columns::XYZ).ok()? {
-        Access::Ranges { decoder, .. } => decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?,
-        Access::Sequential(open) => {
-            open().ok()?.next_chunk(n, &mut chunk).ok()?;
+    // A decoder may panic on corrupt data (the laz crate asserts); here that only means "no
+    // origin from the data": the stream meets the same records later and reports them, guarded.
+    let decode = || {
+        let mut chunk = PointChunk::default();
+        match source.access(Columns::XYZ).ok()? {
+            Access::Ranges { decoder, .. } => {
+                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
+            }
+            Access::Sequential(open) => {
+                open().ok()?.next_chunk(n, &mut chunk).ok()?;
+            }
         }
-    }
+        Some(chunk)
+    };
+    let chunk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
     (0..chunk.len())
         .map(|i| chunk.absolute(i))
         .find(|p| p.iter().all(|v| v.is_finite()))
