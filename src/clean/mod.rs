@@ -10,9 +10,9 @@
 //! pass 4  the kept points written                  (stream, by the caller)
 //! ```
 //!
-//! Memory: the voxel grid, the sample, one class byte per input point, and ≈ 28 bytes per
-//! candidate (ROI points above the ground); `clean` refuses to start when the estimate exceeds
-//! the budget. Tiles are not yet spilled to disk.
+//! Memory: the voxel grid, the sample, one class byte per input point, and ≈ 64 bytes per ROI
+//! point at the peak (measured); `clean` refuses to start when the estimate exceeds the budget.
+//! Tiles are not yet spilled to disk.
 
 pub mod tiled;
 
@@ -323,8 +323,11 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         })
         .map(|(_, c)| u64::from(c.count))
         .sum();
+    // Per ROI point: 16 bytes of candidate, its permuted copy while tiles are sorted, the SOR
+    // distance, union-find and the tiles' working sets, and what the allocator keeps: 64 bytes,
+    // from a measured peak of 1.02 GB for 14.2 M ROI points of a 25 M-point cloud.
     let need = n
-        + roi_estimate * 28
+        + roi_estimate * 64
         + grid.cells.len() as u64 * 32
         + p.sample_points as u64 * 48
         + opts.memory_bound_bytes() as u64;
@@ -348,7 +351,11 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         bounds.min[2],
     ];
     let mut classes = vec![CLASS_OTHER; n as usize];
-    let (mut pts, mut ids) = (Vec::new(), Vec::new());
+    // Reserved from the voxel counts: growth by doubling would hold up to twice the candidates.
+    let (mut pts, mut ids) = (
+        Vec::with_capacity(roi_estimate as usize),
+        Vec::with_capacity(roi_estimate as usize),
+    );
     let (mut points_roi, mut ground) = (0u64, 0u64);
     let mut pid = 0u32;
     for_each_chunk(source, &o, |c| {

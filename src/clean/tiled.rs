@@ -60,9 +60,9 @@ impl Tiled {
             nx,
             ny,
         };
-        let tile_of: Vec<usize> = pts.iter().map(|p| t.tile_of(p)).collect();
+        let tile_of: Vec<u32> = pts.iter().map(|p| t.tile_of(p) as u32).collect();
         for &k in &tile_of {
-            t.start[k + 1] += 1;
+            t.start[k as usize + 1] += 1;
         }
         for k in 0..nx * ny {
             t.start[k + 1] += t.start[k];
@@ -70,10 +70,13 @@ impl Tiled {
         let mut next = t.start.clone();
         let mut order = vec![0u32; pts.len()];
         for (i, &k) in tile_of.iter().enumerate() {
-            order[next[k]] = i as u32;
-            next[k] += 1;
+            order[next[k as usize]] = i as u32;
+            next[k as usize] += 1;
         }
+        drop(tile_of);
+        // One column at a time, each input freed as soon as it is permuted.
         t.pts = order.iter().map(|&i| pts[i as usize]).collect();
+        drop(pts);
         t.ids = order.iter().map(|&i| ids[i as usize]).collect();
         t
     }
