@@ -99,6 +99,18 @@ pub struct Stage {
     pub points_out: u64,
 }
 
+impl Stage {
+    /// A stage that started at `started` and has just finished.
+    pub fn since(name: &'static str, started: Instant, points_in: u64, points_out: u64) -> Stage {
+        Stage {
+            name,
+            seconds: started.elapsed().as_secs_f64(),
+            points_in,
+            points_out,
+        }
+    }
+}
+
 /// The fitted ground plane, in absolute coordinates.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlaneReport {
@@ -231,12 +243,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             path.display()
         )));
     }
-    stages.push(Stage {
-        name: "bounds",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: n,
-        points_out: n,
-    });
+    stages.push(Stage::since("bounds", t, n, n));
 
     // Pass 2: voxel statistics and a reservoir sample (Algorithm R, seeded: reproducible).
     let t = Instant::now();
@@ -262,12 +269,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         }
         Ok(())
     })?;
-    stages.push(Stage {
-        name: "voxels",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: n,
-        points_out: n,
-    });
+    stages.push(Stage::since("voxels", t, n, n));
 
     // The ground: MSAC on the whole sample (where ground dominates) finds the plane and with it
     // the ROI; the plane is then refined by least squares on the sample's inliers inside the ROI.
@@ -300,12 +302,12 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             p.plane.max_angle_deg
         ));
     }
-    stages.push(Stage {
-        name: "plane",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: sample.len() as u64,
-        points_out: fit.as_ref().map_or(0, |f| f.inliers as u64),
-    });
+    stages.push(Stage::since(
+        "plane",
+        t,
+        sample.len() as u64,
+        fit.as_ref().map_or(0, |f| f.inliers as u64),
+    ));
 
     // Memory: refuse before allocating what would not fit.
     let roi_estimate: u64 = grid
@@ -389,12 +391,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             roi.how
         )));
     }
-    stages.push(Stage {
-        name: "roi+ground",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: n,
-        points_out: pts.len() as u64,
-    });
+    stages.push(Stage::since("roi+ground", t, n, pts.len() as u64));
 
     // Tiles of about a million candidates.
     let candidates = pts.len();
@@ -424,12 +421,12 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             outliers += 1;
         }
     }
-    stages.push(Stage {
-        name: "outliers",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: candidates as u64,
-        points_out: candidates as u64 - outliers,
-    });
+    stages.push(Stage::since(
+        "outliers",
+        t,
+        candidates as u64,
+        candidates as u64 - outliers,
+    ));
 
     // Clusters; the largest is the monument.
     let t = Instant::now();
@@ -441,12 +438,12 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             kept += 1;
         }
     }
-    stages.push(Stage {
-        name: "clusters",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: candidates as u64 - outliers,
-        points_out: kept,
-    });
+    stages.push(Stage::since(
+        "clusters",
+        t,
+        candidates as u64 - outliers,
+        kept,
+    ));
 
     let plane = fit.as_ref().map(|f| {
         let abs = to_abs(f.plane);

@@ -120,12 +120,8 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     })?;
     writer.finish()?;
     let r = &mut done.report;
-    r.stages.push(Stage {
-        name: "write",
-        seconds: t.elapsed().as_secs_f64(),
-        points_in: r.points_in,
-        points_out: written,
-    });
+    r.stages
+        .push(Stage::since("write", t, r.points_in, written));
     let mut json = serde_json::to_value(&*r)?;
     json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
     json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
