@@ -21,5 +21,6 @@ pub(crate) mod rng;
 pub mod stream;
 pub mod synth;
 pub mod tiles;
+pub mod volume;
 
 pub use error::{Error, Result};

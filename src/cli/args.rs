@@ -69,6 +69,26 @@ pub(crate) enum Command {
     /// prints a summary (JSON with --json). Neighbourhood stages run on tiles with halos and give
     /// the same answer as on the whole cloud.
     Clean(CleanArgs),
+    /// Measure the volume of a cleaned structure by slicing it.
+    ///
+    /// The cloud is cut into horizontal slabs (--slice thick), each slab's cross-section is
+    /// rasterised on cells of --cell, the ring of scanned surface filled, and the volume is the sum
+    /// of area × thickness. Any closed scanned object works, in any units; the defaults come from
+    /// the cloud's own measured point spacing. Memory is bounded by the occupied cells, not the
+    /// points.
+    Volume(VolumeArgs),
+    /// The whole pipeline on a survey cloud: clean → volume → damage against a reference.
+    ///
+    /// Writes DIR/report.json, DIR/report.html (charts, self-contained), DIR/slices.csv and with
+    /// --keep-cloud DIR/monument.ply. The reference profile (docs/formats.md) is placed on the
+    /// monument automatically: the base on the ground plane, the centre and rotation from the
+    /// lowest tier; --base-z, --center and --yaw override what was fitted.
+    Run(RunArgs),
+    /// Make the built-in example (a damaged pagoda) and run the pipeline on it.
+    ///
+    /// Prints the estimated damage next to the true one. The scene, its truth and the report go
+    /// to DIR.
+    Demo(DemoArgs),
 }
 
 #[derive(Debug, Args)]
@@ -172,6 +192,14 @@ pub(crate) struct CleanArgs {
     #[arg(long)]
     pub(crate) keep_classes: bool,
 
+    #[command(flatten)]
+    pub(crate) opts: CleanOptions,
+}
+
+/// The cleaning options, shared by `clean`, `run` and `survey`.
+#[derive(Debug, Clone, Args)]
+#[command(next_help_heading = "Cleaning")]
+pub(crate) struct CleanOptions {
     /// Region of interest: `auto` (the tallest compact structure near the scene centre, from the
     /// voxel heights above the ground), `thesis` (the published rule: ±20, ±35 or ±50 around the
     /// centre by the x extent) or `xmin,xmax,ymin,ymax[,zmin,zmax]`.
@@ -242,6 +270,121 @@ pub(crate) struct CleanArgs {
     /// Seed of the plane fit's sampling.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub(crate) seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct VolumeArgs {
+    /// The cleaned structure (any closed scanned object).
+    pub(crate) input: PathBuf,
+
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub(crate) json: bool,
+
+    /// Memory budget for the lattice, e.g. 256M or 1G (the lattice is coarsened to fit).
+    #[arg(long, value_name = "SIZE", default_value = "1G")]
+    pub(crate) memory: String,
+
+    #[command(flatten)]
+    pub(crate) opts: VolumeOptions,
+}
+
+/// The slice integrator's options.
+#[derive(Debug, Clone, Args)]
+#[command(next_help_heading = "Volume")]
+pub(crate) struct VolumeOptions {
+    /// Slab thickness, cloud units [default: 2 × the measured point spacing].
+    #[arg(long, value_name = "M")]
+    pub(crate) slice: Option<f64>,
+
+    /// Raster cell side, cloud units [default: 2 × the measured point spacing].
+    #[arg(long, value_name = "M")]
+    pub(crate) cell: Option<f64>,
+
+    /// How a slab's area is measured: `raster` (filled outline, surface through the band's
+    /// middle: unbiased) or `convex` (convex hull: overestimates concave sections).
+    #[arg(long, value_enum, default_value_t = AreaArg::Raster)]
+    pub(crate) area: AreaArg,
+
+    /// Closing radius in cells: bridges gaps of up to 2 × this in sparse outlines.
+    #[arg(long, value_name = "CELLS", default_value_t = 1)]
+    pub(crate) closing: usize,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub(crate) enum AreaArg {
+    /// Filled raster outline (default).
+    Raster,
+    /// Convex hull.
+    Convex,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct RunArgs {
+    /// The survey cloud (raw: cleaning is part of the run).
+    pub(crate) input: PathBuf,
+
+    /// The intact monument's profile (.toml, tier form or elevation-image form).
+    #[arg(long, value_name = "P.toml")]
+    pub(crate) reference: PathBuf,
+
+    /// Folder for the report [default: zedi-report beside the input's name, e.g. scene.zedi/].
+    #[arg(long, value_name = "DIR")]
+    pub(crate) out: Option<PathBuf>,
+
+    /// Print report.json on stdout too.
+    #[arg(long)]
+    pub(crate) json: bool,
+
+    /// Replace the report files in DIR if they exist [default: refuse].
+    #[arg(long)]
+    pub(crate) force: bool,
+
+    /// Also write the cleaned monument's points to DIR/monument.ply.
+    #[arg(long)]
+    pub(crate) keep_cloud: bool,
+
+    /// Height of the monument's base (absolute) [default: the ground plane under its centre].
+    #[arg(long, value_name = "Z", allow_hyphen_values = true)]
+    pub(crate) base_z: Option<f64>,
+
+    /// Centre of the monument, `x,y` (absolute) [default: fitted on the lowest tier].
+    #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
+    pub(crate) center: Option<String>,
+
+    /// Rotation of the monument's faces from the x axis, degrees [default: fitted].
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub(crate) yaw: Option<f64>,
+
+    /// Measured area within this distance outside the reference section still counts as
+    /// monument (noise and fit error), cloud units [default: 2 × cell].
+    #[arg(long, value_name = "M")]
+    pub(crate) tolerance: Option<f64>,
+
+    #[command(flatten)]
+    pub(crate) volume: VolumeOptions,
+
+    #[command(flatten)]
+    pub(crate) clean: CleanOptions,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct DemoArgs {
+    /// Folder for the scene and the report.
+    #[arg(long, value_name = "DIR", default_value = "zedi-demo")]
+    pub(crate) out: PathBuf,
+
+    /// Points in the scene.
+    #[arg(long, value_name = "N", default_value = "2M")]
+    pub(crate) points: String,
+
+    /// Seed of the scene.
+    #[arg(long, value_name = "S", default_value_t = 7)]
+    pub(crate) seed: u64,
+
+    /// Damage of the example (synth's syntax).
+    #[arg(long, value_name = "SPEC", default_value = "spire:55%,corner:2:2.5")]
+    pub(crate) damage: String,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -4,7 +4,10 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use super::{args::CleanArgs, print, Global, Usage};
+use super::{
+    args::{CleanArgs, CleanOptions},
+    print, Global, Usage,
+};
 use zedi::clean::{clean, CleanParams, Stage, CLASS_MONUMENT};
 use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
@@ -25,55 +28,13 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
             "--keep-classes writes LAS: give --out a .las or .laz name".into(),
         ));
     }
-    let reference = parse_vector(&a.plane_reference).ok_or_else(|| {
-        usage(format!(
-            "--plane-reference '{}': expected x,y,z",
-            a.plane_reference
-        ))
-    })?;
-    let memory = parse_size(&a.memory).ok_or_else(|| {
-        usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            a.memory
-        ))
-    })?;
-    for (v, name) in [
-        (a.plane_distance, "--plane-distance"),
-        (a.cluster_distance, "--cluster-distance"),
-        (a.voxel, "--voxel"),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(usage(format!("{name} must be a positive number, not {v}")));
-        }
-    }
-    if a.sor_k == 0 {
-        return Err(usage("--sor-k must be at least 1".into()));
-    }
     if a.out.exists() && !a.force {
         anyhow::bail!(
             "{}: already exists; pass --force to replace it",
             a.out.display()
         );
     }
-    let params = CleanParams {
-        roi: parse_roi(&a.roi, a.roi_relative).map_err(usage)?,
-        roi_margin_m: a.roi_margin,
-        plane: MsacParams {
-            max_distance: a.plane_distance,
-            reference: Some(reference),
-            max_angle_deg: a.plane_max_angle,
-            seed: a.seed,
-            ..MsacParams::default()
-        },
-        sor_k: a.sor_k,
-        sor_std_ratio: a.sor_std_ratio,
-        cluster_distance_m: a.cluster_distance,
-        min_cluster_points: a.min_cluster_points,
-        voxel_m: a.voxel,
-        tile_m: a.tile,
-        memory_bytes: memory,
-        ..CleanParams::default()
-    };
+    let params = clean_params(&a.opts)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
@@ -81,44 +42,14 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();
-    let mut meta = source.meta().clone();
-    if a.keep_classes {
-        meta.schema.classification = true;
-    }
-    let mut writer = write::create(&a.out, format, &meta, &WriteOptions::default())?;
-    let mut opts = g.stream.clone();
-    opts.columns = Columns::ALL;
-    let mut pid = 0usize;
-    let mut out = PointChunk::default();
-    let classes = &done.classes;
-    let mut written = 0u64;
-    for_each_chunk(source.as_ref(), &opts, |c| {
-        out.clear();
-        out.origin = c.origin;
-        for i in 0..c.len() {
-            let class = classes[pid + i];
-            if a.keep_classes || class == CLASS_MONUMENT {
-                out.x.push(c.x[i]);
-                out.y.push(c.y[i]);
-                out.z.push(c.z[i]);
-                if let Some(v) = c.rgb.get(i) {
-                    out.rgb.push(*v);
-                }
-                if let Some(v) = c.intensity.get(i) {
-                    out.intensity.push(*v);
-                }
-                if a.keep_classes {
-                    out.classification.push(class);
-                } else if let Some(v) = c.classification.get(i) {
-                    out.classification.push(*v);
-                }
-            }
-        }
-        pid += c.len();
-        written += out.len() as u64;
-        writer.write(&out)
-    })?;
-    writer.finish()?;
+    let written = write_points(
+        g,
+        source.as_ref(),
+        &done.classes,
+        a.keep_classes,
+        &a.out,
+        format,
+    )?;
     let r = &mut done.report;
     r.stages
         .push(Stage::since("write", t, r.points_in, written));
@@ -155,7 +86,105 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     }
 }
 
-fn parse_vector(s: &str) -> Option<[f64; 3]> {
+/// Streams `source` again and writes the monument's points to `out` (with `keep_classes`,
+/// every point with its class); returns how many were written.
+pub(crate) fn write_points(
+    g: &Global,
+    source: &dyn zedi::io::Source,
+    classes: &[u8],
+    keep_classes: bool,
+    out: &std::path::Path,
+    format: OutFormat,
+) -> Result<u64> {
+    let mut meta = source.meta().clone();
+    if keep_classes {
+        meta.schema.classification = true;
+    }
+    let mut writer = write::create(out, format, &meta, &WriteOptions::default())?;
+    let mut opts = g.stream.clone();
+    opts.columns = Columns::ALL;
+    let mut pid = 0usize;
+    let mut chunk = PointChunk::default();
+    let mut written = 0u64;
+    for_each_chunk(source, &opts, |c| {
+        chunk.clear();
+        chunk.origin = c.origin;
+        for i in 0..c.len() {
+            let class = classes[pid + i];
+            if keep_classes || class == CLASS_MONUMENT {
+                chunk.x.push(c.x[i]);
+                chunk.y.push(c.y[i]);
+                chunk.z.push(c.z[i]);
+                if let Some(v) = c.rgb.get(i) {
+                    chunk.rgb.push(*v);
+                }
+                if let Some(v) = c.intensity.get(i) {
+                    chunk.intensity.push(*v);
+                }
+                if keep_classes {
+                    chunk.classification.push(class);
+                } else if let Some(v) = c.classification.get(i) {
+                    chunk.classification.push(*v);
+                }
+            }
+        }
+        pid += c.len();
+        written += chunk.len() as u64;
+        writer.write(&chunk)
+    })?;
+    writer.finish()?;
+    Ok(written)
+}
+
+/// The cleaning parameters of the command line, checked.
+pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
+    let usage = |m: String| anyhow::Error::from(Usage(m));
+    let reference = parse_vector(&o.plane_reference).ok_or_else(|| {
+        usage(format!(
+            "--plane-reference '{}': expected x,y,z",
+            o.plane_reference
+        ))
+    })?;
+    let memory = parse_size(&o.memory).ok_or_else(|| {
+        usage(format!(
+            "--memory '{}': expected a size such as 256M or 1G",
+            o.memory
+        ))
+    })?;
+    for (v, name) in [
+        (o.plane_distance, "--plane-distance"),
+        (o.cluster_distance, "--cluster-distance"),
+        (o.voxel, "--voxel"),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(usage(format!("{name} must be a positive number, not {v}")));
+        }
+    }
+    if o.sor_k == 0 {
+        return Err(usage("--sor-k must be at least 1".into()));
+    }
+    Ok(CleanParams {
+        roi: parse_roi(&o.roi, o.roi_relative).map_err(usage)?,
+        roi_margin_m: o.roi_margin,
+        plane: MsacParams {
+            max_distance: o.plane_distance,
+            reference: Some(reference),
+            max_angle_deg: o.plane_max_angle,
+            seed: o.seed,
+            ..MsacParams::default()
+        },
+        sor_k: o.sor_k,
+        sor_std_ratio: o.sor_std_ratio,
+        cluster_distance_m: o.cluster_distance,
+        min_cluster_points: o.min_cluster_points,
+        voxel_m: o.voxel,
+        tile_m: o.tile,
+        memory_bytes: memory,
+        ..CleanParams::default()
+    })
+}
+
+pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|t| t.trim().parse().ok())
@@ -165,7 +194,7 @@ fn parse_vector(s: &str) -> Option<[f64; 3]> {
 }
 
 /// `256M`, `1G`, `512k`, or bytes.
-fn parse_size(s: &str) -> Option<u64> {
+pub(crate) fn parse_size(s: &str) -> Option<u64> {
     let s = s.trim();
     let (num, mult) = match s.char_indices().last()? {
         (i, 'k' | 'K') => (&s[..i], 1u64 << 10),

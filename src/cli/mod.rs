@@ -8,6 +8,7 @@ mod clean;
 mod convert;
 mod info;
 mod synth;
+mod volume;
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -77,6 +78,8 @@ pub(crate) fn main() -> ExitCode {
         Command::Convert(a) => convert::run(&global, a),
         Command::Synth(a) => synth::run(&global, a),
         Command::Clean(a) => clean::run(&global, a),
+        Command::Volume(a) => volume::run(&global, a),
+        Command::Run(_) | Command::Demo(_) => todo!(),
     }));
     let outcome = match outcome {
         Ok(o) => o,

@@ -36,6 +36,14 @@ impl Bounds {
         }
     }
 
+    /// Grows the box to hold one point.
+    pub fn add_point(&mut self, p: [f64; 3]) {
+        for (axis, v) in p.into_iter().enumerate() {
+            self.min[axis] = self.min[axis].min(v);
+            self.max[axis] = self.max[axis].max(v);
+        }
+    }
+
     /// Grows the box to hold `other`.
     pub fn merge(&mut self, other: &Bounds) {
         for a in 0..3 {

@@ -1,0 +1,59 @@
+//! `zedi volume`: the slice integrator on a cleaned structure.
+
+use anyhow::Result;
+
+use super::args::{AreaArg, VolumeArgs, VolumeOptions};
+use super::clean::parse_size;
+use super::{print, Global, Usage};
+use zedi::volume::{self, AreaMethod, Selection, VolumeParams};
+
+/// The integrator's parameters of the command line, checked.
+pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumeParams> {
+    for (v, name) in [(o.slice, "--slice"), (o.cell, "--cell")] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Usage(format!("{name} must be a positive number, not {v}")).into());
+            }
+        }
+    }
+    Ok(VolumeParams {
+        cell_m: o.cell,
+        slice_m: o.slice,
+        area: match o.area {
+            AreaArg::Raster => AreaMethod::Raster,
+            AreaArg::Convex => AreaMethod::Convex,
+        },
+        closing: o.closing,
+        memory_bytes: memory,
+        ..VolumeParams::default()
+    })
+}
+
+pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
+    let memory = parse_size(&a.memory).ok_or_else(|| {
+        Usage(format!(
+            "--memory '{}': expected a size such as 256M or 1G",
+            a.memory
+        ))
+    })?;
+    let params = volume_params(&a.opts, memory)?;
+    let source = zedi::io::open(&a.input)?;
+    source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let m = volume::measure(source.as_ref(), &g.stream, Selection::ALL, &params, None)?;
+    m.warnings.iter().for_each(|w| g.warn(w));
+    let r = volume::report(&m, params.area);
+    if a.json {
+        let mut json = serde_json::to_value(&r)?;
+        json["stages"] = serde_json::to_value(&m.stages)?;
+        json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
+        json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
+        return print(&(serde_json::to_string_pretty(&json)? + "\n"));
+    }
+    let spacing = r
+        .spacing_m
+        .map_or("not measured".into(), |s| format!("{s:.4}"));
+    print(&format!(
+        "volume {:.6} ({} points, height {:.4}, {} slices of {:.4}, cells {:.4}, area {:?}, spacing {spacing})\n",
+        r.volume_m3, r.points, r.height_m, r.slices, r.slice_m, r.cell_m, r.area_method
+    ))
+}

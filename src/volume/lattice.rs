@@ -1,0 +1,308 @@
+//! The slab lattice: horizontal slabs of `slice` metres, each cut into square cells of `cell`
+//! metres, and the sparse occupancy of that lattice by a cloud (count and mean height of the
+//! points in each occupied cell of each slab).
+//!
+//! Memory is bounded by the occupied voxels, not by the points: a shell of N points occupies far
+//! fewer cells than N once the cell is a few point spacings wide.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use crate::error::{Error, Result};
+
+/// Geometry of the lattice, in absolute coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lattice {
+    /// Lower corner: x, y of cell (0, 0), z of slab 0's bottom.
+    pub origin: [f64; 3],
+    /// Side of a cell.
+    pub cell: f64,
+    /// Thickness of a slab.
+    pub slice: f64,
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Slabs.
+    pub nz: usize,
+}
+
+impl Lattice {
+    /// A lattice over `min..max` (x, y with `margin` empty cells on every side, so outlines
+    /// never touch the border) with slabs from `min[2]`.
+    pub fn covering(min: [f64; 3], max: [f64; 3], cell: f64, slice: f64, margin: usize) -> Self {
+        let pad = margin as f64 * cell;
+        let n = |lo: f64, hi: f64, step: f64| ((hi - lo) / step).floor() as usize + 1;
+        Lattice {
+            origin: [min[0] - pad, min[1] - pad, min[2]],
+            cell,
+            slice,
+            nx: n(min[0], max[0], cell) + 2 * margin,
+            ny: n(min[1], max[1], cell) + 2 * margin,
+            nz: n(min[2], max[2], slice),
+        }
+    }
+
+    /// Cells in one slab.
+    pub fn plane(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// Cell-slab pairs in the whole lattice.
+    pub fn voxels(&self) -> u64 {
+        self.plane() as u64 * self.nz as u64
+    }
+
+    /// The voxel key of a point and its offset from the voxel's lower corner, if inside.
+    pub fn locate(&self, p: [f64; 3]) -> Option<(u64, [f32; 3])> {
+        let fx = (p[0] - self.origin[0]) / self.cell;
+        let fy = (p[1] - self.origin[1]) / self.cell;
+        let fz = (p[2] - self.origin[2]) / self.slice;
+        if !(fx >= 0.0 && fy >= 0.0 && fz >= 0.0) {
+            return None;
+        }
+        let (i, j, k) = (fx as usize, fy as usize, fz as usize);
+        if i >= self.nx || j >= self.ny || k >= self.nz {
+            return None;
+        }
+        let d = [
+            ((fx - i as f64) * self.cell) as f32,
+            ((fy - j as f64) * self.cell) as f32,
+            ((fz - k as f64) * self.slice) as f32,
+        ];
+        Some((self.key(i, j, k), d))
+    }
+
+    /// The key of cell (`i`, `j`) in slab `k`.
+    pub fn key(&self, i: usize, j: usize, k: usize) -> u64 {
+        (k as u64 * self.ny as u64 + j as u64) * self.nx as u64 + i as u64
+    }
+
+    /// Slab and in-slab cell index of a key.
+    pub fn split(&self, key: u64) -> (usize, usize) {
+        let plane = self.plane() as u64;
+        ((key / plane) as usize, (key % plane) as usize)
+    }
+
+    /// Centre of cell index `c` (within a slab).
+    pub fn centre(&self, c: usize) -> [f64; 2] {
+        let (i, j) = (c % self.nx, c / self.nx);
+        [
+            self.origin[0] + (i as f64 + 0.5) * self.cell,
+            self.origin[1] + (j as f64 + 0.5) * self.cell,
+        ]
+    }
+
+    /// Bottom of slab `k`.
+    pub fn bottom(&self, k: usize) -> f64 {
+        self.origin[2] + k as f64 * self.slice
+    }
+}
+
+/// Points in one occupied voxel: how many, and the sum of their offsets from its lower corner
+/// (where the surface passes inside the voxel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Voxel {
+    /// Lattice key.
+    pub key: u64,
+    /// Points.
+    pub n: u32,
+    /// Σ offsets (x, y from the cell's corner, z from the slab's bottom).
+    pub sum: [f32; 3],
+}
+
+impl Voxel {
+    /// Mean offset of the voxel's points from its corner, in cloud units.
+    pub fn mean(&self) -> [f64; 3] {
+        let n = f64::from(self.n.max(1));
+        self.sum.map(|v| f64::from(v) / n)
+    }
+}
+
+type Acc = (u32, [f32; 3]);
+
+fn accumulate(e: &mut Acc, n: u32, d: [f32; 3]) {
+    e.0 += n;
+    for (s, v) in e.1.iter_mut().zip(d) {
+        *s += v;
+    }
+}
+
+/// A multiplicative hash for voxel keys (std's SipHash is needlessly slow for integers).
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x100_0000_01B3);
+        }
+    }
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (v ^ (v >> 29)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        self.0 ^= self.0 >> 32;
+    }
+}
+
+/// Accumulates points into voxels.
+#[derive(Debug, Clone)]
+pub struct Occupancy {
+    lattice: Lattice,
+    map: HashMap<u64, Acc, BuildHasherDefault<KeyHasher>>,
+    outside: u64,
+}
+
+impl Occupancy {
+    /// An empty occupancy of `lattice`; fails when the lattice is too large to index.
+    pub fn new(lattice: Lattice) -> Result<Occupancy> {
+        if lattice.voxels() >= 1 << 62 || lattice.plane() == 0 || lattice.nz == 0 {
+            return Err(Error::Invalid(format!(
+                "a lattice of {} × {} × {} cells cannot be indexed",
+                lattice.nx, lattice.ny, lattice.nz
+            )));
+        }
+        Ok(Occupancy {
+            lattice,
+            map: HashMap::default(),
+            outside: 0,
+        })
+    }
+
+    /// Adds one point (points outside the lattice are counted and ignored).
+    pub fn add(&mut self, p: [f64; 3]) {
+        match self.lattice.locate(p) {
+            Some((key, d)) => accumulate(self.map.entry(key).or_default(), 1, d),
+            None => self.outside += 1,
+        }
+    }
+
+    /// The voxels sorted by key (slab by slab).
+    pub fn finish(self) -> Voxels {
+        let mut voxels: Vec<Voxel> = self
+            .map
+            .into_iter()
+            .map(|(key, (n, sum))| Voxel { key, n, sum })
+            .collect();
+        voxels.sort_unstable_by_key(|v| v.key);
+        Voxels::from_sorted(self.lattice, voxels, self.outside)
+    }
+}
+
+/// Occupied voxels, sorted by key, with an index of where each slab starts.
+#[derive(Debug, Clone)]
+pub struct Voxels {
+    /// The lattice.
+    pub lattice: Lattice,
+    voxels: Vec<Voxel>,
+    slab_start: Vec<usize>,
+    /// Points that fell outside the lattice.
+    pub outside: u64,
+}
+
+impl Voxels {
+    fn from_sorted(lattice: Lattice, voxels: Vec<Voxel>, outside: u64) -> Voxels {
+        let mut slab_start = Vec::with_capacity(lattice.nz + 1);
+        let mut at = 0;
+        for k in 0..=lattice.nz {
+            let first = lattice.key(0, 0, k);
+            while at < voxels.len() && voxels[at].key < first {
+                at += 1;
+            }
+            slab_start.push(at);
+        }
+        Voxels {
+            lattice,
+            voxels,
+            slab_start,
+            outside,
+        }
+    }
+
+    /// Occupied voxels of slab `k`, by cell.
+    pub fn slab(&self, k: usize) -> &[Voxel] {
+        &self.voxels[self.slab_start[k]..self.slab_start[k + 1]]
+    }
+
+    /// All occupied voxels.
+    pub fn all(&self) -> &[Voxel] {
+        &self.voxels
+    }
+
+    /// Points counted.
+    pub fn points(&self) -> u64 {
+        self.voxels.iter().map(|v| u64::from(v.n)).sum()
+    }
+
+    /// The same points on a lattice `fxy` times coarser in x and y and `fz` times in z (exact:
+    /// counts and heights are summed, not resampled).
+    pub fn coarsen(&self, fxy: usize, fz: usize) -> Voxels {
+        let l = self.lattice;
+        let coarse = Lattice {
+            origin: l.origin,
+            cell: l.cell * fxy as f64,
+            slice: l.slice * fz as f64,
+            nx: l.nx.div_ceil(fxy),
+            ny: l.ny.div_ceil(fxy),
+            nz: l.nz.div_ceil(fz),
+        };
+        let mut map: HashMap<u64, Acc, BuildHasherDefault<KeyHasher>> = HashMap::default();
+        for v in &self.voxels {
+            let (k, c) = l.split(v.key);
+            let (i, j) = (c % l.nx, c / l.nx);
+            let n = f64::from(v.n);
+            let shift = [
+                (i % fxy) as f64 * l.cell,
+                (j % fxy) as f64 * l.cell,
+                (k % fz) as f64 * l.slice,
+            ];
+            let d = [0, 1, 2].map(|a| v.sum[a] + (shift[a] * n) as f32);
+            let key = coarse.key(i / fxy, j / fxy, k / fz);
+            accumulate(map.entry(key).or_default(), v.n, d);
+        }
+        let mut voxels: Vec<Voxel> = map
+            .into_iter()
+            .map(|(key, (n, sum))| Voxel { key, n, sum })
+            .collect();
+        voxels.sort_unstable_by_key(|v| v.key);
+        Voxels::from_sorted(coarse, voxels, self.outside)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locate_and_split_agree() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [1.0, 2.0, 3.0], 0.1, 0.5, 2);
+        assert_eq!((l.nx, l.ny, l.nz), (15, 25, 7));
+        let (key, d) = l.locate([0.36, 1.05, 1.2]).unwrap();
+        let (k, c) = l.split(key);
+        assert_eq!(k, 2);
+        assert!((d[0] - 0.06).abs() < 1e-6 && (d[2] - 0.2).abs() < 1e-6);
+        let [x, y] = l.centre(c);
+        assert!((x - 0.35).abs() < 1e-9 && (y - 1.05).abs() < 1e-9);
+        assert!(l.locate([-1.0, 0.0, 0.0]).is_none());
+        assert!(l.locate([0.0, 0.0, f64::NAN]).is_none());
+    }
+
+    #[test]
+    fn coarsening_keeps_counts_and_heights() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 0.1, 0.1, 0);
+        let mut o = Occupancy::new(l).unwrap();
+        let pts = [[0.05, 0.05, 0.05], [0.15, 0.05, 0.15], [0.95, 0.95, 0.95]];
+        pts.iter().for_each(|p| o.add(*p));
+        let v = o.finish().coarsen(2, 2);
+        assert_eq!(v.points(), 3);
+        let first = v.slab(0)[0];
+        assert_eq!(first.n, 2);
+        // Mean offsets (0.1, 0.05, 0.1) in a voxel of 0.2.
+        let m = first.mean();
+        assert!(
+            (m[0] - 0.1).abs() < 1e-6 && (m[1] - 0.05).abs() < 1e-6 && (m[2] - 0.1).abs() < 1e-6
+        );
+    }
+}

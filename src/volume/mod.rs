@@ -1,0 +1,354 @@
+//! The slice integrator: the structure is cut into horizontal slabs, each slab's cross-section
+//! area is measured, and the volume is Σ area × thickness.
+//!
+//! ```text
+//! pass A  bounds + a reservoir of seed points          (stream)
+//! pass B  point spacing in boxes around the seeds      (stream)  → cell, slice
+//! pass C  occupancy of the slab lattice                (stream)  → voxels (sparse)
+//!         sections: band / interior / exterior per slab (rayon, 2 bits per cell)
+//! ```
+//!
+//! Memory is the sparse voxels (≈ 24 B per occupied voxel) and 2 bits per lattice cell; the
+//! points themselves are never held.
+
+pub mod hull;
+pub mod lattice;
+pub mod section;
+pub mod spacing;
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::clean::Stage;
+use crate::cloud::{Bounds, Columns};
+use crate::error::{Error, Result};
+use crate::io::Source;
+use crate::rng::Rng;
+use crate::stream::{for_each_chunk, StreamOptions};
+use lattice::{Lattice, Occupancy, Voxels};
+use section::Sections;
+use spacing::SpacingProbe;
+
+/// How a slab's cross-section area is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AreaMethod {
+    /// Filled raster outline with half-band surface and face heights (the default).
+    Raster,
+    /// Convex hull of the slab's occupied cells.
+    Convex,
+}
+
+/// Parameters of the integrator.
+#[derive(Debug, Clone, Serialize)]
+pub struct VolumeParams {
+    /// Cell side; `None`: `CELL_SPACINGS` × the measured point spacing.
+    pub cell_m: Option<f64>,
+    /// Slab thickness; `None`: `SLICE_SPACINGS` × the measured point spacing.
+    pub slice_m: Option<f64>,
+    /// Area method.
+    pub area: AreaMethod,
+    /// Closing radius in cells (bridges gaps in sparse rings).
+    pub closing: usize,
+    /// Budget for the lattice labels and voxels, bytes.
+    pub memory_bytes: u64,
+    /// Seed of the spacing probe's sample.
+    pub seed: u64,
+}
+
+/// Default cell side in point spacings. The median nearest-neighbour distance of uniformly
+/// scattered points is ≈ ½/√density, so a wall voxel of 4 × 4 spacings holds ≈ 4 points: a ring
+/// has few empty cells (e⁻⁴ ≈ 2 %) and the closing bridges them. Measured on sampled cubes,
+/// cylinders and cones (1 cm noise): 2 spacings leaves rings open, 4–8 give the volume within
+/// 0.1 %.
+pub const CELL_SPACINGS: f64 = 4.0;
+/// Default slab thickness in point spacings (as the cell, for the same reason).
+pub const SLICE_SPACINGS: f64 = 4.0;
+/// A section whose band encloses nothing while more than this share of the slabs do the same
+/// means the outlines are open: the lattice is coarsened (twice at most).
+const OPEN_SHARE: f64 = 0.3;
+
+impl Default for VolumeParams {
+    fn default() -> Self {
+        VolumeParams {
+            cell_m: None,
+            slice_m: None,
+            area: AreaMethod::Raster,
+            closing: 1,
+            memory_bytes: 1 << 30,
+            seed: 1,
+        }
+    }
+}
+
+/// Which points of a source to measure: all, or those whose class (one per point, in stream
+/// order, from `clean`) is `keep`.
+#[derive(Debug, Clone, Copy)]
+pub struct Selection<'a> {
+    /// Class per point, or `None` for every point.
+    pub classes: Option<&'a [u8]>,
+    /// The class kept.
+    pub keep: u8,
+}
+
+impl Selection<'_> {
+    /// Every point.
+    pub const ALL: Selection<'static> = Selection {
+        classes: None,
+        keep: 0,
+    };
+}
+
+/// The measured structure: its occupancy and sections.
+#[derive(Debug)]
+pub struct Measured {
+    /// Occupied voxels.
+    pub voxels: Voxels,
+    /// Cell labels.
+    pub sections: Sections,
+    /// Measured point spacing, if it could be measured.
+    pub spacing_m: Option<f64>,
+    /// Bounds of the measured points.
+    pub bounds: Bounds,
+    /// Points measured.
+    pub points: u64,
+    /// Stages run.
+    pub stages: Vec<Stage>,
+    /// Warnings for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Streams `source` three times (bounds, spacing, occupancy) and labels the sections. The
+/// lattice's slabs reach at least `z_span` (absolute heights) when given, so a reference taller
+/// than what remains can be compared slab by slab.
+pub fn measure(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    select: Selection<'_>,
+    p: &VolumeParams,
+    z_span: Option<(f64, f64)>,
+) -> Result<Measured> {
+    let path = source.meta().path.clone();
+    let mut o = opts.clone();
+    o.columns = Columns::XYZ;
+    let mut stages = Vec::new();
+    let mut warnings = Vec::new();
+    let each = |f: &mut dyn FnMut([f64; 3])| -> Result<u64> {
+        let mut pid = 0usize;
+        let mut n = 0u64;
+        for_each_chunk(source, &o, |c| {
+            for i in 0..c.len() {
+                if select
+                    .classes
+                    .is_none_or(|cl| cl.get(pid + i) == Some(&select.keep))
+                {
+                    f(c.absolute(i));
+                    n += 1;
+                }
+            }
+            pid += c.len();
+            Ok(())
+        })?;
+        Ok(n)
+    };
+
+    // Pass A: bounds and seeds (Algorithm R).
+    let t = Instant::now();
+    let mut bounds = Bounds::default();
+    let mut rng = Rng::new(p.seed, 0x5eed);
+    let mut seeds: Vec<[f64; 3]> = Vec::new();
+    const SEEDS: usize = 32;
+    let mut seen = 0u64;
+    let points = each(&mut |q| {
+        bounds.add_point(q);
+        seen += 1;
+        if seeds.len() < SEEDS {
+            seeds.push(q);
+        } else {
+            let r = rng.next_u64() % seen;
+            if (r as usize) < SEEDS {
+                seeds[r as usize] = q;
+            }
+        }
+    })?;
+    if points == 0 {
+        return Err(Error::NoPoints { path });
+    }
+    stages.push(Stage::since("bounds", t, points, points));
+
+    // Pass B: spacing.
+    let t = Instant::now();
+    let ext: Vec<f64> = (0..3).map(|a| bounds.max[a] - bounds.min[a]).collect();
+    let surface = 2.0 * (ext[0] * ext[1] + ext[0] * ext[2] + ext[1] * ext[2]);
+    let guess = (surface / points as f64).sqrt().max(f64::MIN_POSITIVE);
+    let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
+        None
+    } else {
+        let mut probe = SpacingProbe::new(seeds, 10.0 * guess, 20_000);
+        each(&mut |q| probe.add(q))?;
+        probe.finish()
+    };
+    stages.push(Stage::since("spacing", t, points, points));
+    let fallback = guess;
+    let spacing = spacing_m.unwrap_or_else(|| {
+        if p.cell_m.is_none() || p.slice_m.is_none() {
+            warnings.push(format!(
+                "{}: the point spacing could not be measured; using {fallback:.4} from the density",
+                path.display()
+            ));
+        }
+        fallback
+    });
+    let mut cell = p.cell_m.unwrap_or(CELL_SPACINGS * spacing);
+    let mut slice = p.slice_m.unwrap_or(SLICE_SPACINGS * spacing);
+
+    // The lattice, coarsened until its labels fit a quarter of the budget.
+    let (mut lo, mut hi) = (bounds.min, bounds.max);
+    if let Some((a, b)) = z_span {
+        lo[2] = lo[2].min(a);
+        hi[2] = hi[2].max(b);
+    }
+    let mut lattice = Lattice::covering(lo, hi, cell, slice, 4);
+    while lattice.voxels() / 4 > p.memory_bytes / 4 {
+        cell *= 1.25;
+        slice *= 1.25;
+        lattice = Lattice::covering(lo, hi, cell, slice, 4);
+    }
+    if p.cell_m.is_some_and(|c| c != cell) || p.slice_m.is_some_and(|s| s != slice) {
+        warnings.push(format!(
+            "the lattice was coarsened to cell {cell:.4}, slice {slice:.4} to fit --memory"
+        ));
+    }
+
+    // Pass C: occupancy.
+    let t = Instant::now();
+    let mut occ = Occupancy::new(lattice)?;
+    each(&mut |q| occ.add(q))?;
+    let voxels = occ.finish();
+    stages.push(Stage::since(
+        "occupancy",
+        t,
+        points,
+        voxels.all().len() as u64,
+    ));
+
+    let t = Instant::now();
+    let mut voxels = voxels;
+    let mut sections = Sections::new(&voxels, p.closing);
+    for _ in 0..2 {
+        let open = sections.open_share(&voxels);
+        if open <= OPEN_SHARE {
+            break;
+        }
+        voxels = voxels.coarsen(2, 2);
+        sections = Sections::new(&voxels, p.closing);
+        let l = voxels.lattice;
+        warnings.push(format!(
+            "{}: {:.0} % of the sections were open rings; coarsened to cell {:.4}, slice {:.4}",
+            path.display(),
+            open * 100.0,
+            l.cell,
+            l.slice
+        ));
+    }
+    stages.push(Stage::since(
+        "sections",
+        t,
+        voxels.all().len() as u64,
+        voxels.lattice.voxels(),
+    ));
+    Ok(Measured {
+        voxels,
+        sections,
+        spacing_m,
+        bounds,
+        points,
+        stages,
+        warnings,
+    })
+}
+
+/// One slab of the integrator's output.
+#[derive(Debug, Clone, Serialize)]
+pub struct Slab {
+    /// Bottom height (absolute).
+    pub z_m: f64,
+    /// Cross-section area.
+    pub area_m2: f64,
+}
+
+/// The JSON of `zedi volume` (stable keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct VolumeReport {
+    /// Σ area × thickness, cloud units³.
+    pub volume_m3: f64,
+    /// Height of the measured points (max z − min z).
+    pub height_m: f64,
+    /// Slabs with a non-empty section.
+    pub slices: usize,
+    /// Slab thickness.
+    pub slice_m: f64,
+    /// Cell side.
+    pub cell_m: f64,
+    /// Area method.
+    pub area_method: AreaMethod,
+    /// Measured point spacing (median nearest-neighbour distance), if measured.
+    pub spacing_m: Option<f64>,
+    /// Points measured.
+    pub points: u64,
+    /// Bounds of the points.
+    pub min: [f64; 3],
+    /// Bounds of the points.
+    pub max: [f64; 3],
+    /// Every slab from the bottom.
+    pub slabs: Vec<Slab>,
+}
+
+/// Section areas of `m` by `method`, one per slab.
+pub fn areas(m: &Measured, method: AreaMethod) -> Vec<f64> {
+    match method {
+        AreaMethod::Raster => m.sections.areas(&m.voxels),
+        AreaMethod::Convex => {
+            let l = m.voxels.lattice;
+            (0..l.nz)
+                .map(|k| {
+                    let pts: Vec<[f64; 2]> = m
+                        .voxels
+                        .slab(k)
+                        .iter()
+                        .map(|v| l.centre(l.split(v.key).1))
+                        .collect();
+                    hull::polygon_area(&hull::convex_hull(&pts)).max(0.0)
+                })
+                .collect()
+        }
+    }
+}
+
+/// The volume of `m` by `method`.
+pub fn report(m: &Measured, method: AreaMethod) -> VolumeReport {
+    let l = m.voxels.lattice;
+    let a = areas(m, method);
+    let slabs: Vec<Slab> = a
+        .iter()
+        .enumerate()
+        .map(|(k, area)| Slab {
+            z_m: l.bottom(k),
+            area_m2: *area,
+        })
+        .collect();
+    VolumeReport {
+        volume_m3: a.iter().sum::<f64>() * l.slice,
+        height_m: m.bounds.max[2] - m.bounds.min[2],
+        slices: a.iter().filter(|v| **v > 0.0).count(),
+        slice_m: l.slice,
+        cell_m: l.cell,
+        area_method: method,
+        spacing_m: m.spacing_m,
+        points: m.points,
+        min: m.bounds.min,
+        max: m.bounds.max,
+        slabs,
+    }
+}

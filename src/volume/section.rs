@@ -1,0 +1,386 @@
+//! Cross-sections on the lattice: every cell of every slab is exterior, band (holds points: the
+//! scanned surface) or interior (enclosed by the band). A photogrammetric cloud is a shell, so a
+//! slab is a ring of band cells whose inside must be filled, as MATLAB's `boundary` fills every
+//! hole.
+//!
+//! The solid fraction of a cell: interior 1, exterior 0, and for a band cell holding points the
+//! share of the voxel on the inner side of the plane through its points' mean position, normal
+//! to the gradient of the labels around it (outward = towards the exterior). A wall through a
+//! cell's middle gives ½, a tier top at 30 % of the slab gives 0.3: outlines, caps and steps
+//! are integrated to within the noise instead of to the nearest cell, and without the outward
+//! bias of an outline drawn through the outermost points. Band cells without points (bridged
+//! gaps) count ½.
+
+use rayon::prelude::*;
+
+use super::lattice::{Lattice, Voxels};
+
+const EXTERIOR: u8 = 0;
+const BAND: u8 = 1;
+const INTERIOR: u8 = 2;
+/// Marks a band cell without points while weights are computed.
+const NO_POINTS: f32 = -1.0;
+
+/// Labels of every cell of every slab (2 bits per cell).
+#[derive(Debug, Clone)]
+pub struct Sections {
+    lattice: Lattice,
+    words: usize,
+    band: Vec<u64>,
+    interior: Vec<u64>,
+}
+
+impl Sections {
+    /// Labels the lattice of `v`: band = occupied cells closed by `closing` cells (a dilation
+    /// then an erosion, which bridges gaps of up to 2·closing cells in a sparse ring); exterior
+    /// = flood-filled from the border; interior = the rest.
+    pub fn new(v: &Voxels, closing: usize) -> Sections {
+        let l = v.lattice;
+        let words = l.plane().div_ceil(64);
+        let mut band = vec![0u64; words * l.nz];
+        let mut interior = vec![0u64; words * l.nz];
+        band.par_chunks_mut(words)
+            .zip(interior.par_chunks_mut(words))
+            .enumerate()
+            .for_each_init(
+                || (vec![0u8; l.plane()], vec![0u8; l.plane()], Vec::new()),
+                |(grid, tmp, stack), (k, (b, inn))| {
+                    label_slab(&l, v, k, closing, grid, tmp, stack);
+                    for (c, lab) in grid.iter().enumerate() {
+                        let bit = 1u64 << (c % 64);
+                        match *lab {
+                            BAND => b[c / 64] |= bit,
+                            INTERIOR => inn[c / 64] |= bit,
+                            _ => {}
+                        }
+                    }
+                },
+            );
+        demote_unsupported(&mut band, &mut interior, words);
+        Sections {
+            lattice: l,
+            words,
+            band,
+            interior,
+        }
+    }
+
+    /// The lattice.
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    /// Label of cell `c` in slab `k` (exterior outside the lattice's slabs).
+    fn label(&self, k: isize, c: usize) -> u8 {
+        if k < 0 || k as usize >= self.lattice.nz {
+            return EXTERIOR;
+        }
+        let w = k as usize * self.words + c / 64;
+        let bit = 1u64 << (c % 64);
+        if self.band[w] & bit != 0 {
+            BAND
+        } else if self.interior[w] & bit != 0 {
+            INTERIOR
+        } else {
+            EXTERIOR
+        }
+    }
+
+    /// Whether cell `c` of slab `k` is band or interior.
+    pub fn solid(&self, k: usize, c: usize) -> bool {
+        self.label(k as isize, c) != EXTERIOR
+    }
+
+    /// Solid fraction of every cell of slab `k`, written into `out` (one per cell); returns
+    /// their sum (the section's area in cells).
+    pub fn weights(&self, v: &Voxels, k: usize, out: &mut Vec<f32>) -> f64 {
+        let l = &self.lattice;
+        out.clear();
+        out.resize(l.plane(), 0.0);
+        let base = k * self.words;
+        for w in 0..self.words {
+            let inner = self.interior[base + w];
+            let mut bits = inner;
+            while bits != 0 {
+                let c = w * 64 + bits.trailing_zeros() as usize;
+                out[c] = 1.0;
+                bits &= bits - 1;
+            }
+            let mut bits = self.band[base + w];
+            while bits != 0 {
+                let c = w * 64 + bits.trailing_zeros() as usize;
+                out[c] = NO_POINTS;
+                bits &= bits - 1;
+            }
+        }
+        // Band cells with points: the solid share of the voxel on the inner side of a plane
+        // through the points' mean, normal to the gradient of the labels around it.
+        let plane = l.plane() as u64;
+        let (nx, ny, nz) = (l.nx as isize, l.ny as isize, l.nz as isize);
+        let ki = k as isize;
+        let solidity = |kk: isize, i: isize, j: isize| -> f64 {
+            if i < 0 || j < 0 || i >= nx || j >= ny || kk < 0 || kk >= nz {
+                return 0.0;
+            }
+            match self.label(kk, (j * nx + i) as usize) {
+                INTERIOR => 1.0,
+                BAND => 0.5,
+                _ => 0.0,
+            }
+        };
+        for vox in v.slab(k) {
+            let c = (vox.key % plane) as usize;
+            if self.label(ki, c) != BAND {
+                continue;
+            }
+            let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
+            let mut g = [0.0f64; 3];
+            for dk in -1..=1isize {
+                for dj in -1..=1isize {
+                    for di in -1..=1isize {
+                        let s = solidity(ki + dk, i + di, j + dj);
+                        g[0] += s * di as f64;
+                        g[1] += s * dj as f64;
+                        g[2] += s * dk as f64;
+                    }
+                }
+            }
+            let size = [l.cell, l.cell, l.slice];
+            // Outward normal: against the solidity's increase (per unit length).
+            let nrm = [0, 1, 2].map(|a| -g[a] / size[a]);
+            let len = nrm.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if len < 1e-9 {
+                out[c] = 0.5;
+                continue;
+            }
+            let m = vox.mean();
+            let along: f64 = (0..3).map(|a| nrm[a] / len * (m[a] - size[a] / 2.0)).sum();
+            let width: f64 = (0..3).map(|a| (nrm[a] / len).abs() * size[a]).sum();
+            out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
+        }
+        // Band cells without points (bridged gaps, small holes in a face): as their neighbours
+        // with points, read before any of them is filled in.
+        let (nxu, nyu) = (l.nx, l.ny);
+        let fill: Vec<(usize, f32)> = (0..l.plane())
+            .filter(|c| out[*c] == NO_POINTS)
+            .map(|c| {
+                let (i, j) = (c % nxu, c / nxu);
+                let (mut sum, mut n) = (0.0f32, 0u32);
+                for jj in j.saturating_sub(1)..=(j + 1).min(nyu - 1) {
+                    for ii in i.saturating_sub(1)..=(i + 1).min(nxu - 1) {
+                        let w = out[jj * nxu + ii];
+                        if w != NO_POINTS && self.label(ki, jj * nxu + ii) == BAND {
+                            sum += w;
+                            n += 1;
+                        }
+                    }
+                }
+                (c, if n > 0 { sum / n as f32 } else { 0.5 })
+            })
+            .collect();
+        for (c, w) in fill {
+            out[c] = w;
+        }
+        out.iter().map(|w| f64::from(*w)).sum()
+    }
+
+    /// Share of the slabs holding points whose band encloses no interior (open outlines).
+    pub fn open_share(&self, v: &Voxels) -> f64 {
+        let (mut occupied, mut open) = (0usize, 0usize);
+        for k in 0..self.lattice.nz {
+            if v.slab(k).is_empty() {
+                continue;
+            }
+            occupied += 1;
+            let words = &self.interior[k * self.words..(k + 1) * self.words];
+            if words.iter().all(|w| *w == 0) {
+                open += 1;
+            }
+        }
+        open as f64 / occupied.max(1) as f64
+    }
+
+    /// Section areas per slab (cloud units²).
+    pub fn areas(&self, v: &Voxels) -> Vec<f64> {
+        let cell2 = self.lattice.cell * self.lattice.cell;
+        (0..self.lattice.nz)
+            .into_par_iter()
+            .map_init(Vec::new, |buf, k| self.weights(v, k, buf) * cell2)
+            .collect()
+    }
+}
+
+/// A closed surface puts a band cell between interior and exterior vertically too: an interior
+/// cell with exterior directly above or below is a hole in a face or a scatter of noise points
+/// that the bridging enclosed (the layer of noise just above a roof), so it becomes band —
+/// repeated until no cell changes.
+fn demote_unsupported(band: &mut [u64], interior: &mut [u64], words: usize) {
+    let nz = band.len() / words;
+    loop {
+        let mut changed = false;
+        for k in 0..nz {
+            for w in 0..words {
+                let at = k * words + w;
+                let exterior = |kk: usize| !(band[kk * words + w] | interior[kk * words + w]);
+                let mut open = 0u64;
+                open |= if k > 0 { exterior(k - 1) } else { !0 };
+                open |= if k + 1 < nz { exterior(k + 1) } else { !0 };
+                let demote = interior[at] & open;
+                if demote != 0 {
+                    interior[at] &= !demote;
+                    band[at] |= demote;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+}
+
+/// Labels slab `k` into `grid`. Gaps in the band are bridged by growing it `closing` cells for
+/// the exterior flood only; the flooded exterior is then grown back by as much, so the band
+/// itself (and with it the area) is not thickened. (A closing — dilation then erosion — would
+/// reopen gaps at convex corners, where sparse rings break most.)
+fn label_slab(
+    l: &Lattice,
+    v: &Voxels,
+    k: usize,
+    closing: usize,
+    grid: &mut [u8],
+    tmp: &mut [u8],
+    stack: &mut Vec<usize>,
+) {
+    let (nx, ny) = (l.nx, l.ny);
+    grid.fill(0);
+    let plane = l.plane() as u64;
+    for vox in v.slab(k) {
+        grid[(vox.key % plane) as usize] = 1;
+    }
+    // tmp: 1 = the grown band, 0 = free; the flood marks the exterior 2.
+    dilate(grid, tmp, nx, ny, closing);
+    stack.clear();
+    for i in 0..nx {
+        stack.extend([i, (ny - 1) * nx + i]);
+    }
+    for j in 0..ny {
+        stack.extend([j * nx, j * nx + nx - 1]);
+    }
+    while let Some(c) = stack.pop() {
+        if tmp[c] != 0 {
+            continue;
+        }
+        tmp[c] = 2;
+        let (i, j) = (c % nx, c / nx);
+        if i > 0 {
+            stack.push(c - 1);
+        }
+        if i + 1 < nx {
+            stack.push(c + 1);
+        }
+        if j > 0 {
+            stack.push(c - nx);
+        }
+        if j + 1 < ny {
+            stack.push(c + nx);
+        }
+    }
+    for c in tmp.iter_mut() {
+        *c = u8::from(*c == 2);
+    }
+    // The exterior grown back by `closing`, written beside the band: grid = 1 band, then
+    // BAND / EXTERIOR / INTERIOR.
+    let band: Vec<bool> = grid.iter().map(|c| *c == 1).collect();
+    dilate(tmp, grid, nx, ny, closing);
+    for (c, b) in grid.iter_mut().zip(band) {
+        *c = if b {
+            BAND
+        } else if *c == 1 {
+            EXTERIOR
+        } else {
+            INTERIOR
+        };
+    }
+}
+
+/// `dst` = `src` (a 0/1 mask) dilated by a square of radius `r` (separable: rows, then
+/// columns, through `dst` and back).
+fn dilate(src: &[u8], dst: &mut [u8], nx: usize, ny: usize, r: usize) {
+    if r == 0 {
+        dst.copy_from_slice(src);
+        return;
+    }
+    let mut rows = vec![0u8; src.len()];
+    for j in 0..ny {
+        let line = &src[j * nx..(j + 1) * nx];
+        for i in 0..nx {
+            let (lo, hi) = (i.saturating_sub(r), (i + r).min(nx - 1));
+            rows[j * nx + i] = u8::from(line[lo..=hi].contains(&1));
+        }
+    }
+    for i in 0..nx {
+        for j in 0..ny {
+            let (lo, hi) = (j.saturating_sub(r), (j + r).min(ny - 1));
+            dst[j * nx + i] = u8::from((lo..=hi).any(|t| rows[t * nx + i] == 1));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::lattice::Occupancy;
+
+    /// A tube of points (radius 1, cell 0.05), open at both ends: the middle slab's section is
+    /// the disc; the end slabs, with nothing above or below, are read as faces (the filled disc
+    /// becomes band, weighted as its ring: about half).
+    #[test]
+    fn a_tube_is_filled_to_its_middle() {
+        let l = Lattice::covering([-1.2, -1.2, 0.0], [1.2, 1.2, 2.99], 0.05, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        for t in 0..4000 {
+            let a = t as f64 / 4000.0 * std::f64::consts::TAU;
+            for z in 0..30 {
+                o.add([a.cos(), a.sin(), z as f64 / 10.0 + 0.05]);
+            }
+        }
+        let v = o.finish();
+        let s = Sections::new(&v, 1);
+        let areas = s.areas(&v);
+        let disc = std::f64::consts::PI;
+        assert!((areas[1] - disc).abs() / disc < 0.01, "area {areas:?}");
+        for end in [areas[0], areas[2]] {
+            assert!((end / disc - 0.5).abs() < 0.1, "{areas:?}");
+        }
+    }
+
+    /// A square outline with a one-cell diagonal break at a corner: bridged, and the band is
+    /// not thickened.
+    #[test]
+    fn a_gap_at_a_corner_is_bridged_without_thickening() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [2.0, 2.0, 2.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        let mut n = 0;
+        for t in 0..=200 {
+            let u = t as f64 / 100.0;
+            for p in [[u, 0.0], [u, 2.0], [0.0, u], [2.0, u]] {
+                // Break the corner at (2, 2).
+                if p[0] > 1.85 && p[1] > 1.85 {
+                    continue;
+                }
+                for z in [0.5, 1.5, 2.5] {
+                    o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                    n += 1;
+                }
+            }
+        }
+        o.add([1.95, 2.0, 1.5]);
+        let v = o.finish();
+        assert_eq!(v.points(), n + 1);
+        let s = Sections::new(&v, 1);
+        let area = s.areas(&v)[1];
+        // Interior 19 × 19 cells + half the band's ring of 80 cells (less the gap).
+        assert!((area - 4.0).abs() < 0.12, "area {area}");
+    }
+}
