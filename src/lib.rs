@@ -10,13 +10,16 @@
 pub mod clean;
 pub mod cloud;
 pub mod cluster;
+pub mod damage;
 pub mod error;
 pub mod filter;
 pub mod fit;
 pub mod index;
 pub mod io;
 pub mod memory;
+pub mod pipeline;
 pub mod profile;
+pub mod report;
 pub(crate) mod rng;
 pub mod stream;
 pub mod synth;

@@ -7,6 +7,7 @@ mod args;
 mod clean;
 mod convert;
 mod info;
+mod run;
 mod synth;
 mod volume;
 
@@ -79,7 +80,8 @@ pub(crate) fn main() -> ExitCode {
         Command::Synth(a) => synth::run(&global, a),
         Command::Clean(a) => clean::run(&global, a),
         Command::Volume(a) => volume::run(&global, a),
-        Command::Run(_) | Command::Demo(_) => todo!(),
+        Command::Run(a) => run::run(&global, a),
+        Command::Demo(_) => todo!(),
     }));
     let outcome = match outcome {
         Ok(o) => o,

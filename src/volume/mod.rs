@@ -119,15 +119,18 @@ pub struct Measured {
     pub warnings: Vec<String>,
 }
 
+/// Heights (absolute) the lattice must reach, from the measured points' bounds.
+pub type ZSpan<'a> = &'a dyn Fn(&Bounds) -> (f64, f64);
+
 /// Streams `source` three times (bounds, spacing, occupancy) and labels the sections. The
-/// lattice's slabs reach at least `z_span` (absolute heights) when given, so a reference taller
-/// than what remains can be compared slab by slab.
+/// lattice's slabs reach at least `z_span` when given, so a reference taller than what remains
+/// can be compared slab by slab.
 pub fn measure(
     source: &dyn Source,
     opts: &StreamOptions,
     select: Selection<'_>,
     p: &VolumeParams,
-    z_span: Option<(f64, f64)>,
+    z_span: Option<ZSpan<'_>>,
 ) -> Result<Measured> {
     let path = source.meta().path.clone();
     let mut o = opts.clone();
@@ -205,7 +208,7 @@ pub fn measure(
 
     // The lattice, coarsened until its labels fit a quarter of the budget.
     let (mut lo, mut hi) = (bounds.min, bounds.max);
-    if let Some((a, b)) = z_span {
+    if let Some((a, b)) = z_span.map(|f| f(&bounds)) {
         lo[2] = lo[2].min(a);
         hi[2] = hi[2].max(b);
     }
@@ -267,6 +270,24 @@ pub fn measure(
         stages,
         warnings,
     })
+}
+
+impl Measured {
+    /// The same points on a lattice `f` times coarser (for the sensitivity of a result to the
+    /// cell and slice).
+    pub fn coarsened(&self, f: usize, closing: usize) -> Measured {
+        let voxels = self.voxels.coarsen(f, f);
+        let sections = Sections::new(&voxels, closing);
+        Measured {
+            voxels,
+            sections,
+            spacing_m: self.spacing_m,
+            bounds: self.bounds,
+            points: self.points,
+            stages: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
 }
 
 /// One slab of the integrator's output.

@@ -1,0 +1,194 @@
+//! `zedi run`: clean → volume → damage on one survey cloud, and the report.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde_json::json;
+
+use super::args::RunArgs;
+use super::clean::{clean_params, parse_size, write_points};
+use super::volume::volume_params;
+use super::{print, Global, Usage};
+use zedi::damage::Overrides;
+use zedi::io::write::{write_file_atomic, OutFormat};
+use zedi::pipeline::{self, RunParams, RunResult};
+use zedi::profile::Profile;
+use zedi::report;
+
+/// The report's files in `dir`.
+pub(crate) struct ReportFiles {
+    pub(crate) json: PathBuf,
+    pub(crate) html: PathBuf,
+    pub(crate) csv: PathBuf,
+    pub(crate) cloud: PathBuf,
+}
+
+impl ReportFiles {
+    pub(crate) fn in_dir(dir: &Path) -> ReportFiles {
+        ReportFiles {
+            json: dir.join("report.json"),
+            html: dir.join("report.html"),
+            csv: dir.join("slices.csv"),
+            cloud: dir.join("monument.ply"),
+        }
+    }
+}
+
+/// `scene.ply` → `scene.zedi`.
+fn default_dir(input: &Path) -> PathBuf {
+    input.with_extension("zedi")
+}
+
+pub(crate) fn run(g: &Global, a: &RunArgs) -> Result<()> {
+    let dir = a.out.clone().unwrap_or_else(|| default_dir(&a.input));
+    let (result, json) = run_to(g, a, &dir)?;
+    if a.json {
+        print(&(serde_json::to_string_pretty(&json)? + "\n"))
+    } else {
+        print(&summary(&result, &dir))
+    }
+}
+
+/// Runs the pipeline for `a` and writes the report into `dir`.
+pub(crate) fn run_to(
+    g: &Global,
+    a: &RunArgs,
+    dir: &Path,
+) -> Result<(RunResult, serde_json::Value)> {
+    let memory = parse_size(&a.clean.memory).ok_or_else(|| {
+        Usage(format!(
+            "--memory '{}': expected a size such as 256M or 1G",
+            a.clean.memory
+        ))
+    })?;
+    let center = match &a.center {
+        None => None,
+        Some(s) => {
+            let v: Option<Vec<f64>> = s.split(',').map(|t| t.trim().parse().ok()).collect();
+            match v.as_deref() {
+                Some([x, y]) if x.is_finite() && y.is_finite() => Some([*x, *y]),
+                _ => return Err(Usage(format!("--center '{s}': expected x,y")).into()),
+            }
+        }
+    };
+    if let Some(t) = a.tolerance {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());
+        }
+    }
+    let params = RunParams {
+        clean: clean_params(&a.clean)?,
+        volume: volume_params(&a.volume, memory)?,
+        overrides: Overrides {
+            base_z: a.base_z,
+            center,
+            yaw_deg: a.yaw,
+        },
+        tolerance_m: a.tolerance,
+    };
+    let profile = Profile::load(&a.reference)?;
+    let files = ReportFiles::in_dir(dir);
+    if !a.force {
+        for f in [&files.json, &files.html, &files.csv] {
+            if f.exists() {
+                anyhow::bail!(
+                    "{}: already exists; pass --force to replace the report",
+                    f.display()
+                );
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let source = zedi::io::open(&a.input)?;
+    source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let mut result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
+    result.warnings.iter().for_each(|w| g.warn(w));
+    if a.keep_cloud {
+        let t = std::time::Instant::now();
+        let n = write_points(
+            g,
+            source.as_ref(),
+            &result.classes,
+            false,
+            &files.cloud,
+            OutFormat::Ply,
+        )?;
+        result.stages.push(zedi::clean::Stage::since(
+            "write cloud",
+            t,
+            result.clean.points_in,
+            n,
+        ));
+    }
+    let parameters = json!({
+        "clean": params.clean,
+        "volume": params.volume,
+        "base_z": a.base_z,
+        "center": center,
+        "yaw_deg": a.yaw,
+        "tolerance_m": a.tolerance,
+    });
+    let json = report::to_json(
+        &result,
+        &a.input.display().to_string(),
+        &a.reference.display().to_string(),
+        parameters,
+    );
+    write_file_atomic(&files.csv, report::to_csv(&result).as_bytes())?;
+    let title = format!("{} — {}", a.input.display(), profile.name);
+    write_file_atomic(
+        &files.html,
+        report::html::to_html(&result, &title).as_bytes(),
+    )?;
+    // report.json last: its presence means the report is complete.
+    write_file_atomic(
+        &files.json,
+        (serde_json::to_string_pretty(&json)? + "\n").as_bytes(),
+    )?;
+    g.debug(&format!("wrote {}", files.json.display()));
+    Ok((result, json))
+}
+
+/// The human summary on stdout.
+pub(crate) fn summary(r: &RunResult, dir: &Path) -> String {
+    let d = &r.damage;
+    let pl = &d.placement;
+    let mut s = format!(
+        "damage {:.2} % [{:.2}, {:.2}]: remaining {:.1} m³ of {:.1} m³ (missing {:.1} m³)\n",
+        d.damage_percent,
+        r.interval[0],
+        r.interval[1],
+        d.remaining_volume_m3,
+        d.reference_volume_m3,
+        d.damaged_volume_m3
+    );
+    s += &format!(
+        "reference placed at ({:.2}, {:.2}), base z {:.3}, yaw {:.2}° (centre {}, base {}, yaw {}; width residual {:.3} m)\n",
+        pl.center[0], pl.center[1], pl.base_z, pl.yaw_deg, pl.how.center, pl.how.base_z, pl.how.yaw_deg, pl.width_residual_m
+    );
+    s += &format!(
+        "published figures: pixel fill {:.2} %, rectangle model {:.2} %\n",
+        d.pixel_fill.damage_percent, d.rectangle.damage_percent
+    );
+    for t in &d.tiers {
+        s += &format!(
+            "  tier {} {:<8} {:>6.2}–{:<6.2} m  reference {:>9.2} m³  remaining {:>9.2} m³  damage {:>6.2} %\n",
+            t.tier,
+            format!("{:?}", t.shape).to_lowercase(),
+            t.from_m,
+            t.to_m,
+            t.reference_volume_m3,
+            t.remaining_volume_m3,
+            t.damage_percent
+        );
+    }
+    let total: f64 = r.stages.iter().map(|st| st.seconds).sum();
+    s += &format!(
+        "{} points, {} kept as monument; {:.1} s; report in {}\n",
+        r.clean.points_in,
+        r.clean.points_kept,
+        total,
+        dir.display()
+    );
+    s
+}

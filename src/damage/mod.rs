@@ -1,0 +1,477 @@
+//! Damage: the measured sections compared with the placed reference, slab by slab.
+//!
+//! In each slab the measured solid share of every cell (see `volume::section`) counts as
+//! remaining where the cell lies inside the reference section grown by `tolerance` (noise and
+//! placement error); debris and scaffolding outside do not count. The reference volume of the
+//! slab is exact (frustum formulas). Below `guard` above the base — where the ground removal cut
+//! the outline — a slab keeps the remaining share of the first slabs above it.
+//!
+//! `damage % = 100 × (V_ref − V_remaining) / V_ref`, per tier and in total, with two published
+//! simpler figures beside it: the pixel fill of the elevation silhouette (eq. 5.2 of the study)
+//! and the rectangle model (L × W × H of the bounding box).
+
+pub mod place;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::profile::{Profile, Shape};
+use crate::volume::Measured;
+pub use place::{place, plane_height, Overrides, Placement};
+
+/// Parameters of the comparison.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct DamageParams {
+    /// Measured area this far outside the reference section still counts, cloud units.
+    pub tolerance_m: f64,
+    /// Height above the base below which slabs are extrapolated, cloud units.
+    pub guard_m: f64,
+}
+
+/// One slab of the comparison (a row of slices.csv).
+#[derive(Debug, Clone, Serialize)]
+pub struct SlabRow {
+    /// Bottom of the slab above the base.
+    pub from_m: f64,
+    /// Top of the slab above the base.
+    pub to_m: f64,
+    /// Reference section area at the slab's middle.
+    pub reference_area_m2: f64,
+    /// Measured section area (all of it).
+    pub measured_area_m2: f64,
+    /// Measured area inside the (grown) reference section.
+    pub inside_area_m2: f64,
+    /// Exact reference volume of the slab.
+    pub reference_volume_m3: f64,
+    /// Remaining volume credited to the slab.
+    pub remaining_volume_m3: f64,
+    /// Whether the slab was extrapolated (below the guard).
+    pub extrapolated: bool,
+}
+
+/// Volumes of one tier.
+#[derive(Debug, Clone, Serialize)]
+pub struct TierRow {
+    /// 1-based, from the bottom.
+    pub tier: usize,
+    /// Shape.
+    pub shape: Shape,
+    /// Bottom height above the base.
+    pub from_m: f64,
+    /// Top height.
+    pub to_m: f64,
+    /// Reference volume.
+    pub reference_volume_m3: f64,
+    /// Remaining volume.
+    pub remaining_volume_m3: f64,
+    /// 100 × missing / reference.
+    pub damage_percent: f64,
+}
+
+/// Missing volume seen from above and from the side, on coarse grids (for the report's views).
+#[derive(Debug, Clone, Serialize)]
+pub struct Views {
+    /// Cell side of the top view, cloud units; rows along y from `origin`.
+    pub top_cell_m: f64,
+    /// Lower corner of the top view (absolute x, y).
+    pub top_origin: [f64; 2],
+    /// Columns of the top view.
+    pub top_nx: usize,
+    /// Missing height per top-view cell (row-major, rows along y).
+    pub top_missing_m: Vec<f32>,
+    /// Reference height per top-view cell (0 outside the footprint).
+    pub top_reference_m: Vec<f32>,
+    /// Elevation view: columns along the yaw direction u from `elev_u0`, rows = slabs.
+    pub elev_cell_m: f64,
+    /// u of the first column, relative to the centre.
+    pub elev_u0: f64,
+    /// Columns of the elevation view.
+    pub elev_nx: usize,
+    /// Missing share (0..1) per elevation pixel, slab rows from the bottom.
+    pub elev_missing: Vec<f32>,
+    /// Whether the pixel is inside the reference silhouette.
+    pub elev_reference: Vec<bool>,
+}
+
+/// The pixel-fill figure (eq. 5.2): silhouette pixels of the elevation drawing with no point.
+#[derive(Debug, Clone, Serialize)]
+pub struct PixelFill {
+    /// Pixels inside the reference silhouette (above the guard).
+    pub silhouette_pixels: u64,
+    /// Of those, pixels no point projects into.
+    pub missing_pixels: u64,
+    /// 100 × missing / silhouette.
+    pub damage_percent: f64,
+}
+
+/// The rectangle model: L × W × H of the bounding box in the monument's frame.
+#[derive(Debug, Clone, Serialize)]
+pub struct Rectangle {
+    /// Length along the yaw direction.
+    pub length_m: f64,
+    /// Width across it.
+    pub width_m: f64,
+    /// Height above the base.
+    pub height_m: f64,
+    /// L × W × H.
+    pub volume_m3: f64,
+    /// The reference's own box: widest width² × height.
+    pub reference_volume_m3: f64,
+    /// 100 × (1 − volume / reference box).
+    pub damage_percent: f64,
+}
+
+/// The comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct Damage {
+    /// Where the reference stands.
+    pub placement: Placement,
+    /// Parameters.
+    pub params: DamageParams,
+    /// Exact reference volume.
+    pub reference_volume_m3: f64,
+    /// Remaining volume.
+    pub remaining_volume_m3: f64,
+    /// Reference − remaining.
+    pub damaged_volume_m3: f64,
+    /// 100 × damaged / reference.
+    pub damage_percent: f64,
+    /// Height of the highest measured section above the base.
+    pub height_m: f64,
+    /// Per tier.
+    pub tiers: Vec<TierRow>,
+    /// Per slab.
+    pub slabs: Vec<SlabRow>,
+    /// Eq. 5.2.
+    pub pixel_fill: PixelFill,
+    /// L × W × H.
+    pub rectangle: Rectangle,
+    /// Where the missing volume is.
+    #[serde(skip)]
+    pub views: Views,
+}
+
+/// The widest section of `profile` between heights `a` and `b` (the slab's reference
+/// silhouette), if the monument exists there.
+fn widest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
+    profile
+        .tiers
+        .iter()
+        .filter(|t| t.to_m > a && t.from_m < b)
+        .map(|t| {
+            let w = t.width_at(a.max(t.from_m)).max(t.width_at(b.min(t.to_m)));
+            (t.shape, w)
+        })
+        .max_by(|x, y| (x.0.area(x.1)).total_cmp(&y.0.area(y.1)))
+}
+
+/// Reference volume of `profile` between heights `a` and `b`, per tier.
+fn volume_by_tier(profile: &Profile, a: f64, b: f64) -> Vec<f64> {
+    profile
+        .tiers
+        .iter()
+        .map(|t| t.volume_between(a, b))
+        .collect()
+}
+
+/// Per-slab sums gathered in parallel.
+struct SlabSums {
+    measured: f64,
+    inside: f64,
+    /// Per cell of the slab: (cell, reference-inside, measured solid share) for the views.
+    cells: Vec<(u32, f32)>,
+    silhouette: Vec<bool>,
+    present: Vec<bool>,
+}
+
+/// Compares `m` with `profile` placed at `pl`.
+pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
+    let l = m.voxels.lattice;
+    let cell2 = l.cell * l.cell;
+    let (sin, cos) = pl.yaw_deg.to_radians().sin_cos();
+    let to_frame = |x: f64, y: f64| {
+        let (dx, dy) = (x - pl.center[0], y - pl.center[1]);
+        (cos * dx + sin * dy, -sin * dx + cos * dy)
+    };
+    let height = profile.height();
+    let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + p.tolerance_m + l.cell;
+    let elev_cell = l.cell;
+    let elev_nx = (2.0 * reach / elev_cell).ceil() as usize + 1;
+    let elev_u0 = -reach;
+
+    let sums: Vec<SlabSums> = (0..l.nz)
+        .into_par_iter()
+        .map_init(Vec::new, |w, k| {
+            let a = l.bottom(k) - pl.base_z;
+            let b = a + l.slice;
+            let area = m.sections.weights(&m.voxels, k, w) * cell2;
+            let mut s = SlabSums {
+                measured: area,
+                inside: 0.0,
+                cells: Vec::new(),
+                silhouette: vec![false; elev_nx],
+                present: vec![false; elev_nx],
+            };
+            let Some((shape, width)) = widest(profile, a.max(0.0), b.min(height)) else {
+                return s;
+            };
+            let grown = width + 2.0 * p.tolerance_m;
+            let half = width / 2.0;
+            for (col, sil) in s.silhouette.iter_mut().enumerate() {
+                let u = elev_u0 + (col as f64 + 0.5) * elev_cell;
+                *sil = u.abs() <= half;
+            }
+            // Only cells near the footprint: its bounding box in absolute coordinates.
+            let r = grown * std::f64::consts::FRAC_1_SQRT_2 + l.cell;
+            let ci = |x: f64, n: usize, o: f64| {
+                (((x - o) / l.cell).floor().max(0.0) as usize).min(n - 1)
+            };
+            let (i0, i1) = (
+                ci(pl.center[0] - r, l.nx, l.origin[0]),
+                ci(pl.center[0] + r, l.nx, l.origin[0]),
+            );
+            let (j0, j1) = (
+                ci(pl.center[1] - r, l.ny, l.origin[1]),
+                ci(pl.center[1] + r, l.ny, l.origin[1]),
+            );
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    let c = j * l.nx + i;
+                    let [x, y] = l.centre(c);
+                    let (u, v) = to_frame(x, y);
+                    if !shape.contains(grown, u, v) {
+                        continue;
+                    }
+                    let share = w[c];
+                    s.inside += f64::from(share) * cell2;
+                    if shape.contains(width, u, v) {
+                        s.cells.push((c as u32, share));
+                    }
+                }
+            }
+            for v in m.voxels.slab(k) {
+                let [x, y] = l.centre(l.split(v.key).1);
+                let (u, _) = to_frame(x, y);
+                let col = ((u - elev_u0) / elev_cell).floor();
+                if col >= 0.0 && (col as usize) < elev_nx {
+                    s.present[col as usize] = true;
+                }
+            }
+            s
+        })
+        .collect();
+
+    // Slab rows; the guard's slabs take the remaining share of the three slabs above it.
+    let mut slabs: Vec<SlabRow> = Vec::new();
+    let mut tier_ref = vec![0.0; profile.tiers.len()];
+    let mut tier_rem = vec![0.0; profile.tiers.len()];
+    let rows: Vec<(usize, f64, f64, f64)> = (0..l.nz)
+        .filter_map(|k| {
+            let a = l.bottom(k) - pl.base_z;
+            let b = a + l.slice;
+            let vref: f64 = volume_by_tier(profile, a, b).iter().sum();
+            (vref > 0.0).then_some((k, a, b, vref))
+        })
+        .collect();
+    let trusted: Vec<f64> = rows
+        .iter()
+        .filter(|(_, a, _, _)| *a >= p.guard_m)
+        .take(3)
+        .map(|(k, _, _, vref)| sums[*k].inside * l.slice / vref)
+        .collect();
+    let low_share = if trusted.is_empty() {
+        1.0
+    } else {
+        trusted.iter().sum::<f64>() / trusted.len() as f64
+    };
+    for (k, a, b, vref) in &rows {
+        let s = &sums[*k];
+        let extrapolated = *a < p.guard_m;
+        let remaining = if extrapolated {
+            vref * low_share
+        } else {
+            s.inside * l.slice
+        };
+        let by_tier = volume_by_tier(profile, *a, *b);
+        for (t, v) in by_tier.iter().enumerate() {
+            tier_ref[t] += v;
+            tier_rem[t] += remaining * v / vref;
+        }
+        let mid = ((a + b) / 2.0).clamp(0.0, height);
+        slabs.push(SlabRow {
+            from_m: *a,
+            to_m: *b,
+            reference_area_m2: profile.section_at(mid).map_or(0.0, |(sh, w)| sh.area(w)),
+            measured_area_m2: s.measured,
+            inside_area_m2: s.inside,
+            reference_volume_m3: *vref,
+            remaining_volume_m3: remaining,
+            extrapolated,
+        });
+    }
+    let reference: f64 = tier_ref.iter().sum();
+    let remaining: f64 = tier_rem.iter().sum();
+    let tiers = profile
+        .tiers
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TierRow {
+            tier: i + 1,
+            shape: t.shape,
+            from_m: t.from_m,
+            to_m: t.to_m,
+            reference_volume_m3: tier_ref[i],
+            remaining_volume_m3: tier_rem[i],
+            damage_percent: percent(tier_ref[i], tier_rem[i]),
+        })
+        .collect();
+
+    // Pixel fill and the views.
+    let (mut sil, mut miss) = (0u64, 0u64);
+    let mut elev_missing = vec![0f32; elev_nx * l.nz];
+    let mut elev_reference = vec![false; elev_nx * l.nz];
+    let top_cell = (2.0 * reach / 200.0).max(l.cell);
+    let top_nx = (2.0 * reach / top_cell).ceil() as usize;
+    let top_origin = [pl.center[0] - reach, pl.center[1] - reach];
+    let mut top_missing = vec![0f32; top_nx * top_nx];
+    let mut top_reference = vec![0f32; top_nx * top_nx];
+    let top_of = |c: u32| {
+        let [x, y] = l.centre(c as usize);
+        let ti = ((x - top_origin[0]) / top_cell).floor();
+        let tj = ((y - top_origin[1]) / top_cell).floor();
+        (ti >= 0.0 && tj >= 0.0 && (ti as usize) < top_nx && (tj as usize) < top_nx)
+            .then(|| tj as usize * top_nx + ti as usize)
+    };
+    let area_scale = (cell2 / (top_cell * top_cell)) as f32;
+    for (k, s) in sums.iter().enumerate() {
+        let a = l.bottom(k) - pl.base_z;
+        for col in 0..elev_nx {
+            if !s.silhouette[col] {
+                continue;
+            }
+            elev_reference[k * elev_nx + col] = true;
+            if a >= p.guard_m {
+                sil += 1;
+                miss += u64::from(!s.present[col]);
+            }
+        }
+        if a < p.guard_m {
+            continue;
+        }
+        let mut col_ref = vec![0f32; elev_nx];
+        let mut col_miss = vec![0f32; elev_nx];
+        for (c, share) in &s.cells {
+            let gone = (1.0 - share.min(1.0)) * l.slice as f32;
+            if let Some(t) = top_of(*c) {
+                top_missing[t] += gone * area_scale;
+                top_reference[t] += l.slice as f32 * area_scale;
+            }
+            let [x, y] = l.centre(*c as usize);
+            let (u, _) = to_frame(x, y);
+            let col = ((u - elev_u0) / elev_cell).floor();
+            if col >= 0.0 && (col as usize) < elev_nx {
+                col_ref[col as usize] += 1.0;
+                col_miss[col as usize] += 1.0 - share.min(1.0);
+            }
+        }
+        for col in 0..elev_nx {
+            if col_ref[col] > 0.0 {
+                elev_missing[k * elev_nx + col] = col_miss[col] / col_ref[col];
+            }
+        }
+    }
+    let pixel_fill = PixelFill {
+        silhouette_pixels: sil,
+        missing_pixels: miss,
+        damage_percent: if sil > 0 {
+            100.0 * miss as f64 / sil as f64
+        } else {
+            0.0
+        },
+    };
+    let top = slabs
+        .iter()
+        .filter(|r| r.measured_area_m2 > 0.0)
+        .map(|r| r.to_m)
+        .fold(0.0, f64::max);
+    let rectangle = rectangle(m, pl, &to_frame, profile);
+    Damage {
+        placement: *pl,
+        params: *p,
+        reference_volume_m3: reference,
+        remaining_volume_m3: remaining,
+        damaged_volume_m3: reference - remaining,
+        damage_percent: percent(reference, remaining),
+        height_m: top,
+        tiers,
+        slabs,
+        pixel_fill,
+        rectangle,
+        views: Views {
+            top_cell_m: top_cell,
+            top_origin,
+            top_nx,
+            top_missing_m: top_missing,
+            top_reference_m: top_reference,
+            elev_cell_m: elev_cell,
+            elev_u0,
+            elev_nx,
+            elev_missing,
+            elev_reference,
+        },
+    }
+}
+
+fn percent(reference: f64, remaining: f64) -> f64 {
+    if reference > 0.0 {
+        100.0 * (reference - remaining) / reference
+    } else {
+        0.0
+    }
+}
+
+/// The rectangle model on the occupied voxels above the base (0.5 % and 99.5 % quantiles of
+/// the frame coordinates, so a stray point does not set the box).
+fn rectangle(
+    m: &Measured,
+    pl: &Placement,
+    to_frame: &dyn Fn(f64, f64) -> (f64, f64),
+    profile: &Profile,
+) -> Rectangle {
+    let l = m.voxels.lattice;
+    let (mut us, mut vs, mut zs) = (Vec::new(), Vec::new(), Vec::new());
+    for v in m.voxels.all() {
+        let (k, c) = l.split(v.key);
+        let z = l.bottom(k) + v.mean()[2];
+        if z < pl.base_z {
+            continue;
+        }
+        let [x, y] = l.centre(c);
+        let (u, w) = to_frame(x, y);
+        us.push(u);
+        vs.push(w);
+        zs.push(z - pl.base_z);
+    }
+    let span = |v: &mut Vec<f64>, lo: f64, hi: f64| {
+        if v.is_empty() {
+            return (0.0, 0.0);
+        }
+        v.sort_unstable_by(f64::total_cmp);
+        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
+        (at(lo), at(hi))
+    };
+    let (u0, u1) = span(&mut us, 0.005, 0.995);
+    let (v0, v1) = span(&mut vs, 0.005, 0.995);
+    let (_, h) = span(&mut zs, 0.0, 0.999);
+    let volume = (u1 - u0) * (v1 - v0) * h;
+    let wmax = profile.max_width();
+    let reference = wmax * wmax * profile.height();
+    Rectangle {
+        length_m: u1 - u0,
+        width_m: v1 - v0,
+        height_m: h,
+        volume_m3: volume,
+        reference_volume_m3: reference,
+        damage_percent: percent(reference, volume),
+    }
+}

@@ -1,0 +1,245 @@
+//! The whole measurement of one monument: clean → volume → damage, with the uncertainty of the
+//! damage figure. `zedi run` calls it on a file; a survey calls it per site.
+//!
+//! The uncertainty interval is the damage figure ± the root sum of squares of its changes when
+//! each judgement call of the method is varied within its plausible range (see
+//! docs/method.md): the lattice (twice as coarse), the tolerance (halved, doubled), the
+//! placement (yaw ± 1°, centre ± one cell along x and y), the guard (+ 0.5 m), plus a floor
+//! for what those do not cover.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::clean::{clean, CleanParams, CleanReport, Stage, CLASS_MONUMENT};
+use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
+use crate::error::{Error, Result};
+use crate::fit::Plane;
+use crate::io::Source;
+use crate::profile::Profile;
+use crate::stream::StreamOptions;
+use crate::volume::{self, Measured, Selection, VolumeParams, VolumeReport};
+
+/// Parameters of a run.
+#[derive(Debug, Clone)]
+pub struct RunParams {
+    /// Cleaning.
+    pub clean: CleanParams,
+    /// Slice integrator.
+    pub volume: VolumeParams,
+    /// Placement overrides.
+    pub overrides: Overrides,
+    /// Tolerance outside the reference section; `None`: `TOLERANCE_CELLS` cells.
+    pub tolerance_m: Option<f64>,
+}
+
+/// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
+/// outer half must count.
+pub const TOLERANCE_CELLS: f64 = 2.0;
+/// Floor of the uncertainty half-width, percentage points: the spread of the estimate over
+/// seeds of one scene, which the sensitivities do not see (measured, docs/method.md).
+pub const INTERVAL_FLOOR_PP: f64 = 0.3;
+
+/// One sensitivity of the damage figure.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sensitivity {
+    /// What was varied.
+    pub varied: &'static str,
+    /// The largest change of the damage figure, percentage points.
+    pub change_pp: f64,
+}
+
+/// What a run found.
+#[derive(Debug)]
+pub struct RunResult {
+    /// Cleaning summary.
+    pub clean: CleanReport,
+    /// Class per input point.
+    pub classes: Vec<u8>,
+    /// The slice integrator's volume of the monument (everything kept, no reference).
+    pub volume: VolumeReport,
+    /// The comparison with the reference.
+    pub damage: Damage,
+    /// [lo, hi] of the damage figure.
+    pub interval: [f64; 2],
+    /// The sensitivities behind the interval.
+    pub sensitivities: Vec<Sensitivity>,
+    /// All stages, in order.
+    pub stages: Vec<Stage>,
+    /// Warnings for the user.
+    pub warnings: Vec<String>,
+}
+
+/// Runs the pipeline on `source` against `profile`.
+pub fn run(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    profile: &Profile,
+    p: &RunParams,
+) -> Result<RunResult> {
+    let path = source.meta().path.clone();
+    let cleaned = clean(source, opts, &p.clean)?;
+    let mut stages = cleaned.report.stages.clone();
+    let mut warnings = cleaned.warnings.clone();
+    if cleaned.report.points_kept == 0 {
+        return Err(Error::Invalid(format!(
+            "{}: no monument left after cleaning",
+            path.display()
+        )));
+    }
+    let plane = cleaned.report.plane.as_ref().map(|pl| Plane {
+        normal: pl.normal,
+        offset: pl.offset,
+    });
+    if plane.is_none() && p.overrides.base_z.is_none() {
+        warnings.push(format!(
+            "{}: no ground plane; the base is the monument's lowest point (give --base-z)",
+            path.display()
+        ));
+    }
+    let height = profile.height();
+    let base_guess = |b: &crate::cloud::Bounds| {
+        let c = [(b.min[0] + b.max[0]) / 2.0, (b.min[1] + b.max[1]) / 2.0];
+        p.overrides
+            .base_z
+            .or_else(|| plane.as_ref().and_then(|pl| plane_height(pl, c[0], c[1])))
+            .unwrap_or(b.min[2])
+    };
+    let span = |b: &crate::cloud::Bounds| {
+        let base = base_guess(b);
+        (base - 1.0, base + height + 1.0)
+    };
+    let select = Selection {
+        classes: Some(&cleaned.classes),
+        keep: CLASS_MONUMENT,
+    };
+    let m = volume::measure(source, opts, select, &p.volume, Some(&span))?;
+    stages.extend(m.stages.iter().cloned());
+    warnings.extend(m.warnings.iter().cloned());
+    let t = Instant::now();
+    let vol = volume::report(&m, p.volume.area);
+    let l = m.voxels.lattice;
+    // Below the guard the outline is cut by the ground removal: the plane's band plus the
+    // ground's rise across the footprint (tilt), plus two slabs.
+    let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2;
+    let guard = match (&cleaned.report.plane, p.overrides.base_z) {
+        (Some(pl), _) => {
+            pl.tilt_deg.to_radians().tan() * reach + p.clean.plane.max_distance + 2.0 * l.slice
+        }
+        (None, _) => 2.0 * l.slice,
+    };
+    let placement = place(&m, profile, plane.as_ref(), &p.overrides, guard);
+    let params = DamageParams {
+        tolerance_m: p.tolerance_m.unwrap_or(TOLERANCE_CELLS * l.cell),
+        guard_m: guard,
+    };
+    let damage = compare(&m, profile, &placement, &params);
+    stages.push(Stage::since(
+        "damage",
+        t,
+        m.voxels.all().len() as u64,
+        damage.slabs.len() as u64,
+    ));
+    let t = Instant::now();
+    let sensitivities = sensitivities(
+        &m,
+        profile,
+        &placement,
+        &params,
+        &p.volume,
+        damage.damage_percent,
+    );
+    let half = sensitivities
+        .iter()
+        .map(|s| s.change_pp * s.change_pp)
+        .sum::<f64>()
+        .sqrt()
+        + INTERVAL_FLOOR_PP;
+    stages.push(Stage::since(
+        "uncertainty",
+        t,
+        sensitivities.len() as u64,
+        sensitivities.len() as u64,
+    ));
+    let d = damage.damage_percent;
+    Ok(RunResult {
+        clean: cleaned.report,
+        classes: cleaned.classes,
+        volume: vol,
+        interval: [d - half, d + half],
+        damage,
+        sensitivities,
+        stages,
+        warnings,
+    })
+}
+
+/// The damage figure's changes under each variation of the method's judgement calls.
+fn sensitivities(
+    m: &Measured,
+    profile: &Profile,
+    pl: &Placement,
+    params: &DamageParams,
+    vp: &VolumeParams,
+    d: f64,
+) -> Vec<Sensitivity> {
+    let cell = m.voxels.lattice.cell;
+    let change = |p: &Placement, q: &DamageParams, mm: &Measured| {
+        (compare(mm, profile, p, q).damage_percent - d).abs()
+    };
+    let coarse = m.coarsened(2, vp.closing);
+    let grid = change(pl, params, &coarse);
+    let tolerance = [0.5, 2.0]
+        .iter()
+        .map(|f| {
+            let q = DamageParams {
+                tolerance_m: params.tolerance_m * f,
+                ..*params
+            };
+            change(pl, &q, m)
+        })
+        .fold(0.0, f64::max);
+    let mut moved = Vec::new();
+    for dyaw in [-1.0, 1.0] {
+        moved.push(Placement {
+            yaw_deg: pl.yaw_deg + dyaw,
+            ..*pl
+        });
+    }
+    for (dx, dy) in [(cell, 0.0), (-cell, 0.0), (0.0, cell), (0.0, -cell)] {
+        moved.push(Placement {
+            center: [pl.center[0] + dx, pl.center[1] + dy],
+            ..*pl
+        });
+    }
+    let placement = moved
+        .iter()
+        .map(|q| change(q, params, m))
+        .fold(0.0, f64::max);
+    let guard = change(
+        pl,
+        &DamageParams {
+            guard_m: params.guard_m + 0.5,
+            ..*params
+        },
+        m,
+    );
+    vec![
+        Sensitivity {
+            varied: "lattice twice as coarse",
+            change_pp: grid,
+        },
+        Sensitivity {
+            varied: "tolerance halved or doubled",
+            change_pp: tolerance,
+        },
+        Sensitivity {
+            varied: "yaw ± 1°, centre ± 1 cell",
+            change_pp: placement,
+        },
+        Sensitivity {
+            varied: "guard + 0.5 m",
+            change_pp: guard,
+        },
+    ]
+}

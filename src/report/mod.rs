@@ -1,0 +1,77 @@
+//! The run's report: `report.json` for machines (stable keys, docs/formats.md), `slices.csv`,
+//! and `report.html` for people (self-contained: inline SVG charts and PNG views, no network).
+
+pub mod html;
+
+use serde_json::{json, Value};
+
+use crate::pipeline::RunResult;
+
+/// The report's JSON.
+pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Value {
+    let d = &r.damage;
+    let c = &r.clean;
+    json!({
+        "zedi_version": env!("CARGO_PKG_VERSION"),
+        "input": input,
+        "reference": reference,
+        "damage_percent": d.damage_percent,
+        "damage_percent_interval": r.interval,
+        "volume_m3": d.remaining_volume_m3,
+        "reference_volume_m3": d.reference_volume_m3,
+        "damaged_volume_m3": d.damaged_volume_m3,
+        "height_m": d.height_m,
+        "measured_volume_m3": r.volume.volume_m3,
+        "points": {
+            "input": c.points_in,
+            "roi": c.points_roi,
+            "denoised": c.points_roi.saturating_sub(c.outliers),
+            "ground": c.ground,
+            "structure": c.points_kept,
+        },
+        "plane": c.plane.as_ref().map(|p| json!({
+            "normal": p.normal,
+            "offset": p.offset,
+            "inliers": p.inliers,
+            "rms_m": p.rms_m,
+            "tilt_deg": p.tilt_deg,
+        })),
+        "placement": d.placement,
+        "tiers": d.tiers,
+        "pixel_fill": d.pixel_fill,
+        "rectangle": d.rectangle,
+        "uncertainty": r.sensitivities,
+        "lattice": {
+            "cell_m": r.volume.cell_m,
+            "slice_m": r.volume.slice_m,
+            "spacing_m": r.volume.spacing_m,
+            "tolerance_m": d.params.tolerance_m,
+            "guard_m": d.params.guard_m,
+        },
+        "stages": r.stages,
+        "peak_rss_bytes": crate::memory::peak_rss_bytes(),
+        "warnings": r.warnings,
+        "parameters": params,
+    })
+}
+
+/// `slices.csv`: one row per slab of the reference's height.
+pub fn to_csv(r: &RunResult) -> String {
+    let mut s = String::from(
+        "from_m,to_m,reference_area_m2,measured_area_m2,inside_area_m2,reference_volume_m3,remaining_volume_m3,extrapolated\n",
+    );
+    for row in &r.damage.slabs {
+        s += &format!(
+            "{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{}\n",
+            row.from_m,
+            row.to_m,
+            row.reference_area_m2,
+            row.measured_area_m2,
+            row.inside_area_m2,
+            row.reference_volume_m3,
+            row.remaining_volume_m3,
+            row.extrapolated
+        );
+    }
+    s
+}
