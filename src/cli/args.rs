@@ -374,16 +374,16 @@ pub(crate) struct DemoArgs {
     #[arg(long, value_name = "DIR", default_value = "zedi-demo")]
     pub(crate) out: PathBuf,
 
-    /// Points in the scene.
-    #[arg(long, value_name = "N", default_value = "2M")]
-    pub(crate) points: String,
+    /// Points in the scene (the monument gets about a tenth of them, as in a real survey).
+    #[arg(long, value_name = "N", default_value_t = 3_000_000)]
+    pub(crate) points: u64,
 
     /// Seed of the scene.
     #[arg(long, value_name = "S", default_value_t = 7)]
     pub(crate) seed: u64,
 
     /// Damage of the example (synth's syntax).
-    #[arg(long, value_name = "SPEC", default_value = "spire:55%,corner:2:2.5")]
+    #[arg(long, value_name = "SPEC", default_value = "spire:35%,corner:1:2:3")]
     pub(crate) damage: String,
 }
 

@@ -6,6 +6,7 @@
 mod args;
 mod clean;
 mod convert;
+mod demo;
 mod info;
 mod run;
 mod synth;
@@ -81,7 +82,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Clean(a) => clean::run(&global, a),
         Command::Volume(a) => volume::run(&global, a),
         Command::Run(a) => run::run(&global, a),
-        Command::Demo(_) => todo!(),
+        Command::Demo(a) => demo::run(&global, a),
     }));
     let outcome = match outcome {
         Ok(o) => o,

@@ -47,45 +47,15 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
         .map(|d| parse_damage(d, &profile))
         .collect::<Result<Vec<_>, String>>()
         .map_err(Usage)?;
-    let outputs = sidecars(&a.out);
-    for path in std::iter::once(&a.out).chain(outputs.iter()) {
-        if path.exists() && !a.force {
-            anyhow::bail!(
-                "{}: already exists; pass --force to replace it",
-                path.display()
-            );
-        }
-    }
-    let synth = Synth::new(SynthOptions {
+    let opts = SynthOptions {
         points: a.points,
         seed: a.seed,
         profile,
         damages,
-    })
-    .map_err(|e| Usage(e.to_string()))?;
-    let chunk_points = g.stream.chunk_points;
-    let truth = synth.truth(chunk_points);
-
-    let mut writer = write::create(&a.out, format, &synth.meta(), &WriteOptions::default())?;
-    let bar = (!g.quiet && std::io::stderr().is_terminal())
-        .then(|| indicatif::ProgressBar::new(a.points));
-    let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
-        if let Some(b) = &bar {
-            b.set_position(done);
-        }
-    })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    writer.finish()?;
-    let [profile_path, png_path, truth_path] = &outputs;
-    write_file_atomic(profile_path, synth.profile().to_toml().as_bytes())?;
-    write_file_atomic(
-        png_path,
-        &render_elevation(synth.profile(), ELEVATION_PX_PER_M, 20),
-    )?;
+    };
+    let (truth, n) = write_scene(g, &a.out, format, opts, a.force)?;
+    let [profile_path, png_path, truth_path] = &sidecars(&a.out);
     let json = serde_json::to_string_pretty(&truth).context("truth as JSON")? + "\n";
-    write_file_atomic(truth_path, json.as_bytes())?;
     g.debug(&format!("{}: wrote {n} points", a.out.display()));
     if a.json {
         print(&json)
@@ -104,8 +74,54 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
     }
 }
 
+/// Writes the scene `out` (format `format`) and its sidecars; returns the truth and the points
+/// written.
+pub(crate) fn write_scene(
+    g: &Global,
+    out: &Path,
+    format: OutFormat,
+    opts: SynthOptions,
+    force: bool,
+) -> Result<(zedi::synth::Truth, u64)> {
+    let outputs = sidecars(out);
+    for path in std::iter::once(&out.to_path_buf()).chain(outputs.iter()) {
+        if path.exists() && !force {
+            anyhow::bail!(
+                "{}: already exists; pass --force to replace it",
+                path.display()
+            );
+        }
+    }
+    let points = opts.points;
+    let synth = Synth::new(opts).map_err(|e| Usage(e.to_string()))?;
+    let chunk_points = g.stream.chunk_points;
+    let truth = synth.truth(chunk_points);
+
+    let mut writer = write::create(out, format, &synth.meta(), &WriteOptions::default())?;
+    let bar = (!g.quiet && std::io::stderr().is_terminal())
+        .then(|| indicatif::ProgressBar::new(points));
+    let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    writer.finish()?;
+    let [profile_path, png_path, truth_path] = &outputs;
+    write_file_atomic(profile_path, synth.profile().to_toml().as_bytes())?;
+    write_file_atomic(
+        png_path,
+        &render_elevation(synth.profile(), ELEVATION_PX_PER_M, 20),
+    )?;
+    let json = serde_json::to_string_pretty(&truth).context("truth as JSON")? + "\n";
+    write_file_atomic(truth_path, json.as_bytes())?;
+    Ok((truth, n))
+}
+
 /// `scene.ply` → `scene.profile.toml`, `scene.elevation.png`, `scene.truth.json`.
-fn sidecars(out: &Path) -> [PathBuf; 3] {
+pub(crate) fn sidecars(out: &Path) -> [PathBuf; 3] {
     let stem = out.with_extension("");
     let with = |suffix: &str| {
         let mut s = stem.clone().into_os_string();
