@@ -10,3 +10,4 @@ mod readers;
 mod roundtrip;
 mod shared;
 mod synth;
+mod volume;

@@ -98,8 +98,8 @@ pub(crate) fn write_scene(
     let truth = synth.truth(chunk_points);
 
     let mut writer = write::create(out, format, &synth.meta(), &WriteOptions::default())?;
-    let bar = (!g.quiet && std::io::stderr().is_terminal())
-        .then(|| indicatif::ProgressBar::new(points));
+    let bar =
+        (!g.quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(points));
     let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
         if let Some(b) = &bar {
             b.set_position(done);

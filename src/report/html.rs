@@ -107,7 +107,12 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         pl.width_residual_m
     );
     for x in &r.sensitivities {
-        let _ = write!(s, "<tr><td>{}</td><td>{:.3}</td></tr>", escape(x.varied), x.change_pp);
+        let _ = write!(
+            s,
+            "<tr><td>{}</td><td>{:.3}</td></tr>",
+            escape(x.varied),
+            x.change_pp
+        );
     }
     let c = &r.clean;
     let _ = write!(
@@ -150,7 +155,10 @@ fn pie(remaining: f64, missing: f64) -> String {
     } else if f <= 0.0 {
         String::new()
     } else {
-        format!("<path d='M{cx},{cy} L{cx},{} A{r},{r} 0 {large} 1 {x:.2},{y:.2} Z' fill='#d33'/>", cy - r)
+        format!(
+            "<path d='M{cx},{cy} L{cx},{} A{r},{r} 0 {large} 1 {x:.2},{y:.2} Z' fill='#d33'/>",
+            cy - r
+        )
     };
     format!(
         "<svg width=360 height=230 role=img><circle cx={cx} cy={cy} r={r} fill='#4a90d9'/>{slice}\
