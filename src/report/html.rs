@@ -120,7 +120,7 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         "</table><h2>Points</h2><table><tr><th>stage</th><th>points</th></tr>\
 <tr><td>input</td><td>{}</td></tr><tr><td>region of interest</td><td>{}</td></tr>\
 <tr><td>ground</td><td>{}</td></tr><tr><td>outliers</td><td>{}</td></tr><tr><td>monument</td><td>{}</td></tr></table>\
-<p class=muted>Cells {:.3} m, slabs {:.3} m, tolerance {:.3} m, guard {:.2} m.</p></body></html>\n",
+<p class=muted>Cells {:.3} m, slabs {:.3} m, tolerance {:.3} m, guard {:.2} m.</p></body></html>",
         c.points_in,
         c.points_roi,
         c.ground,
@@ -131,6 +131,7 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         d.params.tolerance_m,
         d.params.guard_m
     );
+    s.push('\n');
     s
 }
 
