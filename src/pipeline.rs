@@ -87,6 +87,18 @@ pub fn run(
             path.display()
         )));
     }
+    let r = &cleaned.report;
+    let candidates = r.points_roi.saturating_sub(r.ground + r.outliers);
+    if r.points_kept * 2 < candidates {
+        warnings.push(format!(
+            "{}: the monument is only {} of {} points above the ground: it may have broken into \
+             clusters (points sparser than --cluster-distance {}); the result is unreliable",
+            path.display(),
+            r.points_kept,
+            candidates,
+            p.clean.cluster_distance_m
+        ));
+    }
     let plane = cleaned.report.plane.as_ref().map(|pl| Plane {
         normal: pl.normal,
         offset: pl.offset,

@@ -8,6 +8,7 @@ mod errors;
 mod fuzz;
 mod readers;
 mod roundtrip;
+mod run;
 mod shared;
 mod synth;
 mod volume;

@@ -53,14 +53,14 @@ shaded: below the guard height, extrapolated.</figcaption></figure>";
     let v = &d.views;
     let _ = write!(
         s,
-        "<figure><img alt='top view' width=400 src='data:image/png;base64,{}'>\
+        "<figure><img alt='top view' width='400' src='data:image/png;base64,{}'>\
 <figcaption>Top view: missing height per cell (white none, red = the full reference height); grey outside the footprint. North up, {:.2} m cells.</figcaption></figure>",
         base64(&top_png(v)),
         v.top_cell_m
     );
     let _ = write!(
         s,
-        "<figure><img alt='elevation view' width=400 src='data:image/png;base64,{}'>\
+        "<figure><img alt='elevation view' width='400' src='data:image/png;base64,{}'>\
 <figcaption>Elevation, looking across the faces (yaw {:.1}°): share of the section missing at each height and position; grey outside the reference.</figcaption></figure></div>",
         base64(&elevation_png(v)),
         d.placement.yaw_deg
@@ -152,7 +152,7 @@ fn pie(remaining: f64, missing: f64) -> String {
     let (x, y) = (cx + r * a.sin(), cy - r * a.cos());
     let large = u8::from(f > 0.5);
     let slice = if f >= 1.0 {
-        format!("<circle cx={cx} cy={cy} r={r} fill='#d33'/>")
+        format!("<circle cx='{cx}' cy='{cy}' r='{r}' fill='#d33'/>")
     } else if f <= 0.0 {
         String::new()
     } else {
@@ -162,9 +162,9 @@ fn pie(remaining: f64, missing: f64) -> String {
         )
     };
     format!(
-        "<svg width=360 height=230 role=img><circle cx={cx} cy={cy} r={r} fill='#4a90d9'/>{slice}\
-<rect x=230 y=80 width=14 height=14 fill='#4a90d9'/><text x=250 y=92>remaining {:.1} %</text>\
-<rect x=230 y=110 width=14 height=14 fill='#d33'/><text x=250 y=122>missing {:.1} %</text></svg>",
+        "<svg width='440' height='230' role='img'><circle cx='{cx}' cy='{cy}' r='{r}' fill='#4a90d9'/>{slice}\
+<rect x='230' y='80' width='14' height='14' fill='#4a90d9'/><text x='250' y='92'>remaining {:.1} %</text>\
+<rect x='230' y='110' width='14' height='14' fill='#d33'/><text x='250' y='122'>missing {:.1} %</text></svg>",
         100.0 * (1.0 - f),
         100.0 * f
     )
@@ -174,14 +174,14 @@ fn pie(remaining: f64, missing: f64) -> String {
 fn stage_bars(r: &RunResult) -> String {
     let max = r.stages.iter().map(|s| s.seconds).fold(1e-9, f64::max);
     let h = 20 * r.stages.len() + 10;
-    let mut s = format!("<svg width=520 height={h} role=img>");
+    let mut s = format!("<svg width='520' height='{h}' role='img'>");
     for (i, st) in r.stages.iter().enumerate() {
         let y = 5 + 20 * i;
         let w = 300.0 * st.seconds / max;
         let _ = write!(
             s,
-            "<text x=105 y={} text-anchor=end font-size=13>{}</text><rect x=110 y={y} width={w:.1} height=15 fill='#6a6'/>\
-<text x={:.1} y={} font-size=12>{:.3} s</text>",
+            "<text x='105' y='{}' text-anchor='end' font-size='13'>{}</text><rect x='110' y='{y}' width='{w:.1}' height='15' fill='#6a6'/>\
+<text x='{:.1}' y='{}' font-size='12'>{:.3} s</text>",
             y + 12,
             escape(st.name),
             115.0 + w,
@@ -211,11 +211,11 @@ fn area_plot(r: &RunResult) -> String {
     };
     let guard = r.damage.params.guard_m.clamp(0.0, zmax);
     format!(
-        "<svg width={w} height={h} role=img><rect x={m} y={m} width={:.1} height={:.1} fill='#eee'/>\
-<polyline points='{}' fill=none stroke='#999' stroke-width=3/><polyline points='{}' fill=none stroke='#2a6fd6' stroke-width=1.5/>\
+        "<svg width='{w}' height='{h}' role='img'><rect x='{m}' y='{m}' width='{:.1}' height='{:.1}' fill='#eee'/>\
+<polyline points='{}' fill='none' stroke='#999' stroke-width='3'/><polyline points='{}' fill='none' stroke='#2a6fd6' stroke-width='1.5'/>\
 <line x1={m} y1={:.1} x2={:.1} y2={:.1} stroke='#333'/><line x1={m} y1={m} x2={m} y2={:.1} stroke='#333'/>\
-<text x={:.1} y={:.1} text-anchor=middle>height above the base, m (0 – {zmax:.1})</text>\
-<text x=5 y={:.1}>{amax:.0} m²</text><text x=5 y={:.1}>0</text></svg>",
+<text x='{:.1}' y='{:.1}' text-anchor='middle'>height above the base, m (0 – {zmax:.1})</text>\
+<text x='5' y='{:.1}'>{amax:.0} m²</text><text x='5' y='{:.1}'>0</text></svg>",
         px(guard) - m,
         h - 2.0 * m,
         line(&|x| x.reference_area_m2),

@@ -178,7 +178,7 @@ pub fn measure(
     if points == 0 {
         return Err(Error::NoPoints { path });
     }
-    stages.push(Stage::since("bounds", t, points, points));
+    stages.push(Stage::since("structure bounds", t, points, points));
 
     // Pass B: spacing.
     let t = Instant::now();

@@ -1,0 +1,263 @@
+//! `zedi run` and `zedi demo` on synthetic scenes with known damage: the accuracy the issue asks
+//! for, the report files, overrides and bad input.
+
+use std::path::Path;
+
+use crate::util::*;
+
+fn synth(
+    dir: &Path,
+    name: &str,
+    seed: &str,
+    damage: Option<&str>,
+    points: &str,
+) -> serde_json::Value {
+    let out = dir.join(name);
+    let mut args = vec![
+        "synth", "--quiet", "--json", "--force", "--seed", seed, "--points", points,
+    ];
+    if let Some(d) = damage {
+        args.extend(["--damage", d]);
+    }
+    args.extend(["--out", out.to_str().unwrap()]);
+    let r = zedi(&args);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
+}
+
+fn run(scene: &Path, reference: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "run",
+        "--quiet",
+        "--json",
+        "--force",
+        scene.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let r = zedi(&args);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
+}
+
+/// 0 %, ~5 %, ~15 % and ~35 % damage of different kinds: the estimate within 1 point of the
+/// truth (0.5 on the intact one) and the truth inside the interval.
+#[test]
+fn damage_within_a_point_of_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("21", None),
+        ("22", Some("spire:45%,corner:1:2:1")),
+        ("23", Some("spire:31%,corner:2:1.8:4")),
+        ("24", Some("spire:19%,corner:1:2:2")),
+    ];
+    for (seed, damage) in cases {
+        let truth = synth(dir.path(), "s.ply", seed, damage, "1500000");
+        let r = run(
+            &dir.path().join("s.ply"),
+            &dir.path().join("s.profile.toml"),
+            &dir.path().join("r"),
+            &[],
+        );
+        let (t, d) = (
+            truth["damage_percent"].as_f64().unwrap(),
+            r["damage_percent"].as_f64().unwrap(),
+        );
+        let limit = if damage.is_none() { 0.5 } else { 1.0 };
+        assert!(
+            (d - t).abs() <= limit,
+            "{damage:?}: estimate {d} vs truth {t}"
+        );
+        let lo = r["damage_percent_interval"][0].as_f64().unwrap();
+        let hi = r["damage_percent_interval"][1].as_f64().unwrap();
+        assert!(
+            lo <= t && t <= hi,
+            "{damage:?}: truth {t} outside [{lo}, {hi}]"
+        );
+        let vref = r["reference_volume_m3"].as_f64().unwrap();
+        let want = truth["intact_volume_m3"].as_f64().unwrap();
+        assert!(
+            (vref - want).abs() < 1e-6 * want,
+            "reference {vref} vs {want}"
+        );
+        // The placement found the monument where synth put it.
+        let c = &truth["base_center"];
+        let pl = &r["placement"];
+        for a in 0..2 {
+            let e = pl["center"][a].as_f64().unwrap() - c[a].as_f64().unwrap();
+            assert!(e.abs() < 0.05, "{damage:?}: centre off by {e}");
+        }
+        let yaw = truth["yaw_deg"].as_f64().unwrap().rem_euclid(90.0);
+        let got = pl["yaw_deg"].as_f64().unwrap();
+        let dyaw = ((got - yaw + 45.0).rem_euclid(90.0) - 45.0).abs();
+        assert!(dyaw < 0.5, "{damage:?}: yaw {got} vs {yaw}");
+    }
+}
+
+#[test]
+fn the_report_has_its_files_and_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "s.ply", "5", Some("spire:50%"), "1200000");
+    let out = dir.path().join("report");
+    let r = run(
+        &dir.path().join("s.ply"),
+        &dir.path().join("s.profile.toml"),
+        &out,
+        &["--keep-cloud"],
+    );
+    for key in [
+        "damage_percent",
+        "damage_percent_interval",
+        "volume_m3",
+        "reference_volume_m3",
+        "damaged_volume_m3",
+        "height_m",
+        "points",
+        "plane",
+        "stages",
+        "peak_rss_bytes",
+        "tiers",
+        "zedi_version",
+        "parameters",
+    ] {
+        assert!(r.get(key).is_some(), "report.json lacks {key}");
+    }
+    for key in ["input", "roi", "denoised", "ground", "structure"] {
+        assert!(r["points"][key].as_u64().is_some(), "points.{key}");
+    }
+    for key in ["normal", "offset", "inliers"] {
+        assert!(r["plane"].get(key).is_some(), "plane.{key}");
+    }
+    let v = r["volume_m3"].as_f64().unwrap() + r["damaged_volume_m3"].as_f64().unwrap();
+    assert!((v - r["reference_volume_m3"].as_f64().unwrap()).abs() < 1e-6);
+    assert_eq!(r["tiers"].as_array().unwrap().len(), 6);
+    let on_disk: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(on_disk["damage_percent"], r["damage_percent"]);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "no network"
+    );
+    let csv = std::fs::read_to_string(out.join("slices.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("from_m,to_m,reference_area_m2"));
+    assert!(lines.count() > 50);
+    // The kept cloud reads back with the monument's points.
+    let kept = zedi(&[
+        "info",
+        "--json",
+        "--quiet",
+        out.join("monument.ply").to_str().unwrap(),
+    ]);
+    let info: serde_json::Value = serde_json::from_slice(&kept.stdout).unwrap();
+    assert_eq!(info["points"], r["points"]["structure"]);
+    // Without --force the report is not replaced.
+    let again = zedi(&[
+        "run",
+        dir.path().join("s.ply").to_str().unwrap(),
+        "--reference",
+        dir.path().join("s.profile.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(stderr(&again).contains("--force"), "{}", stderr(&again));
+}
+
+#[test]
+fn overrides_are_used_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = synth(dir.path(), "s.ply", "6", None, "1200000");
+    let c = &t["base_center"];
+    let center = format!("{},{}", c[0], c[1]);
+    let yaw = t["yaw_deg"].as_f64().unwrap().to_string();
+    let base = c[2].as_f64().unwrap().to_string();
+    let r = run(
+        &dir.path().join("s.ply"),
+        &dir.path().join("s.profile.toml"),
+        &dir.path().join("r"),
+        &["--center", &center, "--yaw", &yaw, "--base-z", &base],
+    );
+    let pl = &r["placement"];
+    assert_eq!(pl["how"]["center"], "given");
+    assert_eq!(pl["how"]["yaw_deg"], "given");
+    assert_eq!(pl["how"]["base_z"], "given");
+    assert!((pl["base_z"].as_f64().unwrap() - c[2].as_f64().unwrap()).abs() < 1e-9);
+    assert!(r["damage_percent"].as_f64().unwrap().abs() < 1.0);
+}
+
+#[test]
+fn demo_prints_the_estimate_and_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = zedi(&[
+        "demo",
+        "--quiet",
+        "--points",
+        "1200000",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let number = |label: &str| -> f64 {
+        let at = text
+            .find(label)
+            .unwrap_or_else(|| panic!("no '{label}' in {text}"))
+            + label.len();
+        text[at..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (est, truth) = (number("estimated damage "), number("true damage "));
+    assert!((est - truth).abs() < 1.0, "{text}");
+    assert!(dir.path().join("report/report.html").exists());
+}
+
+#[test]
+fn bad_runs_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "s.ply", "2", None, "200000");
+    let scene = dir.path().join("s.ply");
+    let s = scene.to_str().unwrap();
+    let out = dir.path().join("r");
+    let o = out.to_str().unwrap();
+    // A missing reference.
+    let r = zedi(&["run", s, "--reference", "/nonexistent/p.toml", "--out", o]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(stderr(&r).contains("/nonexistent/p.toml"), "{}", stderr(&r));
+    // A reference that is not a profile.
+    let (_d, bad) = file("bad.toml", b"name = 3\n");
+    let r = zedi(&["run", s, "--reference", bad.to_str().unwrap(), "--out", o]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(stderr(&r).contains("bad.toml"), "{}", stderr(&r));
+    // Bad option values are usage errors.
+    let reference = dir.path().join("s.profile.toml");
+    let p = reference.to_str().unwrap();
+    for extra in [
+        ["--center", "1,2,3"],
+        ["--tolerance", "-1"],
+        ["--slice", "0"],
+    ] {
+        let mut args = vec!["run", s, "--reference", p, "--out", o];
+        args.extend(extra);
+        let r = zedi(&args);
+        assert_eq!(r.status.code(), Some(2), "{extra:?}: {}", stderr(&r));
+    }
+    // An ROI that selects nothing.
+    let r = zedi(&["run", s, "--reference", p, "--out", o, "--roi", "0,1,0,1"]);
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(stderr(&r).lines().count() == 1, "{}", stderr(&r));
+    // Nothing half-written.
+    assert!(!out.join("report.json").exists());
+}
