@@ -302,7 +302,9 @@ pub(crate) struct VolumeOptions {
     pub(crate) cell: Option<f64>,
 
     /// How a slab's area is measured: `raster` (filled outline, surface through the band's
-    /// middle: unbiased) or `convex` (convex hull: overestimates concave sections).
+    /// middle: unbiased), `alpha` (alpha shape of the slab's cells, holes filled, as MATLAB's
+    /// `boundary`: follows the outermost points) or `convex` (convex hull: overestimates
+    /// concave sections).
     #[arg(long, value_enum, default_value_t = AreaArg::Raster)]
     pub(crate) area: AreaArg,
 
@@ -317,6 +319,8 @@ pub(crate) enum AreaArg {
     Raster,
     /// Convex hull.
     Convex,
+    /// Alpha shape, holes filled.
+    Alpha,
 }
 
 #[derive(Debug, Args)]

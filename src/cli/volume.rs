@@ -22,6 +22,7 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
         area: match o.area {
             AreaArg::Raster => AreaMethod::Raster,
             AreaArg::Convex => AreaMethod::Convex,
+            AreaArg::Alpha => AreaMethod::Alpha,
         },
         closing: o.closing,
         memory_bytes: memory,

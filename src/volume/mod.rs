@@ -11,6 +11,7 @@
 //! Memory is the sparse voxels (≈ 24 B per occupied voxel) and 2 bits per lattice cell; the
 //! points themselves are never held.
 
+pub mod alpha;
 pub mod hull;
 pub mod lattice;
 pub mod section;
@@ -18,6 +19,7 @@ pub mod spacing;
 
 use std::time::Instant;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::clean::Stage;
@@ -38,7 +40,14 @@ pub enum AreaMethod {
     Raster,
     /// Convex hull of the slab's occupied cells.
     Convex,
+    /// Alpha shape of the slab's occupied cells (their points' mean positions), holes filled;
+    /// α = `ALPHA_CELLS` cells.
+    Alpha,
 }
+
+/// α of the alpha-shape method, in cells: the points are one per occupied cell, so a ring's
+/// triangles have edges of one to two cells and circumradii under two.
+pub const ALPHA_CELLS: f64 = 2.0;
 
 /// Parameters of the integrator.
 #[derive(Debug, Clone, Serialize)]
@@ -330,17 +339,29 @@ pub struct VolumeReport {
 pub fn areas(m: &Measured, method: AreaMethod) -> Vec<f64> {
     match method {
         AreaMethod::Raster => m.sections.areas(&m.voxels),
-        AreaMethod::Convex => {
+        AreaMethod::Convex | AreaMethod::Alpha => {
             let l = m.voxels.lattice;
             (0..l.nz)
+                .into_par_iter()
                 .map(|k| {
                     let pts: Vec<[f64; 2]> = m
                         .voxels
                         .slab(k)
                         .iter()
-                        .map(|v| l.centre(l.split(v.key).1))
+                        .map(|v| {
+                            let c = l.split(v.key).1;
+                            let mean = v.mean();
+                            [
+                                l.origin[0] + (c % l.nx) as f64 * l.cell + mean[0],
+                                l.origin[1] + (c / l.nx) as f64 * l.cell + mean[1],
+                            ]
+                        })
                         .collect();
-                    hull::polygon_area(&hull::convex_hull(&pts)).max(0.0)
+                    if method == AreaMethod::Alpha {
+                        alpha::alpha_area(&pts, ALPHA_CELLS * l.cell)
+                    } else {
+                        hull::polygon_area(&hull::convex_hull(&pts)).max(0.0)
+                    }
                 })
                 .collect()
         }
