@@ -4,9 +4,9 @@
 //! The outside of the shape is what a disc of radius α can reach from far away without
 //! covering a point: on the Delaunay triangulation (delaunator), it enters through hull edges
 //! longer than 2α and passes between triangles across edges longer than 2α. The area is the
-//! hull's minus that outside, so holes are filled. (Removing every triangle of circumradius
-//! > α instead, and flooding the removed ones, leaks through the slivers a straight wall's
-//! nearly collinear points make: a sampled cube's slab came out at 3 % of its area.)
+//! hull's minus that outside, so holes are filled. (Removing every triangle whose circumradius
+//! exceeds α instead, and flooding the removed ones, leaks through the slivers a straight
+//! wall's nearly collinear points make: a sampled cube's slab came out at 3 % of its area.)
 
 use delaunator::{triangulate, Point, EMPTY};
 
