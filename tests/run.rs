@@ -261,3 +261,29 @@ fn bad_runs_are_clear_errors() {
     // Nothing half-written.
     assert!(!out.join("report.json").exists());
 }
+
+/// The reference given as an elevation drawing (the published method's input) gives the same
+/// damage as the tier profile it was drawn from.
+#[test]
+fn an_elevation_drawing_is_a_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = synth(dir.path(), "s.ply", "9", Some("spire:40%"), "1200000");
+    std::fs::write(
+        dir.path().join("drawing.toml"),
+        "name = \"from the drawing\"\n[image]\npath = \"s.elevation.png\"\nheight_m = 24.0\n\
+         sections = [ { to_m = 7.5, shape = \"square\" }, { to_m = 9.0, shape = \"octagon\" }, \
+         { to_m = 24.0, shape = \"circle\" } ]\n",
+    )
+    .unwrap();
+    let r = run(
+        &dir.path().join("s.ply"),
+        &dir.path().join("drawing.toml"),
+        &dir.path().join("r"),
+        &[],
+    );
+    let (t, d) = (
+        truth["damage_percent"].as_f64().unwrap(),
+        r["damage_percent"].as_f64().unwrap(),
+    );
+    assert!((d - t).abs() <= 1.0, "estimate {d} vs truth {t}");
+}
