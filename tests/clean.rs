@@ -17,19 +17,9 @@ fn scene(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
 }
 
 fn clean(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec![
-        "clean",
-        "--quiet",
-        "--json",
-        "--force",
-        input.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec![input.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
-    let r = zedi(&args);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    serde_json::from_slice(&r.stdout).unwrap()
+    zedi_json("clean", &args)
 }
 
 /// Labels (the synth's classification) of the points in a file.

@@ -14,23 +14,21 @@ fn synth(
 ) -> serde_json::Value {
     let out = dir.join(name);
     let mut args = vec![
-        "synth", "--quiet", "--json", "--force", "--seed", seed, "--points", points,
+        "--seed",
+        seed,
+        "--points",
+        points,
+        "--out",
+        out.to_str().unwrap(),
     ];
     if let Some(d) = damage {
         args.extend(["--damage", d]);
     }
-    args.extend(["--out", out.to_str().unwrap()]);
-    let r = zedi(&args);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    serde_json::from_slice(&r.stdout).unwrap()
+    zedi_json("synth", &args)
 }
 
 fn run(scene: &Path, reference: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec![
-        "run",
-        "--quiet",
-        "--json",
-        "--force",
         scene.to_str().unwrap(),
         "--reference",
         reference.to_str().unwrap(),
@@ -38,9 +36,7 @@ fn run(scene: &Path, reference: &Path, out: &Path, extra: &[&str]) -> serde_json
         out.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let r = zedi(&args);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    serde_json::from_slice(&r.stdout).unwrap()
+    zedi_json("run", &args)
 }
 
 /// 0 %, ~5 %, ~15 % and ~35 % damage of different kinds: the estimate within 1 point of the

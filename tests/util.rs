@@ -176,6 +176,15 @@ pub fn zedi(args: &[&str]) -> Output {
         .expect("zedi runs")
 }
 
+/// Runs `zedi SUBCOMMAND --quiet --json --force ARGS…`, requires success, and parses stdout.
+pub fn zedi_json(subcommand: &str, args: &[&str]) -> serde_json::Value {
+    let mut all = vec![subcommand, "--quiet", "--json", "--force"];
+    all.extend_from_slice(args);
+    let r = zedi(&all);
+    assert_eq!(r.status.code(), Some(0), "{all:?}: {}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
+}
+
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
