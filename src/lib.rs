@@ -13,6 +13,7 @@ pub mod cluster;
 pub mod error;
 pub mod filter;
 pub mod fit;
+pub mod hough;
 pub mod index;
 pub mod io;
 pub mod memory;

@@ -6,15 +6,7 @@ use std::path::Path;
 use crate::util::*;
 use zedi::stream::{for_each_chunk, StreamOptions};
 
-/// Makes a scene and returns its truth.
-fn scene(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
-    let out = dir.join(name);
-    let mut args = vec!["synth", "--quiet", "--json", "--out", out.to_str().unwrap()];
-    args.extend_from_slice(extra);
-    let r = zedi(&args);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    serde_json::from_slice(&r.stdout).unwrap()
-}
+use crate::util::synth_scene as scene;
 
 fn clean(input: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
     let mut args = vec![

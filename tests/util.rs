@@ -168,6 +168,16 @@ pub fn file(name: &str, bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
     (dir, path)
 }
 
+/// Writes a synthetic scene `name` in `dir` with `zedi synth` and returns its truth.
+pub fn synth_scene(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value {
+    let out = dir.join(name);
+    let mut args = vec!["synth", "--quiet", "--json", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let r = zedi(&args);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
+}
+
 /// Runs the `zedi` binary.
 pub fn zedi(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_zedi"))

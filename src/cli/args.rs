@@ -69,6 +69,25 @@ pub(crate) enum Command {
     /// prints a summary (JSON with --json). Neighbourhood stages run on tiles with halos and give
     /// the same answer as on the whole cloud.
     Clean(CleanArgs),
+    /// Find lines with the iterative 3-D Hough transform; recover the spire's apex from them.
+    ///
+    /// The baseline the published study compares with (Dalitz, Schramke & Jeltsch, "Iterative
+    /// Hough Transform for Line Detection in 3D Point Clouds", IPOL 2017). Run it on a cleaned
+    /// monument (`zedi clean IN --out M.ply`): ground and clutter would give lines of their own.
+    ///
+    /// 1. Lines: every point votes for the lines through it in 1281 directions (granularity 4)
+    ///    and a grid of anchors dx apart; the strongest line is refitted by least squares to the
+    ///    points within dx, those points are removed, and the search repeats.
+    /// 2. Apex: the same transform on the top tenth of the structure, at a tolerance scaled to
+    ///    it, finds the lines along the spire's flanks (within 30° of vertical, leaning towards
+    ///    the axis); the point nearest to them all is the apex, the top of the intact spire.
+    ///    Intact height = apex − base; missing height = apex − the highest point.
+    /// 3. Damage: the elevation silhouette rebuilt up to the apex against the measured one,
+    ///    missing pixels / all pixels × 100.
+    ///
+    /// More than --max-points points are thinned to a uniform sample (fixed seed, reported on
+    /// stderr). See docs/hough.md for the defaults' sources and the failure cases.
+    Hough(HoughArgs),
 }
 
 #[derive(Debug, Args)]
@@ -242,6 +261,58 @@ pub(crate) struct CleanArgs {
     /// Seed of the plane fit's sampling.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub(crate) seed: u64,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct HoughArgs {
+    /// A cleaned monument cloud (the output of `zedi clean`).
+    pub(crate) input: PathBuf,
+
+    /// Print the result as JSON on stdout (lines, apex, heights, damage, timings).
+    #[arg(long)]
+    pub(crate) json: bool,
+
+    /// Subdivisions of the icosahedron of directions: 4 gives the paper's 1281 directions;
+    /// each step up multiplies directions, time and accumulator memory by 4.
+    #[arg(long, value_name = "G", default_value_t = 4)]
+    pub(crate) granularity: u32,
+
+    /// Anchor spacing and line tolerance, cloud units [default: bounding-box diagonal / 64, the
+    /// paper's default].
+    #[arg(long, value_name = "D")]
+    pub(crate) dx: Option<f64>,
+
+    /// Points a line needs; the search stops at the first line with fewer (the paper's default
+    /// is 2, which on a million points means thousands of lines).
+    #[arg(long, value_name = "M", default_value_t = 100)]
+    pub(crate) min_votes: usize,
+
+    /// Most lines to find in the whole structure (0: no limit). The apex uses its own search.
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    pub(crate) lines: usize,
+
+    /// Ground height under the monument, cloud units [default: the lowest point, since a
+    /// cleaned monument stands where the ground was removed].
+    #[arg(long, value_name = "Z", allow_hyphen_values = true)]
+    pub(crate) base_z: Option<f64>,
+
+    /// Memory budget for each transform's accumulator and points, e.g. 256M or 1G; the
+    /// transform refuses to start above it.
+    #[arg(long, value_name = "SIZE", default_value = "1G")]
+    pub(crate) memory: String,
+
+    /// Points the transform runs on; a larger cloud is thinned to a uniform sample of this
+    /// many (reservoir sampling, fixed seed, so the answer is reproducible).
+    #[arg(long, value_name = "N", default_value_t = zedi::hough::DEFAULT_MAX_POINTS)]
+    pub(crate) max_points: usize,
+
+    /// Top fraction of the measured height searched for the spire's flank lines.
+    #[arg(long, value_name = "F", default_value_t = 0.10)]
+    pub(crate) apex_band: f64,
+
+    /// Pixel side of the elevation silhouette used for the damage figure, cloud units.
+    #[arg(long, value_name = "M", default_value_t = 0.05)]
+    pub(crate) pixel: f64,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -165,7 +165,7 @@ fn parse_vector(s: &str) -> Option<[f64; 3]> {
 }
 
 /// `256M`, `1G`, `512k`, or bytes.
-fn parse_size(s: &str) -> Option<u64> {
+pub(crate) fn parse_size(s: &str) -> Option<u64> {
     let s = s.trim();
     let (num, mult) = match s.char_indices().last()? {
         (i, 'k' | 'K') => (&s[..i], 1u64 << 10),

@@ -6,6 +6,7 @@
 mod args;
 mod clean;
 mod convert;
+mod hough;
 mod info;
 mod synth;
 
@@ -77,6 +78,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Convert(a) => convert::run(&global, a),
         Command::Synth(a) => synth::run(&global, a),
         Command::Clean(a) => clean::run(&global, a),
+        Command::Hough(a) => hough::run(&global, a),
     }));
     let outcome = match outcome {
         Ok(o) => o,

@@ -1,0 +1,351 @@
+//! The 3-D Hough baseline of the published study: lines in the cloud (the iterative Hough
+//! transform of Dalitz, Schramke & Jeltsch, IPOL 2017), the apex of the spire where the lines
+//! along its flanks meet, the intact height it implies, and the damage the rebuilt silhouette
+//! shows (the study's eq. 5.2).
+//!
+//! [`hough`] runs everything on points in memory. It is bounded by design: the caller passes at
+//! most a sample of the cloud (`zedi hough` keeps a [`Reservoir`] of `--max-points`), and the
+//! accumulator's size is checked against [`HoughParams::memory_bytes`] before it is allocated.
+//!
+//! Two transforms run. The first, on the whole structure, is the paper's transform with the
+//! paper's defaults and gives [`HoughResult::lines`]. Its default tolerance (diagonal/64, about
+//! half a metre on a 24 m pagoda) is wider than a spire's radius near its top, so its lines
+//! there average across the spire rather than follow a flank. The second transform runs on the
+//! apex band (the top [`HoughParams::apex_band`] of the structure's height) with the same rule
+//! scaled to the band (its diagonal/64, a few centimetres), and its steep lines leaning towards
+//! the axis are the flank lines intersected for the apex (docs/hough.md).
+
+mod accumulator;
+mod apex;
+mod directions;
+mod fit;
+mod sample;
+mod silhouette;
+mod transform;
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+pub use apex::{closest_point_lines, closest_point_two_lines};
+pub use directions::{count as direction_count, directions, MAX_GRANULARITY};
+pub use sample::Reservoir;
+
+use crate::error::{Error, Result};
+use transform::{bounds, detect, Settings};
+
+/// Default `--max-points`: the transform costs one vote per point and direction (1.3·10⁹ votes
+/// for a million points at granularity 4, about a second per core here), and its working memory
+/// is ≈ 41 bytes per point; a uniform million-point sample of a monument still has hundreds of
+/// points per square metre of surface, far more than a line at the default tolerance needs.
+pub const DEFAULT_MAX_POINTS: usize = 1_000_000;
+
+/// Settings of [`hough`]. `Default` gives the documented defaults (docs/hough.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoughParams {
+    /// Subdivisions of the icosahedron of directions: 4 gives the paper's 1281 directions.
+    pub granularity: u32,
+    /// Anchor spacing and line tolerance, m; 0 means the paper's default, the bounding box's
+    /// diagonal / 64.
+    pub dx: f64,
+    /// Points a line needs (the paper raises anything below 2 to 2).
+    pub min_votes: usize,
+    /// Most lines to find in the whole structure; 0 means until no line has `min_votes` points.
+    pub max_lines: usize,
+    /// Height of the ground under the structure; `None` takes the lowest point.
+    pub base_z: Option<f64>,
+    /// Budget for each transform's accumulator and working copies of the points, bytes.
+    pub memory_bytes: u64,
+    /// The apex band: the top fraction of the structure's measured height searched for flank
+    /// lines.
+    pub apex_band: f64,
+    /// Steepest tilt from vertical of a flank line, degrees.
+    pub max_tilt_deg: f64,
+    /// Most lines found in the apex band.
+    pub apex_max_lines: usize,
+    /// Points an apex-band line needs.
+    pub apex_min_votes: usize,
+    /// Pixel side of the elevation silhouette, m.
+    pub pixel_m: f64,
+}
+
+impl Default for HoughParams {
+    fn default() -> Self {
+        HoughParams {
+            granularity: 4,
+            dx: 0.0,
+            min_votes: 100,
+            max_lines: 100,
+            base_z: None,
+            memory_bytes: 1 << 30,
+            apex_band: 0.10,
+            max_tilt_deg: 30.0,
+            apex_max_lines: 60,
+            apex_min_votes: 20,
+            pixel_m: 0.05,
+        }
+    }
+}
+
+/// A line found by the transform, in the cloud's coordinates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Line {
+    /// Points within the tolerance of the line that were fitted and then removed.
+    pub npoints: usize,
+    /// Anchor: the centroid of those points (a point of the line).
+    pub a: [f64; 3],
+    /// Unit direction, b_z ≥ 0.
+    pub b: [f64; 3],
+    /// The segment the points cover: their extreme projections onto the line.
+    pub ends: [[f64; 3]; 2],
+}
+
+/// What [`hough`] found. Field names are the JSON interface of `zedi hough --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct HoughResult {
+    /// Lines of the whole structure, strongest first.
+    pub lines: Vec<Line>,
+    /// Points the transform ran on.
+    pub points: usize,
+    /// Tolerance of the structure's transform, m.
+    pub dx_m: f64,
+    /// Directions of the transform.
+    pub directions: usize,
+    /// Bytes of the structure's accumulator.
+    pub accumulator_bytes: u64,
+    /// Peaks whose points were coincident rather than spread along a line, removed unreported.
+    pub blobs: usize,
+    /// Points on no line when the transform stopped.
+    pub unassigned_points: usize,
+    /// The apex: the point nearest the flank lines; `None` when they do not define one.
+    pub apex: Option<[f64; 3]>,
+    /// RMS distance of the apex from the flank lines, m.
+    pub apex_residual_m: Option<f64>,
+    /// The flank lines the apex was computed from (from the apex band's transform).
+    pub apex_lines: Vec<Line>,
+    /// Tolerance of the apex band's transform, m.
+    pub apex_dx_m: f64,
+    /// Bottom of the apex band, m (absolute).
+    pub apex_band_z: f64,
+    /// Ground height under the structure (given, or the lowest point).
+    pub base_z: f64,
+    /// Highest point.
+    pub top_z: f64,
+    /// Height of what stands: top − base, m.
+    pub measured_height_m: f64,
+    /// Height of the intact structure: apex − base, m.
+    pub intact_height_m: Option<f64>,
+    /// What is missing from the top: apex − top (0 when the apex is not above the top), m.
+    pub missing_height_m: Option<f64>,
+    /// Damage of the elevation silhouette, missing / intact pixels × 100 (eq. 5.2).
+    pub damage_percent: Option<f64>,
+    /// Pixels of the rebuilt (intact) silhouette.
+    pub silhouette_pixels: Option<u64>,
+    /// Pixels missing from the measured silhouette.
+    pub missing_pixels: Option<u64>,
+    /// Why something is absent, or what was unusual.
+    pub notes: Vec<String>,
+    /// Run time of [`hough`], s.
+    pub seconds: f64,
+}
+
+/// Runs the baseline on `points` (a cleaned structure, absolute coordinates).
+pub fn hough(points: &[[f64; 3]], p: &HoughParams) -> Result<HoughResult> {
+    let started = Instant::now();
+    p.validate().map_err(Error::Invalid)?;
+    if points.is_empty() {
+        return Err(Error::Invalid("the cloud holds no point".into()));
+    }
+    let found = detect(
+        points,
+        &Settings {
+            granularity: p.granularity,
+            dx: p.dx,
+            min_votes: p.min_votes,
+            max_lines: p.max_lines,
+            memory_bytes: p.memory_bytes,
+        },
+    )?;
+    let mut notes = Vec::new();
+    if found.blobs > 0 {
+        notes.push(format!(
+            "{} peak(s) held coincident points rather than a line (duplicated points?) and were \
+             removed without a line",
+            found.blobs
+        ));
+    }
+    let (lo, hi) = bounds(points);
+    let base_z = p.base_z.unwrap_or(lo[2]);
+    let top_z = hi[2];
+    let measured = top_z - base_z;
+    let band_z = top_z - p.apex_band * measured.max(0.0);
+    let mut r = HoughResult {
+        lines: found.lines,
+        points: points.len(),
+        dx_m: found.dx,
+        directions: found.directions,
+        accumulator_bytes: found.accumulator_bytes,
+        blobs: found.blobs,
+        unassigned_points: found.unassigned,
+        apex: None,
+        apex_residual_m: None,
+        apex_lines: Vec::new(),
+        apex_dx_m: 0.0,
+        apex_band_z: band_z,
+        base_z,
+        top_z,
+        measured_height_m: measured,
+        intact_height_m: None,
+        missing_height_m: None,
+        damage_percent: None,
+        silhouette_pixels: None,
+        missing_pixels: None,
+        notes,
+        seconds: 0.0,
+    };
+    if measured <= 0.0 {
+        r.notes.push(format!(
+            "no apex: the base height {base_z} is not below the top {top_z}"
+        ));
+    } else {
+        apex_and_damage(points, p, &mut r)?;
+    }
+    r.seconds = started.elapsed().as_secs_f64();
+    Ok(r)
+}
+
+/// The apex band's transform, the flank lines, the apex and the silhouette damage.
+fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) -> Result<()> {
+    let band: Vec<[f64; 3]> = points
+        .iter()
+        .copied()
+        .filter(|q| q[2] >= r.apex_band_z)
+        .collect();
+    let n = band.len() as f64;
+    let axis = [
+        band.iter().map(|q| q[0]).sum::<f64>() / n,
+        band.iter().map(|q| q[1]).sum::<f64>() / n,
+    ];
+    let settings = Settings {
+        granularity: p.granularity,
+        dx: 0.0,
+        min_votes: p.apex_min_votes,
+        max_lines: p.apex_max_lines,
+        memory_bytes: p.memory_bytes,
+    };
+    let found = match detect(&band, &settings) {
+        Ok(f) => f,
+        // Too few or coincident points in the band is an answer ("no apex"), not a failure;
+        // the memory budget is a failure.
+        Err(e) if band.len() < 2 || e.to_string().contains("identical") => {
+            r.notes.push(format!("no apex: the apex band: {e}"));
+            return Ok(());
+        }
+        Err(e) => return Err(e),
+    };
+    r.apex_dx_m = found.dx;
+    let chosen = apex::candidates(&found.lines, axis, p.max_tilt_deg.to_radians(), found.dx);
+    let flanks: Vec<Line> = found
+        .lines
+        .iter()
+        .map(|l| apex::meridian(l, axis))
+        .collect();
+    let none = |r: &mut HoughResult, chosen: &[usize]| {
+        r.notes.push(format!(
+            "no apex: {} of the {} lines in the apex band are steep flank lines, and they do not \
+             meet (fewer than two, or parallel)",
+            chosen.len(),
+            found.lines.len()
+        ));
+    };
+    let Some(mut fit) = apex::fit(&flanks, &chosen, found.dx / 2.0) else {
+        none(r, &chosen);
+        return Ok(());
+    };
+    let mut used = flanks.clone();
+    // Refit the flank lines as generators, without the tip where it is measured (an intact
+    // spire), from each new apex: three rounds settle it to well under a millimetre here.
+    let mut current: Vec<Line> = chosen.iter().map(|&i| flanks[i].clone()).collect();
+    for _ in 0..3 {
+        let refitted: Vec<Line> = current
+            .iter()
+            .filter_map(|l| apex::refit(&band, l, fit.point, axis, found.dx, p.apex_min_votes / 2))
+            .collect();
+        let all: Vec<usize> = (0..refitted.len()).collect();
+        match apex::fit(&refitted, &all, found.dx / 2.0) {
+            Some(f) if refitted.len() >= 2 => {
+                fit = f;
+                used = refitted.clone();
+                current = refitted;
+            }
+            _ => break,
+        }
+    }
+    r.apex_lines = fit.used.iter().map(|&i| used[i].clone()).collect();
+    if fit.point[2] < r.apex_band_z {
+        r.notes.push(format!(
+            "no apex: the flank lines meet at z = {:.3}, below the apex band ({:.3})",
+            fit.point[2], r.apex_band_z
+        ));
+        return Ok(());
+    }
+    r.apex = Some(fit.point);
+    r.apex_residual_m = Some(fit.residual_m);
+    r.intact_height_m = Some(fit.point[2] - r.base_z);
+    r.missing_height_m = Some((fit.point[2] - r.top_z).max(0.0));
+    let counts = silhouette::damage(
+        points,
+        axis[0],
+        r.base_z,
+        r.apex_band_z,
+        fit.point,
+        p.pixel_m,
+    );
+    r.damage_percent = Some(counts.percent());
+    r.silhouette_pixels = Some(counts.intact_pixels);
+    r.missing_pixels = Some(counts.missing_pixels);
+    Ok(())
+}
+
+impl HoughParams {
+    /// Checks settings that cannot work; the message names the setting.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let rules = [
+            (
+                self.granularity <= MAX_GRANULARITY,
+                format!(
+                    "granularity {} is above the maximum {MAX_GRANULARITY} ({} directions)",
+                    self.granularity,
+                    direction_count(MAX_GRANULARITY)
+                ),
+            ),
+            (
+                self.dx.is_finite() && self.dx >= 0.0,
+                format!("dx must be 0 (automatic) or positive, not {}", self.dx),
+            ),
+            (
+                self.apex_band > 0.0 && self.apex_band <= 1.0,
+                format!("the apex band must be in (0, 1], not {}", self.apex_band),
+            ),
+            (
+                self.pixel_m.is_finite() && self.pixel_m > 0.0,
+                format!("the pixel size must be positive, not {}", self.pixel_m),
+            ),
+            (
+                self.max_tilt_deg > 0.0 && self.max_tilt_deg <= 90.0,
+                format!(
+                    "the maximum tilt must be in (0°, 90°], not {}",
+                    self.max_tilt_deg
+                ),
+            ),
+            (
+                self.base_z.is_none_or(f64::is_finite),
+                "the base height must be finite".to_string(),
+            ),
+        ];
+        match rules.into_iter().find(|(ok, _)| !ok) {
+            Some((_, msg)) => Err(msg),
+            None => Ok(()),
+        }
+    }
+}

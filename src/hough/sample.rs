@@ -1,0 +1,86 @@
+//! A bounded, deterministic uniform sample of a point stream (reservoir sampling, Vitter's
+//! Algorithm R): after n points every point has been kept with probability k/n, in memory for k
+//! points, and the same stream gives the same sample.
+
+use crate::rng::Rng;
+
+/// Seed of the sample, fixed so that a run is reproducible.
+const SEED: u64 = 0x4854_3344; // "HT3D"
+
+/// Keeps a uniform sample of at most `capacity` points of everything pushed.
+#[derive(Debug, Clone)]
+pub struct Reservoir {
+    capacity: usize,
+    seen: u64,
+    rng: Rng,
+    points: Vec<[f64; 3]>,
+}
+
+impl Reservoir {
+    /// An empty reservoir for `capacity` points (at least 1).
+    pub fn new(capacity: usize) -> Reservoir {
+        Reservoir {
+            capacity: capacity.max(1),
+            seen: 0,
+            rng: Rng::new(SEED, 0),
+            points: Vec::new(),
+        }
+    }
+
+    /// Offers one point.
+    pub fn push(&mut self, p: [f64; 3]) {
+        if self.points.len() < self.capacity {
+            self.points.push(p);
+        } else {
+            // Uniform in 0..=seen by the high half of a 128-bit product (no modulo bias worth
+            // mentioning at these counts).
+            let j = ((u128::from(self.rng.next_u64()) * u128::from(self.seen + 1)) >> 64) as u64;
+            if (j as usize) < self.capacity {
+                self.points[j as usize] = p;
+            }
+        }
+        self.seen += 1;
+    }
+
+    /// Points offered so far.
+    pub fn seen(&self) -> u64 {
+        self.seen
+    }
+
+    /// Whether points were dropped (more were offered than fit).
+    pub fn sampled(&self) -> bool {
+        self.seen > self.points.len() as u64
+    }
+
+    /// The sample.
+    pub fn into_points(self) -> Vec<[f64; 3]> {
+        self.points
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keeps_everything_below_capacity_and_a_uniform_sample_above() {
+        let mut r = Reservoir::new(10);
+        (0..5).for_each(|i| r.push([i as f64, 0.0, 0.0]));
+        assert!(!r.sampled());
+        assert_eq!(r.into_points().len(), 5);
+
+        let mut r = Reservoir::new(1000);
+        (0..10_000).for_each(|i| r.push([i as f64, 0.0, 0.0]));
+        assert!(r.sampled());
+        assert_eq!(r.seen(), 10_000);
+        let pts = r.clone().into_points();
+        assert_eq!(pts.len(), 1000);
+        // A uniform sample of 0..10000 has mean ≈ 5000 (sd of the mean ≈ 91).
+        let mean = pts.iter().map(|p| p[0]).sum::<f64>() / 1000.0;
+        assert!((mean - 5000.0).abs() < 400.0, "{mean}");
+        // Deterministic.
+        let mut again = Reservoir::new(1000);
+        (0..10_000).for_each(|i| again.push([i as f64, 0.0, 0.0]));
+        assert_eq!(again.into_points(), pts);
+    }
+}
