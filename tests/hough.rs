@@ -355,7 +355,7 @@ fn library_reports_the_failure_cases_as_errors() {
         dx: 1e-9,
         ..HoughParams::default()
     };
-    assert!(err(&pts, &fine).contains("accumulator needs"));
+    assert!(err(&pts, &fine).contains("too fine"));
     // Many identical points beside a line: the line is found, the pile is not reported as one.
     let mut pts: Vec<[f64; 3]> = (0..300).map(|i| [i as f64 * 0.02, 0.0, 0.0]).collect();
     pts.extend(std::iter::repeat_n([3.0, 4.0, 1.0], 500));

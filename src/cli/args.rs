@@ -80,8 +80,10 @@ pub(crate) enum Command {
     ///    points within dx, those points are removed, and the search repeats.
     /// 2. Apex: the same transform on the top tenth of the structure, at a tolerance scaled to
     ///    it, finds the lines along the spire's flanks (within 30° of vertical, leaning towards
-    ///    the axis); the point nearest to them all is the apex, the top of the intact spire.
+    ///    the axis), refitted as generators in planes through the axis; the point nearest to
+    ///    them all is the apex, the top of the intact spire.
     ///    Intact height = apex − base; missing height = apex − the highest point.
+    ///
     /// 3. Damage: the elevation silhouette rebuilt up to the apex against the measured one,
     ///    missing pixels / all pixels × 100.
     ///

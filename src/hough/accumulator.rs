@@ -38,6 +38,9 @@ pub(crate) fn basis(b: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     (u, v)
 }
 
+/// Points whose cell indices are computed together before their votes are added.
+const BLOCK: usize = 256;
+
 /// Votes of centred points for every (direction, anchor) cell.
 pub(crate) struct Accumulator {
     dirs: Vec<[f64; 3]>,
@@ -95,19 +98,37 @@ impl Accumulator {
         let n = self.n;
         let (r, inv) = (self.radius as f32, (1.0 / self.dx) as f32);
         let last = (n - 1) as f32;
+        // +1 or −1 in wrapping u32 arithmetic: one loop for both, no branch inside it.
+        let delta: u32 = if add { 1 } else { u32::MAX };
         self.counts
             .par_chunks_mut(n * n)
             .zip(self.coef.par_iter())
             .for_each(|(cells, c)| {
-                for ((&x, &y), &z) in pts.x.iter().zip(pts.y).zip(pts.z) {
-                    let xp = c[0] * x + c[1] * y + c[2] * z;
-                    let yp = c[3] * x + c[4] * y + c[5] * z;
-                    // Anchors lie within R of the origin by construction; the clamp only
-                    // guards against rounding at the rim.
-                    let i = ((xp + r) * inv + 0.5).clamp(0.0, last) as usize;
-                    let j = ((yp + r) * inv + 0.5).clamp(0.0, last) as usize;
-                    let cell = &mut cells[i * n + j];
-                    *cell = if add { *cell + 1 } else { cell.wrapping_sub(1) };
+                // Cell indices are computed a block at a time (a loop the compiler vectorises:
+                // six multiply-adds, clamps and conversions per point), then the block's votes
+                // are added; mixing the two in one loop keeps it scalar.
+                let mut idx = [0u32; BLOCK];
+                for ((bx, by), bz) in pts
+                    .x
+                    .chunks(BLOCK)
+                    .zip(pts.y.chunks(BLOCK))
+                    .zip(pts.z.chunks(BLOCK))
+                {
+                    let m = bx.len();
+                    for k in 0..m {
+                        let (x, y, z) = (bx[k], by[k], bz[k]);
+                        let xp = c[0] * x + c[1] * y + c[2] * z;
+                        let yp = c[3] * x + c[4] * y + c[5] * z;
+                        // Anchors lie within R of the origin by construction; the clamp only
+                        // guards against rounding at the rim.
+                        let i = ((xp + r) * inv + 0.5).clamp(0.0, last) as u32;
+                        let j = ((yp + r) * inv + 0.5).clamp(0.0, last) as u32;
+                        idx[k] = i * n as u32 + j;
+                    }
+                    for &k in &idx[..m] {
+                        let cell = &mut cells[k as usize];
+                        *cell = cell.wrapping_add(delta);
+                    }
                 }
             });
     }

@@ -84,6 +84,15 @@ pub(crate) fn detect(points: &[[f64; 3]], s: &Settings) -> Result<Detected> {
     let cells = 2.0 * radius / dx + 1.0;
     let need = ndirs as f64 * cells * cells * 4.0;
     let working = n as f64 * BYTES_PER_POINT as f64;
+    // Cell indices are u32 within one direction's grid.
+    if cells * cells > f64::from(u32::MAX) {
+        return Err(Error::Invalid(format!(
+            "dx = {dx} is too fine for a radius of {radius:.2}: the anchor grid would have \
+             {:.0} cells per direction (at most {} fit the accumulator's indices); coarsen --dx",
+            cells * cells,
+            u32::MAX
+        )));
+    }
     if need + working > s.memory_bytes as f64 {
         return Err(Error::Invalid(format!(
             "the accumulator needs {} ({ndirs} directions × {c}² anchor cells × 4 bytes, for \
