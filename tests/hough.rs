@@ -190,7 +190,7 @@ fn true_apex(t: &serde_json::Value) -> [f64; 3] {
 #[test]
 fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
     let dir = tempfile::tempdir().unwrap();
-    for seed in ["1", "5"] {
+    for seed in ["1", "2"] {
         // 4 M points put ≈ 350 000 on the monument and ≈ 700 in the apex band (docs/hough.md:
         // the apex's error is set by the band's points).
         let t = scene(

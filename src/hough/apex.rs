@@ -121,18 +121,24 @@ pub(crate) fn meridian(l: &Line, axis_xy: [f64; 2]) -> Line {
     }
 }
 
-/// A flank line refitted as a generator: the least-squares line of the points of `pts` within
-/// `dx` of `l`, reduced to its meridian plane ([`meridian`]), leaving out the spire's tip.
+/// A flank line refitted as a generator, in its meridian plane: the straight line r(z) fitted
+/// by orthogonal regression to the (horizontal distance from the axis, height) of the points of
+/// `pts` in a narrow sector around the line's azimuth whose distance from the axis is within `dx`
+/// of the line's, leaving out the spire's tip. `None` for a line on the axis or when fewer than
+/// `min_points` points remain.
 ///
-/// Why refit: a line the transform found tilted sideways on a curved flank holds points that
-/// curve away from it towards the axis, so its centroid lies a little inside the flank; reduced
-/// to the meridian plane it is parallel to the generator but inside it, and meets the axis low
-/// (by the offset / tan of the flank's angle, seven times the offset on a thin spire). The points
-/// near the reduced line are the generator's own, centred on the flank. Why without the tip:
-/// where the spire's radius falls below a few tolerances the tube around one flank line holds
-/// the whole spire, whose points pull the fit towards the axis; so only points more than
-/// h = 3·dx / tan(tilt) below the apex estimate `apex` are used. `None` when fewer than
-/// `min_points` remain.
+/// Why refit: fitting the points within dx of the line in 3-D centres the fit on the points'
+/// centroid, and on a curved flank those points curve away from the line towards the axis: the
+/// fit lies inside the flank by about dx²/(6r) at radius r. On a thin spire that lowers the apex
+/// by this offset / tan of the flank's angle (seven times, at 7.9°), a few centimetres, growing
+/// towards the tip. Distances from the axis have no such offset: on a solid of revolution every
+/// point of a sector lies at the flank's radius, whatever its azimuth. The sector is dx / r wide
+/// (at most ±0.5 rad), so its points are about as many as the tube's.
+///
+/// Why without the tip: where the spire is thinner than a few tolerances its points are few and
+/// noisy against its radius; only points more than h = 3·dx / tan(tilt) below the apex estimate
+/// `apex`, and more than 2·dx below the highest point of `pts` (a broken spire's fracture
+/// surface), are used.
 pub(crate) fn refit(
     pts: &[[f64; 3]],
     l: &Line,
@@ -141,27 +147,72 @@ pub(crate) fn refit(
     dx: f64,
     min_points: usize,
 ) -> Option<Line> {
+    let e = [l.a[0] - axis_xy[0], l.a[1] - axis_xy[1]];
+    let ra = e[0].hypot(e[1]);
+    if ra < dx || l.b[2] <= 1e-9 {
+        return None;
+    }
+    let u = [e[0] / ra, e[1] / ra];
+    let slope = (l.b[0] * u[0] + l.b[1] * u[1]) / l.b[2]; // dr/dz along the line
     let tilt = l.b[2].clamp(-1.0, 1.0).acos();
     let h = if tilt > 1e-3 {
         3.0 * dx / tilt.tan()
     } else {
         f64::INFINITY
     };
-    let below = apex[2] - h;
-    let idx: Vec<u32> = (0..pts.len() as u32)
-        .filter(|&i| {
-            let p = pts[i as usize];
-            p[2] <= below && super::fit::distance2(p, l.a, l.b) <= dx * dx
+    // Also below the band's top by two tolerances: a broken spire's top is a fracture surface,
+    // whose rim points sit inside the flank's radius and would bend the fit towards the axis.
+    let top = pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
+    let below = (apex[2] - h).min(top - 2.0 * dx);
+    let cos_sector = (dx / ra).min(0.5).cos();
+    let rz: Vec<[f64; 2]> = pts
+        .iter()
+        .filter_map(|p| {
+            let q = [p[0] - axis_xy[0], p[1] - axis_xy[1]];
+            let r = q[0].hypot(q[1]);
+            let in_sector = r > 0.0 && (q[0] * u[0] + q[1] * u[1]) >= cos_sector * r;
+            let on_line = (r - (ra + (p[2] - l.a[2]) * slope)).abs() <= dx;
+            (p[2] <= below && in_sector && on_line).then_some([r, p[2]])
         })
         .collect();
-    if idx.len() < min_points.max(2) {
+    if rz.len() < min_points.max(2) {
         return None;
     }
-    let f = super::fit::fit_line(pts, &idx, l.b)?;
-    Some(meridian(
-        &super::transform::line(pts, &idx, &f, [0.0; 3]),
-        axis_xy,
-    ))
+    // Orthogonal regression in the (r, z) plane: centroid and principal direction.
+    let n = rz.len() as f64;
+    let (rm, zm) = (
+        rz.iter().map(|v| v[0]).sum::<f64>() / n,
+        rz.iter().map(|v| v[1]).sum::<f64>() / n,
+    );
+    let (mut srr, mut szz, mut srz) = (0.0, 0.0, 0.0);
+    for v in &rz {
+        let (dr, dz) = (v[0] - rm, v[1] - zm);
+        srr += dr * dr;
+        szz += dz * dz;
+        srz += dr * dz;
+    }
+    let theta = 0.5 * (2.0 * srz).atan2(srr - szz);
+    let (mut dr, mut dz) = (theta.cos(), theta.sin());
+    if dz < 0.0 {
+        (dr, dz) = (-dr, -dz);
+    }
+    if dz <= 1e-9 {
+        return None;
+    }
+    let b = [dr * u[0], dr * u[1], dz];
+    let a = [axis_xy[0] + rm * u[0], axis_xy[1] + rm * u[1], zm];
+    let (z0, z1) = rz
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v[1]), hi.max(v[1]))
+        });
+    let at = |z: f64| [0, 1, 2].map(|k| a[k] + (z - zm) / dz * b[k]);
+    Some(Line {
+        npoints: rz.len(),
+        a,
+        b,
+        ends: [at(z0), at(z1)],
+    })
 }
 
 /// The apex of the `chosen` lines: weighted least squares (weight = the line's points), then a

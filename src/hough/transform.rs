@@ -216,7 +216,7 @@ fn pile(centred: &[[f64; 3]], ys: &[u32], f: &Fitted, dx: f64) -> Option<Vec<u32
 }
 
 /// The reported line: anchor = centroid of its points, ends = its extreme points' projections.
-pub(crate) fn line(centred: &[[f64; 3]], ys: &[u32], f: &Fitted, centre: [f64; 3]) -> Line {
+fn line(centred: &[[f64; 3]], ys: &[u32], f: &Fitted, centre: [f64; 3]) -> Line {
     let t = |i: &u32| {
         let p = centred[*i as usize];
         (0..3).map(|k| (p[k] - f.a[k]) * f.b[k]).sum::<f64>()

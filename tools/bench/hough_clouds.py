@@ -96,6 +96,13 @@ def compare(zpath, rpath):
         print(f" (median {np.median(angles):.2f}°, {np.median(offsets) * 100:.1f} cm)")
     else:
         print()
+    # Line sets that tile the same faces differently match poorly one by one: compare what they
+    # explain and how they are oriented too.
+    for name, ls in (("zedi", zl), ("reference", rl)):
+        bz = np.array([abs(b[2]) for _, _, b in ls])
+        print(f"  {name:<9} points on lines {sum(n for n, _, _ in ls):>8}; lines horizontal "
+              f"(|b_z| < 0.2) {int((bz < 0.2).sum())}, steep (|b_z| > 0.8) {int((bz > 0.8).sum())}, "
+              f"other {int(((bz >= 0.2) & (bz <= 0.8)).sum())}")
 
 
 if __name__ == "__main__":
