@@ -233,16 +233,17 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
         max_lines: p.apex_max_lines,
         memory_bytes: p.memory_bytes,
     };
-    let found = match detect(&band, &settings) {
-        Ok(f) => f,
-        // Too few or coincident points in the band is an answer ("no apex"), not a failure;
-        // the memory budget is a failure.
-        Err(e) if band.len() < 2 || e.to_string().contains("identical") => {
-            r.notes.push(format!("no apex: the apex band: {e}"));
-            return Ok(());
-        }
-        Err(e) => return Err(e),
-    };
+    // Too few or coincident points in the band is an answer ("no apex"), not a failure; the
+    // transform's other refusals (the memory budget) are failures.
+    let (lo, hi) = bounds(&band);
+    if band.len() < 2 || (0..3).all(|k| hi[k] - lo[k] <= 0.0) {
+        r.notes.push(format!(
+            "no apex: the apex band holds {} point(s) at one position",
+            band.len()
+        ));
+        return Ok(());
+    }
+    let found = detect(&band, &settings)?;
     r.apex_dx_m = found.dx;
     let chosen = apex::candidates(&found.lines, axis, p.max_tilt_deg.to_radians(), found.dx);
     let flanks: Vec<Line> = found
