@@ -14,6 +14,7 @@ pub mod damage;
 pub mod error;
 pub mod filter;
 pub mod fit;
+pub mod hough;
 pub mod index;
 pub mod io;
 pub mod memory;

@@ -7,6 +7,7 @@ mod args;
 mod clean;
 mod convert;
 mod demo;
+mod hough;
 mod info;
 mod run;
 mod synth;
@@ -83,6 +84,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Volume(a) => volume::run(&global, a),
         Command::Run(a) => run::run(&global, a),
         Command::Demo(a) => demo::run(&global, a),
+        Command::Hough(a) => hough::run(&global, a),
     }));
     let outcome = match outcome {
         Ok(o) => o,
