@@ -15,6 +15,7 @@ use crate::clean::{clean, CleanParams, CleanReport, Stage, CLASS_MONUMENT};
 use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
+use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
 use crate::io::Source;
 use crate::profile::Profile;
 use crate::stream::StreamOptions;
@@ -31,6 +32,8 @@ pub struct RunParams {
     pub overrides: Overrides,
     /// Tolerance outside the reference section; `None`: `TOLERANCE_CELLS` cells.
     pub tolerance_m: Option<f64>,
+    /// Also run the Hough baseline on the monument (its base set to the placed base).
+    pub hough: Option<HoughParams>,
 }
 
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
@@ -64,6 +67,11 @@ pub struct RunResult {
     pub interval: [f64; 2],
     /// The sensitivities behind the interval.
     pub sensitivities: Vec<Sensitivity>,
+    /// The Hough baseline, when asked for.
+    pub hough: Option<HoughResult>,
+    /// Seconds of the slice method after cleaning (volume, damage, uncertainty), to set beside
+    /// the Hough baseline's.
+    pub slice_seconds: f64,
     /// All stages, in order.
     pub stages: Vec<Stage>,
     /// Warnings for the user.
@@ -173,6 +181,38 @@ pub fn run(
         sensitivities.len() as u64,
         sensitivities.len() as u64,
     ));
+    let slice_seconds = stages[cleaned.report.stages.len()..]
+        .iter()
+        .map(|st| st.seconds)
+        .sum();
+    let hough = match &p.hough {
+        None => None,
+        Some(hp) => {
+            let t = Instant::now();
+            let mut sample = Reservoir::new(DEFAULT_MAX_POINTS);
+            let mut pid = 0usize;
+            let mut o = opts.clone();
+            o.columns = crate::cloud::Columns::XYZ;
+            crate::stream::for_each_chunk(source, &o, |c| {
+                for i in 0..c.len() {
+                    if cleaned.classes[pid + i] == CLASS_MONUMENT {
+                        sample.push(c.absolute(i));
+                    }
+                }
+                pid += c.len();
+                Ok(())
+            })?;
+            let seen = sample.seen();
+            let hp = HoughParams {
+                base_z: Some(placement.base_z),
+                ..hp.clone()
+            };
+            let r = hough(&sample.into_points(), &hp)?;
+            warnings.extend(r.notes.iter().map(|n| format!("hough: {n}")));
+            stages.push(Stage::since("hough", t, seen, r.lines.len() as u64));
+            Some(r)
+        }
+    };
     let d = damage.damage_percent;
     Ok(RunResult {
         clean: cleaned.report,
@@ -181,6 +221,8 @@ pub fn run(
         interval: [d - half, d + half],
         damage,
         sensitivities,
+        hough,
+        slice_seconds,
         stages,
         warnings,
     })

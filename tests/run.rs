@@ -180,7 +180,9 @@ fn overrides_are_used_and_reported() {
         &dir.path().join("s.ply"),
         &dir.path().join("s.profile.toml"),
         &dir.path().join("r"),
-        &["--center", &center, "--yaw", &yaw, "--base-z", &base],
+        &[
+            "--center", &center, "--yaw", &yaw, "--base-z", &base, "--hough",
+        ],
     );
     let pl = &r["placement"];
     assert_eq!(pl["how"]["center"], "given");
@@ -188,6 +190,17 @@ fn overrides_are_used_and_reported() {
     assert_eq!(pl["how"]["base_z"], "given");
     assert!((pl["base_z"].as_f64().unwrap() - c[2].as_f64().unwrap()).abs() < 1e-9);
     assert!(r["damage_percent"].as_f64().unwrap().abs() < 1.0);
+    // The Hough baseline beside it: the intact spire's height within 3 %, both timed.
+    let h = r["hough"]["intact_height_m"].as_f64().expect("an apex");
+    assert!((h - 24.0).abs() < 0.72, "intact height {h}");
+    let methods: Vec<&str> = r["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(methods, ["slices", "pixel_fill", "rectangle", "hough"]);
+    assert!(r["methods"][3]["seconds"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

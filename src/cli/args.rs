@@ -369,6 +369,11 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     pub(crate) keep_cloud: bool,
 
+    /// Also run the 3-D Hough baseline (`zedi hough`'s defaults) and put its apex, intact
+    /// height, damage and run time beside the slice method's in the report.
+    #[arg(long)]
+    pub(crate) hough: bool,
+
     /// Height of the monument's base (absolute) [default: the ground plane under its centre].
     #[arg(long, value_name = "Z", allow_hyphen_values = true)]
     pub(crate) base_z: Option<f64>,

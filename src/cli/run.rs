@@ -85,6 +85,10 @@ pub(crate) fn run_to(
             yaw_deg: a.yaw,
         },
         tolerance_m: a.tolerance,
+        hough: a.hough.then(|| zedi::hough::HoughParams {
+            memory_bytes: memory,
+            ..zedi::hough::HoughParams::default()
+        }),
     };
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
@@ -149,6 +153,18 @@ pub(crate) fn run_to(
     Ok((result, json))
 }
 
+/// The Hough baseline's line of the summary.
+fn result_hough(r: &RunResult) -> Option<String> {
+    let h = r.hough.as_ref()?;
+    Some(match (h.apex, h.intact_height_m, h.damage_percent) {
+        (Some(a), Some(ih), Some(d)) => format!(
+            "hough baseline: apex ({:.2}, {:.2}, {:.2}), intact height {ih:.2} m, damage {d:.2} % ({:.1} s; slices {:.1} s)\n",
+            a[0], a[1], a[2], h.seconds, r.slice_seconds
+        ),
+        _ => format!("hough baseline: no apex found ({:.1} s)\n", h.seconds),
+    })
+}
+
 /// The human summary on stdout.
 pub(crate) fn summary(r: &RunResult, dir: &Path) -> String {
     let d = &r.damage;
@@ -170,6 +186,9 @@ pub(crate) fn summary(r: &RunResult, dir: &Path) -> String {
         "published figures: pixel fill {:.2} %, rectangle model {:.2} %\n",
         d.pixel_fill.damage_percent, d.rectangle.damage_percent
     );
+    if let Some(h) = &result_hough(r) {
+        s += h;
+    }
     for t in &d.tiers {
         s += &format!(
             "  tier {} {:<8} {:>6.2}–{:<6.2} m  reference {:>9.2} m³  remaining {:>9.2} m³  damage {:>6.2} %\n",

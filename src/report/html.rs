@@ -80,7 +80,7 @@ shaded: below the guard height, extrapolated.</figcaption></figure>";
         "<h2>Method figures</h2><table><tr><th>figure</th><th>damage %</th><th>note</th></tr>\
 <tr><td>slices vs reference (zedi)</td><td>{:.2}</td><td>interval {:.2} – {:.2}</td></tr>\
 <tr><td>pixel fill (eq. 5.2)</td><td>{:.2}</td><td>{} of {} silhouette pixels empty</td></tr>\
-<tr><td>rectangle model</td><td>{:.2}</td><td>{:.2} × {:.2} × {:.2} m = {:.1} m³ vs {:.1} m³</td></tr></table>\
+<tr><td>rectangle model</td><td>{:.2}</td><td>{:.2} × {:.2} × {:.2} m = {:.1} m³ vs {:.1} m³</td></tr>{}</table>\
 <h2>Placement and uncertainty</h2><p>Reference centre ({:.3}, {:.3}) {}, base z {:.3} {}, yaw {:.2}° {}; \
 fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>varied</th><th>change, pp</th></tr>",
         d.damage_percent,
@@ -95,6 +95,7 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         d.rectangle.height_m,
         d.rectangle.volume_m3,
         d.rectangle.reference_volume_m3,
+        hough_rows(r),
         pl.center[0],
         pl.center[1],
         pl.how.center,
@@ -133,6 +134,27 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
     );
     s.push('\n');
     s
+}
+
+/// The Hough baseline's rows of the method table, and the slice method's time beside it.
+fn hough_rows(r: &RunResult) -> String {
+    let Some(h) = &r.hough else {
+        return String::new();
+    };
+    let pct = h.damage_percent.map_or("–".into(), |d| format!("{d:.2}"));
+    let apex = match (h.apex, h.intact_height_m) {
+        (Some(a), Some(ih)) => format!(
+            "apex ({:.2}, {:.2}, {:.2}), intact height {ih:.2} m",
+            a[0], a[1], a[2]
+        ),
+        _ => "no apex found".into(),
+    };
+    format!(
+        "<tr><td>3-D Hough baseline (silhouette to the apex)</td><td>{pct}</td><td>{} · {:.1} s (slices: {:.1} s)</td></tr>",
+        escape(&apex),
+        h.seconds,
+        r.slice_seconds
+    )
 }
 
 fn escape(s: &str) -> String {

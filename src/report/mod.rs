@@ -41,6 +41,18 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
         "pixel_fill": d.pixel_fill,
         "rectangle": d.rectangle,
         "uncertainty": r.sensitivities,
+        "methods": methods(r),
+        "hough": r.hough.as_ref().map(|h| json!({
+            "apex": h.apex,
+            "apex_residual_m": h.apex_residual_m,
+            "base_z": h.base_z,
+            "intact_height_m": h.intact_height_m,
+            "missing_height_m": h.missing_height_m,
+            "damage_percent": h.damage_percent,
+            "lines": h.lines.len(),
+            "apex_lines": h.apex_lines.len(),
+            "seconds": h.seconds,
+        })),
         "lattice": {
             "cell_m": r.volume.cell_m,
             "slice_m": r.volume.slice_m,
@@ -53,6 +65,22 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
         "warnings": r.warnings,
         "parameters": params,
     })
+}
+
+/// The damage figures side by side, with the seconds each method took after cleaning.
+fn methods(r: &RunResult) -> Value {
+    let d = &r.damage;
+    let mut v = vec![
+        json!({"method": "slices", "damage_percent": d.damage_percent, "seconds": r.slice_seconds}),
+        json!({"method": "pixel_fill", "damage_percent": d.pixel_fill.damage_percent}),
+        json!({"method": "rectangle", "damage_percent": d.rectangle.damage_percent}),
+    ];
+    if let Some(h) = &r.hough {
+        v.push(
+            json!({"method": "hough", "damage_percent": h.damage_percent, "seconds": h.seconds}),
+        );
+    }
+    Value::Array(v)
 }
 
 /// `slices.csv`: one row per slab of the reference's height.
