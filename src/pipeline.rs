@@ -205,7 +205,7 @@ pub fn run(
             let seen = sample.seen();
             let hp = HoughParams {
                 base_z: Some(placement.base_z),
-                ..hp.clone()
+                ..*hp
             };
             let r = hough(&sample.into_points(), &hp)?;
             warnings.extend(r.notes.iter().map(|n| format!("hough: {n}")));
