@@ -31,6 +31,12 @@ impl Rng {
         a + (b - a) * self.f64()
     }
 
+    /// A point uniform in the box [lo, hi), as f32 (test clouds).
+    #[cfg(test)]
+    pub(crate) fn point_in(&mut self, lo: [f64; 3], hi: [f64; 3]) -> [f32; 3] {
+        [0, 1, 2].map(|a| self.range(lo[a], hi[a]) as f32)
+    }
+
     /// Standard normal (Box–Muller).
     pub(crate) fn normal(&mut self) -> f64 {
         let u = 1.0 - self.f64(); // (0, 1]

@@ -184,3 +184,106 @@ fn bad_clean_input() {
     }
     assert!(!out.exists());
 }
+
+/// Issue 4: a budget too small for the candidates spills the tiles to disk, with the same class
+/// for every point as in memory.
+#[test]
+fn spilled_tiles_give_the_same_classes() {
+    let dir = tempfile::tempdir().unwrap();
+    scene(
+        dir.path(),
+        "s.ply",
+        &[
+            "--seed",
+            "6",
+            "--points",
+            "400000",
+            "--damage",
+            "corner:1:2:2",
+        ],
+    );
+    let input = dir.path().join("s.ply");
+    let las = |name: &str| dir.path().join(name);
+    let big = clean(
+        &input,
+        &las("a.las"),
+        &["--keep-classes", "--threads", "2", "--memory", "4G"],
+    );
+    assert_eq!(big["memory"]["spilled"], false);
+    let reference = std::fs::read(las("a.las")).unwrap();
+    for extra in [
+        vec!["--memory", "64M"],
+        vec!["--spill"],
+        vec!["--spill", "--tile", "2.5"],
+    ] {
+        let mut args = vec!["--keep-classes", "--threads", "2"];
+        args.extend_from_slice(&extra);
+        let r = clean(&input, &las("b.las"), &args);
+        assert_eq!(r["memory"]["spilled"], true, "{extra:?}");
+        for key in ["outliers", "clusters", "points_kept", "ground"] {
+            assert_eq!(r[key], big[key], "{extra:?}: {key}");
+        }
+        assert!(
+            std::fs::read(las("b.las")).unwrap() == reference,
+            "{extra:?}: classes differ"
+        );
+    }
+}
+
+/// Radius outliers on the command line: the same points whatever the tiles, and fewer kept.
+#[test]
+fn radius_outliers_are_exact_across_tiles() {
+    let dir = tempfile::tempdir().unwrap();
+    scene(dir.path(), "s.ply", &["--seed", "2", "--points", "300000"]);
+    let input = dir.path().join("s.ply");
+    let plain = clean(&input, &dir.path().join("p.ply"), &[]);
+    assert_eq!(plain["radius_outliers"], 0);
+    let whole = clean(
+        &input,
+        &dir.path().join("a.las"),
+        &[
+            "--keep-classes",
+            "--tile",
+            "10000",
+            "--radius-outliers",
+            "0.08,4",
+        ],
+    );
+    let removed = whole["radius_outliers"].as_u64().unwrap();
+    assert!(removed > 0);
+    assert_eq!(
+        whole["outliers"].as_u64().unwrap(),
+        plain["outliers"].as_u64().unwrap() + removed
+    );
+    let reference = std::fs::read(dir.path().join("a.las")).unwrap();
+    for tile in ["3.3", "1.1"] {
+        let r = clean(
+            &input,
+            &dir.path().join("b.las"),
+            &[
+                "--keep-classes",
+                "--tile",
+                tile,
+                "--radius-outliers",
+                "0.08,4",
+            ],
+        );
+        assert_eq!(
+            r["radius_outliers"], whole["radius_outliers"],
+            "tile {tile}"
+        );
+        assert!(
+            std::fs::read(dir.path().join("b.las")).unwrap() == reference,
+            "tile {tile}: classes differ"
+        );
+    }
+    let r = zedi(&[
+        "clean",
+        input.to_str().unwrap(),
+        "--out",
+        dir.path().join("c.ply").to_str().unwrap(),
+        "--radius-outliers",
+        "0.1",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
+}

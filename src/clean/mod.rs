@@ -10,9 +10,10 @@
 //! pass 4  the kept points written                  (stream, by the caller)
 //! ```
 //!
-//! Memory: the voxel grid, the sample, one class byte per input point, and ≈ 64 bytes per ROI
-//! point at the peak (measured); `clean` refuses to start when the estimate exceeds the budget.
-//! Tiles are not yet spilled to disk.
+//! Memory: the voxel grid, the sample, one class byte per input point, the candidates (in
+//! memory, or spilled to one file per tile when the budget is short) and the working sets of the
+//! tiles being processed; `clean` plans tile sizes from `--memory` and refuses only when even
+//! spilled tiles of a few thousand points would not fit.
 
 pub mod tiled;
 
@@ -21,6 +22,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::cloud::{Bounds, Columns};
+use crate::cluster::ranked_sets;
 use crate::error::{Error, Result};
 use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
 use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFit};
@@ -28,7 +30,7 @@ use crate::io::Source;
 use crate::rng::Rng;
 use crate::stream::{for_each_chunk, StreamOptions};
 use crate::tiles::VoxelGrid;
-use tiled::Tiled;
+use tiled::{Cand, TileGrid, TileWriter};
 
 /// Class codes written with `--keep-classes` (ASPRS): never classified / other.
 pub const CLASS_OTHER: u8 = 1;
@@ -66,6 +68,13 @@ pub struct CleanParams {
     pub tile_m: Option<f64>,
     /// Memory budget, bytes.
     pub memory_bytes: u64,
+    /// Radius outlier removal: (radius, fewest other points within it), after SOR.
+    pub radius_outliers: Option<(f64, usize)>,
+    /// Spill tiles to disk even when they would fit in memory.
+    pub force_spill: bool,
+    /// Where spilled tiles go (default: the system's temporary folder).
+    #[serde(skip)]
+    pub spill_dir: Option<std::path::PathBuf>,
 }
 
 impl Default for CleanParams {
@@ -82,6 +91,9 @@ impl Default for CleanParams {
             voxel_m: 1.0,
             tile_m: None,
             memory_bytes: 1 << 30,
+            radius_outliers: None,
+            force_spill: false,
+            spill_dir: None,
         }
     }
 }
@@ -97,6 +109,8 @@ pub struct Stage {
     pub points_in: u64,
     /// Points out.
     pub points_out: u64,
+    /// The process's peak resident memory when the stage ended, bytes (where the platform tells).
+    pub peak_rss_bytes: Option<u64>,
 }
 
 impl Stage {
@@ -107,6 +121,7 @@ impl Stage {
             seconds: started.elapsed().as_secs_f64(),
             points_in,
             points_out,
+            peak_rss_bytes: crate::memory::peak_rss_bytes(),
         }
     }
 }
@@ -124,6 +139,21 @@ pub struct PlaneReport {
     pub rms_m: f64,
     /// Tilt from vertical, degrees.
     pub tilt_deg: f64,
+}
+
+/// How `clean` fitted its budget.
+#[derive(Debug, Clone, Serialize)]
+pub struct MemoryReport {
+    /// The `--memory` budget.
+    pub budget_bytes: u64,
+    /// What the plan expected to use at the peak.
+    pub estimate_bytes: u64,
+    /// Whether the tiles were spilled to a temporary folder.
+    pub spilled: bool,
+    /// Side of a tile.
+    pub tile_m: f64,
+    /// Candidates in the largest tile.
+    pub largest_tile: u64,
 }
 
 /// The ROI used.
@@ -144,8 +174,10 @@ pub struct CleanReport {
     pub points_in: u64,
     /// Points inside the ROI.
     pub points_roi: u64,
-    /// Statistical outliers removed.
+    /// Outliers removed (statistical, plus radius outliers when asked for).
     pub outliers: u64,
+    /// Of those, radius outliers.
+    pub radius_outliers: u64,
     /// Ground points removed (plane inliers and below).
     pub ground: u64,
     /// Clusters found among the rest.
@@ -160,6 +192,8 @@ pub struct CleanReport {
     pub roi: RoiReport,
     /// Tiles used for the neighbourhood stages.
     pub tiles: usize,
+    /// How the neighbourhood stages fitted the memory budget.
+    pub memory: MemoryReport,
     /// Stages in order.
     pub stages: Vec<Stage>,
     /// Parameters.
@@ -216,6 +250,119 @@ fn refine_in_roi(
         rms: (sq / inliers.max(1) as f64).sqrt(),
         trials: fit.trials,
     }
+}
+
+/// Bytes the process holds whatever the cloud: the binary, allocator, thread stacks.
+const BASE_BYTES: u64 = 24 << 20;
+/// Spill buffers across all tiles.
+const SPILL_BUFFER_BYTES: usize = 8 << 20;
+/// Per candidate with tiles in memory: the candidate (16), the stable sort's scratch (8), and
+/// later the SOR distance (4) or the keep flag and union-find (9).
+const MEMORY_PER_CANDIDATE: u64 = 28;
+/// Per candidate with tiles on disk: the SOR distance, then the keep flag and union-find.
+const DISK_PER_CANDIDATE: u64 = 10;
+/// Per point of a tile with its halo being worked on: the k-NN grids, the cluster cells, the
+/// gathered copy and the results.
+const WORKING_PER_POINT: u64 = 160;
+/// Most candidates wanted in a tile (the working set stays near 100 MB).
+const MAX_TILE: u64 = 600_000;
+/// Fewest candidates in a tile before the halos' overhead dominates.
+const MIN_TILE: u64 = 5_000;
+
+/// Voxel columns overlapping the ROI: (x, y) of the centre and count.
+fn roi_columns(grid: &VoxelGrid, roi: &Roi) -> Vec<(f64, f64, u32)> {
+    grid.cells
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.count > 0)
+        .filter_map(|(k, c)| {
+            let [x, y] = grid.centre(k);
+            (x >= roi.min[0] - grid.cell
+                && x <= roi.max[0] + grid.cell
+                && y >= roi.min[1] - grid.cell
+                && y <= roi.max[1] + grid.cell)
+                .then_some((x, y, c.count))
+        })
+        .collect()
+}
+
+/// How the neighbourhood stages will run.
+#[derive(Debug, Clone, Copy)]
+struct MemoryPlan {
+    spill: bool,
+    tile_m: f64,
+    batch: usize,
+    estimate: u64,
+}
+
+/// The tile side whose fullest tile (estimated from the voxel columns) holds at most `most`
+/// points.
+fn tile_side_for(
+    columns: &[(f64, f64, u32)],
+    origin: [f64; 3],
+    extent: [f64; 2],
+    most: u64,
+) -> f64 {
+    let mut side = extent[0].max(extent[1]).max(1.0) + 1.0;
+    loop {
+        let g = TileGrid::new(extent[0], extent[1], side);
+        let mut count = vec![0u64; g.tiles()];
+        for &(x, y, c) in columns {
+            let p = [(x - origin[0]) as f32, (y - origin[1]) as f32, 0.0];
+            count[g.tile_of_point(&p)] += u64::from(c);
+        }
+        if count.iter().max().copied().unwrap_or(0) <= most || side < 2.0 {
+            return side;
+        }
+        side *= 0.8;
+    }
+}
+
+/// Memory or disk, tile side and parallel tiles, from the budget: memory when everything fits
+/// with tiles of a useful size, else spilled tiles as large as the budget allows.
+fn plan_memory(
+    p: &CleanParams,
+    fixed: u64,
+    candidates: u64,
+    columns: &[(f64, f64, u32)],
+    origin: [f64; 3],
+    extent: [f64; 2],
+) -> std::result::Result<MemoryPlan, String> {
+    let batch = rayon::current_num_threads().max(1);
+    let budget = p.memory_bytes;
+    let plan = |spill: bool, per: u64, min_tile: u64| -> Option<MemoryPlan> {
+        let base = fixed + candidates * per + if spill { SPILL_BUFFER_BYTES as u64 } else { 0 };
+        let room = budget.checked_sub(base)?;
+        // The halo adds about half a tile at small sides.
+        let most = (room / (batch as u64 * WORKING_PER_POINT * 3 / 2)).min(MAX_TILE);
+        if most < min_tile {
+            return None;
+        }
+        let tile_m = p
+            .tile_m
+            .unwrap_or_else(|| tile_side_for(columns, origin, extent, most));
+        Some(MemoryPlan {
+            spill,
+            tile_m,
+            batch,
+            estimate: base + most * batch as u64 * WORKING_PER_POINT * 3 / 2,
+        })
+    };
+    (!p.force_spill)
+        .then(|| plan(false, MEMORY_PER_CANDIDATE, MAX_TILE / 4))
+        .flatten()
+        .or_else(|| plan(true, DISK_PER_CANDIDATE, MIN_TILE))
+        .ok_or_else(|| {
+            format!(
+                "cleaning needs at least about {} MiB (about {candidates} candidate points in the ROI, tiles spilled to disk), over the --memory budget of {} MiB; raise --memory or narrow --roi",
+                (fixed
+                    + candidates * DISK_PER_CANDIDATE
+                    + SPILL_BUFFER_BYTES as u64
+                    + MIN_TILE * batch as u64 * WORKING_PER_POINT * 3 / 2)
+                    >> 20,
+                budget >> 20
+            )
+        })
 }
 
 /// Runs passes 1–3 over `source` (the caller streams pass 4 with `classes`).
@@ -309,55 +456,55 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         fit.as_ref().map_or(0, |f| f.inliers as u64),
     ));
 
-    // Memory: refuse before allocating what would not fit.
-    let roi_estimate: u64 = grid
-        .cells
-        .iter()
-        .enumerate()
-        .filter(|(k, c)| {
-            c.count > 0 && {
-                let [x, y] = grid.centre(*k);
-                x >= roi.min[0] - grid.cell
-                    && x <= roi.max[0] + grid.cell
-                    && y >= roi.min[1] - grid.cell
-                    && y <= roi.max[1] + grid.cell
-            }
-        })
-        .map(|(_, c)| u64::from(c.count))
-        .sum();
-    // Per ROI point: 16 bytes of candidate, its permuted copy while tiles are sorted, the SOR
-    // distance, union-find and the tiles' working sets, and what the allocator keeps: 64 bytes,
-    // from a measured peak of 1.02 GB for 14.2 M ROI points of a 25 M-point cloud.
-    let need = n
-        + roi_estimate * 64
-        + grid.cells.len() as u64 * 32
-        + p.sample_points as u64 * 48
-        + opts.memory_bound_bytes() as u64;
-    if need > p.memory_bytes {
-        return Err(Error::Invalid(format!(
-            "{}: cleaning needs about {} MiB ({} points in the ROI), over the --memory budget of {} MiB; raise --memory or narrow --roi (tiles are not yet spilled to disk)",
-            path.display(),
-            need >> 20,
-            roi_estimate,
-            p.memory_bytes >> 20
-        )));
-    }
-
-    // Pass 3: ROI and ground; the rest become candidates, relative to the ROI's corner.
-    let t = Instant::now();
-    let plane_rel = fit.as_ref().map(|f| f.plane);
-    let thr = p.plane.max_distance;
+    // Pass 3: ROI and ground; the rest become candidates, relative to the ROI's corner, sorted
+    // into tiles as they come: in memory, or spilled to disk when the budget says so.
     let roi_origin = [
         roi.min[0].max(bounds.min[0]),
         roi.min[1].max(bounds.min[1]),
         bounds.min[2],
     ];
+    let extent = [
+        (roi.max[0].min(bounds.max[0]) - roi_origin[0]).max(0.0),
+        (roi.max[1].min(bounds.max[1]) - roi_origin[1]).max(0.0),
+    ];
+    let columns = roi_columns(&grid, &roi);
+    let roi_estimate: u64 = columns.iter().map(|c| u64::from(c.2)).sum();
+    // Candidates: the ROI's points less the ground, in the sample's proportion (and a margin).
+    let (in_roi, above) = sample
+        .iter()
+        .zip(&sample_abs)
+        .filter(|(_, a)| roi.contains(**a))
+        .fold((0u64, 0u64), |(n, k), (q, _)| {
+            let off = fit
+                .as_ref()
+                .is_none_or(|f| f.plane.distance(*q) >= p.plane.max_distance);
+            (n + 1, k + u64::from(off))
+        });
+    let cand_estimate = if in_roi < 1000 {
+        roi_estimate
+    } else {
+        (roi_estimate as f64 * (above as f64 / in_roi as f64 * 1.1 + 0.01)).min(roi_estimate as f64)
+            as u64
+    };
+    let fixed = n
+        + grid.cells.len() as u64 * 32
+        + p.sample_points as u64 * 48
+        + opts.memory_bound_bytes() as u64
+        + BASE_BYTES;
+    let plan = plan_memory(p, fixed, cand_estimate, &columns, roi_origin, extent)
+        .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
+    let t = Instant::now();
+    let plane_rel = fit.as_ref().map(|f| f.plane);
+    let thr = p.plane.max_distance;
     let mut classes = vec![CLASS_OTHER; n as usize];
-    // Reserved from the voxel counts: growth by doubling would hold up to twice the candidates.
-    let (mut pts, mut ids) = (
-        Vec::with_capacity(roi_estimate as usize),
-        Vec::with_capacity(roi_estimate as usize),
-    );
+    let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
+    let mut writer = if plan.spill {
+        TileWriter::disk(tile_grid, p.spill_dir.as_deref(), SPILL_BUFFER_BYTES)?
+    } else {
+        // Reserved from the voxel counts: growth by doubling would hold up to twice the
+        // candidates.
+        TileWriter::memory(tile_grid, cand_estimate as usize)
+    };
     let (mut points_roi, mut ground) = (0u64, 0u64);
     let mut pid = 0u32;
     for_each_chunk(source, &o, |c| {
@@ -372,12 +519,14 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                     classes[pid as usize] = CLASS_GROUND;
                     ground += 1;
                 } else {
-                    pts.push([
-                        (a[0] - roi_origin[0]) as f32,
-                        (a[1] - roi_origin[1]) as f32,
-                        (a[2] - roi_origin[2]) as f32,
-                    ]);
-                    ids.push(pid);
+                    writer.push(Cand {
+                        p: [
+                            (a[0] - roi_origin[0]) as f32,
+                            (a[1] - roi_origin[1]) as f32,
+                            (a[2] - roi_origin[2]) as f32,
+                        ],
+                        id: pid,
+                    })?;
                 }
             }
             pid += 1;
@@ -391,36 +540,20 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             roi.how
         )));
     }
-    stages.push(Stage::since("roi+ground", t, n, pts.len() as u64));
-
-    // Tiles of about a million candidates.
-    let candidates = pts.len();
-    let area = ((roi.max[0].min(bounds.max[0]) - roi_origin[0])
-        * (roi.max[1].min(bounds.max[1]) - roi_origin[1]))
-        .max(1.0);
-    let tile = p.tile_m.unwrap_or_else(|| {
-        (area * 1e6 / candidates.max(1) as f64)
-            .sqrt()
-            .clamp(5.0, 1e6)
-    });
-    let tiled = Tiled::new(pts, ids, tile);
+    let candidates = writer.len();
+    let tiled = writer.finish()?;
+    stages.push(Stage::since("roi+ground", t, n, candidates as u64));
 
     // Statistical outliers.
     let t = Instant::now();
-    let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5));
+    let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5), plan.batch)?;
     let mut stats = SorStats::default();
     stats.add(&d);
     let (mean, sd) = stats.mean_sd();
     let limit = mean + p.sor_std_ratio * sd;
-    let keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
+    let mut keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
     drop(d);
-    let mut outliers = 0u64;
-    for (i, &k) in keep.iter().enumerate() {
-        if !k {
-            classes[tiled.ids[i] as usize] = CLASS_NOISE;
-            outliers += 1;
-        }
-    }
+    let mut outliers = keep.iter().filter(|k| !**k).count() as u64;
     stages.push(Stage::since(
         "outliers",
         t,
@@ -428,16 +561,41 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         candidates as u64 - outliers,
     ));
 
+    // Radius outliers (optional): fewer than MIN others within R among the SOR survivors'
+    // candidates (counted over all candidates, as PCL counts over its input).
+    let mut radius_removed = 0u64;
+    if let Some((r, min)) = p.radius_outliers {
+        let t = Instant::now();
+        let counts = tiled.radius_counts(r as f32, plan.batch)?;
+        for (k, &c) in keep.iter_mut().zip(&counts) {
+            if *k && (c as usize) < min {
+                *k = false;
+                radius_removed += 1;
+            }
+        }
+        outliers += radius_removed;
+        stages.push(Stage::since(
+            "radius",
+            t,
+            candidates as u64 - (outliers - radius_removed),
+            candidates as u64 - outliers,
+        ));
+    }
+
     // Clusters; the largest is the monument.
     let t = Instant::now();
-    let clusters = tiled.clusters(p.cluster_distance_m as f32, &keep, p.min_cluster_points);
+    let mut sets = tiled.cluster_sets(p.cluster_distance_m as f32, &keep, plan.batch)?;
+    let ranked = ranked_sets(&mut sets, &keep, p.min_cluster_points);
+    let monument = ranked.first().map(|r| r.root);
     let mut kept = 0u64;
-    for (i, l) in clusters.labels.iter().enumerate() {
-        if *l == Some(0) {
-            classes[tiled.ids[i] as usize] = CLASS_MONUMENT;
+    tiled.for_each_id(|i, id| {
+        if !keep[i] {
+            classes[id as usize] = CLASS_NOISE;
+        } else if monument.is_some_and(|m| sets.find(i as u32) == m) {
+            classes[id as usize] = CLASS_MONUMENT;
             kept += 1;
         }
-    }
+    })?;
     stages.push(Stage::since(
         "clusters",
         t,
@@ -462,9 +620,10 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             points_roi,
             outliers,
             ground,
-            clusters: clusters.sizes.len() as u64,
+            clusters: ranked.len() as u64,
             points_kept: kept,
-            largest_clusters: clusters.sizes.iter().take(10).copied().collect(),
+            largest_clusters: ranked.iter().take(10).map(|r| r.size).collect(),
+            radius_outliers: radius_removed,
             plane,
             roi: RoiReport {
                 min: roi.min.map(fin),
@@ -472,6 +631,13 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                 how: roi.how.clone(),
             },
             tiles: tiled.tiles(),
+            memory: MemoryReport {
+                budget_bytes: p.memory_bytes,
+                estimate_bytes: plan.estimate,
+                spilled: tiled.spilled(),
+                tile_m: plan.tile_m,
+                largest_tile: tiled.largest_tile() as u64,
+            },
             stages,
             params: p.clone(),
         },

@@ -1,92 +1,85 @@
-//! Neighbourhood work on tiles: the candidate points are sorted into square tiles; each tile is
-//! processed with a halo of its neighbours' points wide enough that every answer is the one the
-//! whole cloud would give.
+//! Neighbourhood work on tiles: the candidate points are sorted into square tiles, kept in memory
+//! or spilled to one file per tile in a temporary folder; each tile is processed with a halo of
+//! its neighbours' points wide enough that every answer is the one the whole cloud would give,
+//! a bounded number of tiles at a time.
 //!
 //! ```text
 //!   ┌─────────┬─────────┐     a tile's core (its own points) plus, from the tiles around
 //!   │      ┌──┼──────┐  │     it, the points within h of the core: the halo
 //!   │      │  │ core │  │
-//!   ├──────┼──┼──────┼──┤     - clusters at distance d: h = d is exact by construction;
-//!   │      └──┼──────┘  │     - k nearest neighbours: exact when the k-th distance ≤ the
-//!   └─────────┴─────────┘       point's distance to the core's edge + h, else h doubles.
+//!   ├──────┼──┼──────┼──┤     - clusters and radius counts at distance d: h = d is exact by
+//!   │      └──┼──────┘  │       construction;
+//!   └─────────┴─────────┘     - k nearest neighbours: exact when the k-th distance ≤ the
+//!                               point's distance to the core's edge + h; the few points that
+//!                               fail (outliers far from everything) are searched again over
+//!                               every tile whose core lies within their k-th distance, one
+//!                               tile's core at a time, and the k nearest of the union kept.
 //! ```
+//!
+//! Points are named by their position in tile order (tile by tile, input order within a tile),
+//! the same whether the tiles live in memory or on disk, so both give identical answers.
+
+use std::borrow::Cow;
+use std::fs::{File, OpenOptions};
+use std::io::{BufReader, Read, Write};
+use std::path::PathBuf;
 
 use rayon::prelude::*;
 
-use crate::cluster::{Clusters, UnionFind};
-use crate::filter::neighbour_distances;
-use crate::index::KdTree;
+use crate::cluster::UnionFind;
+use crate::error::{Error, Result};
+use crate::filter::mean_of_nearest;
+use crate::index::KnnGrid;
 
-/// Candidate points sorted by tile.
-#[derive(Debug, Clone)]
-pub struct Tiled {
-    /// Coordinates, tile by tile.
-    pub pts: Vec<[f32; 3]>,
-    /// Each point's id (its index in the input order).
-    pub ids: Vec<u32>,
-    /// Points of tile t are `start[t]..start[t + 1]`.
-    start: Vec<usize>,
-    x0: f64,
-    y0: f64,
+/// One candidate point: coordinates relative to the ROI's corner and its index in the input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cand {
+    /// x, y, z.
+    pub p: [f32; 3],
+    /// Index of the point in the input stream.
+    pub id: u32,
+}
+
+/// Bytes of a spilled candidate.
+const REC: usize = 16;
+
+impl Cand {
+    fn to_bytes(self) -> [u8; REC] {
+        let mut b = [0u8; REC];
+        for a in 0..3 {
+            b[4 * a..4 * a + 4].copy_from_slice(&self.p[a].to_le_bytes());
+        }
+        b[12..].copy_from_slice(&self.id.to_le_bytes());
+        b
+    }
+
+    fn from_bytes(b: &[u8]) -> Cand {
+        let f = |i: usize| f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        Cand {
+            p: [f(0), f(4), f(8)],
+            id: u32::from_le_bytes([b[12], b[13], b[14], b[15]]),
+        }
+    }
+}
+
+/// The square tiles over the candidates' extent, fixed before any candidate is seen.
+#[derive(Debug, Clone, Copy)]
+pub struct TileGrid {
     size: f64,
     nx: usize,
     ny: usize,
 }
 
-impl Tiled {
-    /// Sorts `pts` (with their `ids`) into tiles of side `size` (a stable counting sort).
-    pub fn new(pts: Vec<[f32; 3]>, ids: Vec<u32>, size: f64) -> Tiled {
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in &pts {
-            for a in 0..2 {
-                lo[a] = lo[a].min(f64::from(p[a]));
-                hi[a] = hi[a].max(f64::from(p[a]));
-            }
-        }
-        if pts.is_empty() {
-            lo = [0.0; 2];
-            hi = [0.0; 2];
-        }
+impl TileGrid {
+    /// Tiles of side `size` over [0, ex] × [0, ey] (points beyond go to the edge tiles).
+    pub fn new(ex: f64, ey: f64, size: f64) -> TileGrid {
         let size = size.max(1e-6);
-        let nx = ((hi[0] - lo[0]) / size).floor() as usize + 1;
-        let ny = ((hi[1] - lo[1]) / size).floor() as usize + 1;
-        let mut t = Tiled {
-            pts: Vec::new(),
-            ids: Vec::new(),
-            start: vec![0; nx * ny + 1],
-            x0: lo[0],
-            y0: lo[1],
+        let n = |e: f64| ((e.max(0.0) / size).floor() as usize).clamp(0, 1 << 16) + 1;
+        TileGrid {
             size,
-            nx,
-            ny,
-        };
-        let tile_of: Vec<u32> = pts.iter().map(|p| t.tile_of(p) as u32).collect();
-        for &k in &tile_of {
-            t.start[k as usize + 1] += 1;
+            nx: n(ex),
+            ny: n(ey),
         }
-        for k in 0..nx * ny {
-            t.start[k + 1] += t.start[k];
-        }
-        let mut next = t.start.clone();
-        let mut order = vec![0u32; pts.len()];
-        for (i, &k) in tile_of.iter().enumerate() {
-            order[next[k as usize]] = i as u32;
-            next[k as usize] += 1;
-        }
-        drop(tile_of);
-        // One column at a time, each input freed as soon as it is permuted.
-        t.pts = order.iter().map(|&i| pts[i as usize]).collect();
-        drop(pts);
-        t.ids = order.iter().map(|&i| ids[i as usize]).collect();
-        t
-    }
-
-    fn tile_of(&self, p: &[f32; 3]) -> usize {
-        let i =
-            (((f64::from(p[0]) - self.x0) / self.size).floor().max(0.0) as usize).min(self.nx - 1);
-        let j =
-            (((f64::from(p[1]) - self.y0) / self.size).floor().max(0.0) as usize).min(self.ny - 1);
-        j * self.nx + i
     }
 
     /// Number of tiles.
@@ -94,143 +87,513 @@ impl Tiled {
         self.nx * self.ny
     }
 
+    /// The tile of a point.
+    pub fn tile_of_point(&self, p: &[f32; 3]) -> usize {
+        self.tile_of(p)
+    }
+
+    fn tile_of(&self, p: &[f32; 3]) -> usize {
+        let k =
+            |v: f32, n: usize| ((f64::from(v) / self.size).floor().max(0.0) as usize).min(n - 1);
+        k(p[1], self.ny) * self.nx + k(p[0], self.nx)
+    }
+
     /// Core box of tile t: [xmin, xmax, ymin, ymax]; sides on the outside of the grid are open
     /// (no point lies beyond them), so they are infinitely far.
     fn core_box(&self, t: usize) -> [f64; 4] {
         let (i, j) = (t % self.nx, t / self.nx);
-        let edge = |k: usize, n: usize, o: f64, lo: bool| {
-            if (lo && k == 0) || (!lo && k + 1 == n) {
-                if lo {
-                    f64::NEG_INFINITY
-                } else {
-                    f64::INFINITY
-                }
+        let lo = |k: usize| {
+            if k == 0 {
+                f64::NEG_INFINITY
             } else {
-                o + (k + usize::from(!lo)) as f64 * self.size
+                k as f64 * self.size
             }
         };
-        [
-            edge(i, self.nx, self.x0, true),
-            edge(i, self.nx, self.x0, false),
-            edge(j, self.ny, self.y0, true),
-            edge(j, self.ny, self.y0, false),
-        ]
+        let hi = |k: usize, n: usize| {
+            if k + 1 == n {
+                f64::INFINITY
+            } else {
+                (k + 1) as f64 * self.size
+            }
+        };
+        [lo(i), hi(i, self.nx), lo(j), hi(j, self.ny)]
     }
 
-    /// Tile t's points first (positions in tile order), then every other point within `h` of its
-    /// core box (for points where `keep` is true, if given).
-    fn gather(&self, t: usize, h: f64, keep: Option<&[bool]>) -> (Vec<u32>, usize) {
-        let b = self.core_box(t);
-        let (i, j) = (t % self.nx, t / self.nx);
-        let reach = (h / self.size).ceil() as usize;
-        let ok = |p: usize| keep.is_none_or(|k| k[p]);
-        let mut out: Vec<u32> = (self.start[t]..self.start[t + 1])
-            .filter(|&p| ok(p))
-            .map(|p| p as u32)
-            .collect();
-        let core = out.len();
-        for nj in j.saturating_sub(reach)..=(j + reach).min(self.ny - 1) {
-            for ni in i.saturating_sub(reach)..=(i + reach).min(self.nx - 1) {
-                let u = nj * self.nx + ni;
-                if u == t {
-                    continue;
-                }
-                for p in self.start[u]..self.start[u + 1] {
-                    let q = self.pts[p];
-                    let (x, y) = (f64::from(q[0]), f64::from(q[1]));
-                    if ok(p) && x >= b[0] - h && x <= b[1] + h && y >= b[2] - h && y <= b[3] + h {
-                        out.push(p as u32);
-                    }
+    /// Tiles whose core box comes within `h` (in x and y) of `b`.
+    fn near(&self, b: [f64; 4], h: f64) -> impl Iterator<Item = usize> + '_ {
+        let k = |v: f64, n: usize| {
+            if v.is_finite() {
+                ((v / self.size).floor().max(0.0) as usize).min(n - 1)
+            } else if v < 0.0 {
+                0
+            } else {
+                n - 1
+            }
+        };
+        let (i0, i1) = (k(b[0] - h, self.nx), k(b[1] + h, self.nx));
+        let (j0, j1) = (k(b[2] - h, self.ny), k(b[3] + h, self.ny));
+        (j0..=j1).flat_map(move |j| (i0..=i1).map(move |i| j * self.nx + i))
+    }
+}
+
+/// Where the tiles' candidates live.
+#[derive(Debug)]
+enum Store {
+    /// All candidates, tile by tile.
+    Memory(Vec<Cand>),
+    /// One file of records per tile, in a folder removed when the store is dropped.
+    Disk(tempfile::TempDir),
+}
+
+/// Collects candidates during the stream, in memory or straight into per-tile files.
+#[derive(Debug)]
+pub struct TileWriter {
+    grid: TileGrid,
+    store: Store,
+    counts: Vec<usize>,
+    /// Per tile, records waiting to be appended to its file (disk only).
+    pending: Vec<Vec<u8>>,
+    flush_bytes: usize,
+}
+
+impl TileWriter {
+    /// In memory, reserving `expected` candidates.
+    pub fn memory(grid: TileGrid, expected: usize) -> TileWriter {
+        TileWriter {
+            grid,
+            store: Store::Memory(Vec::with_capacity(expected)),
+            counts: vec![0; grid.tiles()],
+            pending: Vec::new(),
+            flush_bytes: 0,
+        }
+    }
+
+    /// Spilling to a new temporary folder (in `dir`, or the system's), holding at most about
+    /// `buffer_bytes` of records in memory across all tiles.
+    pub fn disk(
+        grid: TileGrid,
+        dir: Option<&std::path::Path>,
+        buffer_bytes: usize,
+    ) -> Result<TileWriter> {
+        let tmp = match dir {
+            Some(d) => tempfile::Builder::new().prefix("zedi-tiles").tempdir_in(d),
+            None => tempfile::Builder::new().prefix("zedi-tiles").tempdir(),
+        }
+        .map_err(|e| Error::io(dir.map_or_else(std::env::temp_dir, PathBuf::from), e))?;
+        let per_tile = (buffer_bytes / grid.tiles().max(1)).clamp(16 * REC, 1 << 16);
+        Ok(TileWriter {
+            grid,
+            store: Store::Disk(tmp),
+            counts: vec![0; grid.tiles()],
+            pending: vec![Vec::new(); grid.tiles()],
+            flush_bytes: per_tile / REC * REC,
+        })
+    }
+
+    /// True when the candidates go to disk.
+    pub fn spills(&self) -> bool {
+        matches!(self.store, Store::Disk(_))
+    }
+
+    /// Adds a candidate.
+    pub fn push(&mut self, c: Cand) -> Result<()> {
+        let t = self.grid.tile_of(&c.p);
+        self.counts[t] += 1;
+        match &mut self.store {
+            Store::Memory(v) => v.push(c),
+            Store::Disk(dir) => {
+                let buf = &mut self.pending[t];
+                buf.extend_from_slice(&c.to_bytes());
+                if buf.len() >= self.flush_bytes {
+                    append(&tile_path(dir, t), buf)?;
+                    buf.clear();
                 }
             }
         }
-        (out, core)
+        Ok(())
+    }
+
+    /// Candidates so far.
+    pub fn len(&self) -> usize {
+        self.counts.iter().sum()
+    }
+
+    /// True when no candidate was added.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The tiles, ready for work.
+    pub fn finish(mut self) -> Result<Tiled> {
+        let mut start = vec![0usize; self.grid.tiles() + 1];
+        for (t, &c) in self.counts.iter().enumerate() {
+            start[t + 1] = start[t] + c;
+        }
+        let grid = self.grid;
+        if let Store::Disk(dir) = &self.store {
+            for (t, buf) in self.pending.iter_mut().enumerate() {
+                if !buf.is_empty() {
+                    append(&tile_path(dir, t), buf)?;
+                }
+                *buf = Vec::new();
+            }
+        }
+        let store = match self.store {
+            // A stable sort by tile: input order within a tile, as the files keep it.
+            Store::Memory(mut v) => {
+                v.sort_by_key(|c| grid.tile_of(&c.p));
+                Store::Memory(v)
+            }
+            disk => disk,
+        };
+        Ok(Tiled { grid, start, store })
+    }
+}
+
+fn tile_path(dir: &tempfile::TempDir, t: usize) -> PathBuf {
+    dir.path().join(format!("tile-{t}.bin"))
+}
+
+fn append(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
+    OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .and_then(|mut f| f.write_all(bytes))
+        .map_err(|e| Error::io(path, e))
+}
+
+/// A tile's core plus halo: coordinates, and each point's position in tile order.
+struct Gathered {
+    pts: Vec<[f32; 3]>,
+    pos: Vec<u32>,
+    /// The first `core` points are the tile's own, in tile order.
+    core: usize,
+}
+
+/// Candidate points sorted by tile, in memory or on disk.
+#[derive(Debug)]
+pub struct Tiled {
+    grid: TileGrid,
+    /// Points of tile t are at positions `start[t]..start[t + 1]`.
+    start: Vec<usize>,
+    store: Store,
+}
+
+/// A k-nearest search still to be proven: its position, coordinates and an upper bound on its
+/// k-th distance (infinite when unknown).
+struct Retry {
+    pos: u32,
+    p: [f32; 3],
+    reach: f64,
+}
+
+impl Tiled {
+    /// Sorts candidates (with their input ids) into tiles of side `size`, in memory.
+    pub fn new(pts: Vec<[f32; 3]>, ids: Vec<u32>, size: f64) -> Tiled {
+        let (mut ex, mut ey) = (0f64, 0f64);
+        for p in &pts {
+            ex = ex.max(f64::from(p[0]));
+            ey = ey.max(f64::from(p[1]));
+        }
+        let grid = TileGrid::new(ex, ey, size);
+        let mut w = TileWriter::memory(grid, pts.len());
+        for (p, id) in pts.into_iter().zip(ids) {
+            w.push(Cand { p, id })
+                .expect("invariant: memory pushes do not fail");
+        }
+        w.finish().expect("invariant: a memory store does not fail")
+    }
+
+    /// Number of tiles.
+    pub fn tiles(&self) -> usize {
+        self.grid.tiles()
+    }
+
+    /// Number of candidates.
+    pub fn len(&self) -> usize {
+        self.start[self.tiles()]
+    }
+
+    /// True without candidates.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// True when the tiles live on disk.
+    pub fn spilled(&self) -> bool {
+        matches!(self.store, Store::Disk(_))
+    }
+
+    /// Candidates of the largest tile.
+    pub fn largest_tile(&self) -> usize {
+        self.start
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Tile t's candidates, in tile order.
+    pub fn tile(&self, t: usize) -> Result<Cow<'_, [Cand]>> {
+        match &self.store {
+            Store::Memory(v) => Ok(Cow::Borrowed(&v[self.start[t]..self.start[t + 1]])),
+            Store::Disk(dir) => {
+                let n = self.start[t + 1] - self.start[t];
+                if n == 0 {
+                    return Ok(Cow::Owned(Vec::new()));
+                }
+                let path = tile_path(dir, t);
+                let f = File::open(&path).map_err(|e| Error::io(&path, e))?;
+                let mut r = BufReader::with_capacity(1 << 16, f);
+                let mut out = Vec::with_capacity(n);
+                let mut buf = [0u8; REC * 1024];
+                while out.len() < n {
+                    let want = (n - out.len()).min(1024) * REC;
+                    r.read_exact(&mut buf[..want])
+                        .map_err(|e| Error::io(&path, e))?;
+                    out.extend(buf[..want].chunks_exact(REC).map(Cand::from_bytes));
+                }
+                Ok(Cow::Owned(out))
+            }
+        }
+    }
+
+    /// Input ids of every candidate, tile by tile, with their positions: `f(position, id)`.
+    pub fn for_each_id(&self, mut f: impl FnMut(usize, u32)) -> Result<()> {
+        for t in 0..self.tiles() {
+            for (i, c) in self.tile(t)?.iter().enumerate() {
+                f(self.start[t] + i, c.id);
+            }
+        }
+        Ok(())
+    }
+
+    /// Tile t's points first (in tile order), then every other point within `h` of its core
+    /// box (for points where `keep` is true, if given).
+    fn gather(&self, t: usize, h: f64, keep: Option<&[bool]>) -> Result<Gathered> {
+        let b = self.grid.core_box(t);
+        let ok = |p: usize| keep.is_none_or(|k| k[p]);
+        let mut g = Gathered {
+            pts: Vec::new(),
+            pos: Vec::new(),
+            core: 0,
+        };
+        for (i, c) in self.tile(t)?.iter().enumerate() {
+            let p = self.start[t] + i;
+            if ok(p) {
+                g.pts.push(c.p);
+                g.pos.push(p as u32);
+            }
+        }
+        g.core = g.pts.len();
+        for u in self.grid.near(b, h) {
+            if u == t || self.start[u] == self.start[u + 1] {
+                continue;
+            }
+            for (i, c) in self.tile(u)?.iter().enumerate() {
+                let p = self.start[u] + i;
+                let (x, y) = (f64::from(c.p[0]), f64::from(c.p[1]));
+                if ok(p) && x >= b[0] - h && x <= b[1] + h && y >= b[2] - h && y <= b[3] + h {
+                    g.pts.push(c.p);
+                    g.pos.push(p as u32);
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// Runs `f` over every tile, `batch` tiles at a time in parallel, handing the results to
+    /// `apply` in tile order.
+    fn batched<R: Send>(
+        &self,
+        batch: usize,
+        f: impl Fn(usize) -> Result<R> + Sync,
+        mut apply: impl FnMut(usize, R) -> Result<()>,
+    ) -> Result<()> {
+        let batch = batch.max(1);
+        for first in (0..self.tiles()).step_by(batch) {
+            let last = (first + batch).min(self.tiles());
+            let out: Vec<Result<R>> = (first..last).into_par_iter().map(&f).collect();
+            for (t, r) in (first..last).zip(out) {
+                apply(t, r?)?;
+            }
+        }
+        Ok(())
     }
 
     /// Mean distance to the k nearest neighbours (the point itself excluded) of every point, in
-    /// tile order: exactly what the whole cloud gives (see the module docs). `h0` is the first
-    /// halo width to try.
-    pub fn mean_distances(&self, k: usize, h0: f64) -> Vec<f32> {
-        let per_tile: Vec<Vec<f32>> = (0..self.tiles())
-            .into_par_iter()
-            .map(|t| {
-                let n = self.start[t + 1] - self.start[t];
-                let mut out = vec![f32::NAN; n];
-                let mut todo: Vec<usize> = (0..n).collect();
-                let mut h = h0.max(1e-3);
-                while !todo.is_empty() {
-                    let (set, _) = self.gather(t, h, None);
-                    let local: Vec<[f32; 3]> = set.iter().map(|&p| self.pts[p as usize]).collect();
-                    let Some(tree) = KdTree::new(&local) else {
-                        break;
-                    };
-                    let b = self.core_box(t);
-                    // Core points come first in `set`, in tile order.
-                    let queries: Vec<u32> = todo.iter().map(|&i| i as u32).collect();
-                    let d = neighbour_distances(&tree, &local, &queries, k);
-                    let everything = set.len() == self.pts.len();
-                    let mut again = Vec::new();
-                    for (&i, &(di, rk, found)) in todo.iter().zip(&d) {
-                        let p = local[i];
-                        let edge = (f64::from(p[0]) - b[0])
-                            .min(b[1] - f64::from(p[0]))
-                            .min(f64::from(p[1]) - b[2])
-                            .min(b[3] - f64::from(p[1]));
-                        // Exact when nothing outside the gathered set can be nearer than the k-th
-                        // neighbour found (a set with fewer than k + 1 points proves nothing).
-                        if everything || (found == k && f64::from(rk) <= edge + h) {
-                            out[i] = di;
-                        } else {
-                            again.push(i);
-                        }
+    /// tile order: exactly what the whole cloud gives (see the module docs). `h` is the halo;
+    /// `batch` tiles are worked on at once.
+    pub fn mean_distances(&self, k: usize, h: f64, batch: usize) -> Result<Vec<f32>> {
+        let mut out = vec![f32::NAN; self.len()];
+        let mut retry: Vec<Retry> = Vec::new();
+        let h = h.max(1e-3);
+        let everything = self.len();
+        self.batched(
+            batch,
+            |t| {
+                let g = self.gather(t, h, None)?;
+                let Some(grid) = KnnGrid::new(&g.pts, k + 1) else {
+                    return Ok((Vec::new(), Vec::new()));
+                };
+                let b = self.grid.core_box(t);
+                let queries: Vec<u32> = (0..g.core as u32).collect();
+                let d = crate::filter::neighbour_distances(&grid, &g.pts, &queries, k);
+                let (mut done, mut again) = (Vec::new(), Vec::new());
+                for (i, &(di, rk, found)) in d.iter().enumerate() {
+                    let p = g.pts[i];
+                    let edge = (f64::from(p[0]) - b[0])
+                        .min(b[1] - f64::from(p[0]))
+                        .min(f64::from(p[1]) - b[2])
+                        .min(b[3] - f64::from(p[1]));
+                    // Exact when nothing outside the gathered set can be nearer than the k-th
+                    // neighbour found (a set with fewer than k + 1 points proves nothing).
+                    if g.pts.len() == everything || (found == k && f64::from(rk) <= edge + h) {
+                        done.push((g.pos[i], di));
+                    } else {
+                        again.push(Retry {
+                            pos: g.pos[i],
+                            p,
+                            reach: if found == k {
+                                f64::from(rk)
+                            } else {
+                                f64::INFINITY
+                            },
+                        });
                     }
-                    todo = again;
-                    h *= 2.0;
                 }
-                out
-            })
-            .collect();
-        per_tile.concat()
+                Ok((done, again))
+            },
+            |_, (done, again)| {
+                for (p, d) in done {
+                    out[p as usize] = d;
+                }
+                retry.extend(again);
+                Ok(())
+            },
+        )?;
+        if retry.is_empty() {
+            return Ok(out);
+        }
+        // The rest: the k + 1 nearest (the point itself included) over the cores of every tile
+        // within reach, merged. Each point is in exactly one core, so none counts twice.
+        let mut best: Vec<Vec<f32>> = vec![Vec::new(); retry.len()];
+        let dist_to_box = |p: &[f32; 3], b: [f64; 4]| {
+            let dx = (b[0] - f64::from(p[0]))
+                .max(f64::from(p[0]) - b[1])
+                .max(0.0);
+            let dy = (b[2] - f64::from(p[1]))
+                .max(f64::from(p[1]) - b[3])
+                .max(0.0);
+            (dx * dx + dy * dy).sqrt()
+        };
+        self.batched(
+            batch,
+            |u| {
+                let b = self.grid.core_box(u);
+                let mine: Vec<usize> = (0..retry.len())
+                    .filter(|&r| {
+                        dist_to_box(&retry[r].p, b) <= retry[r].reach * (1.0 + 1e-5) + 1e-9
+                    })
+                    .collect();
+                if mine.is_empty() || self.start[u] == self.start[u + 1] {
+                    return Ok(Vec::new());
+                }
+                let core: Vec<[f32; 3]> = self.tile(u)?.iter().map(|c| c.p).collect();
+                let grid = KnnGrid::new(&core, k + 1).expect("invariant: the tile is not empty");
+                let mut nn = Vec::new();
+                Ok(mine
+                    .into_iter()
+                    .map(|r| {
+                        grid.nearest_d2(&retry[r].p, k + 1, &mut nn);
+                        (r, nn.clone())
+                    })
+                    .collect())
+            },
+            |_, found: Vec<(usize, Vec<f32>)>| {
+                for (r, nn) in found {
+                    let b = &mut best[r];
+                    b.extend(nn);
+                    b.sort_by(f32::total_cmp);
+                    b.truncate(k + 1);
+                }
+                Ok(())
+            },
+        )?;
+        for (r, nn) in retry.iter().zip(best) {
+            out[r.pos as usize] = mean_of_nearest(&nn).0;
+        }
+        Ok(out)
     }
 
-    /// Connected components at `distance` of the points where `keep` is true (positions in tile
-    /// order): exactly the whole cloud's components. Others get no label.
-    pub fn clusters(&self, distance: f32, keep: &[bool], min_points: usize) -> Clusters {
-        let n = self.pts.len();
-        let mut sets = UnionFind::new(n);
-        let batch = 2 * rayon::current_num_threads().max(1);
-        for first in (0..self.tiles()).step_by(batch) {
-            let last = (first + batch).min(self.tiles());
-            // Per tile: components of core ∪ halo, joined locally, reported as (point, root)
-            // pairs; applied to the global sets in tile order.
-            let pairs: Vec<Vec<(u32, u32)>> = (first..last)
-                .into_par_iter()
-                .map(|t| {
-                    let (set, _core) = self.gather(t, f64::from(distance), Some(keep));
-                    let local: Vec<[f32; 3]> = set.iter().map(|&p| self.pts[p as usize]).collect();
-                    // Every pair within the distance among core and halo: halo-halo pairs are
-                    // true edges too, so joining them is still exact.
-                    let mut uf = UnionFind::new(local.len());
-                    crate::cluster::connect(&local, distance, &mut uf);
-                    (0..local.len() as u32)
-                        .filter_map(|i| {
-                            let r = uf.find(i);
-                            (r != i).then(|| (set[i as usize], set[r as usize]))
-                        })
-                        .collect()
-                })
-                .collect();
-            for (a, b) in pairs.into_iter().flatten() {
-                sets.union(a, b);
-            }
-        }
-        crate::cluster::label_where(&mut sets, keep, min_points)
+    /// Joins in one set every two points where `keep` is true at most `distance` apart: the
+    /// whole cloud's connected components, over positions in tile order.
+    pub fn cluster_sets(&self, distance: f32, keep: &[bool], batch: usize) -> Result<UnionFind> {
+        let mut sets = UnionFind::new(self.len());
+        self.batched(
+            batch,
+            |t| {
+                // Per tile: components of core ∪ halo, joined locally, reported as (point, root)
+                // pairs; applied to the global sets in tile order.
+                let g = self.gather(t, f64::from(distance), Some(keep))?;
+                // Every pair within the distance among core and halo: halo-halo pairs are true
+                // edges too, so joining them is still exact.
+                let mut uf = UnionFind::new(g.pts.len());
+                crate::cluster::connect(&g.pts, distance, &mut uf);
+                Ok((0..g.pts.len() as u32)
+                    .filter_map(|i| {
+                        let r = uf.find(i);
+                        (r != i).then(|| (g.pos[i as usize], g.pos[r as usize]))
+                    })
+                    .collect::<Vec<_>>())
+            },
+            |_, pairs| {
+                for (a, b) in pairs {
+                    sets.union(a, b);
+                }
+                Ok(())
+            },
+        )?;
+        Ok(sets)
+    }
+
+    /// Per point (in tile order): how many other points lie within `radius` (inclusive), exact
+    /// across tiles (the halo is the radius).
+    pub fn radius_counts(&self, radius: f32, batch: usize) -> Result<Vec<u32>> {
+        let mut out = vec![0u32; self.len()];
+        self.batched(
+            batch,
+            |t| {
+                let g = self.gather(t, f64::from(radius), None)?;
+                let Some(grid) = KnnGrid::new(&g.pts, 8) else {
+                    return Ok(Vec::new());
+                };
+                Ok((0..g.core)
+                    .into_par_iter()
+                    .map(|i| {
+                        (
+                            g.pos[i],
+                            grid.count_within(&g.pts[i], radius).saturating_sub(1) as u32,
+                        )
+                    })
+                    .collect::<Vec<_>>())
+            },
+            |_, counts| {
+                for (p, n) in counts {
+                    out[p as usize] = n;
+                }
+                Ok(())
+            },
+        )?;
+        Ok(out)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cluster::{label_where, Clusters};
     use crate::rng::Rng;
 
     /// A cloud with dense patches, a sparse scatter and a few far outliers.
@@ -248,13 +611,20 @@ mod tests {
             }
         }
         for _ in 0..300 {
-            pts.push([
-                r.range(-2.0, 10.0) as f32,
-                r.range(-2.0, 10.0) as f32,
-                r.range(0.0, 3.0) as f32,
-            ]);
+            pts.push(r.point_in([-2.0, -2.0, 0.0], [10.0, 10.0, 3.0]));
         }
         pts
+    }
+
+    fn ids_of(t: &Tiled) -> Vec<u32> {
+        let mut ids = vec![0; t.len()];
+        t.for_each_id(|p, id| ids[p] = id).unwrap();
+        ids
+    }
+
+    fn clusters(t: &Tiled, d: f32, keep: &[bool]) -> Clusters {
+        let mut sets = t.cluster_sets(d, keep, 3).unwrap();
+        label_where(&mut sets, keep, 1)
     }
 
     /// Labels → canonical partition: each point's cluster named by its smallest id.
@@ -273,6 +643,28 @@ mod tests {
             .collect()
     }
 
+    /// The same candidates spilled to disk, tile files and all.
+    fn spilled(pts: &[[f32; 3]], size: f64) -> Tiled {
+        let mut ex = 0f64;
+        let mut ey = 0f64;
+        for p in pts {
+            ex = ex.max(f64::from(p[0]));
+            ey = ey.max(f64::from(p[1]));
+        }
+        // A tiny buffer: many appends per tile.
+        let mut w = TileWriter::disk(TileGrid::new(ex, ey, size), None, 1).unwrap();
+        for (i, p) in pts.iter().enumerate() {
+            w.push(Cand {
+                p: *p,
+                id: i as u32,
+            })
+            .unwrap();
+        }
+        let t = w.finish().unwrap();
+        assert!(t.spilled());
+        t
+    }
+
     #[test]
     fn tiles_give_the_whole_cloud_answer() {
         for seed in 0..3 {
@@ -280,36 +672,96 @@ mod tests {
             let ids: Vec<u32> = (0..pts.len() as u32).collect();
             let whole = Tiled::new(pts.clone(), ids.clone(), 1e6);
             assert_eq!(whole.tiles(), 1);
-            let d_whole = whole.mean_distances(8, 1.0);
+            let d_whole = whole.mean_distances(8, 1.0, 1).unwrap();
             let keep: Vec<bool> = vec![true; pts.len()];
-            let c_whole = whole.clusters(0.17, &keep, 1);
+            let c_whole = clusters(&whole, 0.17, &keep);
+            let r_whole = whole.radius_counts(0.3, 1).unwrap();
+            let whole_ids = ids_of(&whole);
             // The reference kernels on the whole cloud agree with the one-tile run.
             let direct = crate::cluster::euclidean_clusters(&pts, 0.17, 1);
-            assert_eq!(canonical(&c_whole, &whole.ids), canonical(&direct, &ids));
+            assert_eq!(canonical(&c_whole, &whole_ids), canonical(&direct, &ids));
+            let by_id = |tt: &Tiled, d: &[f32]| {
+                let mut v = vec![0f32; pts.len()];
+                tt.for_each_id(|p, id| v[id as usize] = d[p]).unwrap();
+                v
+            };
+            let counts_by_id = |tt: &Tiled, d: &[u32]| {
+                let mut v = vec![0u32; pts.len()];
+                tt.for_each_id(|p, id| v[id as usize] = d[p]).unwrap();
+                v
+            };
             for size in [3.0, 1.3, 0.7, 0.31] {
-                let t = Tiled::new(pts.clone(), ids.clone(), size);
-                assert!(t.tiles() > 1);
-                let d = t.mean_distances(8, 0.2);
-                let by_id = |tt: &Tiled, d: &[f32]| {
-                    let mut v = vec![0f32; pts.len()];
-                    for (i, &id) in tt.ids.iter().enumerate() {
-                        v[id as usize] = d[i];
+                for t in [
+                    Tiled::new(pts.clone(), ids.clone(), size),
+                    spilled(&pts, size),
+                ] {
+                    assert!(t.tiles() > 1);
+                    // Halos from tiny (most points retried) to wide.
+                    for h in [0.05, 0.5] {
+                        let d = t.mean_distances(8, h, 2).unwrap();
+                        assert_eq!(
+                            by_id(&t, &d),
+                            by_id(&whole, &d_whole),
+                            "seed {seed} tile {size} halo {h}: SOR distances"
+                        );
                     }
-                    v
-                };
-                assert_eq!(
-                    by_id(&t, &d),
-                    by_id(&whole, &d_whole),
-                    "seed {seed} tile {size}: SOR distances"
-                );
-                let c = t.clusters(0.17, &keep, 1);
-                assert_eq!(
-                    canonical(&c, &t.ids),
-                    canonical(&c_whole, &whole.ids),
-                    "seed {seed} tile {size}: clusters"
-                );
-                assert_eq!(c.sizes, c_whole.sizes);
+                    let c = clusters(&t, 0.17, &keep);
+                    assert_eq!(
+                        canonical(&c, &ids_of(&t)),
+                        canonical(&c_whole, &whole_ids),
+                        "seed {seed} tile {size}: clusters"
+                    );
+                    assert_eq!(c.sizes, c_whole.sizes);
+                    assert_eq!(
+                        counts_by_id(&t, &t.radius_counts(0.3, 2).unwrap()),
+                        counts_by_id(&whole, &r_whole),
+                        "seed {seed} tile {size}: radius counts"
+                    );
+                }
             }
+        }
+    }
+
+    /// A planted answer: a 1 cm sheet (every point has 8 others within 0.0142 m, 5 on an edge
+    /// row, 3 at a corner), a lone point, a pair, and an L of three all within 0.0142 of each
+    /// other; any tiling counts the same.
+    #[test]
+    fn radius_counts_planted() {
+        let mut pts: Vec<[f32; 3]> = (0..400)
+            .map(|i| [(i % 20) as f32 * 0.01, (i / 20) as f32 * 0.01, 0.0])
+            .collect();
+        pts.push([1.0, 1.0, 1.0]);
+        pts.extend([[2.0, 0.0, 0.5], [2.005, 0.0, 0.5]]);
+        pts.extend([[0.0, 2.0, 0.0], [0.0, 2.01, 0.0], [0.01, 2.0, 0.0]]);
+        let want: Vec<u32> = (0..400)
+            .map(|i| {
+                let (x, y) = (i % 20, i / 20);
+                let edge = |v: i32| u32::from(v == 0 || v == 19);
+                match edge(x) + edge(y) {
+                    0 => 8,
+                    1 => 5,
+                    _ => 3,
+                }
+            })
+            .chain([0, 1, 1, 2, 2, 2])
+            .collect();
+        for size in [10.0, 0.07, 0.033] {
+            let t = Tiled::new(pts.clone(), (0..pts.len() as u32).collect(), size);
+            let c = t.radius_counts(0.0142, 2).unwrap();
+            let mut by_id = vec![0; pts.len()];
+            t.for_each_id(|p, id| by_id[id as usize] = c[p]).unwrap();
+            assert_eq!(by_id, want, "tile {size}");
+        }
+    }
+
+    #[test]
+    fn spilled_tiles_read_back() {
+        let pts = cloud(1);
+        let mem = Tiled::new(pts.clone(), (0..pts.len() as u32).collect(), 2.0);
+        let disk = spilled(&pts, 2.0);
+        assert_eq!(mem.tiles(), disk.tiles());
+        for t in 0..mem.tiles() {
+            assert_eq!(mem.tile(t).unwrap(), disk.tile(t).unwrap(), "tile {t}");
         }
     }
 
@@ -318,9 +770,9 @@ mod tests {
         // Three points in a row, 0.1 apart: without the middle one, the ends are apart.
         let pts = vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.2, 0.0, 0.0]];
         let t = Tiled::new(pts, vec![0, 1, 2], 0.05);
-        let c = t.clusters(0.15, &[true, false, true], 1);
+        let c = clusters(&t, 0.15, &[true, false, true]);
         assert_eq!(c.sizes, vec![1, 1]);
         assert_eq!(c.labels[1], None);
-        assert_eq!(t.clusters(0.15, &[true; 3], 1).sizes, vec![3]);
+        assert_eq!(clusters(&t, 0.15, &[true; 3]).sizes, vec![3]);
     }
 }

@@ -235,9 +235,19 @@ pub(crate) struct CleanArgs {
     #[arg(long, value_name = "M")]
     pub(crate) tile: Option<f64>,
 
-    /// Memory budget, e.g. 256M or 1G; clean refuses to start above it.
+    /// Memory budget, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a temporary
+    /// folder (TMPDIR) when the candidates do not fit in memory.
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
+
+    /// Spill tiles to disk even when they fit in memory.
+    #[arg(long)]
+    pub(crate) spill: bool,
+
+    /// Also remove radius outliers after SOR: points with fewer than MIN other candidates within
+    /// R (PCL's RadiusOutlierRemoval, exact across tiles) [default: off].
+    #[arg(long, value_name = "R,MIN")]
+    pub(crate) radius_outliers: Option<String>,
 
     /// Seed of the plane fit's sampling.
     #[arg(long, value_name = "S", default_value_t = 1)]

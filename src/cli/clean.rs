@@ -46,6 +46,14 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
             return Err(usage(format!("{name} must be a positive number, not {v}")));
         }
     }
+    let radius = match &a.radius_outliers {
+        None => None,
+        Some(v) => Some(parse_radius(v).ok_or_else(|| {
+            usage(format!(
+                "--radius-outliers '{v}': expected R,MIN with R > 0, e.g. 0.1,4"
+            ))
+        })?),
+    };
     if a.sor_k == 0 {
         return Err(usage("--sor-k must be at least 1".into()));
     }
@@ -72,6 +80,8 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         voxel_m: a.voxel,
         tile_m: a.tile,
         memory_bytes: memory,
+        radius_outliers: radius,
+        force_spill: a.spill,
         ..CleanParams::default()
     };
     let source = zedi::io::open(&a.input)?;
@@ -153,6 +163,13 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         }
         print(&s)
     }
+}
+
+fn parse_radius(s: &str) -> Option<(f64, usize)> {
+    let (r, m) = s.split_once(',')?;
+    let r: f64 = r.trim().parse().ok()?;
+    let m: usize = m.trim().parse().ok()?;
+    (r.is_finite() && r > 0.0).then_some((r, m))
 }
 
 fn parse_vector(s: &str) -> Option<[f64; 3]> {

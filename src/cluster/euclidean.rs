@@ -28,26 +28,11 @@ pub fn euclidean_clusters(points: &[[f32; 3]], distance: f32, min_points: usize)
 /// (ties by their smallest member), dropping sets smaller than `min_points`. Points not kept get
 /// no label (their sets must hold no kept point).
 pub(crate) fn label_where(sets: &mut UnionFind, keep: &[bool], min_points: usize) -> Clusters {
+    let roots = ranked_sets(sets, keep, min_points);
     let n = keep.len();
-    // Each root's kept size and smallest kept member.
-    let mut first = vec![u32::MAX; n];
-    let mut size = vec![0u32; n];
-    for i in (0..n as u32).filter(|&i| keep[i as usize]) {
-        let r = sets.find(i) as usize;
-        if first[r] == u32::MAX {
-            first[r] = i;
-        }
-        size[r] += 1;
-    }
-    let mut roots: Vec<(u32, u32, u32)> = (0..n as u32)
-        .filter(|&r| first[r as usize] != u32::MAX)
-        .map(|r| (size[r as usize], first[r as usize], r))
-        .filter(|&(s, _, _)| s as usize >= min_points.max(1))
-        .collect();
-    roots.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     let mut id = vec![None; n];
-    for (k, &(_, _, r)) in roots.iter().enumerate() {
-        id[r as usize] = Some(k as u32);
+    for (k, r) in roots.iter().enumerate() {
+        id[r.root as usize] = Some(k as u32);
     }
     let labels = (0..n as u32)
         .map(|i| {
@@ -60,8 +45,46 @@ pub(crate) fn label_where(sets: &mut UnionFind, keep: &[bool], min_points: usize
         .collect();
     Clusters {
         labels,
-        sizes: roots.iter().map(|r| r.0).collect(),
+        sizes: roots.iter().map(|r| r.size).collect(),
     }
+}
+
+/// One set of a partition, as ranked by [`ranked_sets`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RankedSet {
+    /// Points in it.
+    pub size: u32,
+    /// Its smallest member.
+    pub first: u32,
+    /// Its representative in the union-find.
+    pub root: u32,
+}
+
+/// The sets holding points where `keep` is true, of at least `min_points`, by decreasing size
+/// (ties by smallest member): a bit per point of scratch, so that a caller needing only the
+/// largest set never holds a label per point. Sets with a kept point must hold no other.
+pub fn ranked_sets(sets: &mut UnionFind, keep: &[bool], min_points: usize) -> Vec<RankedSet> {
+    let n = keep.len();
+    let mut seen = vec![0u64; n.div_ceil(64)];
+    let mut roots = Vec::new();
+    for i in (0..n as u32).filter(|&i| keep[i as usize]) {
+        let r = sets.find(i);
+        let (w, b) = (r as usize / 64, r % 64);
+        if (seen[w] >> b) & 1 == 0 {
+            seen[w] |= 1 << b;
+            // Ascending scan: the first member met is the smallest.
+            let size = sets.set_size(r);
+            if size as usize >= min_points.max(1) {
+                roots.push(RankedSet {
+                    size,
+                    first: i,
+                    root: r,
+                });
+            }
+        }
+    }
+    roots.sort_by(|a, b| b.size.cmp(&a.size).then(a.first.cmp(&b.first)));
+    roots
 }
 
 #[cfg(test)]

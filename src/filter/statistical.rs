@@ -11,18 +11,23 @@
 
 use rayon::prelude::*;
 
-use crate::index::KdTree;
+use crate::index::KnnGrid;
 
-/// μ and σ of the mean neighbour distances, accumulated in f64.
+/// μ and σ of the mean neighbour distances. The sums are kept in fixed point (units of 2⁻⁴⁰,
+/// each value rounded once), so they are exact and do not depend on the order values arrive
+/// in: tiles of any size, in memory or spilled, give the same threshold to the last bit.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SorStats {
     /// Values seen.
     pub n: u64,
-    /// Σ d̄.
-    pub sum: f64,
-    /// Σ d̄².
-    pub sum_sq: f64,
+    /// Σ d̄, in units of 2⁻⁴⁰.
+    pub sum: i128,
+    /// Σ d̄², in units of 2⁻⁴⁰.
+    pub sum_sq: i128,
 }
+
+/// 2⁴⁰.
+const FIXED: f64 = (1u64 << 40) as f64;
 
 impl SorStats {
     /// Adds values.
@@ -30,8 +35,9 @@ impl SorStats {
         for &v in d {
             let v = f64::from(v);
             self.n += 1;
-            self.sum += v;
-            self.sum_sq += v * v;
+            // Saturating conversions: d̄ beyond 2²⁰ m (squares beyond 2⁴⁰) are not clouds.
+            self.sum += (v * FIXED).round() as i128;
+            self.sum_sq += (v * v * FIXED).round() as i128;
         }
     }
 
@@ -48,9 +54,10 @@ impl SorStats {
             return (0.0, 0.0);
         }
         let n = self.n as f64;
-        let mean = self.sum / n;
+        let (sum, sum_sq) = (self.sum as f64 / FIXED, self.sum_sq as f64 / FIXED);
+        let mean = sum / n;
         let var = if self.n > 1 {
-            ((self.sum_sq - self.sum * self.sum / n) / (n - 1.0)).max(0.0)
+            ((sum_sq - sum * sum / n) / (n - 1.0)).max(0.0)
         } else {
             0.0
         };
@@ -58,42 +65,65 @@ impl SorStats {
     }
 }
 
-/// d̄ for the points `queries` (indices into the tree's points), in parallel. With fewer than
-/// k + 1 points in the tree, the mean is over all the others; a lone point gets 0.
+/// d̄ for the points `queries` (indices into the grid's points), in parallel. With fewer than
+/// k + 1 points in the set, the mean is over all the others; a lone point gets 0.
 pub fn mean_neighbour_distances(
-    tree: &KdTree,
+    grid: &KnnGrid,
     points: &[[f32; 3]],
     queries: &[u32],
     k: usize,
 ) -> Vec<f32> {
-    neighbour_distances(tree, points, queries, k)
+    neighbour_distances(grid, points, queries, k)
         .into_iter()
         .map(|(d, _, _)| d)
         .collect()
 }
 
 /// Per query: d̄, the distance to the k-th neighbour, and how many neighbours were found (less
-/// than k when the tree is small): what a tiled caller needs to prove its answer exact.
+/// than k when the set is small): what a tiled caller needs to prove its answer exact. Queries
+/// are answered in the grid's order (neighbouring queries share cached data) and returned in
+/// the order given.
 pub fn neighbour_distances(
-    tree: &KdTree,
+    grid: &KnnGrid,
     points: &[[f32; 3]],
     queries: &[u32],
     k: usize,
 ) -> Vec<(f32, f32, usize)> {
-    queries
+    let mut slot = vec![u32::MAX; points.len()];
+    for (s, &i) in queries.iter().enumerate() {
+        slot[i as usize] = s as u32;
+    }
+    let in_grid_order: Vec<u32> = grid
+        .order()
+        .iter()
+        .copied()
+        .filter(|&i| slot[i as usize] != u32::MAX)
+        .collect();
+    let found: Vec<(f32, f32, usize)> = in_grid_order
         .par_iter()
-        .map(|&i| {
-            let nn = tree.nearest(&points[i as usize], k + 1);
-            // The nearest is the point itself (or an exact duplicate: the same distance, 0).
-            let others = &nn[1.min(nn.len())..];
-            if others.is_empty() {
-                return (0.0, 0.0, 0);
-            }
-            let s: f64 = others.iter().map(|(d2, _)| f64::from(*d2).sqrt()).sum();
-            let last = others.last().map_or(0.0, |x| x.0.sqrt());
-            ((s / others.len() as f64) as f32, last, others.len())
+        .map_init(Vec::new, |nn, &i| {
+            grid.nearest_d2(&points[i as usize], k + 1, nn);
+            mean_of_nearest(nn)
         })
-        .collect()
+        .collect();
+    let mut out = vec![(0.0, 0.0, 0); queries.len()];
+    for (&i, v) in in_grid_order.iter().zip(found) {
+        out[slot[i as usize] as usize] = v;
+    }
+    out
+}
+
+/// From the squared distances to the k + 1 nearest of a point of the set (itself first, at 0),
+/// ascending: d̄ over the others, the k-th distance, and how many others there were.
+pub fn mean_of_nearest(nn: &[f32]) -> (f32, f32, usize) {
+    // The nearest is the point itself (or an exact duplicate: the same distance, 0).
+    let others = &nn[1.min(nn.len())..];
+    if others.is_empty() {
+        return (0.0, 0.0, 0);
+    }
+    let s: f64 = others.iter().map(|d2| f64::from(*d2).sqrt()).sum();
+    let last = others.last().map_or(0.0, |x| x.sqrt());
+    ((s / others.len() as f64) as f32, last, others.len())
 }
 
 /// The outlier threshold μ + std_ratio · σ.
@@ -104,11 +134,11 @@ pub fn sor_threshold(stats: &SorStats, std_ratio: f64) -> f64 {
 
 /// Statistical outliers of a whole point set: true where a point is an outlier.
 pub fn statistical_outliers(points: &[[f32; 3]], k: usize, std_ratio: f64) -> Vec<bool> {
-    let Some(tree) = KdTree::new(points) else {
+    let Some(grid) = KnnGrid::new(points, k + 1) else {
         return Vec::new();
     };
     let all: Vec<u32> = (0..points.len() as u32).collect();
-    let d = mean_neighbour_distances(&tree, points, &all, k);
+    let d = mean_neighbour_distances(&grid, points, &all, k);
     let mut stats = SorStats::default();
     stats.add(&d);
     let t = sor_threshold(&stats, std_ratio);
@@ -149,10 +179,10 @@ mod tests {
         let pts: Vec<[f32; 3]> = (0..500)
             .map(|_| [0, 0, 0].map(|_: i32| rng.range(-1.0, 1.0) as f32))
             .collect();
-        let tree = KdTree::new(&pts).unwrap();
         let all: Vec<u32> = (0..500).collect();
         for k in [1, 8, 20] {
-            let got = mean_neighbour_distances(&tree, &pts, &all, k);
+            let grid = KnnGrid::new(&pts, k + 1).unwrap();
+            let got = mean_neighbour_distances(&grid, &pts, &all, k);
             for (g, w) in got.iter().zip(oracle(&pts, k)) {
                 assert!(
                     (f64::from(*g) - w).abs() < 1e-5 * w.max(1e-3),

@@ -1,5 +1,8 @@
-//! Spatial indexes over a set of points.
+//! Spatial indexes over a set of points: kiddo's k-d tree, and zedi's own sorted grid for exact
+//! k-nearest and radius queries.
 
+mod grid;
 mod kdtree;
 
+pub use grid::KnnGrid;
 pub use kdtree::KdTree;
