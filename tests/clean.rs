@@ -55,52 +55,75 @@ fn the_monument_is_kept_and_little_else() {
                 "--seed", seed, "--points", "1500000", "--damage", damage, "--force",
             ],
         );
-        let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), &[]);
-        let kept = labels(&dir.path().join("m.ply"));
-        let monument = t["labels"]["monument"].as_u64().unwrap() as u8;
-        let mon_kept = kept.iter().filter(|&&l| l == monument).count() as f64;
-        let mon_total = t["counts"]["monument"].as_f64().unwrap();
-        assert_eq!(report["points_kept"].as_u64().unwrap() as usize, kept.len());
-        assert!(
-            mon_kept / mon_total >= 0.98,
-            "seed {seed}: kept {mon_kept} of {mon_total} monument points"
-        );
-        assert!(
-            1.0 - mon_kept / kept.len() as f64 <= 0.01,
-            "seed {seed}: {} of {} kept are not monument",
-            kept.len() as f64 - mon_kept,
-            kept.len()
-        );
-        // The plane's normal is within 0.5° of the true ground.
-        let n: Vec<f64> = (0..3)
-            .map(|k| report["plane"]["normal"][k].as_f64().unwrap())
-            .collect();
-        let w: Vec<f64> = (0..3)
-            .map(|k| t["ground_normal"][k].as_f64().unwrap())
-            .collect();
-        let angle = n
-            .iter()
-            .zip(&w)
-            .map(|(a, b)| a * b)
-            .sum::<f64>()
-            .min(1.0)
-            .acos()
-            .to_degrees();
-        assert!(angle < 0.5, "seed {seed}: plane {angle}° from the truth");
-        for key in [
-            "points_in",
-            "points_roi",
-            "outliers",
-            "ground",
-            "clusters",
-            "points_kept",
-            "stages",
-            "peak_rss_bytes",
-            "params",
-        ] {
-            assert!(!report[key].is_null(), "{key}");
+        for extra in [&[][..], &["--auto-params"][..]] {
+            let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), extra);
+            let kept = labels(&dir.path().join("m.ply"));
+            let seed = format!("{seed} {extra:?}");
+            let monument = t["labels"]["monument"].as_u64().unwrap() as u8;
+            let mon_kept = kept.iter().filter(|&&l| l == monument).count() as f64;
+            let mon_total = t["counts"]["monument"].as_f64().unwrap();
+            assert_eq!(report["points_kept"].as_u64().unwrap() as usize, kept.len());
+            assert!(
+                mon_kept / mon_total >= 0.98,
+                "seed {seed}: kept {mon_kept} of {mon_total} monument points"
+            );
+            assert!(
+                1.0 - mon_kept / kept.len() as f64 <= 0.01,
+                "seed {seed}: {} of {} kept are not monument",
+                kept.len() as f64 - mon_kept,
+                kept.len()
+            );
+            // The plane's normal is within 0.5° of the true ground.
+            let n: Vec<f64> = (0..3)
+                .map(|k| report["plane"]["normal"][k].as_f64().unwrap())
+                .collect();
+            let w: Vec<f64> = (0..3)
+                .map(|k| t["ground_normal"][k].as_f64().unwrap())
+                .collect();
+            let angle = n
+                .iter()
+                .zip(&w)
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                .min(1.0)
+                .acos()
+                .to_degrees();
+            assert!(angle < 0.5, "seed {seed}: plane {angle}° from the truth");
+            for key in [
+                "points_in",
+                "points_roi",
+                "outliers",
+                "ground",
+                "clusters",
+                "points_kept",
+                "stages",
+                "peak_rss_bytes",
+                "params",
+            ] {
+                assert!(!report[key].is_null(), "{key}");
+            }
+            assert_eq!(report["points_in"], t["points"]);
+            if extra.is_empty() {
+                assert!(report["auto_params"].is_null());
+            } else {
+                // What it chose, and why, one reason per choice.
+                let a = &report["auto_params"];
+                for key in [
+                    "plane_distance_m",
+                    "cluster_distance_m",
+                    "sor_std_ratio",
+                    "spacing_m",
+                ] {
+                    assert!(a[key].as_f64().unwrap() > 0.0, "{key}");
+                }
+                assert_eq!(a["why"].as_array().unwrap().len(), 4);
+                assert_eq!(
+                    report["params"]["cluster_distance_m"],
+                    a["cluster_distance_m"]
+                );
+                assert_eq!(report["params"]["plane_distance_m"], a["plane_distance_m"]);
+            }
         }
-        assert_eq!(report["points_in"], t["points"]);
     }
 }
 

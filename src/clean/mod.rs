@@ -15,6 +15,7 @@
 //! tiles being processed; `clean` plans tile sizes from `--memory` and refuses only when even
 //! spilled tiles of a few thousand points would not fit.
 
+pub mod auto;
 pub mod tiled;
 
 use std::time::Instant;
@@ -30,6 +31,7 @@ use crate::io::Source;
 use crate::rng::Rng;
 use crate::stream::{for_each_chunk, StreamOptions};
 use crate::tiles::VoxelGrid;
+use auto::AutoReport;
 use tiled::{Cand, TileGrid, TileWriter};
 
 /// Class codes written with `--keep-classes` (ASPRS): never classified / other.
@@ -72,6 +74,11 @@ pub struct CleanParams {
     pub radius_outliers: Option<(f64, usize)>,
     /// Spill tiles to disk even when they would fit in memory.
     pub force_spill: bool,
+    /// Derive the plane and cluster distances and the SOR ratio from the cloud.
+    pub auto_params: bool,
+    /// The ground-plane distance used to classify ground (the plane fit's own, or derived).
+    #[serde(rename = "plane_distance_m")]
+    pub ground_distance_m: Option<f64>,
     /// Where spilled tiles go (default: the system's temporary folder).
     #[serde(skip)]
     pub spill_dir: Option<std::path::PathBuf>,
@@ -93,6 +100,8 @@ impl Default for CleanParams {
             memory_bytes: 1 << 30,
             radius_outliers: None,
             force_spill: false,
+            auto_params: false,
+            ground_distance_m: None,
             spill_dir: None,
         }
     }
@@ -196,8 +205,10 @@ pub struct CleanReport {
     pub memory: MemoryReport,
     /// Stages in order.
     pub stages: Vec<Stage>,
-    /// Parameters.
+    /// Parameters (as used: with `--auto-params`, the derived ones).
     pub params: CleanParams,
+    /// What `--auto-params` measured and chose (null without it).
+    pub auto_params: Option<AutoReport>,
 }
 
 /// The result: the report and a class per input point (in stream order).
@@ -367,6 +378,13 @@ fn plan_memory(
 
 /// Runs passes 1–3 over `source` (the caller streams pass 4 with `classes`).
 pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Result<Cleaned> {
+    // The parameters used: the caller's, or those `--auto-params` derives along the way.
+    let mut p = p.clone();
+    let p = &mut p;
+    let mut auto = p.auto_params.then(|| AutoReport {
+        sor_k: p.sor_k,
+        ..AutoReport::default()
+    });
     let path = source.meta().path.clone();
     let mut o = opts.clone();
     o.columns = Columns::XYZ;
@@ -442,6 +460,17 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     )
     .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
     let fit = global.map(|g| refine_in_roi(g, &sample, &sample_abs, &roi, &p.plane));
+    if let (Some(a), Some(f)) = (auto.as_mut(), fit.as_ref()) {
+        if let Some(sigma) = auto::plane_noise(&sample, &f.plane) {
+            let d = (2.5 * sigma).clamp(0.05, 0.5);
+            a.noise_m = Some(sigma);
+            a.plane_distance_m = Some(d);
+            a.why.push(format!(
+                "plane distance {d:.3}: 2.5 × σ = {sigma:.4}, the robust spread (1.4826 × MAD) of the sample's residuals within 1 m of the plane"
+            ));
+            p.plane.max_distance = d;
+        }
+    }
     if fit.is_none() {
         warnings.push(format!(
             "{}: no ground plane within {}° of the reference; nothing is removed as ground",
@@ -496,6 +525,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let t = Instant::now();
     let plane_rel = fit.as_ref().map(|f| f.plane);
     let thr = p.plane.max_distance;
+    p.ground_distance_m = Some(thr);
     let mut classes = vec![CLASS_OTHER; n as usize];
     let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
     let mut writer = if plan.spill {
@@ -544,13 +574,42 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let tiled = writer.finish()?;
     stages.push(Stage::since("roi+ground", t, n, candidates as u64));
 
+    if let Some(a) = auto.as_mut() {
+        a.spacing_m = auto::spacing(&tiled)?;
+        a.why.push(format!(
+            "SOR k {}: kept; the threshold adapts to the spacing through the mean distances",
+            p.sor_k
+        ));
+    }
+
     // Statistical outliers.
     let t = Instant::now();
     let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5), plan.batch)?;
     let mut stats = SorStats::default();
     stats.add(&d);
     let (mean, sd) = stats.mean_sd();
+    if let Some(a) = auto.as_mut() {
+        if let Some(r) = auto::std_ratio(&d, mean, sd) {
+            a.sor_std_ratio = Some(r);
+            a.why.push(format!(
+                "SOR std ratio {r:.3}: puts mean + ratio × sd ({mean:.4} + ratio × {sd:.4}) at median + 3 σ_MAD of the mean distances"
+            ));
+            p.sor_std_ratio = r;
+        }
+    }
     let limit = mean + p.sor_std_ratio * sd;
+    if let Some(a) = auto.as_mut() {
+        if let Some(m) = auto::median_of(&d) {
+            let c = (5.0 * m).clamp(0.02, 1.0);
+            a.cluster_distance_m = Some(c);
+            a.why.push(format!(
+                "cluster distance {c:.3}: 5 × {m:.4}, the median distance of a candidate to its {} nearest (the nearest alone, {}, is mostly photogrammetric near-duplicates)",
+                p.sor_k,
+                a.spacing_m.map_or("unmeasured".into(), |s| format!("{s:.4}"))
+            ));
+            p.cluster_distance_m = c;
+        }
+    }
     let mut keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
     drop(d);
     let mut outliers = keep.iter().filter(|k| !**k).count() as u64;
@@ -640,6 +699,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             },
             stages,
             params: p.clone(),
+            auto_params: auto,
         },
         classes,
         warnings,

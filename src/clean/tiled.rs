@@ -325,6 +325,11 @@ impl Tiled {
         matches!(self.store, Store::Disk(_))
     }
 
+    /// Candidates of tile t.
+    pub fn tile_len(&self, t: usize) -> usize {
+        self.start[t + 1] - self.start[t]
+    }
+
     /// Candidates of the largest tile.
     pub fn largest_tile(&self) -> usize {
         self.start

@@ -240,6 +240,11 @@ pub(crate) struct CleanArgs {
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
 
+    /// Derive the plane distance, cluster distance and SOR std ratio from the cloud's measured
+    /// noise and point spacing (replacing those options); prints what it chose and why.
+    #[arg(long)]
+    pub(crate) auto_params: bool,
+
     /// Spill tiles to disk even when they fit in memory.
     #[arg(long)]
     pub(crate) spill: bool,

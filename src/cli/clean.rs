@@ -82,12 +82,18 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         memory_bytes: memory,
         radius_outliers: radius,
         force_spill: a.spill,
+        auto_params: a.auto_params,
         ..CleanParams::default()
     };
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
     done.warnings.iter().for_each(|w| g.warn(w));
+    if let Some(auto) = &done.report.auto_params {
+        auto.why
+            .iter()
+            .for_each(|w| g.note(&format!("--auto-params: {w}")));
+    }
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();

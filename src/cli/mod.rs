@@ -37,6 +37,13 @@ pub(crate) struct Global {
 }
 
 impl Global {
+    /// Prints a note on stderr unless `--quiet`.
+    pub(crate) fn note(&self, msg: &str) {
+        if !self.quiet {
+            eprintln!("zedi: {msg}");
+        }
+    }
+
     /// Prints a warning on stderr unless `--quiet`.
     pub(crate) fn warn(&self, msg: &str) {
         if !self.quiet {
