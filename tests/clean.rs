@@ -55,7 +55,7 @@ fn the_monument_is_kept_and_little_else() {
                 "--seed", seed, "--points", "1500000", "--damage", damage, "--force",
             ],
         );
-        for extra in [&[][..], &["--auto-params"][..]] {
+        for extra in [&[][..], &["--auto-params"][..], &["--ground", "local"][..]] {
             let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), extra);
             let kept = labels(&dir.path().join("m.ply"));
             let seed = format!("{seed} {extra:?}");
@@ -103,7 +103,7 @@ fn the_monument_is_kept_and_little_else() {
                 assert!(!report[key].is_null(), "{key}");
             }
             assert_eq!(report["points_in"], t["points"]);
-            if extra.is_empty() {
+            if extra != ["--auto-params"] {
                 assert!(report["auto_params"].is_null());
             } else {
                 // What it chose, and why, one reason per choice.

@@ -42,7 +42,7 @@ pub struct AutoReport {
 }
 
 /// Median of `v` (reordered); 0 for an empty slice.
-fn median(v: &mut [f64]) -> f64 {
+pub(crate) fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
     }

@@ -16,6 +16,7 @@
 //! spilled tiles of a few thousand points would not fit.
 
 pub mod auto;
+pub mod ground;
 pub mod tiled;
 
 use std::time::Instant;
@@ -32,6 +33,7 @@ use crate::rng::Rng;
 use crate::stream::{for_each_chunk, StreamOptions};
 use crate::tiles::VoxelGrid;
 use auto::AutoReport;
+use ground::{Ground, LocalGround};
 use tiled::{Cand, TileGrid, TileWriter};
 
 /// Class codes written with `--keep-classes` (ASPRS): never classified / other.
@@ -42,6 +44,16 @@ pub const CLASS_GROUND: u8 = 2;
 pub const CLASS_MONUMENT: u8 = 6;
 /// Noise: statistical outliers.
 pub const CLASS_NOISE: u8 = 7;
+
+/// The ground model of `--ground`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GroundModel {
+    /// One MSAC plane (refined in the ROI): the default.
+    Plane,
+    /// A plane per 10 m tile from the voxel columns' lowest points, blended.
+    Local,
+}
 
 /// Parameters of `clean`, with their defaults (see docs for where they come from).
 #[derive(Debug, Clone, Serialize)]
@@ -74,6 +86,8 @@ pub struct CleanParams {
     pub radius_outliers: Option<(f64, usize)>,
     /// Spill tiles to disk even when they would fit in memory.
     pub force_spill: bool,
+    /// The ground points are measured against: the global plane or a local model.
+    pub ground_model: GroundModel,
     /// Derive the plane and cluster distances and the SOR ratio from the cloud.
     pub auto_params: bool,
     /// The ground-plane distance used to classify ground (the plane fit's own, or derived).
@@ -102,6 +116,7 @@ impl Default for CleanParams {
             force_spill: false,
             auto_params: false,
             ground_distance_m: None,
+            ground_model: GroundModel::Plane,
             spill_dir: None,
         }
     }
@@ -523,7 +538,25 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let plan = plan_memory(p, fixed, cand_estimate, &columns, roi_origin, extent)
         .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     let t = Instant::now();
-    let plane_rel = fit.as_ref().map(|f| f.plane);
+    let ground_model = fit.as_ref().map(|f| match p.ground_model {
+        GroundModel::Plane => Ground::Plane(f.plane),
+        GroundModel::Local => Ground::Local(LocalGround::new(
+            &grid,
+            origin,
+            &sample,
+            &f.plane,
+            p.plane.max_angle_deg,
+        )),
+    });
+    if let Some(Ground::Local(g)) = &ground_model {
+        if g.fallback_tiles > 0 {
+            warnings.push(format!(
+                "{}: --ground local: {} ground tiles had too few ground columns or leaned too far and use the global plane",
+                path.display(),
+                g.fallback_tiles
+            ));
+        }
+    }
     let thr = p.plane.max_distance;
     p.ground_distance_m = Some(thr);
     let mut classes = vec![CLASS_OTHER; n as usize];
@@ -542,8 +575,8 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             let a = c.absolute(i);
             if roi.contains(a) {
                 points_roi += 1;
-                let d = plane_rel.map_or(f64::INFINITY, |pl| {
-                    pl.distance([a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]])
+                let d = ground_model.as_ref().map_or(f64::INFINITY, |g| {
+                    g.height([a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]])
                 });
                 if d < thr {
                     classes[pid as usize] = CLASS_GROUND;

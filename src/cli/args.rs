@@ -240,6 +240,12 @@ pub(crate) struct CleanArgs {
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
 
+    /// Ground model: `plane` (one MSAC plane over the ROI: right for a levelled site) or `local`
+    /// (a plane per 10 m tile from the voxel columns' lowest points, blended: for ground that
+    /// bends or is bumpy over the ROI).
+    #[arg(long, value_enum, default_value = "plane")]
+    pub(crate) ground: GroundArg,
+
     /// Derive the plane distance, cluster distance and SOR std ratio from the cloud's measured
     /// noise and point spacing (replacing those options); prints what it chose and why.
     #[arg(long)]
@@ -257,6 +263,14 @@ pub(crate) struct CleanArgs {
     /// Seed of the plane fit's sampling.
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub(crate) seed: u64,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub(crate) enum GroundArg {
+    /// One plane.
+    Plane,
+    /// A plane per tile, blended.
+    Local,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

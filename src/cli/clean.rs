@@ -4,8 +4,11 @@ use std::time::Instant;
 
 use anyhow::Result;
 
-use super::{args::CleanArgs, print, Global, Usage};
-use zedi::clean::{clean, CleanParams, Stage, CLASS_MONUMENT};
+use super::{
+    args::{CleanArgs, GroundArg},
+    print, Global, Usage,
+};
+use zedi::clean::{clean, CleanParams, GroundModel, Stage, CLASS_MONUMENT};
 use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
 use zedi::fit::MsacParams;
@@ -83,6 +86,10 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         radius_outliers: radius,
         force_spill: a.spill,
         auto_params: a.auto_params,
+        ground_model: match a.ground {
+            GroundArg::Plane => GroundModel::Plane,
+            GroundArg::Local => GroundModel::Local,
+        },
         ..CleanParams::default()
     };
     let source = zedi::io::open(&a.input)?;
