@@ -425,4 +425,50 @@ mod tests {
         assert_eq!(out, vec![75.0]);
         assert!(KnnGrid::new(&[], 8).is_none());
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            // 64 fixed cases in CI; PROPTEST_CASES / PROPTEST_SEED for a longer hunt.
+            cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(64),
+            rng_seed: proptest::test_runner::RngSeed::Fixed(
+                std::env::var("PROPTEST_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(3),
+            ),
+            failure_persistence: None,
+            ..proptest::test_runner::Config::default()
+        })]
+
+        /// Lattice points (ties everywhere, points on column edges, flat and tall sets): every
+        /// query's k nearest and radius count are the brute force's, bit for bit.
+        #[test]
+        fn exact_on_lattices(
+            pts in proptest::collection::vec((-40i32..40, -40i32..40, -40i32..40), 1..300),
+            scale in proptest::prop_oneof![
+                proptest::strategy::Just(0.01f32),
+                proptest::strategy::Just(0.37),
+                proptest::strategy::Just(5.0),
+            ],
+            flat in proptest::prop_oneof![
+                proptest::strategy::Just(0.0f32),
+                proptest::strategy::Just(0.1),
+                proptest::strategy::Just(3.0),
+            ],
+            k in 1usize..12,
+            q in (-50i32..50, -50i32..50, -50i32..50),
+        ) {
+            let p: Vec<[f32; 3]> = pts
+                .iter()
+                .map(|&(x, y, z)| [x as f32 * scale, y as f32 * scale, z as f32 * scale * flat])
+                .collect();
+            let g = KnnGrid::new(&p, k).unwrap();
+            let q = [q.0 as f32 * scale, q.1 as f32 * scale, q.2 as f32 * scale];
+            let mut out = Vec::new();
+            for x in p.iter().take(40).chain([&q]) {
+                g.nearest_d2(x, k, &mut out);
+                proptest::prop_assert_eq!(&out, &brute(&p, x, k));
+                let r = 3.0 * scale;
+                let n = p.iter().filter(|y| sq(x, y) <= r * r).count();
+                proptest::prop_assert_eq!(g.count_within(x, r), n);
+            }
+        }
+    }
 }
