@@ -37,52 +37,75 @@ fn the_monument_is_kept_and_little_else() {
                 "--seed", seed, "--points", "1500000", "--damage", damage, "--force",
             ],
         );
-        let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), &[]);
-        let kept = labels(&dir.path().join("m.ply"));
-        let monument = t["labels"]["monument"].as_u64().unwrap() as u8;
-        let mon_kept = kept.iter().filter(|&&l| l == monument).count() as f64;
-        let mon_total = t["counts"]["monument"].as_f64().unwrap();
-        assert_eq!(report["points_kept"].as_u64().unwrap() as usize, kept.len());
-        assert!(
-            mon_kept / mon_total >= 0.98,
-            "seed {seed}: kept {mon_kept} of {mon_total} monument points"
-        );
-        assert!(
-            1.0 - mon_kept / kept.len() as f64 <= 0.01,
-            "seed {seed}: {} of {} kept are not monument",
-            kept.len() as f64 - mon_kept,
-            kept.len()
-        );
-        // The plane's normal is within 0.5° of the true ground.
-        let n: Vec<f64> = (0..3)
-            .map(|k| report["plane"]["normal"][k].as_f64().unwrap())
-            .collect();
-        let w: Vec<f64> = (0..3)
-            .map(|k| t["ground_normal"][k].as_f64().unwrap())
-            .collect();
-        let angle = n
-            .iter()
-            .zip(&w)
-            .map(|(a, b)| a * b)
-            .sum::<f64>()
-            .min(1.0)
-            .acos()
-            .to_degrees();
-        assert!(angle < 0.5, "seed {seed}: plane {angle}° from the truth");
-        for key in [
-            "points_in",
-            "points_roi",
-            "outliers",
-            "ground",
-            "clusters",
-            "points_kept",
-            "stages",
-            "peak_rss_bytes",
-            "params",
-        ] {
-            assert!(!report[key].is_null(), "{key}");
+        for extra in [&[][..], &["--auto-params"][..], &["--ground", "local"][..]] {
+            let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), extra);
+            let kept = labels(&dir.path().join("m.ply"));
+            let seed = format!("{seed} {extra:?}");
+            let monument = t["labels"]["monument"].as_u64().unwrap() as u8;
+            let mon_kept = kept.iter().filter(|&&l| l == monument).count() as f64;
+            let mon_total = t["counts"]["monument"].as_f64().unwrap();
+            assert_eq!(report["points_kept"].as_u64().unwrap() as usize, kept.len());
+            assert!(
+                mon_kept / mon_total >= 0.98,
+                "seed {seed}: kept {mon_kept} of {mon_total} monument points"
+            );
+            assert!(
+                1.0 - mon_kept / kept.len() as f64 <= 0.01,
+                "seed {seed}: {} of {} kept are not monument",
+                kept.len() as f64 - mon_kept,
+                kept.len()
+            );
+            // The plane's normal is within 0.5° of the true ground.
+            let n: Vec<f64> = (0..3)
+                .map(|k| report["plane"]["normal"][k].as_f64().unwrap())
+                .collect();
+            let w: Vec<f64> = (0..3)
+                .map(|k| t["ground_normal"][k].as_f64().unwrap())
+                .collect();
+            let angle = n
+                .iter()
+                .zip(&w)
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                .min(1.0)
+                .acos()
+                .to_degrees();
+            assert!(angle < 0.5, "seed {seed}: plane {angle}° from the truth");
+            for key in [
+                "points_in",
+                "points_roi",
+                "outliers",
+                "ground",
+                "clusters",
+                "points_kept",
+                "stages",
+                "peak_rss_bytes",
+                "params",
+            ] {
+                assert!(!report[key].is_null(), "{key}");
+            }
+            assert_eq!(report["points_in"], t["points"]);
+            if extra != ["--auto-params"] {
+                assert!(report["auto_params"].is_null());
+            } else {
+                // What it chose, and why, one reason per choice.
+                let a = &report["auto_params"];
+                for key in [
+                    "plane_distance_m",
+                    "cluster_distance_m",
+                    "sor_std_ratio",
+                    "spacing_m",
+                ] {
+                    assert!(a[key].as_f64().unwrap() > 0.0, "{key}");
+                }
+                assert_eq!(a["why"].as_array().unwrap().len(), 4);
+                assert_eq!(
+                    report["params"]["cluster_distance_m"],
+                    a["cluster_distance_m"]
+                );
+                assert_eq!(report["params"]["plane_distance_m"], a["plane_distance_m"]);
+            }
         }
-        assert_eq!(report["points_in"], t["points"]);
     }
 }
 
@@ -165,4 +188,107 @@ fn bad_clean_input() {
         assert_eq!(run(&args).status.code(), Some(2), "{bad:?}");
     }
     assert!(!out.exists());
+}
+
+/// Issue 4: a budget too small for the candidates spills the tiles to disk, with the same class
+/// for every point as in memory.
+#[test]
+fn spilled_tiles_give_the_same_classes() {
+    let dir = tempfile::tempdir().unwrap();
+    scene(
+        dir.path(),
+        "s.ply",
+        &[
+            "--seed",
+            "6",
+            "--points",
+            "400000",
+            "--damage",
+            "corner:1:2:2",
+        ],
+    );
+    let input = dir.path().join("s.ply");
+    let las = |name: &str| dir.path().join(name);
+    let big = clean(
+        &input,
+        &las("a.las"),
+        &["--keep-classes", "--threads", "2", "--memory", "4G"],
+    );
+    assert_eq!(big["memory"]["spilled"], false);
+    let reference = std::fs::read(las("a.las")).unwrap();
+    for extra in [
+        vec!["--memory", "64M"],
+        vec!["--spill"],
+        vec!["--spill", "--tile", "2.5"],
+    ] {
+        let mut args = vec!["--keep-classes", "--threads", "2"];
+        args.extend_from_slice(&extra);
+        let r = clean(&input, &las("b.las"), &args);
+        assert_eq!(r["memory"]["spilled"], true, "{extra:?}");
+        for key in ["outliers", "clusters", "points_kept", "ground"] {
+            assert_eq!(r[key], big[key], "{extra:?}: {key}");
+        }
+        assert!(
+            std::fs::read(las("b.las")).unwrap() == reference,
+            "{extra:?}: classes differ"
+        );
+    }
+}
+
+/// Radius outliers on the command line: the same points whatever the tiles, and fewer kept.
+#[test]
+fn radius_outliers_are_exact_across_tiles() {
+    let dir = tempfile::tempdir().unwrap();
+    scene(dir.path(), "s.ply", &["--seed", "2", "--points", "300000"]);
+    let input = dir.path().join("s.ply");
+    let plain = clean(&input, &dir.path().join("p.ply"), &[]);
+    assert_eq!(plain["radius_outliers"], 0);
+    let whole = clean(
+        &input,
+        &dir.path().join("a.las"),
+        &[
+            "--keep-classes",
+            "--tile",
+            "10000",
+            "--radius-outliers",
+            "0.08,4",
+        ],
+    );
+    let removed = whole["radius_outliers"].as_u64().unwrap();
+    assert!(removed > 0);
+    assert_eq!(
+        whole["outliers"].as_u64().unwrap(),
+        plain["outliers"].as_u64().unwrap() + removed
+    );
+    let reference = std::fs::read(dir.path().join("a.las")).unwrap();
+    for tile in ["3.3", "1.1"] {
+        let r = clean(
+            &input,
+            &dir.path().join("b.las"),
+            &[
+                "--keep-classes",
+                "--tile",
+                tile,
+                "--radius-outliers",
+                "0.08,4",
+            ],
+        );
+        assert_eq!(
+            r["radius_outliers"], whole["radius_outliers"],
+            "tile {tile}"
+        );
+        assert!(
+            std::fs::read(dir.path().join("b.las")).unwrap() == reference,
+            "tile {tile}: classes differ"
+        );
+    }
+    let r = zedi(&[
+        "clean",
+        input.to_str().unwrap(),
+        "--out",
+        dir.path().join("c.ply").to_str().unwrap(),
+        "--radius-outliers",
+        "0.1",
+    ]);
+    assert_eq!(r.status.code(), Some(2));
 }

@@ -284,9 +284,30 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M")]
     pub(crate) tile: Option<f64>,
 
-    /// Memory budget, e.g. 256M or 1G; clean refuses to start above it.
+    /// Memory budget, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a temporary
+    /// folder (TMPDIR) when the candidates do not fit in memory.
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
+
+    /// Ground model: `plane` (one MSAC plane over the ROI: right for a levelled site) or `local`
+    /// (a plane per 10 m tile from the voxel columns' lowest points, blended: for ground that
+    /// bends or is bumpy over the ROI).
+    #[arg(long, value_enum, default_value = "plane")]
+    pub(crate) ground: GroundArg,
+
+    /// Derive the plane distance, cluster distance and SOR std ratio from the cloud's measured
+    /// noise and point spacing (replacing those options); prints what it chose and why.
+    #[arg(long)]
+    pub(crate) auto_params: bool,
+
+    /// Spill tiles to disk even when they fit in memory.
+    #[arg(long)]
+    pub(crate) spill: bool,
+
+    /// Also remove radius outliers after SOR: points with fewer than MIN other candidates within
+    /// R (PCL's RadiusOutlierRemoval, exact across tiles) [default: off].
+    #[arg(long, value_name = "R,MIN")]
+    pub(crate) radius_outliers: Option<String>,
 
     /// Seed of the plane fit's sampling.
     #[arg(long, value_name = "S", default_value_t = 1)]
@@ -467,6 +488,14 @@ pub(crate) struct HoughArgs {
     /// Pixel side of the elevation silhouette used for the damage figure, cloud units.
     #[arg(long, value_name = "M", default_value_t = 0.05)]
     pub(crate) pixel: f64,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub(crate) enum GroundArg {
+    /// One plane.
+    Plane,
+    /// A plane per tile, blended.
+    Local,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

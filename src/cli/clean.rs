@@ -5,10 +5,10 @@ use std::time::Instant;
 use anyhow::Result;
 
 use super::{
-    args::{CleanArgs, CleanOptions},
+    args::{CleanArgs, CleanOptions, GroundArg},
     print, Global, Usage,
 };
-use zedi::clean::{clean, CleanParams, Stage, CLASS_MONUMENT};
+use zedi::clean::{clean, CleanParams, GroundModel, Stage, CLASS_MONUMENT};
 use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
 use zedi::fit::MsacParams;
@@ -39,6 +39,11 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
     done.warnings.iter().for_each(|w| g.warn(w));
+    if let Some(auto) = &done.report.auto_params {
+        auto.why
+            .iter()
+            .for_each(|w| g.note(&format!("--auto-params: {w}")));
+    }
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();
@@ -163,6 +168,14 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
     if o.sor_k == 0 {
         return Err(usage("--sor-k must be at least 1".into()));
     }
+    let radius = match &o.radius_outliers {
+        None => None,
+        Some(v) => Some(parse_radius(v).ok_or_else(|| {
+            usage(format!(
+                "--radius-outliers '{v}': expected R,MIN with R > 0, e.g. 0.1,4"
+            ))
+        })?),
+    };
     Ok(CleanParams {
         roi: parse_roi(&o.roi, o.roi_relative).map_err(usage)?,
         roi_margin_m: o.roi_margin,
@@ -180,8 +193,22 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         voxel_m: o.voxel,
         tile_m: o.tile,
         memory_bytes: memory,
+        radius_outliers: radius,
+        force_spill: o.spill,
+        auto_params: o.auto_params,
+        ground_model: match o.ground {
+            GroundArg::Plane => GroundModel::Plane,
+            GroundArg::Local => GroundModel::Local,
+        },
         ..CleanParams::default()
     })
+}
+
+fn parse_radius(s: &str) -> Option<(f64, usize)> {
+    let (r, m) = s.split_once(',')?;
+    let r: f64 = r.trim().parse().ok()?;
+    let m: usize = m.trim().parse().ok()?;
+    (r.is_finite() && r > 0.0).then_some((r, m))
 }
 
 pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
