@@ -22,6 +22,7 @@ pub mod profile;
 pub mod report;
 pub(crate) mod rng;
 pub mod stream;
+pub mod survey;
 pub mod synth;
 pub mod tiles;
 pub mod volume;

@@ -10,5 +10,6 @@ mod readers;
 mod roundtrip;
 mod run;
 mod shared;
+mod survey;
 mod synth;
 mod volume;

@@ -84,6 +84,21 @@ pub(crate) enum Command {
     /// monument automatically: the base on the ground plane, the centre and rotation from the
     /// lowest tier; --base-z, --center and --yaw override what was fitted.
     Run(RunArgs),
+    /// Measure every site of a catalog over whole survey mosaics, in one pass over them.
+    ///
+    /// Streams each MOSAIC once, sends each point to the sites whose area (circle or polygon,
+    /// sites.toml: docs/formats.md) holds it, then runs the `zedi run` pipeline on each site in
+    /// turn. Writes DIR/<site-id>/report.json|html + slices.csv, DIR/summary.json,
+    /// DIR/summary.csv and DIR/index.html. A re-run skips sites whose inputs, reference and
+    /// parameters have not changed (DIR/state.json) unless --force. Exit codes: 0 every site
+    /// measured, 3 some sites failed (the others are still measured), 4 DIR is busy (another
+    /// run holds DIR/.lock), 1 and 2 as for every command (docs/cron.md).
+    Survey(SurveyArgs),
+    /// Combine the outputs of sharded surveys (`--shard I/N`) into one summary and index.
+    ///
+    /// Reads DIR/summary.json of each DIR, copies each site's report into OUT and writes
+    /// OUT/summary.json, summary.csv and index.html. Exit code 3 when a site failed.
+    SurveyMerge(SurveyMergeArgs),
     /// Make the built-in example (a damaged pagoda) and run the pipeline on it.
     ///
     /// Prints the estimated damage next to the true one. The scene, its truth and the report go
@@ -169,6 +184,18 @@ pub(crate) struct SynthArgs {
     /// Print the truth as JSON on stdout.
     #[arg(long)]
     pub(crate) json: bool,
+
+    /// Make a mosaic of N monuments instead of one: N scenes (seeds derived from --seed, each
+    /// with its own damage unless --damage is given, --points each) laid out on a grid, in one
+    /// cloud, with the catalog OUT.sites.toml, the profiles OUT.sites/<id>.profile.toml and
+    /// the truth of every site in OUT.truth.json.
+    #[arg(long, value_name = "N")]
+    pub(crate) sites: Option<usize>,
+
+    /// Distance between neighbouring monuments of a mosaic, m [default: the width of a scene,
+    /// so that scenes touch but do not overlap].
+    #[arg(long, value_name = "M")]
+    pub(crate) spacing: Option<f64>,
 }
 
 #[derive(Debug, Args)]
@@ -366,6 +393,67 @@ pub(crate) struct RunArgs {
 
     #[command(flatten)]
     pub(crate) clean: CleanOptions,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct SurveyArgs {
+    /// The site catalog (sites.toml).
+    pub(crate) catalog: PathBuf,
+
+    /// The survey mosaics (any format zedi reads); every point of each is read once.
+    #[arg(required = true)]
+    pub(crate) mosaics: Vec<PathBuf>,
+
+    /// Folder for the reports, the summary, the state and the lock.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) out: PathBuf,
+
+    /// Measure every site again, even those whose result is up to date.
+    #[arg(long)]
+    pub(crate) force: bool,
+
+    /// Measure only the I-th of N disjoint parts of the catalog (1-based): the sites whose id
+    /// hashes to it (FNV-1a of the id mod N), so adding a site moves no other one.
+    #[arg(long, value_name = "I/N")]
+    pub(crate) shard: Option<String>,
+
+    /// Log lines on stderr: `text` for people, `json` (one object per line) for machines.
+    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
+    pub(crate) log_format: LogFormat,
+
+    /// Measured area within this distance outside the reference section still counts as
+    /// monument, cloud units [default: 2 × cell]; a site may set its own `tolerance`.
+    #[arg(long, value_name = "M")]
+    pub(crate) tolerance: Option<f64>,
+
+    /// Testing: abort the process (as a kill would) after measuring N sites.
+    #[arg(long, hide = true, value_name = "N")]
+    pub(crate) abort_after: Option<usize>,
+
+    #[command(flatten)]
+    pub(crate) volume: VolumeOptions,
+
+    #[command(flatten)]
+    pub(crate) clean: CleanOptions,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum LogFormat {
+    /// `zedi survey: <event> ...` lines.
+    Text,
+    /// One JSON object per line: time, level, event, site, message and the event's values.
+    Json,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct SurveyMergeArgs {
+    /// Output folders of `zedi survey --shard I/N` runs.
+    #[arg(required = true)]
+    pub(crate) dirs: Vec<PathBuf>,
+
+    /// Folder for the merged summary, index and reports.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) out: PathBuf,
 }
 
 #[derive(Debug, Args)]

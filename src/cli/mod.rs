@@ -1,7 +1,8 @@
 //! The command line: arguments (`args`), one module per subcommand, and the exit-code policy.
 //!
 //! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full);
-//! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0.
+//! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0;
+//! `zedi survey`: 3 some sites failed, 4 the output folder is busy ([`Exit`]).
 
 mod args;
 mod clean;
@@ -9,6 +10,7 @@ mod convert;
 mod demo;
 mod info;
 mod run;
+mod survey;
 mod synth;
 mod volume;
 
@@ -31,6 +33,22 @@ impl std::fmt::Display for Usage {
 }
 
 impl std::error::Error for Usage {}
+
+/// An outcome with its own exit code (`zedi survey`: 3 some sites failed, 4 busy), and the one
+/// line to print on stderr (none when empty).
+#[derive(Debug)]
+pub(crate) struct Exit {
+    pub(crate) code: u8,
+    pub(crate) msg: String,
+}
+
+impl std::fmt::Display for Exit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.msg)
+    }
+}
+
+impl std::error::Error for Exit {}
 
 /// Settings every subcommand shares, from the global flags.
 pub(crate) struct Global {
@@ -82,6 +100,8 @@ pub(crate) fn main() -> ExitCode {
         Command::Clean(a) => clean::run(&global, a),
         Command::Volume(a) => volume::run(&global, a),
         Command::Run(a) => run::run(&global, a),
+        Command::Survey(a) => survey::run(&global, a),
+        Command::SurveyMerge(a) => survey::merge(&global, a),
         Command::Demo(a) => demo::run(&global, a),
     }));
     let outcome = match outcome {
@@ -97,6 +117,13 @@ pub(crate) fn main() -> ExitCode {
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<Exit>().is_some() => {
+            let x = e.downcast_ref::<Exit>().expect("invariant: checked above");
+            if !x.msg.is_empty() {
+                eprintln!("zedi: {}", x.msg);
+            }
+            ExitCode::from(x.code)
+        }
         Err(e) if e.downcast_ref::<Usage>().is_some() => {
             eprintln!("zedi: {}", one_line(&e));
             ExitCode::from(2)
@@ -129,7 +156,7 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// The error and its causes on one line.
-fn one_line(e: &anyhow::Error) -> String {
+pub(crate) fn one_line(e: &anyhow::Error) -> String {
     let mut parts: Vec<String> = Vec::new();
     for cause in e.chain() {
         let s = cause.to_string();

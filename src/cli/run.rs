@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use super::args::RunArgs;
+use super::args::{CleanOptions, RunArgs, VolumeOptions};
 use super::clean::{clean_params, parse_size, write_points};
 use super::volume::volume_params;
 use super::{print, Global, Usage};
@@ -55,12 +55,6 @@ pub(crate) fn run_to(
     a: &RunArgs,
     dir: &Path,
 ) -> Result<(RunResult, serde_json::Value)> {
-    let memory = parse_size(&a.clean.memory).ok_or_else(|| {
-        Usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            a.clean.memory
-        ))
-    })?;
     let center = match &a.center {
         None => None,
         Some(s) => {
@@ -71,21 +65,12 @@ pub(crate) fn run_to(
             }
         }
     };
-    if let Some(t) = a.tolerance {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());
-        }
-    }
-    let params = RunParams {
-        clean: clean_params(&a.clean)?,
-        volume: volume_params(&a.volume, memory)?,
-        overrides: Overrides {
-            base_z: a.base_z,
-            center,
-            yaw_deg: a.yaw,
-        },
-        tolerance_m: a.tolerance,
+    let overrides = Overrides {
+        base_z: a.base_z,
+        center,
+        yaw_deg: a.yaw,
     };
+    let (params, parameters) = run_params(&a.clean, &a.volume, overrides, a.tolerance)?;
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
     if !a.force {
@@ -120,33 +105,69 @@ pub(crate) fn run_to(
             n,
         ));
     }
-    let parameters = json!({
-        "clean": params.clean,
-        "volume": params.volume,
-        "base_z": a.base_z,
-        "center": center,
-        "yaw_deg": a.yaw,
-        "tolerance_m": a.tolerance,
-    });
     let json = report::to_json(
         &result,
         &a.input.display().to_string(),
         &a.reference.display().to_string(),
         parameters,
     );
-    write_file_atomic(&files.csv, report::to_csv(&result).as_bytes())?;
     let title = format!("{} — {}", a.input.display(), profile.name);
-    write_file_atomic(
-        &files.html,
-        report::html::to_html(&result, &title).as_bytes(),
-    )?;
-    // report.json last: its presence means the report is complete.
-    write_file_atomic(
-        &files.json,
-        (serde_json::to_string_pretty(&json)? + "\n").as_bytes(),
-    )?;
+    write_report(&files, &result, &json, &title)?;
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
+}
+
+/// The run's parameters from the command-line options, checked, and their JSON as the report
+/// records them.
+pub(crate) fn run_params(
+    clean: &CleanOptions,
+    volume: &VolumeOptions,
+    overrides: Overrides,
+    tolerance: Option<f64>,
+) -> Result<(RunParams, serde_json::Value)> {
+    let memory = parse_size(&clean.memory).ok_or_else(|| {
+        Usage(format!(
+            "--memory '{}': expected a size such as 256M or 1G",
+            clean.memory
+        ))
+    })?;
+    if let Some(t) = tolerance {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());
+        }
+    }
+    let params = RunParams {
+        clean: clean_params(clean)?,
+        volume: volume_params(volume, memory)?,
+        overrides,
+        tolerance_m: tolerance,
+    };
+    let json = json!({
+        "clean": params.clean,
+        "volume": params.volume,
+        "base_z": overrides.base_z,
+        "center": overrides.center,
+        "yaw_deg": overrides.yaw_deg,
+        "tolerance_m": tolerance,
+    });
+    Ok((params, json))
+}
+
+/// Writes a run's report files; report.json last, so that its presence means the report is
+/// complete.
+pub(crate) fn write_report(
+    files: &ReportFiles,
+    result: &RunResult,
+    json: &serde_json::Value,
+    title: &str,
+) -> Result<()> {
+    write_file_atomic(&files.csv, report::to_csv(result).as_bytes())?;
+    write_file_atomic(&files.html, report::html::to_html(result, title).as_bytes())?;
+    write_file_atomic(
+        &files.json,
+        (serde_json::to_string_pretty(json)? + "\n").as_bytes(),
+    )?;
+    Ok(())
 }
 
 /// The human summary on stdout.

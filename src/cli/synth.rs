@@ -47,6 +47,9 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
         .map(|d| parse_damage(d, &profile))
         .collect::<Result<Vec<_>, String>>()
         .map_err(Usage)?;
+    if let Some(sites) = a.sites {
+        return write_mosaic(g, a, format, sites, &profile, &damages);
+    }
     let opts = SynthOptions {
         points: a.points,
         seed: a.seed,
@@ -122,15 +125,157 @@ pub(crate) fn write_scene(
 
 /// `scene.ply` → `scene.profile.toml`, `scene.elevation.png`, `scene.truth.json`.
 pub(crate) fn sidecars(out: &Path) -> [PathBuf; 3] {
-    let stem = out.with_extension("");
-    let with = |suffix: &str| {
-        let mut s = stem.clone().into_os_string();
-        s.push(suffix);
-        PathBuf::from(s)
+    [".profile.toml", ".elevation.png", ".truth.json"].map(|s| beside(out, s))
+}
+
+/// `scene.ply` → `scene<suffix>`.
+fn beside(out: &Path, suffix: &str) -> PathBuf {
+    let mut s = out.with_extension("").into_os_string();
+    s.push(suffix);
+    PathBuf::from(s)
+}
+
+/// Where the first monument of a mosaic stands (UTM zone 46N, Bagan); the others follow east
+/// and north on a grid.
+const MOSAIC_ORIGIN: [f64; 2] = [690_500.0, 2_340_500.0];
+
+/// `zedi synth --sites N`: N scenes on a grid in one cloud, with the catalog, the profiles and
+/// the truth of every site. Site k (from 0) has the seed `seed × 1000 + k` and, unless damages
+/// were given, a damage drawn from that seed (`site_damage`).
+fn write_mosaic(
+    g: &Global,
+    a: &SynthArgs,
+    format: OutFormat,
+    sites: usize,
+    profile: &Profile,
+    damages: &[zedi::synth::Damage],
+) -> Result<()> {
+    if sites == 0 {
+        return Err(Usage("--sites must be at least 1".into()).into());
+    }
+    if let Some(s) = a.spacing {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(Usage(format!("--spacing must be a positive number, not {s}")).into());
+        }
+    }
+    let catalog = beside(&a.out, ".sites.toml");
+    let truth_path = beside(&a.out, ".truth.json");
+    let refs = beside(&a.out, ".sites");
+    let refs_name = refs
+        .file_name()
+        .expect("invariant: a file name with a suffix")
+        .to_string_lossy()
+        .into_owned();
+    for path in [&a.out, &catalog, &truth_path] {
+        if path.exists() && !a.force {
+            anyhow::bail!(
+                "{}: already exists; pass --force to replace it",
+                path.display()
+            );
+        }
+    }
+    std::fs::create_dir_all(&refs).with_context(|| format!("{}: cannot create", refs.display()))?;
+    let cols = (sites as f64).sqrt().ceil() as usize;
+    let chunk_points = g.stream.chunk_points;
+    let mut writer: Option<Box<dyn zedi::io::write::PointWriter>> = None;
+    let mut toml = String::from(
+        "# Written by zedi synth --sites: one [[site]] per monument of the mosaic (docs/formats.md).\n",
+    );
+    let mut truths = Vec::new();
+    let mut written = 0;
+    for k in 0..sites {
+        let seed = a.seed.wrapping_mul(1000).wrapping_add(k as u64);
+        let (spec, damages) = if damages.is_empty() {
+            let spec = site_damage(seed);
+            let d = spec
+                .split(',')
+                .filter(|d| !d.is_empty())
+                .map(|d| parse_damage(d, profile))
+                .collect::<Result<Vec<_>, String>>()
+                .map_err(Usage)?;
+            (spec, d)
+        } else {
+            (a.damage.join(","), damages.to_vec())
+        };
+        let mut synth = Synth::new(SynthOptions {
+            points: a.points,
+            seed,
+            profile: profile.clone(),
+            damages,
+        })
+        .map_err(|e| Usage(e.to_string()))?;
+        let spacing = a.spacing.unwrap_or(2.0 * synth.half_extent());
+        let at = [
+            MOSAIC_ORIGIN[0] + (k % cols) as f64 * spacing,
+            MOSAIC_ORIGIN[1] + (k / cols) as f64 * spacing,
+        ];
+        synth.place_at(at);
+        let w = match &mut writer {
+            Some(w) => w,
+            None => writer.insert(write::create(
+                &a.out,
+                format,
+                &synth.meta(),
+                &WriteOptions::default(),
+            )?),
+        };
+        written += synth.write(w.as_mut(), chunk_points, g.stream.threads, &|_| {})?;
+        let id = format!("site-{:02}", k + 1);
+        write_file_atomic(
+            &refs.join(format!("{id}.profile.toml")),
+            synth.profile().to_toml().as_bytes(),
+        )?;
+        toml += &format!(
+            "\n[[site]]\nid = \"{id}\"\nname = \"Synthetic pagoda {}\"\ncenter = [{:.3}, {:.3}]\nradius_m = {:.3}\nreference = \"{refs_name}/{id}.profile.toml\"\n",
+            k + 1,
+            at[0],
+            at[1],
+            0.4 * spacing
+        );
+        let mut t = serde_json::to_value(synth.truth(chunk_points))?;
+        t["id"] = serde_json::json!(id);
+        t["damage_spec"] = serde_json::json!(spec);
+        truths.push(t);
+        g.debug(&format!("{id}: seed {seed}, damage {spec}, at {at:?}"));
+    }
+    writer
+        .expect("invariant: at least one site was written")
+        .finish()?;
+    write_file_atomic(&catalog, toml.as_bytes())?;
+    let json = serde_json::to_string_pretty(&serde_json::json!({ "sites": truths }))? + "\n";
+    write_file_atomic(&truth_path, json.as_bytes())?;
+    if a.json {
+        print(&json)
+    } else {
+        print(&format!(
+            "wrote {} ({written} points, {sites} monuments), {}, {}, profiles in {}\n",
+            a.out.display(),
+            catalog.display(),
+            truth_path.display(),
+            refs.display()
+        ))
+    }
+}
+
+/// A damage for a mosaic's site, drawn from its seed: every fourth site intact, the others a
+/// spire broken at 20–60 % of the height and a corner (1.5–1.9 m) of the first or second
+/// terrace, of the kinds `zedi run` is tested on.
+fn site_damage(seed: u64) -> String {
+    // SplitMix64: a few independent draws from one seed.
+    let mut s = seed;
+    let mut next = || {
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
     };
-    [
-        with(".profile.toml"),
-        with(".elevation.png"),
-        with(".truth.json"),
-    ]
+    if seed.is_multiple_of(4) {
+        return String::new();
+    }
+    let spire = 20 + next() % 41;
+    let tier = 1 + next() % 2;
+    let depth = 1.5 + (next() % 5) as f64 / 10.0;
+    let quadrant = 1 + next() % 4;
+    format!("spire:{spire}%,corner:{tier}:{depth:.1}:{quadrant}")
 }

@@ -85,10 +85,12 @@ pub fn create(
             });
             Box::new(PlyWriter::new(
                 out,
-                coords,
-                rgb_bits,
-                src.schema.intensity,
-                src.schema.classification,
+                PlyLayout {
+                    coords,
+                    rgb_bits,
+                    intensity: src.schema.intensity,
+                    classification: src.schema.classification,
+                },
             )?)
         }
         OutFormat::Las | OutFormat::Laz => {
@@ -191,51 +193,28 @@ impl Output {
     }
 }
 
-/// Binary little-endian PLY. The vertex count is not known until the end (non-finite points are
-/// dropped on the way), so the header reserves room for it and is rewritten in place, padded with
-/// a comment line to exactly its first length.
-struct PlyWriter {
-    out: Output,
-    w: BufWriter<File>,
-    coords: PlyCoords,
-    rgb_bits: Option<u8>,
-    intensity: bool,
-    classification: bool,
-    header_len: usize,
-    n: u64,
-    buf: Vec<u8>,
+/// The row layout of zedi's binary little-endian PLY: x, y, z, then colour, intensity and
+/// classification when present. Public for writers that append rows themselves (the survey's
+/// spill files); [`create`] is the usual way to write PLY.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlyLayout {
+    /// Coordinate type.
+    pub coords: PlyCoords,
+    /// Colour bit depth (8 or 16), if any.
+    pub rgb_bits: Option<u8>,
+    /// An intensity column.
+    pub intensity: bool,
+    /// A classification column.
+    pub classification: bool,
 }
 
-impl PlyWriter {
-    fn new(
-        out: Output,
-        coords: PlyCoords,
-        rgb_bits: Option<u8>,
-        intensity: bool,
-        classification: bool,
-    ) -> Result<Self> {
-        let mut w = out.buffered()?;
-        let mut me = PlyWriter {
-            w: out.buffered()?,
-            out,
-            coords,
-            rgb_bits,
-            intensity,
-            classification,
-            header_len: 0,
-            n: 0,
-            buf: Vec::new(),
-        };
-        let header = me.header(0, None);
-        me.header_len = header.len();
-        w.write_all(header.as_bytes()).map_err(|e| me.out.err(e))?;
-        w.flush().map_err(|e| me.out.err(e))?;
-        me.w = w;
-        Ok(me)
-    }
-
+impl PlyLayout {
     /// The header for `n` vertices; with `pad_to`, padded to that many bytes by a comment.
-    fn header(&self, n: u64, pad_to: Option<usize>) -> String {
+    ///
+    /// The vertex count is often not known until the end, so a writer writes `header(0, None)`
+    /// first (it reserves room for a 20-digit count) and rewrites it in place with
+    /// `header(n, Some(first_len))`, which has exactly the first one's length.
+    pub fn header(&self, n: u64, pad_to: Option<usize>) -> String {
         let t = match self.coords {
             PlyCoords::Float => "float",
             PlyCoords::Double => "double",
@@ -267,38 +246,71 @@ impl PlyWriter {
         h.push_str(&format!("comment {}\n", " ".repeat(pad)));
         h + &body
     }
+
+    /// Appends point `i` of `c` as one row; a column the chunk lacks is written as 0.
+    pub fn encode(&self, c: &PointChunk, i: usize, buf: &mut Vec<u8>) {
+        let p = c.absolute(i);
+        match self.coords {
+            PlyCoords::Float => p
+                .iter()
+                .for_each(|v| buf.extend_from_slice(&(*v as f32).to_le_bytes())),
+            PlyCoords::Double => p
+                .iter()
+                .for_each(|v| buf.extend_from_slice(&v.to_le_bytes())),
+        }
+        if let Some(bits) = self.rgb_bits {
+            let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
+            for v in rgb {
+                if bits == 8 {
+                    buf.push((v / 257) as u8);
+                } else {
+                    buf.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+        if self.intensity {
+            buf.extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
+        }
+        if self.classification {
+            buf.push(c.classification.get(i).copied().unwrap_or(0));
+        }
+    }
+}
+
+/// Binary little-endian PLY. The vertex count is not known until the end (non-finite points are
+/// dropped on the way), so the header reserves room for it and is rewritten in place, padded with
+/// a comment line to exactly its first length.
+struct PlyWriter {
+    out: Output,
+    w: BufWriter<File>,
+    layout: PlyLayout,
+    header_len: usize,
+    n: u64,
+    buf: Vec<u8>,
+}
+
+impl PlyWriter {
+    fn new(out: Output, layout: PlyLayout) -> Result<Self> {
+        let mut w = out.buffered()?;
+        let header = layout.header(0, None);
+        w.write_all(header.as_bytes()).map_err(|e| out.err(e))?;
+        w.flush().map_err(|e| out.err(e))?;
+        Ok(PlyWriter {
+            w,
+            out,
+            layout,
+            header_len: header.len(),
+            n: 0,
+            buf: Vec::new(),
+        })
+    }
 }
 
 impl PointWriter for PlyWriter {
     fn write(&mut self, c: &PointChunk) -> Result<()> {
         self.buf.clear();
         for i in 0..c.len() {
-            let p = c.absolute(i);
-            match self.coords {
-                PlyCoords::Float => p
-                    .iter()
-                    .for_each(|v| self.buf.extend_from_slice(&(*v as f32).to_le_bytes())),
-                PlyCoords::Double => p
-                    .iter()
-                    .for_each(|v| self.buf.extend_from_slice(&v.to_le_bytes())),
-            }
-            if let Some(bits) = self.rgb_bits {
-                let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
-                for v in rgb {
-                    if bits == 8 {
-                        self.buf.push((v / 257) as u8);
-                    } else {
-                        self.buf.extend_from_slice(&v.to_le_bytes());
-                    }
-                }
-            }
-            if self.intensity {
-                self.buf
-                    .extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
-            }
-            if self.classification {
-                self.buf.push(c.classification.get(i).copied().unwrap_or(0));
-            }
+            self.layout.encode(c, i, &mut self.buf);
         }
         self.w.write_all(&self.buf).map_err(|e| self.out.err(e))?;
         self.n += c.len() as u64;
@@ -306,7 +318,7 @@ impl PointWriter for PlyWriter {
     }
 
     fn finish(mut self: Box<Self>) -> Result<u64> {
-        let header = self.header(self.n, Some(self.header_len));
+        let header = self.layout.header(self.n, Some(self.header_len));
         debug_assert_eq!(header.len(), self.header_len);
         let w = &mut self.w;
         let r = w

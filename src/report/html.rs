@@ -135,7 +135,8 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
     s
 }
 
-fn escape(s: &str) -> String {
+/// `s` with HTML's special characters escaped, for text and quoted attributes.
+pub(crate) fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -144,6 +144,18 @@ impl Synth {
         })
     }
 
+    /// Moves the whole scene so that the monument's base centre stands at `xy` (the ground's
+    /// height there stays): `zedi synth --sites` lays scenes out on a grid this way.
+    pub fn place_at(&mut self, xy: [f64; 2]) {
+        self.scene.centre[0] = xy[0];
+        self.scene.centre[1] = xy[1];
+    }
+
+    /// Half the side of the square the scene covers, m.
+    pub fn half_extent(&self) -> f64 {
+        self.scene.half_extent
+    }
+
     /// The intact monument.
     pub fn profile(&self) -> &Profile {
         &self.scene.profile

@@ -1,0 +1,542 @@
+//! `zedi survey`: every site of a catalog measured over whole mosaics, in one pass over them;
+//! `zedi survey-merge`: the outputs of sharded surveys combined.
+//!
+//! The order of a run, and why it survives `kill -9` at any point:
+//!
+//! 1. lock DIR (`.lock`, exclusive; a dead owner's lock is taken over);
+//! 2. load and check the catalog, compute every site's content key;
+//! 3. skip the sites whose key, status and report in DIR are current (no pass at all if none is
+//!    left); route the points of the others into spill files in DIR/.spill (one pass);
+//! 4. measure the sites one at a time: report files, then the site's entry in state.json, each
+//!    written through a temporary file and a rename, then the spill file removed;
+//! 5. summary.json, summary.csv, index.html (atomic too), unlock.
+//!
+//! A kill leaves finished sites complete and recorded; the next run clears DIR/.spill and
+//! measures the rest.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use serde_json::{json, Value};
+
+use super::args::{LogFormat, SurveyArgs, SurveyMergeArgs};
+use super::run::{run_params, write_report, ReportFiles};
+use super::{Exit, Global, Usage};
+use zedi::damage::Overrides;
+use zedi::io::write::write_file_atomic;
+use zedi::pipeline::{self, RunParams};
+use zedi::profile::Profile;
+use zedi::report;
+use zedi::survey::route::route;
+use zedi::survey::state::{mosaic_identity, Entry, Lock, Locked, State};
+use zedi::survey::summary::{Summary, SummarySite};
+use zedi::survey::{content_key, shard_of, Catalog, Fnv, Site, SiteResult};
+
+/// Exit code: some sites failed.
+const EXIT_FAILED: u8 = 3;
+/// Exit code: another run holds the folder.
+const EXIT_BUSY: u8 = 4;
+
+/// One line per event on stderr.
+struct Log {
+    json: bool,
+    quiet: bool,
+    start: Instant,
+}
+
+impl Log {
+    /// `level` is `info`, `warn` or `error`; with --quiet only errors are printed.
+    fn event(&self, level: &str, event: &str, site: Option<&str>, msg: &str, fields: Value) {
+        if self.quiet && level != "error" {
+            return;
+        }
+        if self.json {
+            let time = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
+            let mut o = json!({
+                "time": (time * 1000.0).round() / 1000.0,
+                "elapsed_s": (self.start.elapsed().as_secs_f64() * 1000.0).round() / 1000.0,
+                "level": level,
+                "event": event,
+                "site": site,
+                "message": msg,
+            });
+            if let (Some(o), Value::Object(f)) = (o.as_object_mut(), fields) {
+                o.extend(f);
+            }
+            eprintln!("{o}");
+        } else {
+            let lvl = match level {
+                "info" => String::new(),
+                l => format!("{l}: "),
+            };
+            let site = site.map_or(String::new(), |s| format!("site {s}: "));
+            eprintln!(
+                "zedi survey: {:>7.1} s {lvl}{site}{msg}",
+                self.start.elapsed().as_secs_f64()
+            );
+        }
+    }
+}
+
+/// A site ready to measure: its catalog entry, parameters, reference and content key.
+struct Planned {
+    site: Site,
+    params: RunParams,
+    parameters: Value,
+    profile: Profile,
+    key: String,
+}
+
+pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
+    let start = Instant::now();
+    let log = Log {
+        json: a.log_format == LogFormat::Json,
+        quiet: g.quiet,
+        start,
+    };
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    // The command line's own parameters first: a bad option is a usage error (exit 2).
+    run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
+    let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    let _lock = match Lock::acquire(&a.out)? {
+        Locked::Busy { pid } => {
+            return Err(Exit {
+                code: EXIT_BUSY,
+                msg: format!(
+                    "{}: busy: another zedi survey (pid {pid}) is running on it (lock {})",
+                    a.out.display(),
+                    a.out.join(".lock").display()
+                ),
+            }
+            .into())
+        }
+        Locked::Acquired { lock, stale } => {
+            if let Some(pid) = stale {
+                log.event(
+                    "warn",
+                    "stale_lock",
+                    None,
+                    &format!("took over the lock of pid {pid}, which is no longer running"),
+                    json!({"pid": pid}),
+                );
+            }
+            lock
+        }
+    };
+
+    let catalog = Catalog::load(&a.catalog)?;
+    let mosaic_ids = a
+        .mosaics
+        .iter()
+        .map(|m| mosaic_identity(m))
+        .collect::<zedi::Result<Vec<_>>>()?;
+    let mut plans = Vec::new();
+    for site in catalog.sites.iter() {
+        if let Some((i, n)) = shard {
+            if shard_of(&site.id, n) != i {
+                continue;
+            }
+        }
+        plans.push(
+            plan(a, site, &mosaic_ids)
+                .with_context(|| format!("{}: site '{}'", catalog.path.display(), site.id))?,
+        );
+    }
+    log.event(
+        "info",
+        "start",
+        None,
+        &format!(
+            "{} of {} sites{}, {} mosaics → {}",
+            plans.len(),
+            catalog.sites.len(),
+            shard.map_or(String::new(), |(i, n)| format!(" (shard {}/{n})", i + 1)),
+            a.mosaics.len(),
+            a.out.display()
+        ),
+        json!({"sites": plans.len(), "catalog_sites": catalog.sites.len(), "mosaics": a.mosaics.len()}),
+    );
+
+    let mut state = State::load(&a.out)?;
+    let spill_dir = a.out.join(".spill");
+    if spill_dir.exists() {
+        std::fs::remove_dir_all(&spill_dir)
+            .with_context(|| format!("{}: cannot clear", spill_dir.display()))?;
+    }
+    let todo: Vec<&Planned> = plans
+        .iter()
+        .filter(|p| {
+            let current = state.sites.get(&p.site.id).is_some_and(|e| {
+                e.key == p.key
+                    && e.result.status == "ok"
+                    && ReportFiles::in_dir(&a.out.join(&p.site.id)).json.is_file()
+            });
+            if current && !a.force {
+                log.event(
+                    "info",
+                    "skip",
+                    Some(&p.site.id),
+                    "up to date",
+                    json!({"key": p.key}),
+                );
+            }
+            a.force || !current
+        })
+        .collect();
+
+    let mut measured = 0;
+    if !todo.is_empty() {
+        let t = Instant::now();
+        let sources = a
+            .mosaics
+            .iter()
+            .map(|m| zedi::io::open(m))
+            .collect::<zedi::Result<Vec<_>>>()?;
+        for s in &sources {
+            s.meta()
+                .warnings
+                .iter()
+                .for_each(|w| log.event("warn", "warning", None, w, json!({})));
+        }
+        let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
+        let routed = route(&sources, &areas, &spill_dir, &g.stream, budget as usize)?;
+        drop(sources);
+        for (id, b) in mosaic_ids.iter().zip(&routed.bounds) {
+            if let Some(b) = b {
+                state
+                    .mosaic_bounds
+                    .insert(format!("{:016x}", Fnv::of(id)), *b);
+            }
+        }
+        log.event(
+            "info",
+            "routed",
+            None,
+            &format!(
+                "read {} points of {} mosaics once, {} sites to measure, in {:.1} s",
+                routed.points_read,
+                a.mosaics.len(),
+                todo.len(),
+                t.elapsed().as_secs_f64()
+            ),
+            json!({"points": routed.points_read, "seconds": t.elapsed().as_secs_f64()}),
+        );
+        for (p, file) in todo.iter().zip(routed.files) {
+            let t = Instant::now();
+            let outcome = match &file {
+                None => Err(anyhow::anyhow!(
+                    "no point of any mosaic falls inside its area"
+                )),
+                Some((path, _)) => measure(g, a, p, path, &log),
+            };
+            if let Some((path, _)) = &file {
+                let _ = std::fs::remove_file(path);
+            }
+            let seconds = t.elapsed().as_secs_f64();
+            let result = match outcome {
+                Ok(mut r) => {
+                    r.seconds = seconds;
+                    log.event(
+                        "info",
+                        "done",
+                        Some(&p.site.id),
+                        &format!(
+                            "damage {:.2} % [{:.2}, {:.2}] in {seconds:.1} s",
+                            r.damage_percent.unwrap_or(f64::NAN),
+                            r.damage_percent_interval.map_or(f64::NAN, |i| i[0]),
+                            r.damage_percent_interval.map_or(f64::NAN, |i| i[1]),
+                        ),
+                        json!({"damage_percent": r.damage_percent, "seconds": seconds}),
+                    );
+                    r
+                }
+                Err(e) => {
+                    let msg = super::one_line(&e);
+                    log.event("error", "failed", Some(&p.site.id), &msg, json!({}));
+                    failed(&p.site.id, msg, seconds)
+                }
+            };
+            state.sites.insert(
+                p.site.id.clone(),
+                Entry {
+                    key: p.key.clone(),
+                    result,
+                },
+            );
+            state.save(&a.out)?;
+            measured += 1;
+            if a.abort_after == Some(measured) {
+                // Testing: end as abruptly as a kill, with no cleanup.
+                std::process::abort();
+            }
+        }
+        let _ = std::fs::remove_dir_all(&spill_dir);
+    }
+    state.save(&a.out)?;
+
+    let mut sites: Vec<SummarySite> = plans
+        .iter()
+        .map(|p| SummarySite {
+            result: state.sites[&p.site.id].result.clone(),
+            name: p.site.name.clone(),
+            area: p.site.area.clone(),
+        })
+        .collect();
+    sites.sort_by(|x, y| x.result.id.cmp(&y.result.id));
+    let summary = Summary {
+        sites,
+        seconds: start.elapsed().as_secs_f64(),
+        mosaics: mosaic_ids
+            .iter()
+            .filter_map(|id| state.mosaic_bounds.get(&format!("{:016x}", Fnv::of(id))))
+            .copied()
+            .collect(),
+        zedi_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    write_summary(&a.out, &summary, &a.catalog.display().to_string())?;
+    finish(&log, &summary, measured, &a.out)
+}
+
+/// The site's parameters, reference and content key.
+fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
+    let p = &site.params;
+    let mut clean = a.clean.clone();
+    let mut volume = a.volume.clone();
+    macro_rules! set {
+        ($($from:ident => $to:expr),* $(,)?) => {
+            $(if let Some(v) = p.$from { $to = v; })*
+        };
+    }
+    set!(
+        plane_distance => clean.plane_distance,
+        plane_max_angle => clean.plane_max_angle,
+        sor_k => clean.sor_k,
+        sor_std_ratio => clean.sor_std_ratio,
+        cluster_distance => clean.cluster_distance,
+        min_cluster_points => clean.min_cluster_points,
+        roi_margin => clean.roi_margin,
+        voxel => clean.voxel,
+        seed => clean.seed,
+        closing => volume.closing,
+    );
+    volume.slice = p.slice.or(volume.slice);
+    volume.cell = p.cell.or(volume.cell);
+    let overrides = Overrides {
+        base_z: p.base_z,
+        center: None,
+        yaw_deg: p.yaw,
+    };
+    let (params, parameters) = run_params(&clean, &volume, overrides, p.tolerance.or(a.tolerance))
+        .map_err(|e| anyhow::anyhow!("{}", super::one_line(&e)))?;
+    let reference = std::fs::read(&site.reference_path)
+        .with_context(|| format!("{}", site.reference_path.display()))?;
+    let profile = Profile::load(&site.reference_path)?;
+    let key = content_key(
+        mosaic_ids,
+        site,
+        &reference,
+        &profile.to_toml(),
+        &parameters.to_string(),
+    );
+    Ok(Planned {
+        site: site.clone(),
+        params,
+        parameters,
+        profile,
+        key,
+    })
+}
+
+/// Measures one site from its spill file and writes its report into DIR/<id>/.
+fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> Result<SiteResult> {
+    let source = zedi::io::open(spill)?;
+    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)?;
+    for w in &result.warnings {
+        // The spill file's name means nothing to the user.
+        let w = w.replace(&spill.display().to_string(), "its points");
+        log.event("warn", "warning", Some(&p.site.id), &w, json!({}));
+    }
+    let input = format!(
+        "{} (site {})",
+        a.mosaics
+            .iter()
+            .map(|m| m.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        p.site.id
+    );
+    let mut json = report::to_json(&result, &input, &p.site.reference, p.parameters.clone());
+    json["site"] = json!({"id": p.site.id, "name": p.site.name, "area": p.site.area});
+    let dir = a.out.join(&p.site.id);
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let title = format!("{} ({}) — {}", p.site.name, p.site.id, p.profile.name);
+    write_report(&ReportFiles::in_dir(&dir), &result, &json, &title)?;
+    let d = &result.damage;
+    Ok(SiteResult {
+        id: p.site.id.clone(),
+        status: "ok".into(),
+        damage_percent: Some(d.damage_percent),
+        damage_percent_interval: Some(result.interval),
+        volume_m3: Some(d.remaining_volume_m3),
+        reference_volume_m3: Some(d.reference_volume_m3),
+        report: Some(format!("{}/report.json", p.site.id)),
+        error: None,
+        seconds: 0.0,
+    })
+}
+
+fn failed(id: &str, error: String, seconds: f64) -> SiteResult {
+    SiteResult {
+        id: id.into(),
+        status: "failed".into(),
+        damage_percent: None,
+        damage_percent_interval: None,
+        volume_m3: None,
+        reference_volume_m3: None,
+        report: None,
+        error: Some(error),
+        seconds,
+    }
+}
+
+/// `I/N` (1-based) → (I − 1, N).
+fn parse_shard(s: &str) -> Result<(usize, usize)> {
+    let parsed = s.split_once('/').and_then(|(i, n)| {
+        Some((
+            i.trim().parse::<usize>().ok()?,
+            n.trim().parse::<usize>().ok()?,
+        ))
+    });
+    match parsed {
+        Some((i, n)) if n >= 1 && (1..=n).contains(&i) => Ok((i - 1, n)),
+        _ => Err(Usage(format!(
+            "--shard '{s}': expected I/N with 1 ≤ I ≤ N, e.g. 2/8"
+        ))
+        .into()),
+    }
+}
+
+/// Writes summary.json, summary.csv and index.html into `dir`.
+fn write_summary(dir: &Path, summary: &Summary, title: &str) -> Result<()> {
+    write_file_atomic(&dir.join("summary.csv"), summary.to_csv().as_bytes())?;
+    write_file_atomic(&dir.join("index.html"), summary.to_html(title).as_bytes())?;
+    let json = serde_json::to_string_pretty(summary)? + "\n";
+    write_file_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    Ok(())
+}
+
+/// The closing log line and the exit code.
+fn finish(log: &Log, summary: &Summary, measured: usize, dir: &Path) -> Result<()> {
+    let failed = summary.failed();
+    let n = summary.sites.len();
+    let level = if failed > 0 { "error" } else { "info" };
+    log.event(
+        level,
+        "finished",
+        None,
+        &format!(
+            "{} of {n} sites ok, {failed} failed, {measured} measured in this run; {:.1} s; summary in {}",
+            n - failed,
+            log.start.elapsed().as_secs_f64(),
+            dir.join("summary.json").display()
+        ),
+        json!({"sites": n, "failed": failed, "measured": measured}),
+    );
+    if failed > 0 {
+        return Err(Exit {
+            code: EXIT_FAILED,
+            msg: format!(
+                "{failed} of {n} sites failed (see {})",
+                dir.join("summary.json").display()
+            ),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// `zedi survey-merge`.
+pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
+    let start = Instant::now();
+    let log = Log {
+        json: false,
+        quiet: g.quiet,
+        start,
+    };
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    let _lock = match Lock::acquire(&a.out)? {
+        Locked::Busy { pid } => {
+            return Err(Exit {
+                code: EXIT_BUSY,
+                msg: format!("{}: busy: pid {pid} holds its lock", a.out.display()),
+            }
+            .into())
+        }
+        Locked::Acquired { lock, .. } => lock,
+    };
+    let mut sites: Vec<SummarySite> = Vec::new();
+    let mut from: std::collections::HashMap<String, PathBuf> = Default::default();
+    let mut mosaics: Vec<[f64; 4]> = Vec::new();
+    let mut seconds = 0.0;
+    let out_canon = std::fs::canonicalize(&a.out)?;
+    for dir in &a.dirs {
+        let path = dir.join("summary.json");
+        let bytes = std::fs::read(&path).with_context(|| path.display().to_string())?;
+        let s: Summary = serde_json::from_slice(&bytes)
+            .map_err(|e| zedi::Error::malformed(&path, e.to_string()))?;
+        seconds += s.seconds;
+        for m in s.mosaics {
+            if !mosaics.contains(&m) {
+                mosaics.push(m);
+            }
+        }
+        let same = std::fs::canonicalize(dir).is_ok_and(|d| d == out_canon);
+        for site in s.sites {
+            if let Some(prev) = from.insert(site.result.id.clone(), dir.clone()) {
+                anyhow::bail!(
+                    "site '{}' is in both {} and {}: were the shards of one --shard N?",
+                    site.result.id,
+                    prev.display(),
+                    dir.display()
+                );
+            }
+            if !same && site.result.report.is_some() {
+                copy_report(dir, &a.out, &site.result.id)?;
+            }
+            sites.push(site);
+        }
+    }
+    sites.sort_by(|x, y| x.result.id.cmp(&y.result.id));
+    let summary = Summary {
+        sites,
+        seconds,
+        mosaics,
+        zedi_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    let title = format!("{} shards merged", a.dirs.len());
+    write_summary(&a.out, &summary, &title)?;
+    finish(&log, &summary, 0, &a.out)
+}
+
+/// Copies a site's report files from `from/<id>/` to `to/<id>/`.
+fn copy_report(from: &Path, to: &Path, id: &str) -> Result<()> {
+    let (src, dst) = (ReportFiles::in_dir(&from.join(id)), to.join(id));
+    std::fs::create_dir_all(&dst).with_context(|| format!("{}: cannot create", dst.display()))?;
+    let dst = ReportFiles::in_dir(&dst);
+    // report.json last, as when it was written.
+    for (s, d) in [
+        (&src.csv, &dst.csv),
+        (&src.html, &dst.html),
+        (&src.json, &dst.json),
+    ] {
+        let bytes = std::fs::read(s).with_context(|| s.display().to_string())?;
+        write_file_atomic(d, &bytes)?;
+    }
+    Ok(())
+}
