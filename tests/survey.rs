@@ -181,7 +181,7 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     copy_dir(&f.full, &out);
-    let state = std::fs::read(out.join("state.json")).unwrap();
+    let state = std::fs::read_to_string(out.join("state.json")).unwrap();
     let report = out.join("site-01/report.json");
     let before = mtime(&report);
     let t = Instant::now();
@@ -193,7 +193,10 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     assert!(sites_with(&ev, "routed").is_empty(), "no mosaic pass");
     assert!(sites_with(&ev, "done").is_empty());
     assert!(took < Duration::from_secs(5), "{took:?}");
-    assert_eq!(std::fs::read(out.join("state.json")).unwrap(), state);
+    assert_eq!(
+        std::fs::read_to_string(out.join("state.json")).unwrap(),
+        state
+    );
     assert_eq!(mtime(&report), before);
     assert_eq!(
         results(&read_json(&out.join("summary.json"))),

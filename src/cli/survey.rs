@@ -277,7 +277,10 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         }
         let _ = std::fs::remove_dir_all(&spill_dir);
     }
-    state.save(&a.out)?;
+    // A run that measured nothing leaves state.json as it was (byte for byte).
+    if measured > 0 {
+        state.save(&a.out)?;
+    }
 
     let mut sites: Vec<SummarySite> = plans
         .iter()
