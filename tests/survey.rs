@@ -33,7 +33,7 @@ fn fixture() -> &'static Fixture {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let mosaic = dir.join("mosaic.ply");
-        let r = zedi(&[
+        zedi_ok(&[
             "synth",
             "--quiet",
             "--sites",
@@ -45,7 +45,6 @@ fn fixture() -> &'static Fixture {
             "--out",
             mosaic.to_str().unwrap(),
         ]);
-        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
         let truth: Value = read_json(&dir.join("mosaic.truth.json"));
         let full = dir.join("full");
         let catalog = dir.join("mosaic.sites.toml");
@@ -59,6 +58,13 @@ fn fixture() -> &'static Fixture {
             full,
         }
     })
+}
+
+/// Runs zedi and checks it succeeded.
+fn zedi_ok(args: &[&str]) -> Output {
+    let r = zedi(args);
+    assert_eq!(r.status.code(), Some(0), "{args:?}: {}", stderr(&r));
+    r
 }
 
 fn read_json(path: &Path) -> Value {
@@ -382,7 +388,7 @@ fn survey_shards_merge_into_the_unsharded_summary() {
 /// A small catalog folder: a tiny cloud (made by synth) and its reference profile.
 fn small(dir: &Path) -> (PathBuf, PathBuf) {
     let cloud = dir.join("tiny.ply");
-    let r = zedi(&[
+    zedi_ok(&[
         "synth",
         "--quiet",
         "--points",
@@ -390,7 +396,6 @@ fn small(dir: &Path) -> (PathBuf, PathBuf) {
         "--out",
         cloud.to_str().unwrap(),
     ]);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     (cloud, dir.join("tiny.profile.toml"))
 }
 
@@ -484,4 +489,42 @@ fn survey_site_outside_every_mosaic_fails_alone() {
     let r = survey(&catalog, &cloud, &out, &[]);
     assert_eq!(r.status.code(), Some(3));
     assert_eq!(sites_with(&events(&r), "failed"), ["nowhere"]);
+}
+
+/// The Slurm path for real: tools/cluster/survey.sbatch as a two-task job array, then
+/// survey-merge, equals the unsharded run. Needs a running Slurm (sbatch on PATH, SLURM_CONF as
+/// needed) and ZEDI_TEST_SLURM=1; skipped otherwise (docs/cluster.md).
+#[test]
+fn survey_slurm_job_array_merges_like_unsharded() {
+    if std::env::var("ZEDI_TEST_SLURM").as_deref() != Ok("1") {
+        eprintln!("skipped: set ZEDI_TEST_SLURM=1 with a running Slurm to test the job array");
+        return;
+    }
+    let f = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/cluster/survey.sbatch");
+    let r = Command::new("sbatch")
+        .args(["--wait", "--array=1-2", "--output"])
+        .arg(root.join("task-%a.log"))
+        .arg(&script)
+        .arg(&f.catalog)
+        .arg(root)
+        .arg(&f.mosaic)
+        .env("ZEDI", env!("CARGO_BIN_EXE_zedi"))
+        .output()
+        .expect("sbatch runs");
+    assert!(r.status.success(), "sbatch: {}", stderr(&r));
+    let merged = root.join("all");
+    zedi_ok(&[
+        "survey-merge",
+        root.join("shard-1").to_str().unwrap(),
+        root.join("shard-2").to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        results(&read_json(&merged.join("summary.json"))),
+        results(&f.summary)
+    );
 }

@@ -103,31 +103,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
-    let _lock = match Lock::acquire(&a.out)? {
-        Locked::Busy { pid } => {
-            return Err(Exit {
-                code: EXIT_BUSY,
-                msg: format!(
-                    "{}: busy: another zedi survey (pid {pid}) is running on it (lock {})",
-                    a.out.display(),
-                    a.out.join(".lock").display()
-                ),
-            }
-            .into())
-        }
-        Locked::Acquired { lock, stale } => {
-            if let Some(pid) = stale {
-                log.event(
-                    "warn",
-                    "stale_lock",
-                    None,
-                    &format!("took over the lock of pid {pid}, which is no longer running"),
-                    json!({"pid": pid}),
-                );
-            }
-            lock
-        }
-    };
+    let _lock = lock(&a.out, &log)?;
 
     let catalog = Catalog::load(&a.catalog)?;
     let mosaic_ids = a
@@ -305,6 +281,33 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     finish(&log, &summary, measured, &a.out)
 }
 
+/// Locks `dir` (a stale lock is taken over with a warning), or fails with the busy code.
+fn lock(dir: &Path, log: &Log) -> Result<Lock> {
+    match Lock::acquire(dir)? {
+        Locked::Busy { pid } => Err(Exit {
+            code: EXIT_BUSY,
+            msg: format!(
+                "{}: busy: another zedi run (pid {pid}) is working in it (lock {})",
+                dir.display(),
+                dir.join(".lock").display()
+            ),
+        }
+        .into()),
+        Locked::Acquired { lock, stale } => {
+            if let Some(pid) = stale {
+                log.event(
+                    "warn",
+                    "stale_lock",
+                    None,
+                    &format!("took over the lock of pid {pid}, which is no longer running"),
+                    json!({"pid": pid}),
+                );
+            }
+            Ok(lock)
+        }
+    }
+}
+
 /// The site's parameters, reference and content key.
 fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
     let p = &site.params;
@@ -357,11 +360,13 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
 
 /// Measures one site from its spill file and writes its report into DIR/<id>/.
 fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> Result<SiteResult> {
+    // The spill file's name means nothing to the user.
+    let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
-    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)?;
+    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
+        .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
     for w in &result.warnings {
-        // The spill file's name means nothing to the user.
-        let w = w.replace(&spill.display().to_string(), "its points");
+        let w = w.replace(&name, "its points");
         log.event("warn", "warning", Some(&p.site.id), &w, json!({}));
     }
     let input = format!(
@@ -473,16 +478,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
-    let _lock = match Lock::acquire(&a.out)? {
-        Locked::Busy { pid } => {
-            return Err(Exit {
-                code: EXIT_BUSY,
-                msg: format!("{}: busy: pid {pid} holds its lock", a.out.display()),
-            }
-            .into())
-        }
-        Locked::Acquired { lock, .. } => lock,
-    };
+    let _lock = lock(&a.out, &log)?;
     let mut sites: Vec<SummarySite> = Vec::new();
     let mut from: std::collections::HashMap<String, PathBuf> = Default::default();
     let mut mosaics: Vec<[f64; 4]> = Vec::new();

@@ -40,22 +40,7 @@ impl Area {
                 center[0] + radius_m,
                 center[1] + radius_m,
             ],
-            Area::Polygon { roi } => roi.iter().fold(
-                [
-                    f64::INFINITY,
-                    f64::INFINITY,
-                    f64::NEG_INFINITY,
-                    f64::NEG_INFINITY,
-                ],
-                |b, p| {
-                    [
-                        b[0].min(p[0]),
-                        b[1].min(p[1]),
-                        b[2].max(p[0]),
-                        b[3].max(p[1]),
-                    ]
-                },
-            ),
+            Area::Polygon { roi } => union(roi.iter().map(|p| [p[0], p[1], p[0], p[1]])),
         }
     }
 
@@ -83,6 +68,26 @@ impl Area {
             }
         }
     }
+}
+
+/// The bounding box `[xmin, ymin, xmax, ymax]` of `boxes` (inverted, min > max, when empty).
+pub fn union(boxes: impl IntoIterator<Item = [f64; 4]>) -> [f64; 4] {
+    boxes.into_iter().fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |a, b| {
+            [
+                a[0].min(b[0]),
+                a[1].min(b[1]),
+                a[2].max(b[2]),
+                a[3].max(b[3]),
+            ]
+        },
+    )
 }
 
 /// A site's own values of run parameters; each `None` takes the survey's command-line value.

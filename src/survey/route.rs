@@ -17,7 +17,7 @@ use std::fs::OpenOptions;
 use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
-use super::catalog::Area;
+use super::catalog::{union, Area};
 use crate::cloud::{Columns, CoordKind, PointChunk};
 use crate::error::{Error, Result};
 use crate::io::write::{PlyCoords, PlyLayout};
@@ -45,22 +45,7 @@ impl SiteGrid {
     /// The grid of `areas` (indices into it are the site numbers).
     pub fn new(areas: Vec<Area>) -> SiteGrid {
         let boxes: Vec<[f64; 4]> = areas.iter().map(Area::bbox).collect();
-        let all = boxes.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |a, b| {
-                [
-                    a[0].min(b[0]),
-                    a[1].min(b[1]),
-                    a[2].max(b[2]),
-                    a[3].max(b[3]),
-                ]
-            },
-        );
+        let all = union(boxes.iter().copied());
         if boxes.is_empty() {
             return SiteGrid {
                 origin: [0.0; 2],

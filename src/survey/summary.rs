@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use serde::{Deserialize, Serialize};
 
-use super::catalog::Area;
+use super::catalog::{union, Area};
 use super::state::SiteResult;
 use crate::report::html::escape;
 
@@ -144,22 +144,7 @@ th:nth-child(-n+3),td:nth-child(-n+3){{text-align:left}}.failed{{color:#a00}}\
         if boxes.is_empty() {
             return String::new();
         }
-        let b = boxes.iter().fold(
-            [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |a, b| {
-                [
-                    a[0].min(b[0]),
-                    a[1].min(b[1]),
-                    a[2].max(b[2]),
-                    a[3].max(b[3]),
-                ]
-            },
-        );
+        let b = union(boxes.iter().copied());
         let margin = 0.04 * (b[2] - b[0]).max(b[3] - b[1]).max(1.0);
         let (x0, y1) = (b[0] - margin, b[3] + margin);
         let (w, h) = (b[2] - b[0] + 2.0 * margin, b[3] - b[1] + 2.0 * margin);
