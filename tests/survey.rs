@@ -214,6 +214,27 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     assert_eq!(r.status.code(), Some(0));
     assert_eq!(stderr(&r), "");
 
+    // A site's own override changes only that site's key: only it is measured again, with the
+    // value given (the catalog is another file, but its other entry is the same).
+    let text = std::fs::read_to_string(&f.catalog).unwrap();
+    let edited = text.replace(
+        "reference = \"mosaic.sites/site-02.profile.toml\"",
+        "reference = \"mosaic.sites/site-02.profile.toml\"\nyaw = 10.0\ncluster_distance = 0.2",
+    );
+    assert_ne!(edited, text);
+    let catalog = f.catalog.with_file_name("yaw-override.sites.toml");
+    std::fs::write(&catalog, edited).unwrap();
+    let r = survey(&catalog, &f.mosaic, &out, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let ev = events(&r);
+    assert_eq!(sites_with(&ev, "skip"), ["site-01"]);
+    assert_eq!(sites_with(&ev, "done"), ["site-02"]);
+    assert_eq!(mtime(&report), before);
+    let rep = read_json(&out.join("site-02/report.json"));
+    assert_eq!(rep["placement"]["yaw_deg"], 10.0);
+    assert_eq!(rep["placement"]["how"]["yaw_deg"], "given");
+    assert_eq!(rep["parameters"]["clean"]["cluster_distance_m"], 0.2);
+
     // A changed parameter changes every key: both sites are measured again (and give other
     // figures, since the lattice differs).
     let r = survey(&f.catalog, &f.mosaic, &out, &["--closing", "2"]);
