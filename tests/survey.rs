@@ -549,3 +549,84 @@ fn survey_slurm_job_array_merges_like_unsharded() {
         results(&f.summary)
     );
 }
+
+/// The routing pass on two mosaics with overlapping site areas: each spill file holds exactly
+/// the points a brute-force test puts in its area, from both mosaics, in order, with their
+/// colour; a point in two areas is in both files. A tiny buffer budget forces many appends.
+#[test]
+fn survey_routing_matches_brute_force_over_two_mosaics() {
+    use zedi::survey::{route::route, Area};
+    let dir = tempfile::tempdir().unwrap();
+    let clouds = [
+        cloud(30_000, 690_000.0, 2_340_000.0),
+        cloud(20_000, 690_060.0, 2_340_030.0),
+    ];
+    let paths: Vec<PathBuf> = clouds
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let p = dir.path().join(format!("m{i}.ply"));
+            std::fs::write(&p, ply_bytes(c, "binary_little_endian", "double")).unwrap();
+            p
+        })
+        .collect();
+    let sources: Vec<_> = paths.iter().map(|p| zedi::io::open(p).unwrap()).collect();
+    let areas = vec![
+        Area::Circle {
+            center: [690_070.0, 2_340_050.0],
+            radius_m: 25.0,
+        },
+        Area::Polygon {
+            roi: vec![
+                [690_050.0, 2_340_020.0],
+                [690_110.0, 2_340_040.0],
+                [690_080.0, 2_340_090.0],
+            ],
+        },
+        Area::Circle {
+            center: [0.0, 0.0],
+            radius_m: 5.0,
+        },
+    ];
+    let opts = zedi::stream::StreamOptions::with_threads(2);
+    let spill = dir.path().join("spill");
+    let routed = route(&sources, &areas, &spill, &opts, 1).unwrap();
+    assert_eq!(routed.points_read, 50_000);
+    assert!(routed.files[2].is_none(), "no point in the third area");
+    let both = |k: usize| -> Vec<([f64; 3], [u8; 3])> {
+        clouds
+            .iter()
+            .flat_map(|c| c.pts.iter().zip(c.rgb.as_ref().unwrap()))
+            .filter(|(p, _)| areas[k].contains(p[0], p[1]))
+            .map(|(p, rgb)| (*p, *rgb))
+            .collect()
+    };
+    let mut shared = 0;
+    for k in 0..2 {
+        let (path, n) = routed.files[k].clone().unwrap();
+        let want = both(k);
+        assert_eq!(n as usize, want.len());
+        assert!(want.len() > 1000, "area {k}: {}", want.len());
+        let got = collect(&path, &opts).unwrap();
+        let got: Vec<([f64; 3], [u8; 3])> = got
+            .pts
+            .iter()
+            .zip(&got.rgb)
+            .map(|(p, c)| (*p, c.map(|v| (v / 257) as u8)))
+            .collect();
+        // Coordinates travel as f32 relative to an origin (docs/architecture.md): within 1 mm.
+        assert_eq!(got.len(), want.len());
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            let d = (0..3).map(|a| (g.0[a] - w.0[a]).abs()).fold(0.0, f64::max);
+            assert!(
+                d < 1e-3 && g.1 == w.1,
+                "area {k}, point {i}: {g:?} vs {w:?}"
+            );
+        }
+        shared += want
+            .iter()
+            .filter(|(p, _)| areas[1 - k].contains(p[0], p[1]))
+            .count();
+    }
+    assert!(shared > 0, "the areas overlap");
+}
