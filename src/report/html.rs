@@ -157,7 +157,8 @@ fn hough_rows(r: &RunResult) -> String {
     )
 }
 
-fn escape(s: &str) -> String {
+/// `s` with HTML's special characters escaped, for text and quoted attributes.
+pub(crate) fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
