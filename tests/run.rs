@@ -296,3 +296,36 @@ fn an_elevation_drawing_is_a_reference() {
     );
     assert!((d - t).abs() <= 1.0, "estimate {d} vs truth {t}");
 }
+
+/// A site of a mosaic measured through an explicit ROI box: its ground is fitted inside the box
+/// (each synthetic site has its own ground height and tilt), not the whole mosaic's.
+#[test]
+fn an_roi_box_on_a_mosaic_fits_its_own_ground() {
+    let dir = tempfile::tempdir().unwrap();
+    let mosaic = dir.path().join("m.ply");
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--sites",
+        "2",
+        "--points",
+        "2400000",
+        "--out",
+        mosaic.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.truth.json")).unwrap()).unwrap();
+    let catalog = std::fs::read_to_string(dir.path().join("m.sites.toml")).unwrap();
+    let sites: toml::Value = toml::from_str(&catalog).unwrap();
+    for (i, site) in sites["site"].as_array().unwrap().iter().enumerate() {
+        let c = site["center"].as_array().unwrap();
+        let (x, y) = (c[0].as_float().unwrap(), c[1].as_float().unwrap());
+        let roi = format!("{},{},{},{}", x - 40.0, x + 40.0, y - 40.0, y + 40.0);
+        let reference = dir.path().join(site["reference"].as_str().unwrap());
+        let r = run(&mosaic, &reference, &dir.path().join("r"), &["--roi", &roi]);
+        let want = truth["sites"][i]["damage_percent"].as_f64().unwrap();
+        let got = r["damage_percent"].as_f64().unwrap();
+        assert!((got - want).abs() <= 1.0, "site {i}: {got} vs {want}");
+    }
+}

@@ -237,6 +237,25 @@ pub struct Cleaned {
     pub warnings: Vec<String>,
 }
 
+/// Sample points an explicit box needs for its own ground fit.
+const LOCAL_FIT_MIN_SAMPLE: usize = 500;
+
+/// `roi` scaled by `f` about its centre in x and y (z unchanged).
+fn grown_roi(roi: &Roi, f: f64) -> Roi {
+    let mut g = roi.clone();
+    for a in 0..2 {
+        if roi.min[a].is_finite() && roi.max[a].is_finite() {
+            let (c, h) = (
+                (roi.min[a] + roi.max[a]) / 2.0,
+                (roi.max[a] - roi.min[a]) / 2.0,
+            );
+            g.min[a] = c - f * h;
+            g.max[a] = c + f * h;
+        }
+    }
+    g
+}
+
 /// The plane refitted by least squares on the sample's inliers inside the ROI (kept when the
 /// refit stays within the angle constraint and has enough support).
 fn refine_in_roi(
@@ -474,6 +493,26 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         p.roi_margin_m,
     )
     .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+    // A box the user gave may hold another ground than the whole survey's (a site of a mosaic on
+    // its own terrace or slope): there, MSAC runs on the sample inside the box grown to twice
+    // its size, so ground dominates it even when the monument fills the box.
+    let global = match (&p.roi, global) {
+        (RoiSpec::Box { .. }, g) => {
+            let grown = grown_roi(&roi, 2.0);
+            let local: Vec<[f64; 3]> = sample
+                .iter()
+                .zip(&sample_abs)
+                .filter(|(_, a)| grown.contains(**a))
+                .map(|(q, _)| *q)
+                .collect();
+            if local.len() >= LOCAL_FIT_MIN_SAMPLE {
+                fit_plane_msac(&local, &p.plane).or(g)
+            } else {
+                g
+            }
+        }
+        (_, g) => g,
+    };
     let fit = global.map(|g| refine_in_roi(g, &sample, &sample_abs, &roi, &p.plane));
     if let (Some(a), Some(f)) = (auto.as_mut(), fit.as_ref()) {
         if let Some(sigma) = auto::plane_noise(&sample, &f.plane) {
