@@ -374,6 +374,14 @@ fn volume_of_bad_input_is_a_clear_error() {
     assert_eq!(out.status.code(), Some(1));
     let e = stderr(&out);
     assert!(e.contains("empty.ply") && e.lines().count() == 1, "{e}");
+    let (_d, one) = file(
+        "one.ply",
+        b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 1 1\n1 1 1\n1 1 1\n",
+    );
+    let out = zedi(&["volume", one.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    let e = stderr(&out);
+    assert!(e.contains("one.ply") && e.contains("no volume"), "{e}");
     let out = zedi(&["volume", "--slice", "-1", empty.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
 }

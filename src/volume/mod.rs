@@ -192,6 +192,13 @@ pub fn measure(
     // Pass B: spacing.
     let t = Instant::now();
     let ext: Vec<f64> = (0..3).map(|a| bounds.max[a] - bounds.min[a]).collect();
+    if let Some(axis) = (0..3).find(|a| !(ext[*a] > 0.0)) {
+        return Err(Error::Invalid(format!(
+            "{}: the points span no volume (their extent along {} is 0)",
+            path.display(),
+            ["x", "y", "z"][axis]
+        )));
+    }
     let surface = 2.0 * (ext[0] * ext[1] + ext[0] * ext[2] + ext[1] * ext[2]);
     let guess = (surface / points as f64).sqrt().max(f64::MIN_POSITIVE);
     let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
@@ -214,6 +221,12 @@ pub fn measure(
     });
     let mut cell = p.cell_m.unwrap_or(CELL_SPACINGS * spacing);
     let mut slice = p.slice_m.unwrap_or(SLICE_SPACINGS * spacing);
+    if !(cell > 0.0 && slice > 0.0 && cell.is_finite() && slice.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "{}: cannot slice: the points have no measurable spacing (all at one position?); give --cell and --slice",
+            path.display()
+        )));
+    }
 
     // The lattice, coarsened until its labels fit a quarter of the budget.
     let (mut lo, mut hi) = (bounds.min, bounds.max);

@@ -35,8 +35,8 @@ impl SpacingProbe {
         }
     }
 
-    /// Median nearest-neighbour distance of the points in the inner half of each box (their
-    /// neighbours are all in the box), or `None` with fewer than 20 such points.
+    /// Median distance to the nearest other position, over the points in the inner half of
+    /// each box (their neighbours are all in the box), or `None` with fewer than 20 such points.
     pub fn finish(self) -> Option<f64> {
         let inner = (self.half / 2.0) as f32;
         let mut d: Vec<f32> = Vec::new();
@@ -44,8 +44,10 @@ impl SpacingProbe {
             let Some(tree) = KdTree::new(pts) else {
                 continue;
             };
+            // The nearest point at a distance: duplicates (a mesh's shared vertices, a merged
+            // scan) would make the spacing 0.
             for p in pts.iter().filter(|p| p.iter().all(|v| v.abs() <= inner)) {
-                if let Some((d2, _)) = tree.nearest(p, 2).get(1) {
+                if let Some((d2, _)) = tree.nearest(p, 8).into_iter().find(|(d2, _)| *d2 > 0.0) {
                     d.push(d2.sqrt());
                 }
             }
@@ -69,6 +71,20 @@ mod tests {
         for i in 0..200 {
             for j in 0..200 {
                 probe.add([i as f64 * 0.05, j as f64 * 0.05, 0.0]);
+            }
+        }
+        let d = probe.finish().unwrap();
+        assert!((d - 0.05).abs() < 1e-4, "{d}");
+    }
+
+    #[test]
+    fn duplicates_do_not_make_the_spacing_zero() {
+        let mut probe = SpacingProbe::new(vec![[5.0, 5.0, 0.0]], 1.0, 100_000);
+        for i in 0..200 {
+            for j in 0..200 {
+                for _ in 0..3 {
+                    probe.add([i as f64 * 0.05, j as f64 * 0.05, 0.0]);
+                }
             }
         }
         let d = probe.finish().unwrap();
