@@ -192,7 +192,7 @@ pub fn measure(
     // Pass B: spacing.
     let t = Instant::now();
     let ext: Vec<f64> = (0..3).map(|a| bounds.max[a] - bounds.min[a]).collect();
-    if let Some(axis) = (0..3).find(|a| !(ext[*a] > 0.0)) {
+    if let Some(axis) = (0..3).find(|a| ext[*a].is_nan() || ext[*a] <= 0.0) {
         return Err(Error::Invalid(format!(
             "{}: the points span no volume (their extent along {} is 0)",
             path.display(),
