@@ -5,8 +5,8 @@
 //! dense surfaces that costs a few operations per point, where a radius query per point returns
 //! every one of its (often a hundred) neighbours.
 
+use crate::index::IntMap;
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 use super::UnionFind;
 
@@ -22,8 +22,7 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
     let mut order: Vec<u32> = (0..points.len() as u32).collect();
     let keys: Vec<[i64; 3]> = points.iter().map(key).collect();
     order.sort_unstable_by_key(|&i| keys[i as usize]);
-    let mut cells: HashMap<[i64; 3], (usize, usize), BuildHasherDefault<CellHasher>> =
-        HashMap::default();
+    let mut cells: IntMap<[i64; 3], (usize, usize)> = HashMap::default();
     let mut start = 0;
     for i in 1..=order.len() {
         if i == order.len() || keys[order[i] as usize] != keys[order[start] as usize] {
@@ -81,34 +80,5 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
                 }
             }
         }
-    }
-}
-
-/// A multiply-rotate hash for integer cell keys: SipHash's protection against chosen keys is
-/// not needed for coordinates, and it was a fifth of the clustering time.
-#[derive(Default)]
-struct CellHasher(u64);
-
-impl Hasher for CellHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.write_u64(u64::from(*b));
-        }
-    }
-
-    fn write_i64(&mut self, v: i64) {
-        self.write_u64(v as u64);
-    }
-
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (self.0.rotate_left(23) ^ v).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    }
-
-    fn write_usize(&mut self, v: usize) {
-        self.write_u64(v as u64);
     }
 }

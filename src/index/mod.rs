@@ -2,7 +2,9 @@
 //! k-nearest and radius queries.
 
 mod grid;
+pub mod hash;
 mod kdtree;
 
 pub use grid::KnnGrid;
+pub use hash::{IntHasher, IntMap};
 pub use kdtree::KdTree;

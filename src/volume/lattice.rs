@@ -5,8 +5,7 @@
 //! Memory is bounded by the occupied voxels, not by the points: a shell of N points occupies far
 //! fewer cells than N once the cell is a few point spacings wide.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use crate::index::IntMap;
 
 use crate::error::{Error, Result};
 
@@ -128,30 +127,11 @@ fn accumulate(e: &mut Acc, n: u32, d: [f32; 3]) {
     }
 }
 
-/// A multiplicative hash for voxel keys (std's SipHash is needlessly slow for integers).
-#[derive(Default)]
-struct KeyHasher(u64);
-
-impl Hasher for KeyHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 = (self.0 ^ u64::from(*b)).wrapping_mul(0x100_0000_01B3);
-        }
-    }
-    fn write_u64(&mut self, v: u64) {
-        self.0 = (v ^ (v >> 29)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        self.0 ^= self.0 >> 32;
-    }
-}
-
 /// Accumulates points into voxels.
 #[derive(Debug, Clone)]
 pub struct Occupancy {
     lattice: Lattice,
-    map: HashMap<u64, Acc, BuildHasherDefault<KeyHasher>>,
+    map: IntMap<u64, Acc>,
     outside: u64,
 }
 
@@ -166,7 +146,7 @@ impl Occupancy {
         }
         Ok(Occupancy {
             lattice,
-            map: HashMap::default(),
+            map: IntMap::default(),
             outside: 0,
         })
     }
@@ -248,7 +228,7 @@ impl Voxels {
             ny: l.ny.div_ceil(fxy),
             nz: l.nz.div_ceil(fz),
         };
-        let mut map: HashMap<u64, Acc, BuildHasherDefault<KeyHasher>> = HashMap::default();
+        let mut map: IntMap<u64, Acc> = IntMap::default();
         for v in &self.voxels {
             let (k, c) = l.split(v.key);
             let (i, j) = (c % l.nx, c / l.nx);
