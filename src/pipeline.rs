@@ -228,7 +228,10 @@ pub fn run(
     })
 }
 
-/// The damage figure's changes under each variation of the method's judgement calls.
+/// The damage figure's changes under each variation of the method's judgement calls. Each
+/// variation recomputes the cells' solid shares rather than keeping them from the first
+/// comparison: kept, they would cost ~8 bytes per footprint cell per slab (≈ 200 MB on a 25 M
+/// scene), against ~0.25 s per recomputation.
 fn sensitivities(
     m: &Measured,
     profile: &Profile,

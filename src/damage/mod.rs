@@ -178,7 +178,7 @@ fn volume_by_tier(profile: &Profile, a: f64, b: f64) -> Vec<f64> {
 struct SlabSums {
     measured: f64,
     inside: f64,
-    /// Per cell of the slab: (cell, reference-inside, measured solid share) for the views.
+    /// Cells inside the reference section: (cell, measured solid share), for the views.
     cells: Vec<(u32, f32)>,
     silhouette: Vec<bool>,
     present: Vec<bool>,
@@ -452,14 +452,7 @@ fn rectangle(
         vs.push(w);
         zs.push(z - pl.base_z);
     }
-    let span = |v: &mut Vec<f64>, lo: f64, hi: f64| {
-        if v.is_empty() {
-            return (0.0, 0.0);
-        }
-        v.sort_unstable_by(f64::total_cmp);
-        let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-        (at(lo), at(hi))
-    };
+    let span = place::quantiles;
     let (u0, u1) = span(&mut us, 0.005, 0.995);
     let (v0, v1) = span(&mut vs, 0.005, 0.995);
     let (_, h) = span(&mut zs, 0.0, 0.999);

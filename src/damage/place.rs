@@ -114,15 +114,7 @@ pub fn place(
         if over.yaw_deg.is_none() && n > 0 {
             yaw = fit_yaw(&pts, n);
         }
-        let dirs = face_directions(n, yaw);
-        let extents: Vec<([f64; 2], f64, f64)> = dirs
-            .iter()
-            .map(|u| {
-                let mut p: Vec<f64> = pts.iter().map(|q| q[0] * u[0] + q[1] * u[1]).collect();
-                let (a, z) = percentiles(&mut p);
-                (*u, a, z)
-            })
-            .collect();
+        let extents = face_extents(&pts, n, yaw);
         if over.center.is_none() {
             center = least_squares_centre(&extents);
         }
@@ -163,15 +155,7 @@ fn outline_points(m: &Measured, z0: f64, z1: f64) -> Vec<[f64; 2]> {
         if zb < z0 || zt > z1 {
             continue;
         }
-        for v in m.voxels.slab(k) {
-            let c = l.split(v.key).1;
-            let mean = v.mean();
-            let (i, j) = (c % l.nx, c / l.nx);
-            out.push([
-                l.origin[0] + i as f64 * l.cell + mean[0],
-                l.origin[1] + j as f64 * l.cell + mean[1],
-            ]);
-        }
+        out.extend(m.voxels.slab(k).iter().map(|v| l.mean_xy(v)));
     }
     out
 }
@@ -204,11 +188,26 @@ fn face_directions(n: usize, yaw_deg: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// 1st and 99th percentiles.
-fn percentiles(v: &mut [f64]) -> (f64, f64) {
+/// Each face direction with the outline's 1st and 99th percentile projections on it.
+fn face_extents(pts: &[[f64; 2]], n: usize, yaw_deg: f64) -> Vec<([f64; 2], f64, f64)> {
+    face_directions(n, yaw_deg)
+        .into_iter()
+        .map(|u| {
+            let mut p: Vec<f64> = pts.iter().map(|q| q[0] * u[0] + q[1] * u[1]).collect();
+            let (a, z) = quantiles(&mut p, 0.01, 0.99);
+            (u, a, z)
+        })
+        .collect()
+}
+
+/// The `lo` and `hi` quantiles of `v` (nearest rank; sorts `v`), or zeros when it is empty.
+pub(crate) fn quantiles(v: &mut [f64], lo: f64, hi: f64) -> (f64, f64) {
+    if v.is_empty() {
+        return (0.0, 0.0);
+    }
     v.sort_unstable_by(f64::total_cmp);
     let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    (at(0.01), at(0.99))
+    (at(lo), at(hi))
 }
 
 /// The point c minimising Σ (c·u − (a + z)/2)².
@@ -251,15 +250,7 @@ mod tests {
         let pts = square([10.0, -4.0], 5.0, 33.0);
         let yaw = fit_yaw(&pts, 4);
         assert!((yaw - 33.0).abs() < 0.5, "yaw {yaw}");
-        let ext: Vec<_> = face_directions(4, yaw)
-            .into_iter()
-            .map(|u| {
-                let mut p: Vec<f64> = pts.iter().map(|q| q[0] * u[0] + q[1] * u[1]).collect();
-                let (a, z) = percentiles(&mut p);
-                (u, a, z)
-            })
-            .collect();
-        let c = least_squares_centre(&ext);
+        let c = least_squares_centre(&face_extents(&pts, 4, yaw));
         assert!(
             (c[0] - 10.0).abs() < 0.1 && (c[1] + 4.0).abs() < 0.1,
             "{c:?}"

@@ -92,6 +92,17 @@ impl Lattice {
         ]
     }
 
+    /// Absolute x, y of the mean of voxel `v`'s points (one point per occupied cell: the slab
+    /// thinned to the grid).
+    pub fn mean_xy(&self, v: &Voxel) -> [f64; 2] {
+        let c = self.split(v.key).1;
+        let mean = v.mean();
+        [
+            self.origin[0] + (c % self.nx) as f64 * self.cell + mean[0],
+            self.origin[1] + (c / self.nx) as f64 * self.cell + mean[1],
+        ]
+    }
+
     /// Bottom of slab `k`.
     pub fn bottom(&self, k: usize) -> f64 {
         self.origin[2] + k as f64 * self.slice
@@ -132,7 +143,6 @@ fn accumulate(e: &mut Acc, n: u32, d: [f32; 3]) {
 pub struct Occupancy {
     lattice: Lattice,
     map: IntMap<u64, Acc>,
-    outside: u64,
 }
 
 impl Occupancy {
@@ -147,15 +157,13 @@ impl Occupancy {
         Ok(Occupancy {
             lattice,
             map: IntMap::default(),
-            outside: 0,
         })
     }
 
-    /// Adds one point (points outside the lattice are counted and ignored).
+    /// Adds one point (points outside the lattice are ignored).
     pub fn add(&mut self, p: [f64; 3]) {
-        match self.lattice.locate(p) {
-            Some((key, d)) => accumulate(self.map.entry(key).or_default(), 1, d),
-            None => self.outside += 1,
+        if let Some((key, d)) = self.lattice.locate(p) {
+            accumulate(self.map.entry(key).or_default(), 1, d);
         }
     }
 
@@ -167,7 +175,7 @@ impl Occupancy {
             .map(|(key, (n, sum))| Voxel { key, n, sum })
             .collect();
         voxels.sort_unstable_by_key(|v| v.key);
-        Voxels::from_sorted(self.lattice, voxels, self.outside)
+        Voxels::from_sorted(self.lattice, voxels)
     }
 }
 
@@ -178,12 +186,10 @@ pub struct Voxels {
     pub lattice: Lattice,
     voxels: Vec<Voxel>,
     slab_start: Vec<usize>,
-    /// Points that fell outside the lattice.
-    pub outside: u64,
 }
 
 impl Voxels {
-    fn from_sorted(lattice: Lattice, voxels: Vec<Voxel>, outside: u64) -> Voxels {
+    fn from_sorted(lattice: Lattice, voxels: Vec<Voxel>) -> Voxels {
         let mut slab_start = Vec::with_capacity(lattice.nz + 1);
         let mut at = 0;
         for k in 0..=lattice.nz {
@@ -197,7 +203,6 @@ impl Voxels {
             lattice,
             voxels,
             slab_start,
-            outside,
         }
     }
 
@@ -247,7 +252,7 @@ impl Voxels {
             .map(|(key, (n, sum))| Voxel { key, n, sum })
             .collect();
         voxels.sort_unstable_by_key(|v| v.key);
-        Voxels::from_sorted(coarse, voxels, self.outside)
+        Voxels::from_sorted(coarse, voxels)
     }
 }
 

@@ -209,15 +209,14 @@ pub fn measure(
         probe.finish()
     };
     stages.push(Stage::since("spacing", t, points, points));
-    let fallback = guess;
     let spacing = spacing_m.unwrap_or_else(|| {
         if p.cell_m.is_none() || p.slice_m.is_none() {
             warnings.push(format!(
-                "{}: the point spacing could not be measured; using {fallback:.4} from the density",
+                "{}: the point spacing could not be measured; using {guess:.4} from the density",
                 path.display()
             ));
         }
-        fallback
+        guess
     });
     let mut cell = p.cell_m.unwrap_or(CELL_SPACINGS * spacing);
     let mut slice = p.slice_m.unwrap_or(SLICE_SPACINGS * spacing);
@@ -357,19 +356,8 @@ pub fn areas(m: &Measured, method: AreaMethod) -> Vec<f64> {
             (0..l.nz)
                 .into_par_iter()
                 .map(|k| {
-                    let pts: Vec<[f64; 2]> = m
-                        .voxels
-                        .slab(k)
-                        .iter()
-                        .map(|v| {
-                            let c = l.split(v.key).1;
-                            let mean = v.mean();
-                            [
-                                l.origin[0] + (c % l.nx) as f64 * l.cell + mean[0],
-                                l.origin[1] + (c / l.nx) as f64 * l.cell + mean[1],
-                            ]
-                        })
-                        .collect();
+                    let pts: Vec<[f64; 2]> =
+                        m.voxels.slab(k).iter().map(|v| l.mean_xy(v)).collect();
                     if method == AreaMethod::Alpha {
                         alpha::alpha_area(&pts, ALPHA_CELLS * l.cell)
                     } else {

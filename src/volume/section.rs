@@ -66,11 +66,6 @@ impl Sections {
         }
     }
 
-    /// The lattice.
-    pub fn lattice(&self) -> &Lattice {
-        &self.lattice
-    }
-
     /// Label of cell `c` in slab `k` (exterior outside the lattice's slabs).
     fn label(&self, k: isize, c: usize) -> u8 {
         if k < 0 || k as usize >= self.lattice.nz {
@@ -85,11 +80,6 @@ impl Sections {
         } else {
             EXTERIOR
         }
-    }
-
-    /// Whether cell `c` of slab `k` is band or interior.
-    pub fn solid(&self, k: usize, c: usize) -> bool {
-        self.label(k as isize, c) != EXTERIOR
     }
 
     /// Solid fraction of every cell of slab `k`, written into `out` (one per cell); returns
