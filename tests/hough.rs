@@ -190,14 +190,10 @@ fn true_apex(t: &serde_json::Value) -> [f64; 3] {
 #[test]
 fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
     let dir = tempfile::tempdir().unwrap();
-    for seed in ["1", "2"] {
-        // 4 M points put ≈ 350 000 on the monument and ≈ 700 in the apex band (docs/hough.md:
-        // the apex's error is set by the band's points).
-        let t = scene(
-            dir.path(),
-            "s.ply",
-            &["--seed", seed, "--points", "4000000", "--force"],
-        );
+    for seed in ["1", "2", "3"] {
+        // `zedi synth`'s default density: 2 M points, ≈ 175 000 on the monument (docs/hough.md
+        // §5: 0.3–1.7 cm over eight seeds).
+        let t = scene(dir.path(), "s.ply", &["--seed", seed, "--force"]);
         let (s, m) = (dir.path().join("s.ply"), dir.path().join("m.ply"));
         let c = zedi(&[
             "clean",

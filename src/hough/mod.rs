@@ -17,6 +17,7 @@
 
 mod accumulator;
 mod apex;
+mod axis;
 mod directions;
 mod fit;
 mod sample;
@@ -221,11 +222,6 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
         .copied()
         .filter(|q| q[2] >= r.apex_band_z)
         .collect();
-    let n = band.len() as f64;
-    let axis = [
-        band.iter().map(|q| q[0]).sum::<f64>() / n,
-        band.iter().map(|q| q[1]).sum::<f64>() / n,
-    ];
     let settings = Settings {
         granularity: p.granularity,
         dx: 0.0,
@@ -245,6 +241,21 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
     }
     let found = detect(&band, &settings)?;
     r.apex_dx_m = found.dx;
+    // Circles through eight slabs of the band below its top two tolerances (a fracture surface),
+    // each at least two tolerances wide; the band's centroid when none fits.
+    let n = band.len() as f64;
+    let centroid = [
+        band.iter().map(|q| q[0]).sum::<f64>() / n,
+        band.iter().map(|q| q[1]).sum::<f64>() / n,
+    ];
+    let axis = axis::axis(
+        &band,
+        r.apex_band_z,
+        r.top_z - 2.0 * found.dx,
+        8,
+        2.0 * found.dx,
+    )
+    .unwrap_or(centroid);
     let chosen = apex::candidates(&found.lines, axis, p.max_tilt_deg.to_radians(), found.dx);
     let flanks: Vec<Line> = found
         .lines
@@ -270,7 +281,17 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
     for _ in 0..3 {
         let refitted: Vec<Line> = current
             .iter()
-            .filter_map(|l| apex::refit(&band, l, fit.point, axis, found.dx, p.apex_min_votes / 2))
+            .filter_map(|l| {
+                apex::refit(
+                    points,
+                    l,
+                    fit.point,
+                    axis,
+                    found.dx,
+                    r.apex_band_z,
+                    p.apex_min_votes / 2,
+                )
+            })
             .collect();
         let all: Vec<usize> = (0..refitted.len()).collect();
         match apex::fit(&refitted, &all, found.dx / 2.0) {
