@@ -215,13 +215,26 @@ pub fn hough(points: &[[f64; 3]], p: &HoughParams) -> Result<HoughResult> {
     Ok(r)
 }
 
-/// The apex band's transform, the flank lines, the apex and the silhouette damage.
-fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) -> Result<()> {
-    let band: Vec<[f64; 3]> = points
-        .iter()
-        .copied()
-        .filter(|q| q[2] >= r.apex_band_z)
-        .collect();
+/// Widest apex band [`apex_and_damage`] widens to, as a fraction of the measured height.
+const WIDEST_BAND: f64 = 0.4;
+
+/// The flank search in one apex band: its transform's lines, the axis and the candidate flank
+/// lines.
+struct Flanks {
+    found: transform::Detected,
+    axis: [f64; 2],
+    chosen: Vec<usize>,
+}
+
+/// The transform on the points above `band_z`; `None` when the band holds fewer than two
+/// points or only coincident ones (an answer, "no apex", not a failure; the transform's other
+/// refusals, the memory budget, are failures).
+fn flanks(points: &[[f64; 3]], band_z: f64, top_z: f64, p: &HoughParams) -> Result<Option<Flanks>> {
+    let band: Vec<[f64; 3]> = points.iter().copied().filter(|q| q[2] >= band_z).collect();
+    let (lo, hi) = bounds(&band);
+    if band.len() < 2 || (0..3).all(|k| hi[k] - lo[k] <= 0.0) {
+        return Ok(None);
+    }
     let settings = Settings {
         granularity: p.granularity,
         dx: 0.0,
@@ -229,18 +242,7 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
         max_lines: p.apex_max_lines,
         memory_bytes: p.memory_bytes,
     };
-    // Too few or coincident points in the band is an answer ("no apex"), not a failure; the
-    // transform's other refusals (the memory budget) are failures.
-    let (lo, hi) = bounds(&band);
-    if band.len() < 2 || (0..3).all(|k| hi[k] - lo[k] <= 0.0) {
-        r.notes.push(format!(
-            "no apex: the apex band holds {} point(s) at one position",
-            band.len()
-        ));
-        return Ok(());
-    }
     let found = detect(&band, &settings)?;
-    r.apex_dx_m = found.dx;
     // Circles through eight slabs of the band below its top two tolerances (a fracture surface),
     // each at least two tolerances wide; the band's centroid when none fits.
     let n = band.len() as f64;
@@ -248,15 +250,50 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
         band.iter().map(|q| q[0]).sum::<f64>() / n,
         band.iter().map(|q| q[1]).sum::<f64>() / n,
     ];
-    let axis = axis::axis(
-        &band,
-        r.apex_band_z,
-        r.top_z - 2.0 * found.dx,
-        8,
-        2.0 * found.dx,
-    )
-    .unwrap_or(centroid);
+    let axis =
+        axis::axis(&band, band_z, top_z - 2.0 * found.dx, 8, 2.0 * found.dx).unwrap_or(centroid);
     let chosen = apex::candidates(&found.lines, axis, p.max_tilt_deg.to_radians(), found.dx);
+    Ok(Some(Flanks {
+        found,
+        axis,
+        chosen,
+    }))
+}
+
+/// The apex band's transform, the flank lines, the apex and the silhouette damage.
+///
+/// A band with fewer than two flank lines is doubled, up to [`WIDEST_BAND`] of the height: in a
+/// sparse cloud the top tenth of a spire holds too few points for a line of `apex_min_votes`
+/// (1 M synthetic scene points: ≈ 175 in the band, no apex in 6 of 8 seeds).
+fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) -> Result<()> {
+    let measured = r.measured_height_m;
+    let mut fraction = p.apex_band;
+    let Flanks {
+        found,
+        axis,
+        chosen,
+    } = loop {
+        let band_z = r.top_z - fraction * measured;
+        let Some(f) = flanks(points, band_z, r.top_z, p)? else {
+            r.notes.push(format!(
+                "no apex: the apex band above z = {band_z:.3} holds fewer than two distinct points"
+            ));
+            return Ok(());
+        };
+        r.apex_band_z = band_z;
+        if f.chosen.len() >= 2 || fraction * 2.0 > WIDEST_BAND + 1e-9 {
+            break f;
+        }
+        r.notes.push(format!(
+            "the top {:.0} % of the height holds {} flank line(s): the apex band is widened to \
+             the top {:.0} %",
+            fraction * 100.0,
+            f.chosen.len(),
+            fraction * 200.0
+        ));
+        fraction *= 2.0;
+    };
+    r.apex_dx_m = found.dx;
     let flanks: Vec<Line> = found
         .lines
         .iter()
