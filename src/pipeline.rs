@@ -11,14 +11,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::clean::{clean, CleanParams, CleanReport, Stage, CLASS_MONUMENT};
+use crate::clean::{clean, CleanParams, CleanReport, PlaneReport, Stage, CLASS_MONUMENT};
+use crate::cloud::{Bounds, Columns};
 use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
 use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
 use crate::io::Source;
 use crate::profile::Profile;
-use crate::stream::StreamOptions;
+use crate::stream::{for_each_chunk, StreamOptions};
 use crate::volume::{self, Measured, Selection, VolumeParams, VolumeReport};
 
 /// Parameters of a run.
@@ -107,10 +108,7 @@ pub fn run(
             p.clean.cluster_distance_m
         ));
     }
-    let plane = cleaned.report.plane.as_ref().map(|pl| Plane {
-        normal: pl.normal,
-        offset: pl.offset,
-    });
+    let plane = cleaned.report.plane.as_ref().map(PlaneReport::plane);
     if plane.is_none() && p.overrides.base_z.is_none() {
         warnings.push(format!(
             "{}: no ground plane; the base is the monument's lowest point (give --base-z)",
@@ -118,11 +116,10 @@ pub fn run(
         ));
     }
     let height = profile.height();
-    let base_guess = |b: &crate::cloud::Bounds| {
-        let c = [(b.min[0] + b.max[0]) / 2.0, (b.min[1] + b.max[1]) / 2.0];
+    let base_guess = |b: &Bounds| {
         p.overrides
             .base_z
-            .or_else(|| plane.as_ref().and_then(|pl| plane_height(pl, c[0], c[1])))
+            .or_else(|| ground_under(plane.as_ref(), b))
             .unwrap_or(b.min[2])
     };
     let span = |b: &crate::cloud::Bounds| {
@@ -189,19 +186,7 @@ pub fn run(
         None => None,
         Some(hp) => {
             let t = Instant::now();
-            let mut sample = Reservoir::new(DEFAULT_MAX_POINTS);
-            let mut pid = 0usize;
-            let mut o = opts.clone();
-            o.columns = crate::cloud::Columns::XYZ;
-            crate::stream::for_each_chunk(source, &o, |c| {
-                for i in 0..c.len() {
-                    if cleaned.classes[pid + i] == CLASS_MONUMENT {
-                        sample.push(c.absolute(i));
-                    }
-                }
-                pid += c.len();
-                Ok(())
-            })?;
+            let sample = sample_points(source, opts, select, DEFAULT_MAX_POINTS)?;
             let seen = sample.seen();
             let hp = HoughParams {
                 base_z: Some(placement.base_z),
@@ -226,6 +211,41 @@ pub fn run(
         stages,
         warnings,
     })
+}
+
+/// Height of `plane` under the centre of `b`'s extent in x and y: the first guess of a
+/// monument's base; `None` without a plane (or for a vertical one).
+pub fn ground_under(plane: Option<&Plane>, b: &Bounds) -> Option<f64> {
+    let c = [(b.min[0] + b.max[0]) / 2.0, (b.min[1] + b.max[1]) / 2.0];
+    plane.and_then(|pl| plane_height(pl, c[0], c[1]))
+}
+
+/// Streams the points of `source` that `select` picks (every point, or the monument of a
+/// cleaned source: its class per point from `clean`) into a bounded uniform sample of
+/// `capacity` points, in stream order: the input of the Hough baseline. The same selection in
+/// the same order gives the same sample, so `zedi hough --clean` on a raw cloud and
+/// `zedi hough` on the monument `zedi clean` wrote from it see the same points.
+pub fn sample_points(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    select: Selection,
+    capacity: usize,
+) -> Result<Reservoir> {
+    let mut sample = Reservoir::new(capacity);
+    let mut pid = 0usize;
+    let mut o = opts.clone();
+    o.columns = Columns::XYZ;
+    for_each_chunk(source, &o, |c| {
+        match select.classes {
+            None => (0..c.len()).for_each(|i| sample.push(c.absolute(i))),
+            Some(classes) => (0..c.len())
+                .filter(|&i| classes[pid + i] == select.keep)
+                .for_each(|i| sample.push(c.absolute(i))),
+        }
+        pid += c.len();
+        Ok(())
+    })?;
+    Ok(sample)
 }
 
 /// The damage figure's changes under each variation of the method's judgement calls. Each

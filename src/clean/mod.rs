@@ -165,6 +165,16 @@ pub struct PlaneReport {
     pub tilt_deg: f64,
 }
 
+impl PlaneReport {
+    /// The plane itself.
+    pub fn plane(&self) -> Plane {
+        Plane {
+            normal: self.normal,
+            offset: self.offset,
+        }
+    }
+}
+
 /// How `clean` fitted its budget.
 #[derive(Debug, Clone, Serialize)]
 pub struct MemoryReport {

@@ -3,9 +3,9 @@
 use anyhow::{Context, Result};
 
 use super::{args::HoughArgs, clean::parse_size, print, Global, Usage};
-use zedi::cloud::Columns;
-use zedi::hough::{hough, HoughParams, HoughResult, Reservoir};
-use zedi::stream::for_each_chunk;
+use zedi::hough::{hough, HoughParams, HoughResult};
+use zedi::pipeline::sample_points;
+use zedi::volume::Selection;
 
 pub(crate) fn run(g: &Global, a: &HoughArgs) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
@@ -42,13 +42,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs) -> Result<()> {
     let name = path.display().to_string();
     let source = zedi::io::open(path)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let mut opts = g.stream.clone();
-    opts.columns = Columns::XYZ;
-    let mut sample = Reservoir::new(a.max_points);
-    for_each_chunk(source.as_ref(), &opts, |c| {
-        (0..c.len()).for_each(|i| sample.push(c.absolute(i)));
-        Ok(())
-    })?;
+    let sample = sample_points(source.as_ref(), &g.stream, Selection::ALL, a.max_points)?;
     if sample.seen() == 0 {
         anyhow::bail!("{name}: the cloud holds no point");
     }
