@@ -8,7 +8,7 @@ use super::{
     args::{CleanArgs, CleanOptions, GroundArg},
     print, Global, Usage,
 };
-use zedi::clean::{clean, CleanParams, GroundModel, Stage, CLASS_MONUMENT};
+use zedi::clean::{clean, CleanParams, CleanReport, Cleaned, GroundModel, Stage, CLASS_MONUMENT};
 use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
 use zedi::fit::MsacParams;
@@ -38,12 +38,7 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
-    done.warnings.iter().for_each(|w| g.warn(w));
-    if let Some(auto) = &done.report.auto_params {
-        auto.why
-            .iter()
-            .for_each(|w| g.note(&format!("--auto-params: {w}")));
-    }
+    tell(g, &done);
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();
@@ -64,23 +59,7 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     if a.json {
         print(&(serde_json::to_string_pretty(&json)? + "\n"))
     } else {
-        let plane = r.plane.as_ref().map_or("none".to_string(), |p| {
-            format!(
-                "tilt {:.2}°, {} ground points, rms {:.3}",
-                p.tilt_deg, p.inliers, p.rms_m
-            )
-        });
-        let mut s = format!(
-            "read {} points; ROI {} ({}); ground: {plane}\noutliers {}; clusters {} (largest {:?}); kept {} points → {}\n",
-            r.points_in,
-            r.points_roi,
-            r.roi.how,
-            r.outliers,
-            r.clusters,
-            r.largest_clusters.iter().take(3).collect::<Vec<_>>(),
-            r.points_kept,
-            a.out.display()
-        );
+        let mut s = format!("{} → {}\n", summary(r), a.out.display());
         for st in &r.stages {
             s += &format!(
                 "  {:<11} {:>8.3} s  {:>11} → {:>11}\n",
@@ -89,6 +68,37 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         }
         print(&s)
     }
+}
+
+/// Prints the cleaning's warnings, and what `--auto-params` chose and why.
+pub(crate) fn tell(g: &Global, done: &Cleaned) {
+    done.warnings.iter().for_each(|w| g.warn(w));
+    if let Some(auto) = &done.report.auto_params {
+        auto.why
+            .iter()
+            .for_each(|w| g.note(&format!("--auto-params: {w}")));
+    }
+}
+
+/// The cleaning's summary in two lines (without a final newline): points read, ROI, ground,
+/// outliers, clusters, points kept.
+pub(crate) fn summary(r: &CleanReport) -> String {
+    let plane = r.plane.as_ref().map_or("none".to_string(), |p| {
+        format!(
+            "tilt {:.2}°, {} ground points, rms {:.3}",
+            p.tilt_deg, p.inliers, p.rms_m
+        )
+    });
+    format!(
+        "read {} points; ROI {} ({}); ground: {plane}\noutliers {}; clusters {} (largest {:?}); kept {} points",
+        r.points_in,
+        r.points_roi,
+        r.roi.how,
+        r.outliers,
+        r.clusters,
+        r.largest_clusters.iter().take(3).collect::<Vec<_>>(),
+        r.points_kept,
+    )
 }
 
 /// Streams `source` again and writes the monument's points to `out` (with `keep_classes`,
@@ -150,12 +160,7 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
             o.plane_reference
         ))
     })?;
-    let memory = parse_size(&o.memory).ok_or_else(|| {
-        usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            o.memory
-        ))
-    })?;
+    let memory = memory_option(&o.memory)?;
     for (v, name) in [
         (o.plane_distance, "--plane-distance"),
         (o.cluster_distance, "--cluster-distance"),
@@ -218,6 +223,16 @@ pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
         .collect::<Option<_>>()?;
     let v: [f64; 3] = v.try_into().ok()?;
     (v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0)).then_some(v)
+}
+
+/// The bytes of `--memory SIZE`; a usage error when SIZE is not a size.
+pub(crate) fn memory_option(size: &str) -> Result<u64> {
+    parse_size(size).ok_or_else(|| {
+        Usage(format!(
+            "--memory '{size}': expected a size such as 256M or 1G"
+        ))
+        .into()
+    })
 }
 
 /// `256M`, `1G`, `512k`, or bytes.

@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use super::args::{CleanOptions, RunArgs, VolumeOptions};
-use super::clean::{clean_params, parse_size, write_points};
+use super::clean::{clean_params, memory_option, write_points};
 use super::volume::volume_params;
 use super::{print, Global, Usage};
 use zedi::damage::Overrides;
@@ -144,12 +144,7 @@ pub(crate) fn run_params(
     overrides: Overrides,
     tolerance: Option<f64>,
 ) -> Result<(RunParams, serde_json::Value)> {
-    let memory = parse_size(&clean.memory).ok_or_else(|| {
-        Usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            clean.memory
-        ))
-    })?;
+    let memory = memory_option(&clean.memory)?;
     if let Some(t) = tolerance {
         if !(t.is_finite() && t >= 0.0) {
             return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());

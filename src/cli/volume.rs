@@ -3,7 +3,7 @@
 use anyhow::Result;
 
 use super::args::{AreaArg, VolumeArgs, VolumeOptions};
-use super::clean::parse_size;
+use super::clean::memory_option;
 use super::{print, Global, Usage};
 use zedi::volume::{self, AreaMethod, Selection, VolumeParams};
 
@@ -31,12 +31,7 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
 }
 
 pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
-    let memory = parse_size(&a.memory).ok_or_else(|| {
-        Usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            a.memory
-        ))
-    })?;
+    let memory = memory_option(&a.memory)?;
     let params = volume_params(&a.opts, memory)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
