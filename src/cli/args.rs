@@ -107,17 +107,25 @@ pub(crate) enum Command {
     /// Find lines with the iterative 3-D Hough transform; recover the spire's apex from them.
     ///
     /// The baseline the published study compares with (Dalitz, Schramke & Jeltsch, "Iterative
-    /// Hough Transform for Line Detection in 3D Point Clouds", IPOL 2017). Run it on a cleaned
-    /// monument (`zedi clean IN --out M.ply`): ground and clutter would give lines of their own.
+    /// Hough Transform for Line Detection in 3D Point Clouds", IPOL 2017). It wants the monument
+    /// alone: ground and clutter would give lines of their own. Either clean first
+    /// (`zedi clean IN --out M.ply`, then `zedi hough M.ply`), or give the raw survey cloud with
+    /// --clean (`zedi hough --clean IN`): it is cleaned as `zedi clean` does, with the same
+    /// options (the Cleaning section below; they need --clean), and the transform runs on the
+    /// monument's points. --memory is the budget of the cleaning and of each transform, with or
+    /// without --clean.
     ///
     /// 1. Lines: every point votes for the lines through it in 1281 directions (granularity 4)
     ///    and a grid of anchors dx apart; the strongest line is refitted by least squares to the
     ///    points within dx, those points are removed, and the search repeats.
+    ///
     /// 2. Apex: the same transform on the top tenth of the structure, at a tolerance scaled to
     ///    it, finds the lines along the spire's flanks (within 30° of vertical, leaning towards
     ///    the axis), refitted as generators in planes through the axis; the point nearest to
     ///    them all is the apex, the top of the intact spire.
-    ///    Intact height = apex − base; missing height = apex − the highest point.
+    ///    Intact height = apex − base; missing height = apex − the highest point. The base is
+    ///    --base-z, or with --clean the ground plane's height under the centre of the monument,
+    ///    or else the lowest point (stated in the output: base_from).
     ///
     /// 3. Damage: the elevation silhouette rebuilt up to the apex against the measured one,
     ///    missing pixels / all pixels × 100.
@@ -312,7 +320,9 @@ pub(crate) struct CleanOptions {
     pub(crate) tile: Option<f64>,
 
     /// Memory budget, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a temporary
-    /// folder (TMPDIR) when the candidates do not fit in memory.
+    /// folder (TMPDIR) when the candidates do not fit in memory. `zedi hough` and
+    /// `zedi run --hough` also hold each Hough transform's accumulator and points to it (the
+    /// transform refuses to start above it).
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
 
@@ -528,10 +538,12 @@ pub(crate) struct DemoArgs {
 
 #[derive(Debug, Args)]
 pub(crate) struct HoughArgs {
-    /// A cleaned monument cloud (the output of `zedi clean`).
+    /// A cleaned monument cloud (the output of `zedi clean`), or with --clean a raw survey
+    /// cloud.
     pub(crate) input: PathBuf,
 
-    /// Print the result as JSON on stdout (lines, apex, heights, damage, timings).
+    /// Print the result as JSON on stdout (lines, apex, heights, damage, timings, and with
+    /// --clean the cleaning's summary).
     #[arg(long)]
     pub(crate) json: bool,
 
@@ -554,15 +566,11 @@ pub(crate) struct HoughArgs {
     #[arg(long, value_name = "N", default_value_t = 100)]
     pub(crate) lines: usize,
 
-    /// Ground height under the monument, cloud units [default: the lowest point, since a
+    /// Ground height under the monument, cloud units [default: with --clean, the ground
+    /// plane's height under the centre of the monument; otherwise the lowest point, since a
     /// cleaned monument stands where the ground was removed].
     #[arg(long, value_name = "Z", allow_hyphen_values = true)]
     pub(crate) base_z: Option<f64>,
-
-    /// Memory budget for each transform's accumulator and points, e.g. 256M or 1G; the
-    /// transform refuses to start above it.
-    #[arg(long, value_name = "SIZE", default_value = "1G")]
-    pub(crate) memory: String,
 
     /// Points the transform runs on; a larger cloud is thinned to a uniform sample of this
     /// many (reservoir sampling, fixed seed, so the answer is reproducible).
@@ -576,6 +584,16 @@ pub(crate) struct HoughArgs {
     /// Pixel side of the elevation silhouette used for the damage figure, cloud units.
     #[arg(long, value_name = "M", default_value_t = 0.05)]
     pub(crate) pixel: f64,
+
+    /// IN is a raw survey cloud: clean it first as `zedi clean` does, with the cleaning
+    /// options below, and run on the monument's points.
+    #[arg(long)]
+    pub(crate) clean: bool,
+
+    /// The cleaning options: only with --clean, but for --memory, which is also the
+    /// transforms' budget and applies either way.
+    #[command(flatten)]
+    pub(crate) opts: CleanOptions,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -1,24 +1,42 @@
 //! `zedi hough`: the points streamed into a bounded uniform sample, then the Hough baseline.
+//! With `--clean` the input is a raw survey cloud, cleaned first as `zedi clean` does; the
+//! sample is then the monument's points and the base the ground plane under it.
 
 use anyhow::{Context, Result};
+use clap::{parser::ValueSource, ArgMatches, Args};
 
-use super::{args::HoughArgs, clean::parse_size, print, Global, Usage};
+use super::args::{CleanOptions, HoughArgs};
+use super::clean::{clean_params, memory_option, summary, tell};
+use super::{print, Global, Usage};
+use zedi::clean::{clean, CleanReport, PlaneReport, CLASS_MONUMENT};
+use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
-use zedi::pipeline::sample_points;
+use zedi::pipeline::{ground_under, sample_points};
 use zedi::volume::Selection;
 
-pub(crate) fn run(g: &Global, a: &HoughArgs) -> Result<()> {
+pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
-    let memory = parse_size(&a.memory).ok_or_else(|| {
-        usage(format!(
-            "--memory '{}': expected a size such as 256M or 1G",
-            a.memory
-        ))
-    })?;
+    let given = cleaning_options_given(m);
+    if !a.clean && !given.is_empty() {
+        let (what, are) = match given.len() {
+            1 => ("a cleaning option", "is"),
+            _ => ("cleaning options", "are"),
+        };
+        return Err(usage(format!(
+            "{} {are} {what}: add --clean (without it the input is taken as cleaned)",
+            given.join(", ")
+        )));
+    }
+    // Checked before anything is read, as every usage error.
+    let clean_params = a.clean.then(|| clean_params(&a.opts)).transpose()?;
+    let memory = match &clean_params {
+        Some(c) => c.memory_bytes,
+        None => memory_option(&a.opts.memory)?,
+    };
     if a.max_points < 2 {
         return Err(usage("--max-points must be at least 2".into()));
     }
-    let params = HoughParams {
+    let mut params = HoughParams {
         granularity: a.granularity,
         dx: a.dx.unwrap_or(0.0),
         min_votes: a.min_votes,
@@ -42,7 +60,28 @@ pub(crate) fn run(g: &Global, a: &HoughArgs) -> Result<()> {
     let name = path.display().to_string();
     let source = zedi::io::open(path)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let sample = sample_points(source.as_ref(), &g.stream, Selection::ALL, a.max_points)?;
+    let (sample, cleaned) = match &clean_params {
+        None => {
+            let all = Selection::ALL;
+            (
+                sample_points(source.as_ref(), &g.stream, all, a.max_points)?,
+                None,
+            )
+        }
+        Some(cp) => {
+            let done = clean(source.as_ref(), &g.stream, cp)?;
+            tell(g, &done);
+            if done.report.points_kept == 0 {
+                anyhow::bail!("{name}: no monument left after cleaning");
+            }
+            let monument = Selection {
+                classes: Some(&done.classes),
+                keep: CLASS_MONUMENT,
+            };
+            let s = sample_points(source.as_ref(), &g.stream, monument, a.max_points)?;
+            (s, Some(done.report))
+        }
+    };
     if sample.seen() == 0 {
         anyhow::bail!("{name}: the cloud holds no point");
     }
@@ -55,24 +94,60 @@ pub(crate) fn run(g: &Global, a: &HoughArgs) -> Result<()> {
     }
     let seen = sample.seen();
     let points = sample.into_points();
+    let base_from = match (a.base_z, &cleaned) {
+        (Some(_), _) => "--base-z",
+        (None, None) => "lowest point",
+        (None, Some(r)) => {
+            let mut b = Bounds::default();
+            points.iter().for_each(|p| b.add_point(*p));
+            params.base_z = ground_under(r.plane.as_ref().map(PlaneReport::plane).as_ref(), &b);
+            if params.base_z.is_some() {
+                "plane"
+            } else {
+                g.warn(&format!(
+                    "{name}: no ground plane was found; the base is the monument's lowest point \
+                     (give --base-z)"
+                ));
+                "lowest point"
+            }
+        }
+    };
     let r = hough(&points, &params).with_context(|| name.clone())?;
     r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
     if a.json {
         let mut json = serde_json::to_value(&r)?;
         json["input_points"] = serde_json::json!(seen);
+        json["base_from"] = serde_json::json!(base_from);
+        if let Some(c) = &cleaned {
+            json["clean"] = serde_json::to_value(c)?;
+        }
         json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
         json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
         print(&(serde_json::to_string_pretty(&json)? + "\n"))
     } else {
-        print(&text(&r, seen))
+        print(&text(&r, seen, base_from, cleaned.as_ref()))
     }
 }
 
+/// The long names of the cleaning options given on the command line, `--memory` aside (it is
+/// also the transforms' budget, so it applies without `--clean`).
+fn cleaning_options_given(m: &ArgMatches) -> Vec<String> {
+    CleanOptions::augment_args(clap::Command::new("cleaning"))
+        .get_arguments()
+        .filter(|arg| {
+            let id = arg.get_id().as_str();
+            id != "memory" && m.value_source(id) == Some(ValueSource::CommandLine)
+        })
+        .map(|arg| format!("--{}", arg.get_long().unwrap_or(arg.get_id().as_str())))
+        .collect()
+}
+
 /// The human-readable summary.
-fn text(r: &HoughResult, seen: u64) -> String {
+fn text(r: &HoughResult, seen: u64, base_from: &str, cleaned: Option<&CleanReport>) -> String {
     let v = |p: [f64; 3]| format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]);
     let opt = |x: Option<f64>, unit: &str| x.map_or("–".into(), |x| format!("{x:.3}{unit}"));
-    let mut s = format!(
+    let mut s = cleaned.map_or(String::new(), |c| format!("clean: {}\n", summary(c)));
+    s += &format!(
         "{} points ({} used); {} lines at dx {:.3} over {} directions ({:.1} s)\n",
         seen,
         r.points,
@@ -96,7 +171,7 @@ fn text(r: &HoughResult, seen: u64) -> String {
         s += &format!("  … {} more (--json lists all)\n", r.lines.len() - 10);
     }
     s += &format!(
-        "apex {} from {} flank lines (residual {}); base {:.3}, top {:.3}\n",
+        "apex {} from {} flank lines (residual {}); base {:.3} ({base_from}), top {:.3}\n",
         r.apex.map_or("none".into(), v),
         r.apex_lines.len(),
         opt(r.apex_residual_m, " m"),

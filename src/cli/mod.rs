@@ -18,7 +18,7 @@ mod volume;
 use std::io::Write;
 use std::process::ExitCode;
 
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 
 use args::{Cli, Command};
 use zedi::stream::StreamOptions;
@@ -82,7 +82,11 @@ impl Global {
 }
 
 pub(crate) fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // As `Cli::parse()` does (same errors, same exit codes), keeping the matches: `zedi hough`
+    // asks which options were given on the command line.
+    let matches = Cli::command().get_matches();
+    let cli =
+        Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut Cli::command()).exit());
     quiet_panics(cli.verbose);
     let threads = cli
         .threads
@@ -111,7 +115,13 @@ pub(crate) fn main() -> ExitCode {
         Command::Survey(a) => survey::run(&global, a),
         Command::SurveyMerge(a) => survey::merge(&global, a),
         Command::Demo(a) => demo::run(&global, a),
-        Command::Hough(a) => hough::run(&global, a),
+        Command::Hough(a) => hough::run(
+            &global,
+            a,
+            matches
+                .subcommand_matches("hough")
+                .expect("invariant: the hough subcommand was parsed"),
+        ),
     }));
     let outcome = match outcome {
         Ok(o) => o,
