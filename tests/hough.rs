@@ -394,3 +394,123 @@ fn large_clouds_are_subsampled_and_say_so() {
     // The sample is seeded: the same lines every run.
     assert_eq!(ja["lines"], jb["lines"]);
 }
+
+/// The apex's distance from `want`, m.
+fn apex_error(j: &serde_json::Value, want: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|k| (j["apex"][k].as_f64().expect("an apex") - want[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[test]
+fn hough_clean_on_a_raw_scene_finds_apex_and_base_and_matches_clean_then_hough() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = scene(dir.path(), "raw.ply", &["--seed", "1", "--force"]);
+    let (s, m) = (dir.path().join("raw.ply"), dir.path().join("m.ply"));
+    let json = |args: &[&str]| {
+        let r = zedi(args);
+        assert_eq!(r.status.code(), Some(0), "{args:?}: {}", stderr(&r));
+        serde_json::from_slice::<serde_json::Value>(&r.stdout).unwrap()
+    };
+    let raw = json(&["hough", "--quiet", "--json", "--clean", s.to_str().unwrap()]);
+    // The apex against the truth; the base on the ground plane under the monument (the lowest
+    // point lies ≈ 0.3 m lower, on the downhill edge of the 2.4° slope).
+    let err = apex_error(&raw, true_apex(&t));
+    assert!(err < 0.05, "apex {} off by {err:.3} m", raw["apex"]);
+    assert_eq!(raw["base_from"], "plane");
+    let base = raw["base_z"].as_f64().unwrap();
+    let true_base = t["base_center"][2].as_f64().unwrap();
+    assert!(
+        (base - true_base).abs() < 0.05,
+        "base {base} vs {true_base}"
+    );
+    let height = t["height_m"].as_f64().unwrap();
+    let intact = raw["intact_height_m"].as_f64().unwrap();
+    assert!(
+        (intact - height).abs() < 0.01 * height,
+        "intact height {intact} vs {height}"
+    );
+    // The clean report, as `zedi clean --json` has it.
+    let c = &raw["clean"];
+    assert_eq!(c["points_in"], 2_000_000);
+    assert_eq!(c["points_kept"], raw["input_points"]);
+    assert!(c["plane"]["normal"][2].as_f64().unwrap() > 0.99, "{c}");
+
+    // `zedi clean` then `zedi hough` at the same base: the same monument points in the same
+    // order, so the same sample and the same answer.
+    let c = zedi(&[
+        "clean",
+        "--quiet",
+        s.to_str().unwrap(),
+        "--out",
+        m.to_str().unwrap(),
+    ]);
+    assert_eq!(c.status.code(), Some(0), "{}", stderr(&c));
+    let base = base.to_string();
+    let cleaned = json(&[
+        "hough",
+        "--quiet",
+        "--json",
+        m.to_str().unwrap(),
+        "--base-z",
+        &base,
+    ]);
+    assert_eq!(cleaned["base_from"], "--base-z");
+    assert!(cleaned.get("clean").is_none());
+    assert_eq!(cleaned["input_points"], raw["input_points"]);
+    let apex = |j: &serde_json::Value| [0, 1, 2].map(|k| j["apex"][k].as_f64().unwrap());
+    assert!(
+        apex_error(&cleaned, apex(&raw)) < 1e-9,
+        "apex {} (clean, then hough) vs {} (hough --clean)",
+        cleaned["apex"],
+        raw["apex"]
+    );
+}
+
+#[test]
+fn cleaning_options_need_clean_and_a_raw_cloud_that_cannot_be_cleaned_names_the_file() {
+    let (pts, _) = planted(1);
+    let (_d, cloud) = file(
+        "lines.ply",
+        &ply_bytes(&Cloud { pts, rgb: None }, "binary_little_endian", "double"),
+    );
+    // Without --clean the input is taken as cleaned: a cleaning option would do nothing.
+    for extra in [&["--roi", "0,1,0,1"][..], &["--sor-k", "4"], &["--spill"]] {
+        let err = hough_fails(&cloud, extra[0], extra, 2);
+        assert!(
+            err.contains("cleaning option") && err.contains("--clean"),
+            "{err}"
+        );
+    }
+    // --memory is the transform's budget too: allowed without --clean (the text says where the
+    // base came from).
+    let out = zedi(&["hough", "--memory", "512M", cloud.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("(lowest point)"), "{text}");
+    // An ROI (absolute) far from every point: cleaning fails, naming the file.
+    let err = hough_fails(&cloud, "lines.ply", &["--clean", "--roi", "0,1,0,1"], 1);
+    assert!(err.contains("selects no point"), "{err}");
+    // No ground plane (none within 0.001° of vertical): the lowest point, with a warning.
+    let roi = "689990,690020,2339990,2340020";
+    let args = [
+        "hough",
+        "--json",
+        "--clean",
+        "--roi",
+        roi,
+        "--plane-max-angle",
+        "0.001",
+    ];
+    let out = zedi(&[&args[..], &[cloud.to_str().unwrap()]].concat());
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("no ground plane was found"),
+        "{}",
+        stderr(&out)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["base_from"], "lowest point");
+    assert!(j["clean"]["plane"].is_null());
+}
