@@ -187,6 +187,35 @@ fn true_apex(t: &serde_json::Value) -> [f64; 3] {
     [0, 1, 2].map(|k| c[k].as_f64().unwrap() + if k == 2 { h } else { 0.0 })
 }
 
+/// `zedi clean SCENE --out MONUMENT --force`, required to succeed.
+fn clean_to(scene: &Path, monument: &Path) {
+    let c = zedi(&[
+        "clean",
+        "--quiet",
+        "--force",
+        scene.to_str().unwrap(),
+        "--out",
+        monument.to_str().unwrap(),
+    ]);
+    assert_eq!(c.status.code(), Some(0), "{}", stderr(&c));
+}
+
+/// `zedi hough --quiet --json ARGS…`, required to succeed, parsed.
+fn hough_json(args: &[&str]) -> serde_json::Value {
+    let all = [&["hough", "--quiet", "--json"][..], args].concat();
+    let r = zedi(&all);
+    assert_eq!(r.status.code(), Some(0), "{all:?}: {}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
+}
+
+/// The apex's distance from `want`, m.
+fn apex_error(j: &serde_json::Value, want: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|k| (j["apex"][k].as_f64().expect("an apex") - want[k]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
 #[test]
 fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
     let dir = tempfile::tempdir().unwrap();
@@ -195,18 +224,8 @@ fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
         // §5: 0.3–1.7 cm over eight seeds).
         let t = scene(dir.path(), "s.ply", &["--seed", seed, "--force"]);
         let (s, m) = (dir.path().join("s.ply"), dir.path().join("m.ply"));
-        let c = zedi(&[
-            "clean",
-            "--quiet",
-            "--force",
-            s.to_str().unwrap(),
-            "--out",
-            m.to_str().unwrap(),
-        ]);
-        assert_eq!(c.status.code(), Some(0), "{}", stderr(&c));
-        let r = zedi(&["hough", "--quiet", "--json", m.to_str().unwrap()]);
-        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-        let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+        clean_to(&s, &m);
+        let j = hough_json(&[m.to_str().unwrap()]);
         for key in [
             "lines",
             "apex",
@@ -219,15 +238,12 @@ fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
         }
         let l = &j["lines"][0];
         assert!(l["npoints"].as_u64().unwrap() > 0 && l["a"][2].is_f64() && l["b"][2].is_f64());
-        let want = true_apex(&t);
-        let got: Vec<f64> = (0..3).map(|k| j["apex"][k].as_f64().unwrap()).collect();
-        let err = (0..3)
-            .map(|k| (got[k] - want[k]).powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let err = apex_error(&j, true_apex(&t));
         assert!(
             err < 0.05,
-            "seed {seed}: apex {got:?} vs {want:?}: {err:.3} m"
+            "seed {seed}: apex {} vs {:?}: {err:.3} m",
+            j["apex"],
+            true_apex(&t)
         );
         // Nothing is missing from an intact monument but the last few centimetres of a tip too
         // thin to hold a sample (its highest point lies ≈ 0.1 m below the mathematical apex).
@@ -395,25 +411,12 @@ fn large_clouds_are_subsampled_and_say_so() {
     assert_eq!(ja["lines"], jb["lines"]);
 }
 
-/// The apex's distance from `want`, m.
-fn apex_error(j: &serde_json::Value, want: [f64; 3]) -> f64 {
-    (0..3)
-        .map(|k| (j["apex"][k].as_f64().expect("an apex") - want[k]).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
 #[test]
 fn hough_clean_on_a_raw_scene_finds_apex_and_base_and_matches_clean_then_hough() {
     let dir = tempfile::tempdir().unwrap();
     let t = scene(dir.path(), "raw.ply", &["--seed", "1", "--force"]);
     let (s, m) = (dir.path().join("raw.ply"), dir.path().join("m.ply"));
-    let json = |args: &[&str]| {
-        let r = zedi(args);
-        assert_eq!(r.status.code(), Some(0), "{args:?}: {}", stderr(&r));
-        serde_json::from_slice::<serde_json::Value>(&r.stdout).unwrap()
-    };
-    let raw = json(&["hough", "--quiet", "--json", "--clean", s.to_str().unwrap()]);
+    let raw = hough_json(&["--clean", s.to_str().unwrap()]);
     // The apex against the truth; the base on the ground plane under the monument (the lowest
     // point lies ≈ 0.3 m lower, on the downhill edge of the 2.4° slope).
     let err = apex_error(&raw, true_apex(&t));
@@ -439,23 +442,8 @@ fn hough_clean_on_a_raw_scene_finds_apex_and_base_and_matches_clean_then_hough()
 
     // `zedi clean` then `zedi hough` at the same base: the same monument points in the same
     // order, so the same sample and the same answer.
-    let c = zedi(&[
-        "clean",
-        "--quiet",
-        s.to_str().unwrap(),
-        "--out",
-        m.to_str().unwrap(),
-    ]);
-    assert_eq!(c.status.code(), Some(0), "{}", stderr(&c));
-    let base = base.to_string();
-    let cleaned = json(&[
-        "hough",
-        "--quiet",
-        "--json",
-        m.to_str().unwrap(),
-        "--base-z",
-        &base,
-    ]);
+    clean_to(&s, &m);
+    let cleaned = hough_json(&[m.to_str().unwrap(), "--base-z", &base.to_string()]);
     assert_eq!(cleaned["base_from"], "--base-z");
     assert!(cleaned.get("clean").is_none());
     assert_eq!(cleaned["input_points"], raw["input_points"]);
