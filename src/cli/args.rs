@@ -252,7 +252,7 @@ pub(crate) struct CleanArgs {
     pub(crate) opts: CleanOptions,
 }
 
-/// The cleaning options, shared by `clean`, `run` and `survey`.
+/// The cleaning options, shared by `clean`, `run`, `survey` and `hough --clean`.
 #[derive(Debug, Clone, Args)]
 #[command(next_help_heading = "Cleaning")]
 pub(crate) struct CleanOptions {
