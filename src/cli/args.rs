@@ -119,10 +119,12 @@ pub(crate) enum Command {
     ///    and a grid of anchors dx apart; the strongest line is refitted by least squares to the
     ///    points within dx, those points are removed, and the search repeats.
     ///
-    /// 2. Apex: the same transform on the top tenth of the structure, at a tolerance scaled to
-    ///    it, finds the lines along the spire's flanks (within 30° of vertical, leaning towards
-    ///    the axis), refitted as generators in planes through the axis; the point nearest to
-    ///    them all is the apex, the top of the intact spire.
+    /// 2. Apex: the same transform on the top tenth of the structure (widened while it holds
+    ///    fewer than two flank lines), at a tolerance scaled to it, finds the lines along the
+    ///    spire's flanks (within 30° of vertical, leaning towards the axis: the vertical through
+    ///    circles fitted to the band). Each is refitted as a generator in its plane through the
+    ///    axis, following the flank down while it stays straight; the point nearest to them all
+    ///    is the apex, the top of the intact spire.
     ///    Intact height = apex − base; missing height = apex − the highest point. The base is
     ///    --base-z, or with --clean the ground plane's height under the centre of the monument,
     ///    or else the lowest point (stated in the output: base_from).
