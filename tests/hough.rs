@@ -221,7 +221,7 @@ fn apex_of_an_intact_spire_within_5_cm_through_clean_and_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     for seed in ["1", "2", "3"] {
         // `zedi synth`'s default density: 2 M points, ≈ 175 000 on the monument (docs/hough.md
-        // §5: 0.3–1.7 cm over eight seeds).
+        // §5: 0.2–1.7 cm over sixteen seeds).
         let t = scene(dir.path(), "s.ply", &["--seed", seed, "--force"]);
         let (s, m) = (dir.path().join("s.ply"), dir.path().join("m.ply"));
         clean_to(&s, &m);
@@ -501,4 +501,120 @@ fn cleaning_options_need_clean_and_a_raw_cloud_that_cannot_be_cleaned_names_the_
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["base_from"], "lowest point");
     assert!(j["clean"]["plane"].is_null());
+}
+
+/// A drum (r = 3 m, 15 m high, its top ring out to the spire) under a cone spire (r = 1.25 m at
+/// 15 m, apex at 24 m) leaning `lean_deg` in x, `density` points per m² of spire, 2 cm noise
+/// across the surface; `cone` false makes the "spire" a vertical cylinder of r = 1.25 m. Returns
+/// the points and the true apex.
+fn drum_and_spire(seed: u64, density: f64, lean_deg: f64, cone: bool) -> (Vec<[f64; 3]>, [f64; 3]) {
+    use std::f64::consts::{PI, TAU};
+    let mut g = Gen(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut pts = Vec::new();
+    let mut push = |g: &mut Gen, p: [f64; 3], n: [f64; 3]| {
+        let e = 0.02 * g.normal();
+        pts.push([0, 1, 2].map(|k| p[k] + e * n[k]));
+    };
+    for _ in 0..(TAU * 3.0 * 15.0 * density * 0.3) as usize {
+        let (t, z) = (g.f() * TAU, g.f() * 15.0);
+        push(
+            &mut g,
+            [3.0 * t.cos(), 3.0 * t.sin(), z],
+            [t.cos(), t.sin(), 0.0],
+        );
+    }
+    for _ in 0..(PI * (9.0 - 1.25 * 1.25) * density) as usize {
+        let t = g.f() * TAU;
+        let r = (1.25f64.powi(2) + g.f() * (9.0 - 1.25f64.powi(2))).sqrt();
+        push(&mut g, [r * t.cos(), r * t.sin(), 15.0], [0.0, 0.0, 1.0]);
+    }
+    let (k, lean) = (1.25 / 9.0, lean_deg.to_radians().tan());
+    for _ in 0..(PI * 1.25 * 9.1 * density) as usize {
+        let z = if cone {
+            24.0 - g.f().sqrt() * 9.0
+        } else {
+            15.0 + 9.0 * g.f()
+        };
+        let t = g.f() * TAU;
+        let r = if cone { k * (24.0 - z) } else { 1.25 };
+        let n = if cone {
+            [t.cos(), t.sin(), k]
+        } else {
+            [t.cos(), t.sin(), 0.0]
+        };
+        let len = dot(n, n).sqrt();
+        let off = (z - 15.0) * lean;
+        push(
+            &mut g,
+            [off + r * t.cos(), r * t.sin(), z],
+            n.map(|c| c / len),
+        );
+    }
+    (pts, [9.0 * lean, 0.0, 24.0])
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+}
+
+#[test]
+fn a_spire_leaning_3_degrees_has_its_apex_within_5_cm_and_its_lean_measured() {
+    let base = HoughParams {
+        base_z: Some(0.0),
+        ..HoughParams::default()
+    };
+    for seed in [1, 2] {
+        let (pts, want) = drum_and_spire(seed, 166.0, 3.0, true);
+        let r = hough(&pts, &base).unwrap();
+        let got = r.apex.expect("an apex");
+        assert!(
+            distance(got, want) < 0.05,
+            "seed {seed}: {got:?} vs {want:?}"
+        );
+        let lean = r.axis_lean_deg.unwrap();
+        assert!((lean - 3.0).abs() < 0.3, "seed {seed}: lean {lean}°");
+    }
+    // Upright, the lean measured is nil.
+    let (pts, want) = drum_and_spire(3, 166.0, 0.0, true);
+    let r = hough(&pts, &base).unwrap();
+    assert!(distance(r.apex.unwrap(), want) < 0.05);
+    assert!(r.axis_lean_deg.unwrap() < 0.3, "{:?}", r.axis_lean_deg);
+}
+
+#[test]
+fn a_vertical_tower_has_no_apex_rather_than_one_far_above() {
+    // Walls parallel to the axis meet nowhere: "no apex", not a point kilometres up.
+    let (pts, _) = drum_and_spire(1, 166.0, 0.0, false);
+    let r = hough(&pts, &HoughParams::default()).unwrap();
+    assert!(r.apex.is_none(), "apex {:?}", r.apex);
+    assert!(r.intact_height_m.is_none() && r.damage_percent.is_none());
+    assert!(
+        r.notes.iter().any(|n| n.starts_with("no apex")),
+        "{:?}",
+        r.notes
+    );
+}
+
+#[test]
+fn a_sparse_spire_widens_the_apex_band_and_says_so() {
+    // A quarter of the default density: the top tenth holds too few points for flank lines.
+    let (pts, want) = drum_and_spire(2, 40.0, 0.0, true);
+    let r = hough(
+        &pts,
+        &HoughParams {
+            base_z: Some(0.0),
+            ..HoughParams::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("widened to the top 20 %")),
+        "{:?}",
+        r.notes
+    );
+    assert!((r.apex_band_z - (r.top_z - 0.2 * r.measured_height_m)).abs() < 1e-9);
+    let got = r.apex.expect("an apex");
+    assert!(distance(got, want) < 0.1, "{got:?} vs {want:?}");
 }

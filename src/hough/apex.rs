@@ -78,10 +78,12 @@ pub(crate) struct ApexFit {
 }
 
 /// Candidates for the flanks of a spire whose axis is the vertical through `axis_xy`: lines
-/// within `max_tilt` radians of vertical that lean towards the axis going up (their upper end no
-/// farther from the axis than their lower end, within `tol`).
+/// within `max_tilt` radians of vertical that lean towards the axis going up by at least
+/// [`MIN_LEAN_DEG`] (their upper end nearer the axis than their lower end by that slope over
+/// their height, less `tol`). A vertical wall's lines are parallel to the axis and meet nothing.
 pub(crate) fn candidates(lines: &[Line], axis_xy: [f64; 2], max_tilt: f64, tol: f64) -> Vec<usize> {
     let radial = |p: [f64; 3]| (p[0] - axis_xy[0]).hypot(p[1] - axis_xy[1]);
+    let lean = MIN_LEAN_DEG.to_radians().tan();
     lines
         .iter()
         .enumerate()
@@ -92,11 +94,17 @@ pub(crate) fn candidates(lines: &[Line], axis_xy: [f64; 2], max_tilt: f64, tol: 
             } else {
                 (l.ends[1], l.ends[0])
             };
-            radial(hi) <= radial(lo) + tol
+            let inward = radial(lo) - radial(hi);
+            inward >= lean * (hi[2] - lo[2]) && inward + tol > 0.0
         })
         .map(|(i, _)| i)
         .collect()
 }
+
+/// Least lean towards the axis of a flank line, degrees: a spire's flanks lean in (7.9° on the
+/// synthetic pagoda); lines leaning less are walls or noise, and lines nearly parallel to the
+/// axis meet it nowhere definite.
+pub(crate) const MIN_LEAN_DEG: f64 = 2.0;
 
 /// The line reduced to its meridian plane: the plane through the axis (the vertical through
 /// `axis_xy`) and the line's anchor. A spire's straight flank lines (the generators of a cone,
@@ -123,9 +131,11 @@ pub(crate) fn meridian(l: &Line, axis_xy: [f64; 2]) -> Line {
 
 /// A flank line refitted as a generator, in its meridian plane: the straight line r(z) fitted
 /// by orthogonal regression to the (horizontal distance from the axis, height) of the points of
-/// `pts` in the sector of ±[`SECTOR`] around the line's azimuth whose distance from the axis is
-/// within `dx` of the line's, over the stretch of the flank that follows the line (see
-/// [`follow`]), leaving out the spire's tip. `None` for a line on the axis or when fewer than
+/// `pts` (in the axis frame: the axis is the vertical through the origin) in the sector of
+/// ±[`SECTOR`] around the line's azimuth whose distance from the axis is within the tolerance
+/// of the line's (`dx`, or more on a noisier flank), over the stretch of the flank that follows
+/// the line (see [`follow`]), leaving out the spire's tip; `band_z` is the apex band's foot and
+/// `top` the structure's highest point. `None` for a line on the axis or when fewer than
 /// `min_points` points remain.
 ///
 /// Why refit: fitting the points within dx of the line in 3-D centres the fit on the points'
@@ -138,10 +148,12 @@ pub(crate) fn meridian(l: &Line, axis_xy: [f64; 2]) -> Line {
 /// Why a sector of ±22.5°: the apex's error is set by the number of points that fix each line.
 /// A sector as wide as the tolerance (±dx/r, the first choice) held 7 points per 0.3 m of a
 /// spire at 2 M scene points, too few to follow the flank down (see [`follow`]), and the apex was
-/// 0.4–9.7 cm off over eight seeds; at ±22.5° 0.3–1.7 cm. Any spire whose flanks meet at its apex
-/// (a cone, a pyramid, a fluted spire) has r = k(φ)·(z_apex − z) on every meridian, so the points
-/// of a wide sector still scatter about a line through r = 0 at the apex: a wide sector adds
-/// points, not bias.
+/// 0.4–9.7 cm off over eight seeds; at ±22.5° 0.2–1.7 cm over sixteen. On a solid of revolution
+/// (a cone, a bell, the usual finial) every point of the sector is at the flank's radius, so a
+/// wide sector adds points, not bias. On a square pyramid it does not: the radius varies across
+/// the sector (up to 1.41× at a corner), the points within the tolerance of the line are a
+/// subset that changes with height, and the apex is 2–10 cm off intact and −2.2…+0.6 % of the
+/// height (or not found) broken (`cargo run --release --example apex-shapes`).
 ///
 /// Why without the tip: where the spire is thinner than a few tolerances its points are few and
 /// noisy against its radius; only points more than h = 3·dx / tan(tilt) below the apex estimate
@@ -151,12 +163,12 @@ pub(crate) fn refit(
     pts: &[[f64; 3]],
     l: &Line,
     apex: [f64; 3],
-    axis_xy: [f64; 2],
     dx: f64,
     band_z: f64,
+    top: f64,
     min_points: usize,
 ) -> Option<Line> {
-    let e = [l.a[0] - axis_xy[0], l.a[1] - axis_xy[1]];
+    let e = [l.a[0], l.a[1]];
     let ra = e[0].hypot(e[1]);
     if ra < dx || l.b[2] <= 1e-9 {
         return None;
@@ -171,14 +183,13 @@ pub(crate) fn refit(
     };
     // Also below the band's top by two tolerances: a broken spire's top is a fracture surface,
     // whose rim points sit inside the flank's radius and would bend the fit towards the axis.
-    let top = pts.iter().map(|p| p[2]).fold(f64::NEG_INFINITY, f64::max);
     let below = (apex[2] - h).min(top - 2.0 * dx);
     let cos_sector = SECTOR.cos();
     // (r, z) of the sector's points, highest first.
     let mut sector: Vec<[f64; 2]> = pts
         .iter()
         .filter_map(|p| {
-            let q = [p[0] - axis_xy[0], p[1] - axis_xy[1]];
+            let q = [p[0], p[1]];
             let r = q[0].hypot(q[1]);
             let in_sector = r > 0.0 && (q[0] * u[0] + q[1] * u[1]) >= cos_sector * r;
             (p[2] <= below && in_sector).then_some([r, p[2]])
@@ -203,7 +214,7 @@ pub(crate) fn refit(
         dz,
     } = fitted;
     let b = [dr * u[0], dr * u[1], dz];
-    let a = [axis_xy[0] + rm * u[0], axis_xy[1] + rm * u[1], zm];
+    let a = [rm * u[0], rm * u[1], zm];
     let (z0, z1) = rz
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -262,25 +273,33 @@ impl RzLine {
 }
 
 /// Share of a slab's points near a line (within [`NEAR`] tolerances) that must be on it (within
-/// one) for the flank to be followed into the slab. With noise of σ ≤ dx/2 across the flank,
-/// 95 % of its points are on the line; a ring or a tier's top where the flank ends adds points
-/// near the line but off it, and a tier of another slope has none near it.
+/// one) for the slab to count as flank. With noise of σ ≤ tol/2.5 across the flank 99 % of its
+/// points are on the line; a ring or a ledge adds points near the line but off it, and a tier of
+/// another slope has none near it.
 const ON_SHARE: f64 = 0.8;
 /// How far from the line, in tolerances, a point counts as a witness of where the flank is.
 const NEAR: f64 = 4.0;
+/// The tolerance follows the flank's noise: 2.5 robust standard deviations of the distances of
+/// the points near the line, but never below dx nor above [`NEAR`] × dx.
+const NOISE_TOLERANCES: f64 = 2.5;
 
-/// Follows a flank line down the flank: starting with the points of `sector` ((r, z), highest
-/// first) above the apex band's foot `band_z` that are on `start` (within `dx`), fits them, and
-/// takes the next slab of `step` below while at least [`ON_SHARE`] of its points near the fitted
-/// line are on it, refitting after each slab. Returns the last fit and the points it was fitted
-/// to.
+/// Follows a flank line down the flank. The points of `sector` ((r, z), highest first) above
+/// the apex band's foot `band_z` within the tolerance of `start` are fitted first (the band's
+/// transform found the line there); then slabs of `step` below are taken one at a time. A slab
+/// whose points near the line are at least [`ON_SHARE`] on it is flank: its points on the line
+/// are added. A slab with points near the line but fewer on it (a ring, a ledge) is skipped; two
+/// skipped in a row, or a slab with no point near the line (a tier of another slope, the end of
+/// the flank), end the walk. After each step the line is refitted to all the points so far and
+/// the tolerance re-estimated from their noise. Returns the last fit and the points it was
+/// fitted to; `None` when nothing was on the line.
 ///
 /// Why: the apex band is a tenth of the height, and of a tall spire only its top is in it; the
 /// apex's error is set by how many points, over how long a stretch, fix each flank line (on the
 /// synthetic pagoda the band holds 2.4 m of a 9 m cone, ≈ 350 points at 2 M scene points). A
 /// straight flank goes on below the band; following it, refitting as it goes so that a small
-/// error of the band's slope does not lead it off the flank, adds its points and stops where
-/// a ring, a terrace or a flank of another slope begins.
+/// error of the band's slope does not lead it off the flank, adds its points, and a ring below
+/// the band is stepped over. A tolerance from the measured noise keeps a noisier scan on its
+/// flank (at 4 cm of noise and dx = 4 cm a fixed tolerance of dx stalled in the band).
 fn follow(
     sector: &[[f64; 2]],
     start: RzLine,
@@ -288,34 +307,65 @@ fn follow(
     step: f64,
     dx: f64,
 ) -> Option<(RzLine, Vec<[f64; 2]>)> {
+    let mut line = start;
+    let mut tol = dx;
     let split = sector.partition_point(|p| p[1] >= band_z);
-    let mut on: Vec<[f64; 2]> = sector[..split]
+    let mut near_all: Vec<[f64; 2]> = sector[..split]
         .iter()
         .copied()
-        .filter(|p| start.off(*p) <= dx)
+        .filter(|p| start.off(*p) <= NEAR * tol)
         .collect();
-    let mut line = RzLine::fit(&on)?;
+    let mut on: Vec<[f64; 2]> = Vec::new();
+    // Fit the points so far, re-estimate the noise from all the points near the line.
+    let mut refit = |line: &mut RzLine, tol: &mut f64, near_all: &[[f64; 2]]| -> Option<()> {
+        for _ in 0..2 {
+            on = near_all
+                .iter()
+                .copied()
+                .filter(|p| line.off(*p) <= *tol)
+                .collect();
+            *line = RzLine::fit(&on)?;
+            let mut offs: Vec<f64> = near_all.iter().map(|p| line.off(*p)).collect();
+            let mid = offs.len() / 2;
+            let median = *offs.select_nth_unstable_by(mid, f64::total_cmp).1;
+            *tol = (NOISE_TOLERANCES * 1.4826 * median).clamp(dx, NEAR * dx);
+        }
+        Some(())
+    };
+    refit(&mut line, &mut tol, &near_all)?;
     let mut rest = &sector[split..];
     let mut bottom = band_z;
-    loop {
+    let mut skipped = 0;
+    while !rest.is_empty() {
         let n = rest.partition_point(|p| p[1] >= bottom - step);
-        let (slab, below) = rest.split_at(n);
-        let near = slab.iter().filter(|p| line.off(**p) <= NEAR * dx).count();
-        let slab_on: Vec<[f64; 2]> = slab
+        let slab = &rest[..n];
+        rest = &rest[n..];
+        bottom -= step;
+        let near: Vec<[f64; 2]> = slab
             .iter()
             .copied()
-            .filter(|p| line.off(*p) <= dx)
+            .filter(|p| line.off(*p) <= NEAR * tol)
             .collect();
-        if below.is_empty() || near == 0 || (slab_on.len() as f64) < ON_SHARE * near as f64 {
+        if near.is_empty() {
             break;
         }
-        on.extend(slab_on);
-        line = RzLine::fit(&on)?;
-        // The refitted line decides which of the points so far are on it.
-        on.retain(|p| line.off(*p) <= dx);
-        rest = below;
-        bottom -= step;
+        let slab_on = near.iter().filter(|p| line.off(**p) <= tol).count();
+        if (slab_on as f64) < ON_SHARE * near.len() as f64 {
+            skipped += 1;
+            if skipped >= 2 {
+                break;
+            }
+            continue;
+        }
+        skipped = 0;
+        near_all.extend(near);
+        refit(&mut line, &mut tol, &near_all)?;
     }
+    let on: Vec<[f64; 2]> = near_all
+        .iter()
+        .copied()
+        .filter(|p| line.off(*p) <= tol)
+        .collect();
     Some((RzLine::fit(&on)?, on))
 }
 
@@ -395,53 +445,145 @@ mod tests {
         .is_none());
     }
 
-    /// A meridian of a spire: a flank r = 0.1·(10 − z) from z = 4 up, on a drum top (a ring at
-    /// z = 4 from r = 0.6 to 1.5) over a wall r = 1.5 below; the points jitter by ±1 cm.
-    fn meridian_points() -> Vec<[f64; 2]> {
-        let jitter = |i: usize| 0.01 * (((i * 7919) % 21) as f64 / 10.0 - 1.0);
+    /// Gaussian noise of deviation `sigma`, deterministic (an LCG and Box–Muller).
+    fn noise(seed: &mut u64, sigma: f64) -> f64 {
+        let mut u = || {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (u(), u());
+        sigma * (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+
+    /// A meridian of a spire, highest first: a flank r = 0.1·(10 − z) from z = 4 up to 9.5, on a
+    /// drum top (a ring at z = 4 from r = 0.6 to 1.5) over a wall r = 1.5 below; `extra` adds
+    /// more (r, z) before the noise of deviation `sigma` across the surface.
+    fn meridian(sigma: f64, extra: &[[f64; 2]]) -> Vec<[f64; 2]> {
+        let mut seed = 7;
         let mut pts = Vec::new();
         for i in 0..600 {
             let z = 4.0 + 5.5 * i as f64 / 600.0;
-            pts.push([0.1 * (10.0 - z) + jitter(i), z]);
+            pts.push([0.1 * (10.0 - z) + noise(&mut seed, sigma), z]);
         }
         for i in 0..300 {
-            pts.push([0.6 + 0.9 * i as f64 / 300.0, 4.0 + jitter(i + 1) / 2.0]);
-            pts.push([1.5 + jitter(i + 2), 4.0 * i as f64 / 300.0]);
+            let t = i as f64 / 300.0;
+            pts.push([0.6 + 0.9 * t, 4.0 + noise(&mut seed, sigma)]);
+            pts.push([1.5 + noise(&mut seed, sigma), 4.0 * t]);
         }
+        pts.extend_from_slice(extra);
         pts.sort_unstable_by(|p, q| q[1].total_cmp(&p[1]));
         pts
     }
 
-    #[test]
-    fn a_flank_is_followed_down_to_where_it_ends_and_not_into_the_ring() {
-        let pts = meridian_points();
-        // Start from a rough line fitted in the top 2 m (band foot 7.5): 5 % steep.
-        let start = RzLine {
-            r: 0.2,
-            z: 8.0,
-            dr: -0.105,
-            dz: 1.0,
-        };
-        let (line, on) = follow(&pts, start, 7.5, 0.3, 0.04).unwrap();
-        let lowest = on.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
-        assert!(lowest > 3.9 && lowest < 4.35, "followed down to {lowest}");
-        // No ring point (r > 0.62 at z ≈ 4) is taken.
-        assert!(on.iter().all(|p| p[1] > 4.05 || p[0] < 0.64), "ring taken");
-        // The line meets r = 0 at the apex, z = 10, within a centimetre.
-        let apex_z = line.z - line.r * line.dz / line.dr;
-        assert!((apex_z - 10.0).abs() < 0.01, "apex {apex_z}");
+    /// A rough start, as the band's transform gives it: 5 % too steep, 1 cm out.
+    const START: RzLine = RzLine {
+        r: 0.21,
+        z: 8.0,
+        dr: -0.105,
+        dz: 1.0,
+    };
+
+    fn apex_z(l: &RzLine) -> f64 {
+        l.z - l.r * l.dz / l.dr
+    }
+
+    fn lowest(on: &[[f64; 2]]) -> f64 {
+        on.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min)
     }
 
     #[test]
-    fn a_line_that_misses_the_flank_is_not_followed() {
-        let pts = meridian_points();
-        // 20 cm outside the flank: nothing near it on the way down.
-        let start = RzLine {
-            r: 0.4,
-            z: 8.0,
-            dr: -0.1,
-            dz: 1.0,
+    fn a_flank_is_followed_down_to_where_it_ends_and_not_into_the_ring() {
+        let pts = meridian(0.01, &[]);
+        let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
+        let low = lowest(&on);
+        assert!(low > 3.9 && low < 4.35, "followed down to {low}");
+        assert!(on.iter().all(|p| p[1] > 4.05 || p[0] < 0.64), "ring taken");
+        assert!(
+            (apex_z(&line) - 10.0).abs() < 0.01,
+            "apex {}",
+            apex_z(&line)
+        );
+    }
+
+    #[test]
+    fn a_ledge_on_the_flank_is_skipped_not_fitted() {
+        // A ring 8 cm deep at z = 7: its top (r from the flank out 8 cm) and its face.
+        let ledge: Vec<[f64; 2]> = (0..120)
+            .map(|i| {
+                let t = i as f64 / 120.0;
+                if i % 2 == 0 {
+                    [0.3 + 0.08 * t, 7.0]
+                } else {
+                    [0.38, 7.0 - 0.1 * t]
+                }
+            })
+            .collect();
+        let pts = meridian(0.01, &ledge);
+        let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
+        assert!(lowest(&on) < 4.35, "stopped at {}", lowest(&on));
+        let taken = on
+            .iter()
+            .filter(|p| (p[1] - 7.0).abs() < 0.11 && p[0] > 0.33)
+            .count();
+        assert!(taken <= 3, "{taken} ledge points fitted");
+        assert!(
+            (apex_z(&line) - 10.0).abs() < 0.01,
+            "apex {}",
+            apex_z(&line)
+        );
+    }
+
+    #[test]
+    fn a_flank_that_flares_ends_the_walk_where_its_slope_changes() {
+        // Below z = 6 the flank flares out: r = 0.4 + 0.3·(6 − z); the straight part is above.
+        let mut seed = 3;
+        let pts: Vec<[f64; 2]> = {
+            let mut v: Vec<[f64; 2]> = (0..800)
+                .map(|i| {
+                    let z = 3.0 + 6.5 * i as f64 / 800.0;
+                    let r = if z >= 6.0 {
+                        0.1 * (10.0 - z)
+                    } else {
+                        0.4 + 0.3 * (6.0 - z)
+                    };
+                    [r + noise(&mut seed, 0.01), z]
+                })
+                .collect();
+            v.sort_unstable_by(|p, q| q[1].total_cmp(&p[1]));
+            v
         };
+        let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
+        let low = lowest(&on);
+        assert!(low > 5.6 && low < 6.35, "followed down to {low}");
+        assert!(
+            (apex_z(&line) - 10.0).abs() < 0.02,
+            "apex {}",
+            apex_z(&line)
+        );
+    }
+
+    #[test]
+    fn the_tolerance_follows_the_noise() {
+        // 4 cm of noise against dx = 4 cm: a fixed tolerance of dx loses a third of the flank's
+        // points and stalls; the measured one keeps walking.
+        let pts = meridian(0.04, &[]);
+        let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
+        assert!(lowest(&on) < 4.6, "stopped at {}", lowest(&on));
+        assert!(on.len() > 450, "{} points", on.len());
+        assert!(
+            (apex_z(&line) - 10.0).abs() < 0.05,
+            "apex {}",
+            apex_z(&line)
+        );
+    }
+
+    #[test]
+    fn a_line_beside_the_flank_finds_nothing_to_follow() {
+        // 50 cm outside the flank: no point within four tolerances anywhere.
+        let pts = meridian(0.01, &[]);
+        let start = RzLine { r: 0.7, ..START };
         assert!(follow(&pts, start, 7.5, 0.3, 0.04).is_none());
     }
 }

@@ -9,6 +9,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::Line;
+
 /// The centre and radius of the circle nearest, in least squares of the distances, to `pts`:
 /// Gauss–Newton from the algebraic (Kåsa) fit, dropping points more than three robust standard
 /// deviations off the circle (a fracture's rim, a ring) and fitting again. `None` for fewer
@@ -88,39 +90,153 @@ fn geometric(pts: &[[f64; 2]], start: ([f64; 2], f64)) -> Option<([f64; 2], f64)
     (r.is_finite() && r > 0.0).then_some((c, r))
 }
 
-/// The axis through the apex band: the mean of the centres of circles fitted to `slabs` equal
-/// slabs of the points between `z_lo` and `z_hi`, weighted by their points, leaving out circles
-/// smaller than `min_radius` (a tip thinner than the noise has no definite centre). `None` when
-/// no slab gives a circle.
+/// A spire's axis: the line through (c, z0) rising by `lean` horizontally per unit height. Its
+/// frame ([`Axis::to_local`]) shifts each point by the axis's position at the point's height,
+/// so that the axis becomes the vertical through the origin and a spire's horizontal sections
+/// stay horizontal (for a lean of a few degrees the shear and a rotation differ by cos(lean),
+/// 0.14 % of the radius at 3°).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Axis {
+    pub(crate) z0: f64,
+    pub(crate) c: [f64; 2],
+    pub(crate) lean: [f64; 2],
+}
+
+impl Axis {
+    /// The vertical through `c`.
+    pub(crate) fn vertical(c: [f64; 2]) -> Axis {
+        Axis {
+            z0: 0.0,
+            c,
+            lean: [0.0; 2],
+        }
+    }
+
+    /// The axis's position at height `z`.
+    pub(crate) fn at(&self, z: f64) -> [f64; 2] {
+        let t = z - self.z0;
+        [self.c[0] + self.lean[0] * t, self.c[1] + self.lean[1] * t]
+    }
+
+    /// The lean from vertical, degrees.
+    pub(crate) fn lean_deg(&self) -> f64 {
+        self.lean[0].hypot(self.lean[1]).atan().to_degrees()
+    }
+
+    pub(crate) fn to_local(self, p: [f64; 3]) -> [f64; 3] {
+        let a = self.at(p[2]);
+        [p[0] - a[0], p[1] - a[1], p[2]]
+    }
+
+    pub(crate) fn to_global(self, p: [f64; 3]) -> [f64; 3] {
+        let a = self.at(p[2]);
+        [p[0] + a[0], p[1] + a[1], p[2]]
+    }
+
+    /// A line's image in the axis frame (`sign` 1) or back (`sign` −1).
+    fn map_line(&self, l: &Line, sign: f64) -> Line {
+        let map = |p: [f64; 3]| {
+            if sign > 0.0 {
+                self.to_local(p)
+            } else {
+                self.to_global(p)
+            }
+        };
+        let b = [
+            l.b[0] - sign * self.lean[0] * l.b[2],
+            l.b[1] - sign * self.lean[1] * l.b[2],
+            l.b[2],
+        ];
+        let n = (b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt();
+        Line {
+            npoints: l.npoints,
+            a: map(l.a),
+            b: b.map(|c| c / n),
+            ends: [map(l.ends[0]), map(l.ends[1])],
+        }
+    }
+
+    pub(crate) fn line_to_local(&self, l: &Line) -> Line {
+        self.map_line(l, 1.0)
+    }
+
+    pub(crate) fn line_to_global(&self, l: &Line) -> Line {
+        self.map_line(l, -1.0)
+    }
+}
+
+/// The axis of a spire from `slabs` equal slabs of the points between `z_lo` and `z_hi` that
+/// `keep` accepts: a circle through each slab (circles smaller than `min_radius`, whose centre
+/// a tip thinner than the noise leaves indefinite, and circles wider than their slab's points'
+/// box, which a flat face seen from one side can give, are left out), then the line
+/// through their centres by least squares weighted by points: its position and, with `lean`, its
+/// lean. Without `lean`, or with fewer than three circles, the vertical through their weighted
+/// mean. `None` when no slab
+/// gives a circle.
 pub(crate) fn axis(
     points: &[[f64; 3]],
     z_lo: f64,
     z_hi: f64,
     slabs: usize,
     min_radius: f64,
-) -> Option<[f64; 2]> {
+    lean: bool,
+    keep: impl Fn(&[f64; 3]) -> bool,
+) -> Option<Axis> {
     if slabs == 0 || z_hi <= z_lo {
         return None;
     }
     let h = (z_hi - z_lo) / slabs as f64;
     let mut by_slab: Vec<Vec<[f64; 2]>> = vec![Vec::new(); slabs];
     for p in points {
-        if p[2] >= z_lo && p[2] < z_hi {
+        if p[2] >= z_lo && p[2] < z_hi && keep(p) {
             let k = (((p[2] - z_lo) / h) as usize).min(slabs - 1);
             by_slab[k].push([p[0], p[1]]);
         }
     }
-    let (mut sum, mut weight) = ([0.0; 2], 0.0);
-    for s in &by_slab {
-        if let Some((c, r)) = circle(s) {
-            if r >= min_radius {
-                let w = s.len() as f64;
-                sum = [sum[0] + w * c[0], sum[1] + w * c[1]];
-                weight += w;
-            }
-        }
+    // (z, centre, weight) of each slab's circle.
+    let centres: Vec<(f64, [f64; 2], f64)> = by_slab
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| {
+            let (c, r) = circle(s)?;
+            let extent = (0..2)
+                .map(|a| {
+                    let lo = s.iter().map(|p| p[a]).fold(f64::INFINITY, f64::min);
+                    let hi = s.iter().map(|p| p[a]).fold(f64::NEG_INFINITY, f64::max);
+                    (hi - lo).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
+            (r >= min_radius && r <= extent).then_some((
+                z_lo + (k as f64 + 0.5) * h,
+                c,
+                s.len() as f64,
+            ))
+        })
+        .collect();
+    let w: f64 = centres.iter().map(|c| c.2).sum();
+    if w <= 0.0 {
+        return None;
     }
-    (weight > 0.0).then(|| [sum[0] / weight, sum[1] / weight])
+    let zm = centres.iter().map(|c| c.2 * c.0).sum::<f64>() / w;
+    let cm = [0, 1].map(|a| centres.iter().map(|c| c.2 * c.1[a]).sum::<f64>() / w);
+    let szz: f64 = centres.iter().map(|c| c.2 * (c.0 - zm).powi(2)).sum();
+    let lean = if lean && centres.len() >= 3 && szz > 0.0 {
+        [0, 1].map(|a| {
+            centres
+                .iter()
+                .map(|c| c.2 * (c.0 - zm) * (c.1[a] - cm[a]))
+                .sum::<f64>()
+                / szz
+        })
+    } else {
+        [0.0; 2]
+    };
+    Some(Axis {
+        z0: zm,
+        c: cm,
+        lean,
+    })
 }
 
 #[cfg(test)]
@@ -168,12 +284,59 @@ mod tests {
             let r = 1.0 - z / 10.0;
             pts.push([5.0 + r * t.cos(), 7.0 + r * t.sin(), z]);
         }
-        let a = axis(&pts, 0.0, 8.0, 8, 0.05).unwrap();
+        let a = axis(&pts, 0.0, 8.0, 8, 0.05, true, |_| true).unwrap();
         // Each slab is a metre of a tapering cone, not one circle: within a millimetre.
+        let c = a.at(4.0);
         assert!(
-            (a[0] - 5.0).abs() < 1e-3 && (a[1] - 7.0).abs() < 1e-3,
+            (c[0] - 5.0).abs() < 1e-3 && (c[1] - 7.0).abs() < 1e-3,
             "{a:?}"
         );
-        assert!(axis(&pts, 20.0, 30.0, 8, 0.05).is_none());
+        assert!(a.lean_deg() < 0.05, "{a:?}");
+        assert!(axis(&pts, 20.0, 30.0, 8, 0.05, true, |_| true).is_none());
+    }
+
+    #[test]
+    fn axis_of_a_leaning_cone_and_its_frame() {
+        let lean = [0.05, -0.02];
+        // Full rings at 90 heights, each centred on the leaning axis.
+        let mut pts = Vec::new();
+        for j in 0..90 {
+            let z = j as f64 * 0.1;
+            let r = 1.0 - z / 10.0;
+            for i in 0..60 {
+                let t = i as f64 / 60.0 * std::f64::consts::TAU;
+                pts.push([
+                    5.0 + lean[0] * z + r * t.cos(),
+                    7.0 + lean[1] * z + r * t.sin(),
+                    z,
+                ]);
+            }
+        }
+        // Thin slabs: within one the sheared, tapering cone is nearly a circle.
+        let a = axis(&pts, 0.0, 8.0, 32, 0.05, true, |_| true).unwrap();
+        let c = a.at(0.0);
+        assert!(
+            (c[0] - 5.0).abs() < 2e-3 && (c[1] - 7.0).abs() < 2e-3,
+            "{a:?}"
+        );
+        assert!((a.lean[0] - lean[0]).abs() < 1e-3 && (a.lean[1] - lean[1]).abs() < 1e-3);
+        // In the axis frame every point is at the cone's radius for its height.
+        for p in pts.iter().take(500) {
+            let q = a.to_local(*p);
+            assert!((q[0].hypot(q[1]) - (1.0 - p[2] / 10.0)).abs() < 3e-3);
+            let back = a.to_global(q);
+            assert!((0..3).all(|k| (back[k] - p[k]).abs() < 1e-9));
+        }
+        // A line maps into the frame and back.
+        let l = Line {
+            npoints: 3,
+            a: [5.5, 7.0, 2.0],
+            b: [0.6, 0.0, 0.8],
+            ends: [[5.2, 7.0, 1.6], [5.8, 7.0, 2.4]],
+        };
+        let back = a.line_to_global(&a.line_to_local(&l));
+        for k in 0..3 {
+            assert!((back.a[k] - l.a[k]).abs() < 1e-9 && (back.b[k] - l.b[k]).abs() < 1e-9);
+        }
     }
 }

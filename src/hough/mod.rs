@@ -33,6 +33,7 @@ pub use directions::{count as direction_count, directions, MAX_GRANULARITY};
 pub use sample::Reservoir;
 
 use crate::error::{Error, Result};
+use axis::Axis;
 use transform::{bounds, detect, Settings};
 
 /// Default `--max-points`: the transform costs one vote per point and direction (1.3·10⁹ votes
@@ -126,8 +127,11 @@ pub struct HoughResult {
     pub apex_lines: Vec<Line>,
     /// Tolerance of the apex band's transform, m.
     pub apex_dx_m: f64,
-    /// Bottom of the apex band, m (absolute).
+    /// Bottom of the apex band, m (absolute): the band whose lines gave the apex (the first, or
+    /// a widened one).
     pub apex_band_z: f64,
+    /// The spire's axis's lean from vertical, degrees (circles fitted along the spire).
+    pub axis_lean_deg: Option<f64>,
     /// Ground height under the structure (given, or the lowest point).
     pub base_z: f64,
     /// Highest point.
@@ -193,6 +197,7 @@ pub fn hough(points: &[[f64; 3]], p: &HoughParams) -> Result<HoughResult> {
         apex_lines: Vec::new(),
         apex_dx_m: 0.0,
         apex_band_z: band_z,
+        axis_lean_deg: None,
         base_z,
         top_z,
         measured_height_m: measured,
@@ -219,10 +224,10 @@ pub fn hough(points: &[[f64; 3]], p: &HoughParams) -> Result<HoughResult> {
 const WIDEST_BAND: f64 = 0.4;
 
 /// The flank search in one apex band: its transform's lines, the axis and the candidate flank
-/// lines.
+/// lines (indices into the lines).
 struct Flanks {
     found: transform::Detected,
-    axis: [f64; 2],
+    axis: Axis,
     chosen: Vec<usize>,
 }
 
@@ -244,15 +249,24 @@ fn flanks(points: &[[f64; 3]], band_z: f64, top_z: f64, p: &HoughParams) -> Resu
     };
     let found = detect(&band, &settings)?;
     // Circles through eight slabs of the band below its top two tolerances (a fracture surface),
-    // each at least two tolerances wide; the band's centroid when none fits.
-    let n = band.len() as f64;
-    let centroid = [
-        band.iter().map(|q| q[0]).sum::<f64>() / n,
-        band.iter().map(|q| q[1]).sum::<f64>() / n,
-    ];
-    let axis =
-        axis::axis(&band, band_z, top_z - 2.0 * found.dx, 8, 2.0 * found.dx).unwrap_or(centroid);
-    let chosen = apex::candidates(&found.lines, axis, p.max_tilt_deg.to_radians(), found.dx);
+    // each at least two tolerances wide; the vertical through the band's centroid when none fits.
+    // Vertical: over a band a tenth of the height the circles' centres are too close together to
+    // tell a lean from their bias (a one-sided scan's band leaned 0.7–2.5°).
+    let axis = axis::axis(
+        &band,
+        band_z,
+        top_z - 2.0 * found.dx,
+        8,
+        2.0 * found.dx,
+        false,
+        |_| true,
+    )
+    .unwrap_or_else(|| {
+        let n = band.len() as f64;
+        Axis::vertical([0, 1].map(|a| band.iter().map(|q| q[a]).sum::<f64>() / n))
+    });
+    let local: Vec<Line> = found.lines.iter().map(|l| axis.line_to_local(l)).collect();
+    let chosen = apex::candidates(&local, [0.0; 2], p.max_tilt_deg.to_radians(), found.dx);
     Ok(Some(Flanks {
         found,
         axis,
@@ -264,74 +278,85 @@ fn flanks(points: &[[f64; 3]], band_z: f64, top_z: f64, p: &HoughParams) -> Resu
 ///
 /// A band with fewer than two flank lines is doubled, up to [`WIDEST_BAND`] of the height: in a
 /// sparse cloud the top tenth of a spire holds too few points for a line of `apex_min_votes`
-/// (1 M synthetic scene points: ≈ 175 in the band, no apex in 6 of 8 seeds).
+/// (1 M synthetic scene points: ≈ 175 in the band, no apex in 6 of 8 seeds). The flank lines are
+/// refitted at the first band's tolerance and the silhouette rebuilt from the first band's foot,
+/// whatever band found them.
 fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) -> Result<()> {
     let measured = r.measured_height_m;
+    let first_band_z = r.top_z - p.apex_band * measured;
     let mut fraction = p.apex_band;
+    let mut first_dx = None;
     let Flanks {
         found,
-        axis,
+        mut axis,
         chosen,
     } = loop {
         let band_z = r.top_z - fraction * measured;
-        let Some(f) = flanks(points, band_z, r.top_z, p)? else {
-            r.notes.push(format!(
-                "no apex: the apex band above z = {band_z:.3} holds fewer than two distinct points"
-            ));
-            return Ok(());
-        };
-        r.apex_band_z = band_z;
-        if f.chosen.len() >= 2 || fraction * 2.0 > WIDEST_BAND + 1e-9 {
-            break f;
+        let f = flanks(points, band_z, r.top_z, p)?;
+        if let Some(f) = &f {
+            first_dx.get_or_insert(f.found.dx);
+            r.apex_band_z = band_z;
         }
-        r.notes.push(format!(
-            "the top {:.0} % of the height holds {} flank line(s): the apex band is widened to \
-             the top {:.0} %",
-            fraction * 100.0,
-            f.chosen.len(),
-            fraction * 200.0
-        ));
-        fraction *= 2.0;
+        let lines = f.as_ref().map_or(0, |f| f.chosen.len());
+        match f {
+            Some(f) if lines >= 2 => break f,
+            _ if fraction >= WIDEST_BAND => {
+                r.notes.push(format!(
+                    "no apex: the apex band (the top {} of the height) holds {lines} steep flank \
+                     line(s) leaning in; two are needed",
+                    percent(fraction)
+                ));
+                return Ok(());
+            }
+            _ => {
+                let wider = (fraction * 2.0).min(WIDEST_BAND);
+                r.notes.push(format!(
+                    "the top {} of the height holds {lines} flank line(s): the apex band is \
+                     widened to the top {}",
+                    percent(fraction),
+                    percent(wider)
+                ));
+                fraction = wider;
+            }
+        }
     };
-    r.apex_dx_m = found.dx;
+    let dx = first_dx.unwrap_or(found.dx);
+    r.apex_dx_m = dx;
+    let mut local: Vec<[f64; 3]> = points.iter().map(|q| axis.to_local(*q)).collect();
     let flanks: Vec<Line> = found
         .lines
         .iter()
-        .map(|l| apex::meridian(l, axis))
+        .map(|l| apex::meridian(&axis.line_to_local(l), [0.0; 2]))
         .collect();
-    let none = |r: &mut HoughResult, chosen: &[usize]| {
-        r.notes.push(format!(
-            "no apex: {} of the {} lines in the apex band are steep flank lines, and they do not \
-             meet (fewer than two, or parallel)",
-            chosen.len(),
-            found.lines.len()
-        ));
-    };
     let Some(mut fit) = apex::fit(&flanks, &chosen, found.dx / 2.0) else {
-        none(r, &chosen);
+        r.notes.push(format!(
+            "no apex: the {} flank lines of the apex band do not meet (they are parallel)",
+            chosen.len()
+        ));
         return Ok(());
     };
     let mut used = flanks.clone();
     // Refit the flank lines as generators, without the tip where it is measured (an intact
-    // spire), from each new apex: three rounds settle it to well under a millimetre here.
+    // spire), from each new apex: three rounds settle it to well under a millimetre here. After
+    // the first, the axis is fitted again along the stretch of the spire the lines followed.
     let mut current: Vec<Line> = chosen.iter().map(|&i| flanks[i].clone()).collect();
-    for _ in 0..3 {
+    for round in 0..3 {
         let refitted: Vec<Line> = current
             .iter()
             .filter_map(|l| {
                 apex::refit(
-                    points,
+                    &local,
                     l,
                     fit.point,
-                    axis,
-                    found.dx,
+                    dx,
                     r.apex_band_z,
+                    r.top_z,
                     p.apex_min_votes / 2,
                 )
             })
             .collect();
         let all: Vec<usize> = (0..refitted.len()).collect();
-        match apex::fit(&refitted, &all, found.dx / 2.0) {
+        match apex::fit(&refitted, &all, dx / 2.0) {
             Some(f) if refitted.len() >= 2 => {
                 fit = f;
                 used = refitted.clone();
@@ -339,31 +364,114 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
             }
             _ => break,
         }
+        if round == 0 {
+            if let Some(better) = walked_axis(&local, &current, &fit, axis, dx, r.top_z) {
+                let move_line = |l: &Line| better.line_to_local(&axis.line_to_global(l));
+                current = current.iter().map(move_line).collect();
+                used = used.iter().map(move_line).collect();
+                fit.point = better.to_local(axis.to_global(fit.point));
+                axis = better;
+                local = points.iter().map(|q| axis.to_local(*q)).collect();
+            }
+        }
     }
-    r.apex_lines = fit.used.iter().map(|&i| used[i].clone()).collect();
-    if fit.point[2] < r.apex_band_z {
+    drop(local);
+    r.apex_lines = fit
+        .used
+        .iter()
+        .map(|&i| axis.line_to_global(&used[i]))
+        .collect();
+    r.axis_lean_deg = Some(axis.lean_deg());
+    let apex = axis.to_global(fit.point);
+    if apex[2] < r.apex_band_z {
         r.notes.push(format!(
             "no apex: the flank lines meet at z = {:.3}, below the apex band ({:.3})",
-            fit.point[2], r.apex_band_z
+            apex[2], r.apex_band_z
         ));
         return Ok(());
     }
-    r.apex = Some(fit.point);
+    if apex[2] - r.top_z > measured {
+        r.notes.push(format!(
+            "no apex: the flank lines meet at z = {:.3}, more than the measured height ({measured:.3}) \
+             above the top: they are too nearly parallel to the axis to define one",
+            apex[2]
+        ));
+        return Ok(());
+    }
+    r.apex = Some(apex);
     r.apex_residual_m = Some(fit.residual_m);
-    r.intact_height_m = Some(fit.point[2] - r.base_z);
-    r.missing_height_m = Some((fit.point[2] - r.top_z).max(0.0));
+    r.intact_height_m = Some(apex[2] - r.base_z);
+    r.missing_height_m = Some((apex[2] - r.top_z).max(0.0));
     let counts = silhouette::damage(
         points,
-        axis[0],
+        axis.at(first_band_z)[0],
         r.base_z,
-        r.apex_band_z,
-        fit.point,
+        first_band_z.max(r.apex_band_z),
+        apex,
         p.pixel_m,
     );
     r.damage_percent = Some(counts.percent());
     r.silhouette_pixels = Some(counts.intact_pixels);
     r.missing_pixels = Some(counts.missing_pixels);
     Ok(())
+}
+
+/// A fraction as a percentage for a note: "10 %", "0.1 %".
+fn percent(f: f64) -> String {
+    let v = f * 100.0;
+    if v >= 1.0 {
+        format!("{v:.0} %")
+    } else {
+        format!("{v:.2} %")
+    }
+}
+
+/// The axis fitted again, in the current axis frame's points `local`, over the stretch of the
+/// spire the flank lines followed: circles through eight slabs from the median of the lines'
+/// lowest ends (plus a slab, the foot where the flank meets what is below) to the top less two
+/// tolerances, taking only points within four tolerances of the cone the lines describe (their
+/// mean distance from the axis at each height). Returned in global coordinates; `None` when it
+/// does not fit.
+///
+/// Why: the band's circles are small (radius 5–33 cm on the synthetic spire), and a circle
+/// through a noisy arc seen from one side is biased by about noise²/radius; lower down the
+/// spire is wider and the bias smaller. A one-sided scan's axis error moves the apex by it times
+/// 1/tan of the flank's angle (7 on the synthetic spire).
+fn walked_axis(
+    local: &[[f64; 3]],
+    lines: &[Line],
+    fit: &apex::ApexFit,
+    axis: Axis,
+    dx: f64,
+    top_z: f64,
+) -> Option<Axis> {
+    let mut lows: Vec<f64> = lines
+        .iter()
+        .map(|l| l.ends[0][2].min(l.ends[1][2]))
+        .collect();
+    let mid = lows.len() / 2;
+    let low = *lows.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let z_hi = top_z - 2.0 * dx;
+    let z_lo = low + (z_hi - low) / 8.0;
+    // Mean horizontal distance from the axis per unit depth below the apex.
+    let k = lines
+        .iter()
+        .map(|l| l.b[0].hypot(l.b[1]) / l.b[2])
+        .sum::<f64>()
+        / lines.len() as f64;
+    let apex_z = fit.point[2];
+    let near_cone = |q: &[f64; 3]| {
+        let r = q[0].hypot(q[1]);
+        (r - k * (apex_z - q[2])).abs() <= 4.0 * dx
+    };
+    let found = axis::axis(local, z_lo, z_hi, 8, 2.0 * dx, true, near_cone)?;
+    // Back to global coordinates: the frame's axis is the old axis plus the found offset.
+    let (c0, c1) = (axis.at(found.z0), found.at(found.z0));
+    Some(Axis {
+        z0: found.z0,
+        c: [c0[0] + c1[0], c0[1] + c1[1]],
+        lean: [axis.lean[0] + found.lean[0], axis.lean[1] + found.lean[1]],
+    })
 }
 
 impl HoughParams {
