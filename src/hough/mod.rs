@@ -125,7 +125,7 @@ pub struct HoughResult {
     pub apex_residual_m: Option<f64>,
     /// The flank lines the apex was computed from (from the apex band's transform).
     pub apex_lines: Vec<Line>,
-    /// Tolerance of the apex band's transform, m.
+    /// Tolerance the flank lines start from: the first apex band's diagonal / 64, m.
     pub apex_dx_m: f64,
     /// Bottom of the apex band, m (absolute): the band whose lines gave the apex (the first, or
     /// a widened one).
