@@ -239,6 +239,71 @@ pub(crate) fn axis(
     })
 }
 
+/// The axis refined by fitting a cone to `pts` (in the frame where `start` was found): the
+/// centre and lean of the axis, the cone's slope k and its apex height z_a minimising
+/// Σ (|q_xy − c(z)| − k·(z_a − z))² by Gauss–Newton from (`start`, `k`, `apex_z`), refitted
+/// without points more than three robust standard deviations off. `None` for fewer than
+/// [`MIN_POINTS`] × 4 points or a singular system.
+///
+/// Why, beyond the circles: each slab's circle is fitted on its own, and on an arc seen from one
+/// side a noisy circle's centre is biased (≈ noise²/radius, and from slab to slab the bias
+/// changes); one cone through all the slabs' points has four parameters fewer per slab and its
+/// centre is pinned by the whole stretch.
+pub(crate) fn cone(pts: &[[f64; 3]], start: Axis, k: f64, apex_z: f64) -> Option<Axis> {
+    use nalgebra::{SMatrix, SVector};
+    let mut x = SVector::<f64, 6>::new(
+        start.c[0],
+        start.c[1],
+        start.lean[0],
+        start.lean[1],
+        k,
+        apex_z,
+    );
+    let mut kept: Vec<[f64; 3]> = pts.to_vec();
+    let z0 = start.z0;
+    for round in 0..12 {
+        if kept.len() < 4 * MIN_POINTS {
+            return None;
+        }
+        let mut jtj = SMatrix::<f64, 6, 6>::zeros();
+        let mut jtr = SVector::<f64, 6>::zeros();
+        for p in &kept {
+            let t = p[2] - z0;
+            let (dx, dy) = (p[0] - x[0] - x[2] * t, p[1] - x[1] - x[3] * t);
+            let d = dx.hypot(dy);
+            if d <= 0.0 {
+                continue;
+            }
+            let (ux, uy) = (dx / d, dy / d);
+            let e = d - x[4] * (x[5] - p[2]);
+            let j = SVector::<f64, 6>::new(-ux, -uy, -ux * t, -uy * t, -(x[5] - p[2]), -x[4]);
+            jtj += j * j.transpose();
+            jtr += j * e;
+        }
+        let step = jtj.cholesky()?.solve(&(-jtr));
+        x += step;
+        if !x.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if round == 3 || round == 7 {
+            let off = |p: &[f64; 3]| {
+                let t = p[2] - z0;
+                ((p[0] - x[0] - x[2] * t).hypot(p[1] - x[1] - x[3] * t) - x[4] * (x[5] - p[2]))
+                    .abs()
+            };
+            let mut offs: Vec<f64> = kept.iter().map(off).collect();
+            let mid = offs.len() / 2;
+            let limit = 3.0 * 1.4826 * *offs.select_nth_unstable_by(mid, f64::total_cmp).1;
+            kept.retain(|p| off(p) <= limit.max(1e-9));
+        }
+    }
+    Some(Axis {
+        z0,
+        c: [x[0], x[1]],
+        lean: [x[2], x[3]],
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -338,5 +403,41 @@ mod tests {
         for k in 0..3 {
             assert!((back.a[k] - l.a[k]).abs() < 1e-9 && (back.b[k] - l.b[k]).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_cone_seen_from_one_side_pins_the_axis_better_than_its_circles() {
+        // r = 0.139·(24 − z) for z in 15..22, azimuths within ±72°, 2 cm of noise.
+        let mut seed = 11u64;
+        let mut u = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let k = 1.25 / 9.0;
+        let pts: Vec<[f64; 3]> = (0..6000)
+            .map(|_| {
+                let z = 15.0 + 7.0 * u();
+                let t = (u() - 0.5) * 2.0 * 72f64.to_radians();
+                let n = 0.02
+                    * (-2.0 * u().max(1e-12).ln()).sqrt()
+                    * (std::f64::consts::TAU * u()).cos();
+                let r = k * (24.0 - z) + n;
+                [r * t.cos(), r * t.sin(), z]
+            })
+            .collect();
+        let circles = axis(&pts, 15.0, 22.0, 8, 0.04, true, |_| true).unwrap();
+        let refined = cone(&pts, circles, k * 1.02, 23.9).unwrap();
+        let off = |a: &Axis| {
+            let c = a.at(24.0);
+            c[0].hypot(c[1])
+        };
+        assert!(
+            off(&refined) < 0.01 && off(&refined) < off(&circles) / 2.0,
+            "at the apex the cone's axis is {:.4} m off, the circles' {:.4} m",
+            off(&refined),
+            off(&circles)
+        );
     }
 }

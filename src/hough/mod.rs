@@ -433,10 +433,14 @@ fn percent(f: f64) -> String {
 /// mean distance from the axis at each height). Returned in global coordinates; `None` when it
 /// does not fit.
 ///
+/// The circles' axis is then refined by one cone fitted to the same points ([`axis::cone`]).
+///
 /// Why: the band's circles are small (radius 5–33 cm on the synthetic spire), and a circle
 /// through a noisy arc seen from one side is biased by about noise²/radius; lower down the
-/// spire is wider and the bias smaller. A one-sided scan's axis error moves the apex by it times
-/// 1/tan of the flank's angle (7 on the synthetic spire).
+/// spire is wider and the bias smaller, and one cone through all the slabs is pinned by all of
+/// them. A one-sided scan's axis error moves the apex by it times 1/tan of the flank's angle (7
+/// on the synthetic spire): a cone seen over ±72° was 3–26 cm off with the circles' axis, 0.9–5.8
+/// cm with the cone's.
 fn walked_axis(
     local: &[[f64; 3]],
     lines: &[Line],
@@ -465,6 +469,12 @@ fn walked_axis(
         (r - k * (apex_z - q[2])).abs() <= 4.0 * dx
     };
     let found = axis::axis(local, z_lo, z_hi, 8, 2.0 * dx, true, near_cone)?;
+    let stretch: Vec<[f64; 3]> = local
+        .iter()
+        .copied()
+        .filter(|q| q[2] >= z_lo && q[2] < z_hi && near_cone(q))
+        .collect();
+    let found = axis::cone(&stretch, found, k, apex_z).unwrap_or(found);
     // Back to global coordinates: the frame's axis is the old axis plus the found offset.
     let (c0, c1) = (axis.at(found.z0), found.at(found.z0));
     Some(Axis {
