@@ -8,6 +8,7 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+use super::fit::robust_sigma;
 use super::Line;
 
 /// The closest approach of the lines p1 + t·u and p2 + s·v: the midpoint of the two closest
@@ -326,9 +327,7 @@ fn follow(
                 .collect();
             *line = RzLine::fit(&on)?;
             let mut offs: Vec<f64> = near_all.iter().map(|p| line.off(*p)).collect();
-            let mid = offs.len() / 2;
-            let median = *offs.select_nth_unstable_by(mid, f64::total_cmp).1;
-            *tol = (NOISE_TOLERANCES * 1.4826 * median).clamp(dx, NEAR * dx);
+            *tol = (NOISE_TOLERANCES * robust_sigma(&mut offs)).clamp(dx, NEAR * dx);
         }
         Some(())
     };

@@ -9,6 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::fit::robust_sigma;
 use super::Line;
 
 /// The centre and radius of the circle nearest, in least squares of the distances, to `pts`:
@@ -27,8 +28,7 @@ pub(crate) fn circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
         };
         let off = |p: &[f64; 2]| ((p[0] - c[0]).hypot(p[1] - c[1]) - r).abs();
         let mut offs: Vec<f64> = kept.iter().map(off).collect();
-        offs.sort_unstable_by(f64::total_cmp);
-        let limit = (3.0 * 1.4826 * offs[offs.len() / 2]).max(1e-6 * r);
+        let limit = (3.0 * robust_sigma(&mut offs)).max(1e-6 * r);
         fit = Some((c, r));
         let before = kept.len();
         kept.retain(|p| off(p) <= limit);
@@ -292,8 +292,7 @@ pub(crate) fn cone(pts: &[[f64; 3]], start: Axis, k: f64, apex_z: f64) -> Option
                     .abs()
             };
             let mut offs: Vec<f64> = kept.iter().map(off).collect();
-            let mid = offs.len() / 2;
-            let limit = 3.0 * 1.4826 * *offs.select_nth_unstable_by(mid, f64::total_cmp).1;
+            let limit = 3.0 * robust_sigma(&mut offs);
             kept.retain(|p| off(p) <= limit.max(1e-9));
         }
     }

@@ -20,6 +20,17 @@ pub(crate) fn distance2(p: [f64; 3], a: [f64; 3], b: [f64; 3]) -> f64 {
     r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
 }
 
+/// A robust standard deviation of residuals given as their absolute values: 1.4826 × their
+/// median (the normal distribution's ratio), so that up to half of them may be strays. Reorders
+/// `offs`; 0 for none.
+pub(crate) fn robust_sigma(offs: &mut [f64]) -> f64 {
+    if offs.is_empty() {
+        return 0.0;
+    }
+    let mid = offs.len() / 2;
+    1.4826 * *offs.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
 /// The sign convention of [`Fitted::b`].
 pub(crate) fn canonical(b: [f64; 3]) -> [f64; 3] {
     let flip = b[2] < 0.0 || (b[2] == 0.0 && (b[0] < 0.0 || (b[0] == 0.0 && b[1] < 0.0)));
