@@ -484,8 +484,10 @@ mod tests {
         dz: 1.0,
     };
 
-    fn apex_z(l: &RzLine) -> f64 {
-        l.z - l.r * l.dz / l.dr
+    /// Checks that the line meets r = 0 at the apex, z = 10, within `within`.
+    fn assert_apex(l: &RzLine, within: f64) {
+        let z = l.z - l.r * l.dz / l.dr;
+        assert!((z - 10.0).abs() < within, "apex {z}");
     }
 
     fn lowest(on: &[[f64; 2]]) -> f64 {
@@ -499,11 +501,7 @@ mod tests {
         let low = lowest(&on);
         assert!(low > 3.9 && low < 4.35, "followed down to {low}");
         assert!(on.iter().all(|p| p[1] > 4.05 || p[0] < 0.64), "ring taken");
-        assert!(
-            (apex_z(&line) - 10.0).abs() < 0.01,
-            "apex {}",
-            apex_z(&line)
-        );
+        assert_apex(&line, 0.01);
     }
 
     #[test]
@@ -527,11 +525,7 @@ mod tests {
             .filter(|p| (p[1] - 7.0).abs() < 0.11 && p[0] > 0.33)
             .count();
         assert!(taken <= 3, "{taken} ledge points fitted");
-        assert!(
-            (apex_z(&line) - 10.0).abs() < 0.01,
-            "apex {}",
-            apex_z(&line)
-        );
+        assert_apex(&line, 0.01);
     }
 
     #[test]
@@ -556,11 +550,7 @@ mod tests {
         let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
         let low = lowest(&on);
         assert!(low > 5.6 && low < 6.35, "followed down to {low}");
-        assert!(
-            (apex_z(&line) - 10.0).abs() < 0.02,
-            "apex {}",
-            apex_z(&line)
-        );
+        assert_apex(&line, 0.02);
     }
 
     #[test]
@@ -571,11 +561,7 @@ mod tests {
         let (line, on) = follow(&pts, START, 7.5, 0.3, 0.04).unwrap();
         assert!(lowest(&on) < 4.6, "stopped at {}", lowest(&on));
         assert!(on.len() > 450, "{} points", on.len());
-        assert!(
-            (apex_z(&line) - 10.0).abs() < 0.05,
-            "apex {}",
-            apex_z(&line)
-        );
+        assert_apex(&line, 0.05);
     }
 
     #[test]

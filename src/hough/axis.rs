@@ -165,8 +165,7 @@ impl Axis {
     }
 }
 
-/// The axis of a spire from `slabs` equal slabs of the points between `z_lo` and `z_hi` that
-/// `keep` accepts: a circle through each slab (circles smaller than `min_radius`, whose centre
+/// The axis of a spire from `slabs` equal slabs of the points between `z_lo` and `z_hi`: a circle through each slab (circles smaller than `min_radius`, whose centre
 /// a tip thinner than the noise leaves indefinite, and circles wider than their slab's points'
 /// box, which a flat face seen from one side can give, are left out), then the line
 /// through their centres by least squares weighted by points: its position and, with `lean`, its
@@ -180,7 +179,6 @@ pub(crate) fn axis(
     slabs: usize,
     min_radius: f64,
     lean: bool,
-    keep: impl Fn(&[f64; 3]) -> bool,
 ) -> Option<Axis> {
     if slabs == 0 || z_hi <= z_lo {
         return None;
@@ -188,7 +186,7 @@ pub(crate) fn axis(
     let h = (z_hi - z_lo) / slabs as f64;
     let mut by_slab: Vec<Vec<[f64; 2]>> = vec![Vec::new(); slabs];
     for p in points {
-        if p[2] >= z_lo && p[2] < z_hi && keep(p) {
+        if p[2] >= z_lo && p[2] < z_hi {
             let k = (((p[2] - z_lo) / h) as usize).min(slabs - 1);
             by_slab[k].push([p[0], p[1]]);
         }
@@ -348,7 +346,7 @@ mod tests {
             let r = 1.0 - z / 10.0;
             pts.push([5.0 + r * t.cos(), 7.0 + r * t.sin(), z]);
         }
-        let a = axis(&pts, 0.0, 8.0, 8, 0.05, true, |_| true).unwrap();
+        let a = axis(&pts, 0.0, 8.0, 8, 0.05, true).unwrap();
         // Each slab is a metre of a tapering cone, not one circle: within a millimetre.
         let c = a.at(4.0);
         assert!(
@@ -356,7 +354,7 @@ mod tests {
             "{a:?}"
         );
         assert!(a.lean_deg() < 0.05, "{a:?}");
-        assert!(axis(&pts, 20.0, 30.0, 8, 0.05, true, |_| true).is_none());
+        assert!(axis(&pts, 20.0, 30.0, 8, 0.05, true).is_none());
     }
 
     #[test]
@@ -377,7 +375,7 @@ mod tests {
             }
         }
         // Thin slabs: within one the sheared, tapering cone is nearly a circle.
-        let a = axis(&pts, 0.0, 8.0, 32, 0.05, true, |_| true).unwrap();
+        let a = axis(&pts, 0.0, 8.0, 32, 0.05, true).unwrap();
         let c = a.at(0.0);
         assert!(
             (c[0] - 5.0).abs() < 2e-3 && (c[1] - 7.0).abs() < 2e-3,
@@ -426,7 +424,7 @@ mod tests {
                 [r * t.cos(), r * t.sin(), z]
             })
             .collect();
-        let circles = axis(&pts, 15.0, 22.0, 8, 0.04, true, |_| true).unwrap();
+        let circles = axis(&pts, 15.0, 22.0, 8, 0.04, true).unwrap();
         let refined = cone(&pts, circles, k * 1.02, 23.9).unwrap();
         let off = |a: &Axis| {
             let c = a.at(24.0);

@@ -259,7 +259,6 @@ fn flanks(points: &[[f64; 3]], band_z: f64, top_z: f64, p: &HoughParams) -> Resu
         8,
         2.0 * found.dx,
         false,
-        |_| true,
     )
     .unwrap_or_else(|| {
         let n = band.len() as f64;
@@ -468,12 +467,12 @@ fn walked_axis(
         let r = q[0].hypot(q[1]);
         (r - k * (apex_z - q[2])).abs() <= 4.0 * dx
     };
-    let found = axis::axis(local, z_lo, z_hi, 8, 2.0 * dx, true, near_cone)?;
     let stretch: Vec<[f64; 3]> = local
         .iter()
         .copied()
         .filter(|q| q[2] >= z_lo && q[2] < z_hi && near_cone(q))
         .collect();
+    let found = axis::axis(&stretch, z_lo, z_hi, 8, 2.0 * dx, true)?;
     let found = axis::cone(&stretch, found, k, apex_z).unwrap_or(found);
     // Back to global coordinates: the frame's axis is the old axis plus the found offset.
     let (c0, c1) = (axis.at(found.z0), found.at(found.z0));
