@@ -77,6 +77,19 @@ pub struct RunResult {
     pub stages: Vec<Stage>,
     /// Warnings for the user.
     pub warnings: Vec<String>,
+    /// Which lattice and damage values were given rather than measured.
+    pub given: Given,
+}
+
+/// Which of the run's data-dependent values an option gave.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Given {
+    /// `--cell`.
+    pub cell: bool,
+    /// `--slice`.
+    pub slice: bool,
+    /// `--tolerance`.
+    pub tolerance: bool,
 }
 
 /// Runs the pipeline on `source` against `profile`.
@@ -105,7 +118,7 @@ pub fn run(
             path.display(),
             r.points_kept,
             candidates,
-            p.clean.cluster_distance_m
+            r.params.cluster_distance_m
         ));
     }
     let plane = cleaned.report.plane.as_ref().map(PlaneReport::plane);
@@ -141,7 +154,9 @@ pub fn run(
     let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2;
     let guard = match (&cleaned.report.plane, p.overrides.base_z) {
         (Some(pl), _) => {
-            pl.tilt_deg.to_radians().tan() * reach + p.clean.plane.max_distance + 2.0 * l.slice
+            pl.tilt_deg.to_radians().tan() * reach
+                + cleaned.report.params.plane.max_distance
+                + 2.0 * l.slice
         }
         (None, _) => 2.0 * l.slice,
     };
@@ -210,6 +225,11 @@ pub fn run(
         slice_seconds,
         stages,
         warnings,
+        given: Given {
+            cell: p.volume.cell_m.is_some(),
+            slice: p.volume.slice_m.is_some(),
+            tolerance: p.tolerance_m.is_some(),
+        },
     })
 }
 

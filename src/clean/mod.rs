@@ -55,16 +55,74 @@ pub enum GroundModel {
     Local,
 }
 
+/// Where a parameter's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Provenance {
+    /// An option or catalog entry gave it.
+    Given,
+    /// The published study's value.
+    Published,
+    /// To be measured on the cloud (the published value when it cannot be measured).
+    Measured,
+}
+
+/// Where the cleaning's data-dependent parameters come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Derive {
+    /// The ground-plane distance, from the ground's noise.
+    pub plane_distance: Provenance,
+    /// The SOR std ratio, from the spread of the mean neighbour distances.
+    pub sor_std_ratio: Provenance,
+    /// The cluster distance, from the mean neighbour distances.
+    pub cluster_distance: Provenance,
+}
+
+impl Derive {
+    /// Every value the published one.
+    pub const NONE: Derive = Derive {
+        plane_distance: Provenance::Published,
+        sor_std_ratio: Provenance::Published,
+        cluster_distance: Provenance::Published,
+    };
+    /// Every value measured.
+    pub const ALL: Derive = Derive {
+        plane_distance: Provenance::Measured,
+        sor_std_ratio: Provenance::Measured,
+        cluster_distance: Provenance::Measured,
+    };
+
+    fn any(self) -> bool {
+        [
+            self.plane_distance,
+            self.sor_std_ratio,
+            self.cluster_distance,
+        ]
+        .contains(&Provenance::Measured)
+    }
+}
+
+/// One parameter as used, and where its value came from (report.json's `parameters_used`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Choice {
+    /// The option's name.
+    pub name: &'static str,
+    /// The value used.
+    pub value: f64,
+    /// `given`, `published` or `measured`.
+    pub from: Provenance,
+    /// What was measured and the rule, or why the value stands.
+    pub why: String,
+}
+
 /// Parameters of `clean`, with their defaults (see docs for where they come from).
 #[derive(Debug, Clone, Serialize)]
 pub struct CleanParams {
     /// Region of interest.
-    #[serde(skip)]
     pub roi: RoiSpec,
     /// Margin around an automatic ROI, cloud units.
     pub roi_margin_m: f64,
     /// Ground plane fit.
-    #[serde(skip)]
     pub plane: MsacParams,
     /// Points sampled (reservoir) for the plane fit.
     pub sample_points: usize,
@@ -88,8 +146,9 @@ pub struct CleanParams {
     pub force_spill: bool,
     /// The ground points are measured against: the global plane or a local model.
     pub ground_model: GroundModel,
-    /// Derive the plane and cluster distances and the SOR ratio from the cloud.
-    pub auto_params: bool,
+    /// Which of the plane distance, cluster distance and SOR ratio are measured on the cloud
+    /// (the rest are used as given).
+    pub derive: Derive,
     /// The ground-plane distance used to classify ground (the plane fit's own, or derived).
     #[serde(rename = "plane_distance_m")]
     pub ground_distance_m: Option<f64>,
@@ -114,7 +173,7 @@ impl Default for CleanParams {
             memory_bytes: 1 << 30,
             radius_outliers: None,
             force_spill: false,
-            auto_params: false,
+            derive: Derive::NONE,
             ground_distance_m: None,
             ground_model: GroundModel::Plane,
             spill_dir: None,
@@ -230,10 +289,12 @@ pub struct CleanReport {
     pub memory: MemoryReport,
     /// Stages in order.
     pub stages: Vec<Stage>,
-    /// Parameters (as used: with `--auto-params`, the derived ones).
+    /// Parameters as used: the measured ones where they were derived.
     pub params: CleanParams,
-    /// What `--auto-params` measured and chose (null without it).
+    /// What was measured and chosen from the data (null when nothing was derived).
     pub auto_params: Option<AutoReport>,
+    /// The data-dependent parameters as used, each with where its value came from.
+    pub choices: Vec<Choice>,
 }
 
 /// The result: the report and a class per input point (in stream order).
@@ -245,6 +306,50 @@ pub struct Cleaned {
     pub classes: Vec<u8>,
     /// Warnings for the user (no plane found, …).
     pub warnings: Vec<String>,
+}
+
+/// The data-dependent parameters as used by `p` (after derivation), with their provenance: a
+/// parameter to be measured that could not be keeps its published value and says so.
+fn choices(p: &CleanParams, auto: Option<&AutoReport>) -> Vec<Choice> {
+    let line =
+        |prefix: &str| auto.and_then(|a| a.why.iter().find(|w| w.starts_with(prefix)).cloned());
+    let one = |name: &'static str, value: f64, from: Provenance, prefix: &str| {
+        let (from, why) = match (from, line(prefix)) {
+            (Provenance::Measured, Some(w)) => (from, w),
+            (Provenance::Measured, None) => (
+                Provenance::Published,
+                "could not be measured on this cloud: the published value".to_string(),
+            ),
+            (Provenance::Given, _) => (from, "given".to_string()),
+            (Provenance::Published, _) => (from, "the published study's value".to_string()),
+        };
+        Choice {
+            name,
+            value,
+            from,
+            why,
+        }
+    };
+    vec![
+        one(
+            "plane_distance_m",
+            p.plane.max_distance,
+            p.derive.plane_distance,
+            "plane distance",
+        ),
+        one(
+            "sor_std_ratio",
+            p.sor_std_ratio,
+            p.derive.sor_std_ratio,
+            "SOR std ratio",
+        ),
+        one(
+            "cluster_distance_m",
+            p.cluster_distance_m,
+            p.derive.cluster_distance,
+            "cluster distance",
+        ),
+    ]
 }
 
 /// Sample points an explicit box needs for its own ground fit.
@@ -425,7 +530,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     // The parameters used: the caller's, or those `--auto-params` derives along the way.
     let mut p = p.clone();
     let p = &mut p;
-    let mut auto = p.auto_params.then(|| AutoReport {
+    let mut auto = p.derive.any().then(|| AutoReport {
         sor_k: p.sor_k,
         ..AutoReport::default()
     });
@@ -524,7 +629,11 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         (_, g) => g,
     };
     let fit = global.map(|g| refine_in_roi(g, &sample, &sample_abs, &roi, &p.plane));
-    if let (Some(a), Some(f)) = (auto.as_mut(), fit.as_ref()) {
+    if let (Some(a), Some(f), true) = (
+        auto.as_mut(),
+        fit.as_ref(),
+        p.derive.plane_distance == Provenance::Measured,
+    ) {
         if let Some(sigma) = auto::plane_noise(&sample, &f.plane) {
             let d = (2.5 * sigma).clamp(0.05, 0.5);
             a.noise_m = Some(sigma);
@@ -670,7 +779,10 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut stats = SorStats::default();
     stats.add(&d);
     let (mean, sd) = stats.mean_sd();
-    if let Some(a) = auto.as_mut() {
+    if let (Some(a), true) = (
+        auto.as_mut(),
+        p.derive.sor_std_ratio == Provenance::Measured,
+    ) {
         if let Some(r) = auto::std_ratio(&d, mean, sd) {
             a.sor_std_ratio = Some(r);
             a.why.push(format!(
@@ -680,7 +792,10 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         }
     }
     let limit = mean + p.sor_std_ratio * sd;
-    if let Some(a) = auto.as_mut() {
+    if let (Some(a), true) = (
+        auto.as_mut(),
+        p.derive.cluster_distance == Provenance::Measured,
+    ) {
         if let Some(m) = auto::median_of(&d) {
             let c = (5.0 * m).clamp(0.02, 1.0);
             a.cluster_distance_m = Some(c);
@@ -780,6 +895,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                 largest_tile: tiled.largest_tile() as u64,
             },
             stages,
+            choices: choices(p, auto.as_ref()),
             params: p.clone(),
             auto_params: auto,
         },

@@ -277,10 +277,17 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M", default_value_t = 2.0)]
     pub(crate) roi_margin: f64,
 
-    /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance; the published
-    /// method used 0.2 m).
-    #[arg(long, value_name = "M", default_value_t = 0.2)]
-    pub(crate) plane_distance: f64,
+    /// Where the distances not given come from: `auto` (measured on this cloud: its noise and
+    /// point spacing; report.json says what was measured and the rule) or `published` (the
+    /// study's values: plane 0.2 m, clusters 0.17 m, SOR k 8 and ratio 1, to reproduce it).
+    /// An option given explicitly always wins over either.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub(crate) params: ParamsArg,
+
+    /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance) [default:
+    /// auto: 2.5 × the measured noise of the ground; published: 0.2 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) plane_distance: Option<f64>,
 
     /// Direction the ground's normal must be near.
     #[arg(
@@ -301,13 +308,15 @@ pub(crate) struct CleanOptions {
     pub(crate) sor_k: usize,
 
     /// Statistical outlier threshold: mean + RATIO × sd of the mean neighbour distances.
-    #[arg(long, value_name = "RATIO", default_value_t = 1.0)]
-    pub(crate) sor_std_ratio: f64,
+    /// [default: auto: puts the threshold at median + 3 robust σ of the measured distances;
+    /// published: 1.0].
+    #[arg(long, value_name = "RATIO")]
+    pub(crate) sor_std_ratio: Option<f64>,
 
-    /// Points closer than this are one cluster (MATLAB pcsegdist's minDistance; the published
-    /// method used 0.17 m).
-    #[arg(long, value_name = "M", default_value_t = 0.17)]
-    pub(crate) cluster_distance: f64,
+    /// Points closer than this are one cluster (MATLAB pcsegdist's minDistance) [default: auto:
+    /// 5 × the median distance of a candidate to its k nearest; published: 0.17 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) cluster_distance: Option<f64>,
 
     /// Smallest cluster counted as a cluster.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -334,9 +343,8 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_enum, default_value = "plane")]
     pub(crate) ground: GroundArg,
 
-    /// Derive the plane distance, cluster distance and SOR std ratio from the cloud's measured
-    /// noise and point spacing (replacing those options); prints what it chose and why.
-    #[arg(long)]
+    /// Kept for old scripts: the same as `--params auto`, today's default.
+    #[arg(long, hide = true)]
     pub(crate) auto_params: bool,
 
     /// Spill tiles to disk even when they fit in memory.
@@ -392,6 +400,22 @@ pub(crate) struct VolumeOptions {
     /// Closing radius in cells: bridges gaps of up to 2 × this in sparse outlines.
     #[arg(long, value_name = "CELLS", default_value_t = 1)]
     pub(crate) closing: usize,
+
+    /// Longest opening in a section's ring closed by a straight chord between the ring's two
+    /// ends: a hole in the scan (removed masonry leaves a scanned fracture surface, not ends).
+    /// Rings open over at most this height take the interior of the closed sections around
+    /// them. 0 turns both off [default: 3 m, at most ¼ of the structure's narrower width].
+    #[arg(long, value_name = "M")]
+    pub(crate) bridge: Option<f64>,
+}
+
+/// Where the parameters not given come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ParamsArg {
+    /// Measured on the cloud (default).
+    Auto,
+    /// The published study's values.
+    Published,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -5,10 +5,13 @@ use std::time::Instant;
 use anyhow::Result;
 
 use super::{
-    args::{CleanArgs, CleanOptions, GroundArg},
+    args::{CleanArgs, CleanOptions, GroundArg, ParamsArg},
     print, Global, Usage,
 };
-use zedi::clean::{clean, CleanParams, CleanReport, Cleaned, GroundModel, Stage, CLASS_MONUMENT};
+use zedi::clean::{
+    clean, CleanParams, CleanReport, Cleaned, Derive, GroundModel, Provenance, Stage,
+    CLASS_MONUMENT,
+};
 use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
 use zedi::fit::MsacParams;
@@ -70,13 +73,19 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     }
 }
 
-/// Prints the cleaning's warnings, and what `--auto-params` chose and why.
+/// Prints the cleaning's warnings, and what was chosen and why.
 pub(crate) fn tell(g: &Global, done: &Cleaned) {
     done.warnings.iter().for_each(|w| g.warn(w));
-    if let Some(auto) = &done.report.auto_params {
-        auto.why
-            .iter()
-            .for_each(|w| g.note(&format!("--auto-params: {w}")));
+    tell_choices(g, &done.report);
+}
+
+/// Prints each data-dependent parameter as used and where it came from.
+pub(crate) fn tell_choices(g: &Global, r: &CleanReport) {
+    for c in &r.choices {
+        g.note(&format!(
+            "{} = {:.4} ({:?}): {}",
+            c.name, c.value, c.from, c.why
+        ));
     }
 }
 
@@ -161,18 +170,43 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         ))
     })?;
     let memory = memory_option(&o.memory)?;
-    for (v, name) in [
-        (o.plane_distance, "--plane-distance"),
-        (o.cluster_distance, "--cluster-distance"),
-        (o.voxel, "--voxel"),
+    for (v, name, max) in [
+        (o.plane_distance, "--plane-distance", 1e4),
+        (o.cluster_distance, "--cluster-distance", 1e4),
+        (o.sor_std_ratio, "--sor-std-ratio", 100.0),
+        (Some(o.voxel), "--voxel", 1e6),
     ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(usage(format!("{name} must be a positive number, not {v}")));
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return Err(usage(format!(
+                    "{name} must be a number in (0, {max}], not {v}"
+                )));
+            }
         }
     }
-    if o.sor_k == 0 {
-        return Err(usage("--sor-k must be at least 1".into()));
+    if !(1..=256).contains(&o.sor_k) {
+        return Err(usage(format!(
+            "--sor-k must be between 1 and 256, not {}",
+            o.sor_k
+        )));
     }
+    if o.auto_params && o.params == ParamsArg::Published {
+        return Err(usage(
+            "--auto-params and --params published contradict each other".into(),
+        ));
+    }
+    let published = CleanParams::default();
+    // A value given wins; otherwise the published one, measured on the cloud under `auto`.
+    let source = |given: bool| match (given, o.params) {
+        (true, _) => Provenance::Given,
+        (false, ParamsArg::Auto) => Provenance::Measured,
+        (false, ParamsArg::Published) => Provenance::Published,
+    };
+    let derive = Derive {
+        plane_distance: source(o.plane_distance.is_some()),
+        sor_std_ratio: source(o.sor_std_ratio.is_some()),
+        cluster_distance: source(o.cluster_distance.is_some()),
+    };
     let radius = match &o.radius_outliers {
         None => None,
         Some(v) => Some(parse_radius(v).ok_or_else(|| {
@@ -185,22 +219,22 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         roi: parse_roi(&o.roi, o.roi_relative).map_err(usage)?,
         roi_margin_m: o.roi_margin,
         plane: MsacParams {
-            max_distance: o.plane_distance,
+            max_distance: o.plane_distance.unwrap_or(published.plane.max_distance),
             reference: Some(reference),
             max_angle_deg: o.plane_max_angle,
             seed: o.seed,
             ..MsacParams::default()
         },
         sor_k: o.sor_k,
-        sor_std_ratio: o.sor_std_ratio,
-        cluster_distance_m: o.cluster_distance,
+        sor_std_ratio: o.sor_std_ratio.unwrap_or(published.sor_std_ratio),
+        cluster_distance_m: o.cluster_distance.unwrap_or(published.cluster_distance_m),
         min_cluster_points: o.min_cluster_points,
         voxel_m: o.voxel,
         tile_m: o.tile,
         memory_bytes: memory,
         radius_outliers: radius,
         force_spill: o.spill,
-        auto_params: o.auto_params,
+        derive,
         ground_model: match o.ground {
             GroundArg::Plane => GroundModel::Plane,
             GroundArg::Local => GroundModel::Local,

@@ -94,6 +94,7 @@ pub(crate) fn run_to(
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
+    super::clean::tell_choices(g, &result.clean);
     result.warnings.iter().for_each(|w| g.warn(w));
     if a.keep_cloud {
         let t = std::time::Instant::now();

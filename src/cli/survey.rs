@@ -318,12 +318,18 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
             $(if let Some(v) = p.$from { $to = v; })*
         };
     }
+    if p.plane_distance.is_some() {
+        clean.plane_distance = p.plane_distance;
+    }
+    if p.sor_std_ratio.is_some() {
+        clean.sor_std_ratio = p.sor_std_ratio;
+    }
+    if p.cluster_distance.is_some() {
+        clean.cluster_distance = p.cluster_distance;
+    }
     set!(
-        plane_distance => clean.plane_distance,
         plane_max_angle => clean.plane_max_angle,
         sor_k => clean.sor_k,
-        sor_std_ratio => clean.sor_std_ratio,
-        cluster_distance => clean.cluster_distance,
         min_cluster_points => clean.min_cluster_points,
         roi_margin => clean.roi_margin,
         voxel => clean.voxel,

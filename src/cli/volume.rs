@@ -16,6 +16,18 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
             }
         }
     }
+    if let Some(b) = o.bridge {
+        if !(b.is_finite() && (0.0..=1e4).contains(&b)) {
+            return Err(Usage(format!("--bridge must be a number in [0, 10000], not {b}")).into());
+        }
+    }
+    if o.closing > 16 {
+        return Err(Usage(format!(
+            "--closing must be at most 16 cells, not {}",
+            o.closing
+        ))
+        .into());
+    }
     Ok(VolumeParams {
         cell_m: o.cell,
         slice_m: o.slice,
@@ -25,6 +37,7 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
             AreaArg::Alpha => AreaMethod::Alpha,
         },
         closing: o.closing,
+        bridge_m: o.bridge,
         memory_bytes: memory,
         ..VolumeParams::default()
     })

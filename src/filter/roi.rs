@@ -6,7 +6,8 @@ use crate::fit::Plane;
 use crate::tiles::VoxelGrid;
 
 /// How to choose the region of interest.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum RoiSpec {
     /// The tallest compact structure near the scene centre, plus a margin.
     Auto,

@@ -17,7 +17,7 @@ use super::plane::{least_squares_plane, Plane};
 use crate::rng::Rng;
 
 /// Parameters of a plane fit, with MATLAB's defaults where it has them.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct MsacParams {
     /// Largest distance of an inlier from the plane, metres (MATLAB: required; the published
     /// method used 0.2).

@@ -63,8 +63,68 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
         "stages": r.stages,
         "peak_rss_bytes": crate::memory::peak_rss_bytes(),
         "warnings": r.warnings,
-        "parameters": params,
+        "parameters": used_params(r, params),
+        "parameters_used": parameters_used(r),
     })
+}
+
+/// The run's parameters: the cleaning's as used (measured where they were derived), beside the
+/// cleaning's as requested.
+fn used_params(r: &RunResult, mut params: Value) -> Value {
+    params["requested_clean"] = params["clean"].take();
+    params["clean"] = json!(r.clean.params);
+    params
+}
+
+/// Every data-dependent value the run used, with where it came from.
+fn parameters_used(r: &RunResult) -> Value {
+    let mut v: Vec<Value> = r.clean.choices.iter().map(|c| json!(c)).collect();
+    let lattice = |given: bool, what: &str| {
+        if given {
+            ("given", "given".to_string())
+        } else {
+            (
+                "measured",
+                format!(
+                    "{what} × the measured point spacing {}",
+                    r.volume
+                        .spacing_m
+                        .map_or("(unmeasured: the default)".into(), |s| format!("{s:.4}"))
+                ),
+            )
+        }
+    };
+    let d = &r.damage.params;
+    let rows = [
+        ("cell_m", r.volume.cell_m, lattice(r.given.cell, "4")),
+        ("slice_m", r.volume.slice_m, lattice(r.given.slice, "4")),
+        (
+            "tolerance_m",
+            d.tolerance_m,
+            if r.given.tolerance {
+                ("given", "given".to_string())
+            } else {
+                ("measured", "2 cells".to_string())
+            },
+        ),
+        (
+            "guard_m",
+            d.guard_m,
+            (
+                "measured",
+                "tan(tilt) × half-diagonal + plane distance + 2 slabs".to_string(),
+            ),
+        ),
+        (
+            "bridge_m",
+            r.volume.bridge_m,
+            ("measured", r.volume.bridge_why.clone()),
+        ),
+    ];
+    for (name, value, (from, why)) in rows {
+        v.push(json!({"name": name, "value": value, "from": from, "why": why}));
+    }
+    json!(v)
 }
 
 /// The damage figures side by side, with the seconds each method took after cleaning.

@@ -60,6 +60,9 @@ pub struct VolumeParams {
     pub area: AreaMethod,
     /// Closing radius in cells (bridges gaps in sparse rings).
     pub closing: usize,
+    /// Longest opening in a ring closed by a chord (a hole in the scan), cloud units; `None`:
+    /// `BRIDGE_M`, at most `BRIDGE_SHARE` of the structure's narrower horizontal extent.
+    pub bridge_m: Option<f64>,
     /// Budget for the lattice labels and voxels, bytes.
     pub memory_bytes: u64,
     /// Seed of the spacing probe's sample.
@@ -74,6 +77,14 @@ pub struct VolumeParams {
 pub const CELL_SPACINGS: f64 = 4.0;
 /// Default slab thickness in point spacings (as the cell, for the same reason).
 pub const SLICE_SPACINGS: f64 = 4.0;
+/// Default longest opening bridged, metres: photogrammetric holes (occlusions, texture-less
+/// faces) seen on surveys are up to about 3 m across; removed masonry leaves a scanned fracture
+/// surface instead of an opening.
+pub const BRIDGE_M: f64 = 3.0;
+/// The bridge is at most this share of the structure's narrower horizontal extent (a small
+/// object is not bridged across its whole width).
+pub const BRIDGE_SHARE: f64 = 0.25;
+
 /// A section whose band encloses nothing while more than this share of the slabs do the same
 /// means the outlines are open: the lattice is coarsened (twice at most).
 const OPEN_SHARE: f64 = 0.3;
@@ -85,6 +96,7 @@ impl Default for VolumeParams {
             slice_m: None,
             area: AreaMethod::Raster,
             closing: 1,
+            bridge_m: None,
             memory_bytes: 1 << 30,
             seed: 1,
         }
@@ -118,6 +130,8 @@ pub struct Measured {
     pub sections: Sections,
     /// Measured point spacing, if it could be measured.
     pub spacing_m: Option<f64>,
+    /// Longest opening bridged, and why.
+    pub bridge: (f64, String),
     /// Bounds of the measured points.
     pub bounds: Bounds,
     /// Points measured.
@@ -258,15 +272,16 @@ pub fn measure(
     ));
 
     let t = Instant::now();
+    let bridge = bridge(p.bridge_m, &bounds);
     let mut voxels = voxels;
-    let mut sections = Sections::new(&voxels, p.closing);
+    let mut sections = Sections::new(&voxels, p.closing, bridge.0);
     for _ in 0..2 {
         let open = sections.open_share(&voxels);
         if open <= OPEN_SHARE {
             break;
         }
         voxels = voxels.coarsen(2, 2);
-        sections = Sections::new(&voxels, p.closing);
+        sections = Sections::new(&voxels, p.closing, bridge.0);
         let l = voxels.lattice;
         warnings.push(format!(
             "{}: {:.0} % of the sections were open rings; coarsened to cell {:.4}, slice {:.4}",
@@ -286,6 +301,7 @@ pub fn measure(
         voxels,
         sections,
         spacing_m,
+        bridge,
         bounds,
         points,
         stages,
@@ -293,16 +309,39 @@ pub fn measure(
     })
 }
 
+/// The longest opening to bridge: the given one, or `BRIDGE_M` capped by the structure's size.
+fn bridge(given: Option<f64>, b: &Bounds) -> (f64, String) {
+    if let Some(m) = given {
+        return (m, "given".into());
+    }
+    let narrow = (b.max[0] - b.min[0]).min(b.max[1] - b.min[1]);
+    let cap = BRIDGE_SHARE * narrow;
+    if cap < BRIDGE_M {
+        (
+            cap,
+            format!(
+                "{BRIDGE_SHARE} × the structure's narrower extent {narrow:.3} (under {BRIDGE_M})"
+            ),
+        )
+    } else {
+        (
+            BRIDGE_M,
+            format!("{BRIDGE_M}: the holes of photogrammetric surveys (the structure is {narrow:.1} wide)"),
+        )
+    }
+}
+
 impl Measured {
     /// The same points on a lattice `f` times coarser (for the sensitivity of a result to the
     /// cell and slice).
     pub fn coarsened(&self, f: usize, closing: usize) -> Measured {
         let voxels = self.voxels.coarsen(f, f);
-        let sections = Sections::new(&voxels, closing);
+        let sections = Sections::new(&voxels, closing, self.bridge.0);
         Measured {
             voxels,
             sections,
             spacing_m: self.spacing_m,
+            bridge: self.bridge.clone(),
             bounds: self.bounds,
             points: self.points,
             stages: Vec::new(),
@@ -337,6 +376,10 @@ pub struct VolumeReport {
     pub area_method: AreaMethod,
     /// Measured point spacing (median nearest-neighbour distance), if measured.
     pub spacing_m: Option<f64>,
+    /// Longest opening of a ring bridged by a chord.
+    pub bridge_m: f64,
+    /// Where the bridge came from.
+    pub bridge_why: String,
     /// Points measured.
     pub points: u64,
     /// Bounds of the points.
@@ -389,6 +432,8 @@ pub fn report(m: &Measured, method: AreaMethod) -> VolumeReport {
         cell_m: l.cell,
         area_method: method,
         spacing_m: m.spacing_m,
+        bridge_m: m.bridge.0,
+        bridge_why: m.bridge.1.clone(),
         points: m.points,
         min: m.bounds.min,
         max: m.bounds.max,

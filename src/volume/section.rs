@@ -31,11 +31,14 @@ pub struct Sections {
 }
 
 impl Sections {
-    /// Labels the lattice of `v`: band = occupied cells closed by `closing` cells (a dilation
-    /// then an erosion, which bridges gaps of up to 2·closing cells in a sparse ring); exterior
-    /// = flood-filled from the border; interior = the rest.
-    pub fn new(v: &Voxels, closing: usize) -> Sections {
+    /// Labels the lattice of `v`: band = occupied cells, plus chords across the openings of up
+    /// to `bridge_m` between ring ends (holes in the scan); exterior = flood-filled from the
+    /// border through the band grown by `closing` cells; interior = the rest. Slabs whose ring
+    /// stays open over at most `bridge_m` of height take the interior of the closed slabs
+    /// around them (see `fill_open_runs`).
+    pub fn new(v: &Voxels, closing: usize, bridge_m: f64) -> Sections {
         let l = v.lattice;
+        let chord = (bridge_m / l.cell).round() as usize;
         let words = l.plane().div_ceil(64);
         let mut band = vec![0u64; words * l.nz];
         let mut interior = vec![0u64; words * l.nz];
@@ -45,7 +48,7 @@ impl Sections {
             .for_each_init(
                 || (vec![0u8; l.plane()], vec![0u8; l.plane()], Vec::new()),
                 |(grid, tmp, stack), (k, (b, inn))| {
-                    label_slab(&l, v, k, closing, grid, tmp, stack);
+                    label_slab(&l, v, k, (closing, chord), grid, tmp, stack);
                     for (c, lab) in grid.iter().enumerate() {
                         let bit = 1u64 << (c % 64);
                         match *lab {
@@ -56,7 +59,8 @@ impl Sections {
                     }
                 },
             );
-        promote_enclosed(&band, &mut interior, words);
+        let reach = (bridge_m / l.slice).round().max(1.0) as usize;
+        fill_open_runs(&l, &band, &mut interior, words, reach);
         demote_unsupported(&mut band, &mut interior, words);
         Sections {
             lattice: l,
@@ -201,22 +205,87 @@ impl Sections {
     }
 }
 
-/// A cell that is interior in the slabs above and below it and holds no surface is interior: a
-/// ring left open in one slab (a sparse stretch the bridging missed) is filled from its
-/// neighbours instead of being lost, with the slabs next to it.
-fn promote_enclosed(band: &[u64], interior: &mut [u64], words: usize) {
+/// Whether a slab's ring encloses its inside: it holds surface, and at least half as many
+/// interior cells as band cells (a closed section of a solid is mostly interior; an open ring,
+/// a roof or a spire's tip is mostly band).
+fn closed(band: &[u64], interior: &[u64]) -> bool {
+    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+    let b = count(band);
+    b > 0 && 2 * count(interior) >= b
+}
+
+/// Rings that stay open over a few slabs (a hole in the scan larger than the chords reach,
+/// the base hidden on one side) take the interior of a closed slab near them, minus their own
+/// surface: of the nearest closed slabs above and below, at most `reach` slabs away, the one
+/// whose outline the open slab's own surface follows best, if it follows at least
+/// `FOLLOWED` of it. (A removed piece leaves a scanned fracture surface, so its slabs are
+/// closed and keep their own interior; a tier's step inside the run picks the neighbour of
+/// the right size.) Slabs above the last closed one (a spire's tip, the slabs above a break)
+/// are left as they are.
+fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize, reach: usize) {
     let nz = band.len() / words;
-    let promote: Vec<(usize, u64)> = (1..nz.saturating_sub(1))
-        .flat_map(|k| (0..words).map(move |w| (k, w)))
-        .filter_map(|(k, w)| {
-            let at = k * words + w;
-            let p = interior[at - words] & interior[at + words] & !band[at] & !interior[at];
-            (p != 0).then_some((at, p))
+    let slab = |m: &[u64], k: usize| m[k * words..(k + 1) * words].to_vec();
+    let is_closed: Vec<bool> = (0..nz)
+        .map(|k| closed(&slab(band, k), &slab(interior, k)))
+        .collect();
+    let has_band = |k: usize| band[k * words..(k + 1) * words].iter().any(|w| *w != 0);
+    let nearest = |k: usize, up: bool| {
+        (1..=reach)
+            .map(|d| if up { k + d } else { k.wrapping_sub(d) })
+            .take_while(|&kk| kk < nz && has_band(kk))
+            .find(|&kk| is_closed[kk])
+    };
+    let fills: Vec<(usize, Vec<u64>)> = (0..nz)
+        .filter(|&k| has_band(k) && !is_closed[k])
+        .filter_map(|k| {
+            let own = slab(band, k);
+            [nearest(k, true), nearest(k, false)]
+                .into_iter()
+                .flatten()
+                .map(|kk| {
+                    let from = slab(interior, kk);
+                    (followed(l, &own, &from), from)
+                })
+                .filter(|(f, _)| *f >= FOLLOWED)
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, from)| (k, from))
         })
         .collect();
-    for (at, p) in promote {
-        interior[at] |= p;
+    for (k, from) in fills {
+        for (w, f) in from.iter().enumerate() {
+            let at = k * words + w;
+            interior[at] |= f & !band[at];
+        }
     }
+}
+
+/// Share of a neighbour's interior outline an open ring must follow to take its interior.
+const FOLLOWED: f64 = 0.5;
+
+/// Share of the outline of `region` (its cells with a 4-neighbour outside it) within two cells
+/// of a cell of `band` (bit masks of one slab of `l`).
+fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
+    let (nx, ny) = (l.nx, l.ny);
+    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
+    let own: Vec<u8> = (0..l.plane()).map(|c| u8::from(bit(band, c))).collect();
+    let mut near = vec![0u8; l.plane()];
+    dilate(&own, &mut near, nx, ny, 2);
+    let (mut outline, mut hit) = (0usize, 0usize);
+    for c in (0..l.plane()).filter(|&c| bit(region, c)) {
+        let (i, j) = (c % nx, c / nx);
+        let edge = i == 0
+            || j == 0
+            || i + 1 == nx
+            || j + 1 == ny
+            || [c - 1, c + 1, c - nx, c + nx]
+                .iter()
+                .any(|&d| !bit(region, d));
+        if edge {
+            outline += 1;
+            hit += usize::from(near[c] == 1);
+        }
+    }
+    hit as f64 / outline.max(1) as f64
 }
 
 /// A closed surface puts a band cell between interior and exterior vertically too: an interior
@@ -248,15 +317,19 @@ fn demote_unsupported(band: &mut [u64], interior: &mut [u64], words: usize) {
     }
 }
 
-/// Labels slab `k` into `grid`. Gaps in the band are bridged by growing it `closing` cells for
-/// the exterior flood only; the flooded exterior is then grown back by as much, so the band
-/// itself (and with it the area) is not thickened. (A closing — dilation then erosion — would
-/// reopen gaps at convex corners, where sparse rings break most.)
+/// Labels slab `k` into `grid`. Openings of up to `chord` cells between ring ends are closed
+/// by straight chords (band without points: a hole in the scan leaves the ring's two ends
+/// facing each other, while removed masonry leaves a scanned fracture surface and no ends).
+/// Smaller gaps are bridged by growing the band `closing` cells for the exterior flood only;
+/// the flooded exterior is then grown back by as much, so the band itself (and with it the
+/// area) is not thickened. (A closing — dilation then erosion — would reopen gaps at convex
+/// corners, where sparse rings break most; a disc large enough to bridge a hole would bite
+/// into the ring behind it and fill notches.)
 fn label_slab(
     l: &Lattice,
     v: &Voxels,
     k: usize,
-    closing: usize,
+    (closing, chord): (usize, usize),
     grid: &mut [u8],
     tmp: &mut [u8],
     stack: &mut Vec<usize>,
@@ -266,6 +339,13 @@ fn label_slab(
     let plane = l.plane() as u64;
     for vox in v.slab(k) {
         grid[(vox.key % plane) as usize] = 1;
+    }
+    if chord >= 2 {
+        // Ends are found on the band grown by the closing, where a sparse ring is whole.
+        dilate(grid, tmp, nx, ny, closing);
+        for c in chords(tmp, nx, ny, chord, RIM + 2 * closing as isize) {
+            grid[c] = 1;
+        }
     }
     // tmp: 1 = the grown band, 0 = free; the flood marks the exterior 2.
     dilate(grid, tmp, nx, ny, closing);
@@ -313,6 +393,86 @@ fn label_slab(
     }
 }
 
+/// Radius, in cells, of the square ring around a band cell on which `chords` counts the runs of
+/// band, beyond the closing's growth: 3 sees past a two-cell-thick wall's own width.
+const RIM: isize = 3;
+
+/// The cells of the chords that close a slab's openings: every end of a ring (a band cell
+/// around which the band leaves in one direction only: one run of band on the square ring
+/// `rim` cells out) is joined to every other end at most `max` cells away by a straight line
+/// that crosses no band on its way. Lines between the ends on either side of an opening close
+/// it; lines between other ends run through space the ring encloses anyway.
+fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usize> {
+    let (w, h) = (nx as isize, ny as isize);
+    let at =
+        |i: isize, j: isize| i >= 0 && j >= 0 && i < w && j < h && grid[(j * w + i) as usize] == 1;
+    let rim: Vec<(isize, isize)> = {
+        let r = rim;
+        let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
+        v.extend((-r..r).map(|j| (r, j)));
+        v.extend((-r..r).map(|i| (r - i, r)));
+        v.extend((-r..r).map(|j| (-r, r - j)));
+        v
+    };
+    let ends: Vec<(isize, isize)> = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .filter(|&(i, j)| at(i, j))
+        .filter(|&(i, j)| {
+            let on: Vec<bool> = rim.iter().map(|(di, dj)| at(i + di, j + dj)).collect();
+            let runs = (0..on.len())
+                .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
+                .count();
+            runs == 1
+        })
+        .collect();
+    let max2 = (max * max) as isize;
+    let mut out = Vec::new();
+    let mut line = Vec::new();
+    for (a, &(ai, aj)) in ends.iter().enumerate() {
+        for &(bi, bj) in &ends[a + 1..] {
+            let d2 = (bi - ai).pow(2) + (bj - aj).pow(2);
+            if d2 > max2 {
+                continue;
+            }
+            line.clear();
+            raster_line((ai, aj), (bi, bj), &mut line);
+            // Free on its way: the stretch between the band around either end holds no band.
+            let inner = line.iter().skip_while(|p| at(p.0, p.1)).collect::<Vec<_>>();
+            let free = inner
+                .iter()
+                .rev()
+                .skip_while(|p| at(p.0, p.1))
+                .all(|p| !at(p.0, p.1));
+            if free {
+                out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
+            }
+        }
+    }
+    out
+}
+
+/// The cells of the 8-connected line from `a` to `b` (Bresenham), into `out`.
+fn raster_line(a: (isize, isize), b: (isize, isize), out: &mut Vec<(isize, isize)>) {
+    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
+    let (sx, sy) = ((b.0 - a.0).signum(), (b.1 - a.1).signum());
+    let (mut x, mut y, mut err) = (a.0, a.1, dx + dy);
+    loop {
+        out.push((x, y));
+        if (x, y) == b {
+            break;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
+        }
+    }
+}
+
 /// `dst` = `src` (a 0/1 mask) dilated by a square of radius `r` (separable: rows, then
 /// columns, through `dst` and back).
 fn dilate(src: &[u8], dst: &mut [u8], nx: usize, ny: usize, r: usize) {
@@ -355,7 +515,7 @@ mod tests {
             }
         }
         let v = o.finish();
-        let s = Sections::new(&v, 1);
+        let s = Sections::new(&v, 1, 0.0);
         let areas = s.areas(&v);
         let disc = std::f64::consts::PI;
         assert!((areas[1] - disc).abs() / disc < 0.01, "area {areas:?}");
@@ -387,7 +547,7 @@ mod tests {
         o.add([1.95, 2.0, 1.5]);
         let v = o.finish();
         assert_eq!(v.points(), n + 1);
-        let s = Sections::new(&v, 1);
+        let s = Sections::new(&v, 1, 0.0);
         let area = s.areas(&v)[1];
         // Interior 19 × 19 cells + half the band's ring of 80 cells (less the gap).
         assert!((area - 4.0).abs() < 0.12, "area {area}");
