@@ -13,6 +13,11 @@ impl Rng {
         r
     }
 
+    /// The bare SplitMix64 sequence whose state starts at `state` (no stream mixing).
+    pub(crate) fn from_state(state: u64) -> Rng {
+        Rng(state)
+    }
+
     pub(crate) fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;

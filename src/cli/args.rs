@@ -191,18 +191,57 @@ pub(crate) struct SynthArgs {
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub(crate) seed: u64,
 
-    /// The intact monument as a profile file (docs/formats.md) [default: a built-in 24 m
-    /// Bagan-style pagoda: three square terraces, an octagonal drum, a bell and a spire].
+    /// The intact monument as a profile file (docs/formats.md); overrides --family.
     #[arg(long, value_name = "P.toml")]
     pub(crate) profile: Option<PathBuf>,
+
+    /// The kind of monument, its sizes drawn from --seed (see its profile in OUT.profile.toml):
+    /// `pagoda` the built-in 24 m Bagan-style pagoda (three square terraces, an octagonal drum,
+    /// a bell, a spire; fixed sizes); `stupa` a wide three-terrace stupa 20–32 m wide and 22–32 m
+    /// tall (square terraces, octagonal drum, circular bell, cone spire); `temple` a temple block
+    /// on a square base 12–18 m wide (three receding square terraces, a square-pyramid sikhara);
+    /// `bulbous` a bulbous stupa on a square or octagonal plinth 10–18 m wide (a bell that widens
+    /// then narrows, a spire); `mixed` (with --sites only) cycles pagoda, stupa, temple, bulbous
+    /// over the sites.
+    #[arg(long, value_enum, default_value = "pagoda")]
+    pub(crate) family: FamilyArg,
 
     /// Damage, repeatable or comma-separated; tiers count from 1 at the bottom:
     /// `spire:H` or `spire:P%` (broken off above H m or P % of the height),
     /// `corner:T:D[:Q]` (corner of square tier T gone, D m deep, quadrant Q = 1..4),
     /// `wedge:T:A[:B[:Z]]` (A° sector of circle tier T gone, centred on azimuth B°, from height
-    /// Z m). [default: none, an intact monument]
+    /// Z m), `random` (a mix of those three that the monument's tiers can take, drawn from the
+    /// seed, 0–30 % of the volume; one seed in six intact). [default: none, an intact monument]
     #[arg(long, value_name = "SPEC")]
     pub(crate) damage: Vec<String>,
+
+    /// Scan holes: N patches (1–1000) of radius R m (0 < R ≤ 10) centred at random points of
+    /// the monument's surface (every fourth on a corner edge), where no monument point is made.
+    /// The masonry is there, unseen: the truth volumes do not change; OUT.truth.json gives the
+    /// share of monument points removed. E.g. `--holes 30:1.2`.
+    #[arg(long, value_name = "N:R")]
+    pub(crate) holes: Option<String>,
+
+    /// Hide the lowest H m (0 < H ≤ 5, heights above the base centre) of the monument over one
+    /// side, an azimuth range of 90–150° drawn from the seed, as behind trees or under eaves:
+    /// no monument points there. The truth volumes do not change.
+    #[arg(long, value_name = "H")]
+    pub(crate) occlude: Option<f64>,
+
+    /// Density of vertical surfaces as a share F of horizontal ones (0.05 ≤ F ≤ 1), as a
+    /// nadir-heavy flight sees them; a surface whose normal has vertical component n gets
+    /// F + (1 − F)·|n| of the roofs' density. --points stays the total.
+    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    pub(crate) wall_share: f64,
+
+    /// Gaussian noise of the surfaces, σ per axis in metres (0 ≤ M ≤ 0.1; canopies keep 5 cm).
+    #[arg(long, value_name = "M", default_value_t = zedi::synth::NOISE_M)]
+    pub(crate) noise: f64,
+
+    /// Add a small stupa (3–6 m tall) 1–3 m from the monument's footprint, on the side away from
+    /// the debris, labelled `neighbour` (22): not part of the monument or its truth volume.
+    #[arg(long)]
+    pub(crate) neighbour: bool,
 
     /// Output format [default: from the extension of --out].
     #[arg(long, value_enum)]
@@ -604,6 +643,34 @@ pub(crate) enum GroundArg {
     Plane,
     /// A plane per tile, blended.
     Local,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FamilyArg {
+    /// The built-in 24 m pagoda.
+    Pagoda,
+    /// A wide three-terrace stupa.
+    Stupa,
+    /// A temple block with a square sikhara.
+    Temple,
+    /// A bulbous stupa on a plinth.
+    Bulbous,
+    /// With --sites: the four families in turn.
+    Mixed,
+}
+
+impl FamilyArg {
+    /// The family of site `k` (0 for a single scene).
+    pub(crate) fn family(self, k: usize) -> zedi::synth::Family {
+        use zedi::synth::Family;
+        match self {
+            FamilyArg::Pagoda => Family::Pagoda,
+            FamilyArg::Stupa => Family::Stupa,
+            FamilyArg::Temple => Family::Temple,
+            FamilyArg::Bulbous => Family::Bulbous,
+            FamilyArg::Mixed => Family::ALL[k % Family::ALL.len()],
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

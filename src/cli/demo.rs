@@ -9,7 +9,7 @@ use super::run::{run_to, summary};
 use super::synth::{sidecars, write_scene};
 use super::{print, Global, Usage};
 use zedi::io::write::OutFormat;
-use zedi::synth::{example_profile, parse_damage, SynthOptions};
+use zedi::synth::{example_profile, parse_damage, Capture, SynthOptions};
 
 pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
     let profile = example_profile();
@@ -30,6 +30,8 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
         seed: a.seed,
         profile,
         damages,
+        family: "pagoda".into(),
+        capture: Capture::default(),
     };
     if !g.quiet {
         eprintln!(

@@ -5,10 +5,15 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-use super::{args::SynthArgs, print, Global, Usage};
+use super::{
+    args::{FamilyArg, SynthArgs},
+    print, Global, Usage,
+};
 use zedi::io::write::{self, write_file_atomic, OutFormat, WriteOptions};
 use zedi::profile::{render_elevation, Profile};
-use zedi::synth::{example_profile, parse_damage, Synth, SynthOptions};
+use zedi::synth::{
+    parse_damage, random_spec, site_spec, Capture, Damage, HoleSpec, Synth, SynthOptions,
+};
 
 /// Pixels per metre of the elevation drawing (a 24 m pagoda is about 960 pixels high).
 const ELEVATION_PX_PER_M: f64 = 40.0;
@@ -36,25 +41,23 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
     if a.points == 0 {
         return Err(Usage("--points must be at least 1".into()).into());
     }
-    let profile = match &a.profile {
-        Some(p) => Profile::load(p)?,
-        None => example_profile(),
-    };
-    let damages = a
-        .damage
-        .iter()
-        .flat_map(|d| d.split(',').filter(|s| !s.trim().is_empty()))
-        .map(|d| parse_damage(d, &profile))
-        .collect::<Result<Vec<_>, String>>()
-        .map_err(Usage)?;
+    let capture = capture(a)?;
+    let file = a.profile.as_deref().map(Profile::load).transpose()?;
     if let Some(sites) = a.sites {
-        return write_mosaic(g, a, format, sites, &profile, &damages);
+        return write_mosaic(g, a, format, sites, file.as_ref(), &capture);
     }
+    if a.family == FamilyArg::Mixed {
+        return Err(Usage("--family mixed is for mosaics: give --sites N".into()).into());
+    }
+    let (profile, family) = monument(a, file.as_ref(), 0, a.seed);
+    let (_, damages) = damages(&a.damage, &profile, a.seed).map_err(Usage)?;
     let opts = SynthOptions {
         points: a.points,
         seed: a.seed,
         profile,
         damages,
+        family,
+        capture,
     };
     let (truth, n) = write_scene(g, &a.out, format, opts, a.force)?;
     let [profile_path, png_path, truth_path] = &sidecars(&a.out);
@@ -139,16 +142,78 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
 /// and north on a grid.
 const MOSAIC_ORIGIN: [f64; 2] = [690_500.0, 2_340_500.0];
 
+/// The capture options of `a`, checked.
+fn capture(a: &SynthArgs) -> Result<Capture> {
+    let c = Capture {
+        holes: a
+            .holes
+            .as_deref()
+            .map(HoleSpec::parse)
+            .transpose()
+            .map_err(Usage)?,
+        occlude_m: a.occlude,
+        wall_share: a.wall_share,
+        noise_m: a.noise,
+        neighbour: a.neighbour,
+    };
+    c.validate().map_err(Usage)?;
+    Ok(c)
+}
+
+/// The intact monument of scene `k` (0 for a single scene) with seed `seed`, and its family's
+/// name: the profile file when one was given, else the family's profile for that seed.
+fn monument(a: &SynthArgs, file: Option<&Profile>, k: usize, seed: u64) -> (Profile, String) {
+    match file {
+        Some(p) => (p.clone(), "profile".into()),
+        None => {
+            let f = a.family.family(k);
+            (f.profile(seed), f.name().into())
+        }
+    }
+}
+
+/// The damage specs `specs` (repeatable, comma-separated; `random` drawn from `seed`) resolved
+/// against `profile`: the spec as applied and the damages.
+fn damages(
+    specs: &[String],
+    profile: &Profile,
+    seed: u64,
+) -> Result<(String, Vec<Damage>), String> {
+    let drawn = |d: &str| {
+        if d == "random" {
+            random_spec(seed, profile)
+        } else {
+            d.to_string()
+        }
+    };
+    let spec = specs
+        .iter()
+        .flat_map(|d| d.split(','))
+        .map(str::trim)
+        .filter(|d| !d.is_empty())
+        .map(drawn)
+        .filter(|d| !d.is_empty())
+        .collect::<Vec<_>>()
+        .join(",");
+    let parsed = spec
+        .split(',')
+        .filter(|d| !d.is_empty())
+        .map(|d| parse_damage(d, profile))
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok((spec, parsed))
+}
+
 /// `zedi synth --sites N`: N scenes on a grid in one cloud, with the catalog, the profiles and
-/// the truth of every site. Site k (from 0) has the seed `seed × 1000 + k` and, unless damages
-/// were given, a damage drawn from that seed (`site_damage`).
+/// the truth of every site. Site k (from 0) has the seed `seed × 1000 + k`, the family
+/// `--family` (or the k-th of `mixed`) and, unless damages were given, a damage drawn from that
+/// seed: `site_spec` for the pagoda and profile files, `random_spec` for the other families.
 fn write_mosaic(
     g: &Global,
     a: &SynthArgs,
     format: OutFormat,
     sites: usize,
-    profile: &Profile,
-    damages: &[zedi::synth::Damage],
+    file: Option<&Profile>,
+    capture: &Capture,
 ) -> Result<()> {
     if sites == 0 {
         return Err(Usage("--sites must be at least 1".into()).into());
@@ -185,23 +250,23 @@ fn write_mosaic(
     let mut written = 0;
     for k in 0..sites {
         let seed = a.seed.wrapping_mul(1000).wrapping_add(k as u64);
-        let (spec, damages) = if damages.is_empty() {
-            let spec = site_damage(seed);
-            let d = spec
-                .split(',')
-                .filter(|d| !d.is_empty())
-                .map(|d| parse_damage(d, profile))
-                .collect::<Result<Vec<_>, String>>()
-                .map_err(Usage)?;
-            (spec, d)
+        let (profile, family) = monument(a, file, k, seed);
+        let specs = if !a.damage.is_empty() {
+            a.damage.clone()
+        } else if matches!(family.as_str(), "pagoda" | "profile") {
+            vec![site_spec(seed)]
         } else {
-            (a.damage.join(","), damages.to_vec())
+            vec!["random".to_string()]
         };
+        let (spec, damages) =
+            damages(&specs, &profile, seed).map_err(|e| Usage(format!("site {}: {e}", k + 1)))?;
         let mut synth = Synth::new(SynthOptions {
             points: a.points,
             seed,
-            profile: profile.clone(),
+            profile,
             damages,
+            family: family.clone(),
+            capture: capture.clone(),
         })
         .map_err(|e| Usage(e.to_string()))?;
         let spacing = a.spacing.unwrap_or(2.0 * synth.half_extent());
@@ -226,7 +291,9 @@ fn write_mosaic(
             synth.profile().to_toml().as_bytes(),
         )?;
         toml += &format!(
-            "\n[[site]]\nid = \"{id}\"\nname = \"Synthetic pagoda {}\"\ncenter = [{:.3}, {:.3}]\nradius_m = {:.3}\nreference = \"{refs_name}/{id}.profile.toml\"\n",
+            "\n[[site]]\nid = \"{id}\"\nname = \"Synthetic {} {}\"\ncenter = [{:.3}, {:.3}]\nradius_m = {:.3}\nreference = \"{refs_name}/{id}.profile.toml\"\n",
+            // A profile file's sites have always been called pagodas.
+            if family == "profile" { "pagoda" } else { &family },
             k + 1,
             at[0],
             at[1],
@@ -255,27 +322,4 @@ fn write_mosaic(
             refs.display()
         ))
     }
-}
-
-/// A damage for a mosaic's site, drawn from its seed: every fourth site intact, the others a
-/// spire broken at 20–60 % of the height and a corner (1.5–1.9 m) of the first or second
-/// terrace, of the kinds `zedi run` is tested on.
-fn site_damage(seed: u64) -> String {
-    // SplitMix64: a few independent draws from one seed.
-    let mut s = seed;
-    let mut next = || {
-        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    };
-    if seed.is_multiple_of(4) {
-        return String::new();
-    }
-    let spire = 20 + next() % 41;
-    let tier = 1 + next() % 2;
-    let depth = 1.5 + (next() % 5) as f64 / 10.0;
-    let quadrant = 1 + next() % 4;
-    format!("spire:{spire}%,corner:{tier}:{depth:.1}:{quadrant}")
 }

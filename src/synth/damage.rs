@@ -251,6 +251,114 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
     Ok(d)
 }
 
+/// The stream of a scene's seed that `--damage random` is drawn from.
+const STREAM_RANDOM: u64 = u64::MAX - 20;
+
+/// `--damage random`: a mix of a spire break, a corner of a square tier and a wedge of a circle
+/// tier that `profile` can take, drawn from `seed`, removing at most 30 % of the volume (on level
+/// ground; a bottom-tier corner on tilted ground differs by a little). One seed in six is intact
+/// (the empty spec). Returns the spec, which `parse` reads back.
+pub fn random_spec(seed: u64, profile: &Profile) -> String {
+    let mut rng = crate::rng::Rng::new(seed, STREAM_RANDOM);
+    if rng.f64() < 1.0 / 6.0 {
+        return String::new();
+    }
+    let intact = profile.volume();
+    let above = |z: f64| -> f64 {
+        profile
+            .tiers
+            .iter()
+            .map(|t| t.volume_between(z, t.to_m))
+            .sum()
+    };
+    for _ in 0..64 {
+        let mut specs = Vec::new();
+        let mut top = profile.height();
+        if rng.f64() < 0.7 {
+            // The height above which a share of 0.5–20 % of the volume stands, by bisection.
+            let want = intact * rng.range(0.005, 0.2);
+            let (mut lo, mut hi) = (0.0, profile.height());
+            for _ in 0..60 {
+                let mid = (lo + hi) / 2.0;
+                if above(mid) > want {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            top = (hi * 1000.0).floor() / 1000.0;
+            specs.push(format!("spire:{top:.3}"));
+        }
+        // Tiers wholly below the break that can take a corner (and how deep) or a wedge.
+        let contiguous_above = |i: usize| {
+            profile
+                .tiers
+                .get(i + 1)
+                .filter(|u| u.from_m <= profile.tiers[i].to_m + 1e-9)
+        };
+        let corners: Vec<(usize, f64)> = (0..profile.tiers.len())
+            .filter(|&i| profile.tiers[i].shape == Shape::Square && profile.tiers[i].to_m <= top)
+            .filter_map(|i| {
+                let t = &profile.tiers[i];
+                let half = t.width_bottom_m.min(t.width_top_m) / 2.0;
+                let room =
+                    half - contiguous_above(i).map_or(half * 0.4, |u| u.width_bottom_m / 2.0);
+                (room > 0.3).then_some((i, room))
+            })
+            .collect();
+        let wedges: Vec<usize> = (0..profile.tiers.len())
+            .filter(|&i| profile.tiers[i].shape == Shape::Circle && profile.tiers[i].to_m <= top)
+            .filter(|&i| {
+                let r_in = contiguous_above(i).map_or(0.0, |u| u.width_bottom_m / 2.0);
+                r_in < 0.85 * profile.tiers[i].width_bottom_m / 2.0
+            })
+            .collect();
+        let pick =
+            |rng: &mut crate::rng::Rng, n: usize| ((rng.f64() * n as f64) as usize).min(n - 1);
+        if !corners.is_empty() && rng.f64() < 0.6 {
+            let (i, room) = corners[pick(&mut rng, corners.len())];
+            let depth = (rng.range(0.25, 0.85) * room * 100.0).floor() / 100.0;
+            let q = 1 + pick(&mut rng, 4);
+            specs.push(format!("corner:{}:{depth:.2}:{q}", i + 1));
+        }
+        if !wedges.is_empty() && rng.f64() < 0.5 {
+            let i = wedges[pick(&mut rng, wedges.len())];
+            let degrees = rng.range(30.0, 150.0).round();
+            let azimuth = rng.range(0.0, 360.0).round();
+            specs.push(format!("wedge:{}:{degrees}:{azimuth}", i + 1));
+        }
+        if specs.is_empty() {
+            continue;
+        }
+        let spec = specs.join(",");
+        let removed = specs
+            .iter()
+            .map(|s| parse(s, profile))
+            .collect::<Result<Vec<_>, _>>()
+            .and_then(|d| regions(&d, profile, Ground::default()))
+            .map(|r| removed_volume_by_tier(&r, profile).iter().sum::<f64>());
+        if removed.is_ok_and(|v| v > 0.0 && v <= 0.3 * intact) {
+            return spec;
+        }
+    }
+    String::new()
+}
+
+/// The damage of a mosaic's pagoda site, drawn from its seed: every fourth site intact, the
+/// others a spire broken at 20–60 % of the height and a corner (1.5–1.9 m) of the first or
+/// second terrace, of the kinds `zedi run` is tested on.
+pub fn site_spec(seed: u64) -> String {
+    let mut s = crate::rng::Rng::from_state(seed);
+    if seed.is_multiple_of(4) {
+        return String::new();
+    }
+    let spire = 20 + s.next_u64() % 41;
+    let tier = 1 + s.next_u64() % 2;
+    let depth = 1.5 + (s.next_u64() % 5) as f64 / 10.0;
+    let quadrant = 1 + s.next_u64() % 4;
+    format!("spire:{spire}%,corner:{tier}:{depth:.1}:{quadrant}")
+}
+
 /// Resolves damages into regions and checks that they are physically possible: a removed region
 /// must not undercut the tier above, and one tier takes at most one corner or wedge.
 pub(crate) fn regions(
@@ -639,7 +747,7 @@ pub(crate) fn rotate(u: f64, v: f64, a: f64) -> (f64, f64) {
     (c * u - s * v, s * u + c * v)
 }
 
-fn angle_diff(a: f64, b: f64) -> f64 {
+pub(crate) fn angle_diff(a: f64, b: f64) -> f64 {
     let d = (a - b).rem_euclid(std::f64::consts::TAU);
     if d > std::f64::consts::PI {
         d - std::f64::consts::TAU

@@ -6,7 +6,9 @@
 //! can be made on any thread and two runs with one seed give the same bytes. Memory is a few
 //! chunks whatever the point count.
 
+mod capture;
 mod damage;
+mod family;
 mod monument;
 
 mod scene;
@@ -14,7 +16,9 @@ mod scene;
 use rayon::prelude::*;
 use serde::Serialize;
 
-pub use damage::{parse as parse_damage, Damage};
+pub use capture::{Capture, HoleSpec, HolesTruth, NeighbourTruth, OcclusionTruth, MAX_HOLES};
+pub use damage::{parse as parse_damage, random_spec, site_spec, Damage};
+pub use family::{Family, FamilyTruth};
 pub use scene::{Kind, NOISE_M};
 
 use crate::cloud::{CoordKind, PointChunk, Schema};
@@ -34,6 +38,10 @@ pub struct SynthOptions {
     pub profile: Profile,
     /// What is missing.
     pub damages: Vec<Damage>,
+    /// The family the profile was drawn from (`pagoda`, … or `profile` for a profile file).
+    pub family: String,
+    /// How the survey saw it: holes, occlusion, wall density, noise, a neighbour.
+    pub capture: Capture,
 }
 
 /// A scene ready to be written.
@@ -42,6 +50,7 @@ pub struct Synth {
     scene: scene::Scene,
     damages: Vec<Damage>,
     removed_by_tier: Vec<f64>,
+    family: String,
 }
 
 /// The truth file: what a perfect measurement would report. Field names are a stable interface
@@ -90,6 +99,16 @@ pub struct Truth {
     pub seed: u64,
     /// zedi's version.
     pub zedi_version: &'static str,
+    /// The monument's family and the sizes drawn for it.
+    pub family: FamilyTruth,
+    /// Scan holes (`--holes`), if any.
+    pub holes: Option<HolesTruth>,
+    /// The hidden base (`--occlude`), if any.
+    pub occlusion: Option<OcclusionTruth>,
+    /// Density of vertical surfaces relative to horizontal ones (`--wall-share`).
+    pub wall_share: f64,
+    /// The small neighbouring stupa (`--neighbour`), if any; not part of the truth volumes.
+    pub neighbour: Option<NeighbourTruth>,
 }
 
 /// Points by kind.
@@ -102,6 +121,7 @@ pub struct Counts {
     pub building: u64,
     pub debris: u64,
     pub outlier: u64,
+    pub neighbour: u64,
 }
 
 /// Classification codes.
@@ -114,6 +134,7 @@ pub struct Labels {
     pub building: u8,
     pub debris: u8,
     pub outlier: u8,
+    pub neighbour: u8,
 }
 
 /// Volumes of one tier.
@@ -134,13 +155,21 @@ pub struct TierTruth {
 impl Synth {
     /// Lays out the scene. Fails with a message for damages the monument cannot have.
     pub fn new(opts: SynthOptions) -> Result<Synth> {
-        let scene = scene::Scene::new(opts.profile, &opts.damages, opts.points, opts.seed)
-            .map_err(Error::Invalid)?;
+        opts.capture.validate().map_err(Error::Invalid)?;
+        let scene = scene::Scene::new(
+            opts.profile,
+            &opts.damages,
+            opts.points,
+            opts.seed,
+            &opts.capture,
+        )
+        .map_err(Error::Invalid)?;
         let removed_by_tier = damage::removed_volume_by_tier(&scene.regions, &scene.profile);
         Ok(Synth {
             scene,
             damages: opts.damages,
             removed_by_tier,
+            family: opts.family,
         })
     }
 
@@ -213,7 +242,7 @@ impl Synth {
             ground_uphill_azimuth_deg: s[1].atan2(s[0]).to_degrees().rem_euclid(360.0),
             ground_normal: [-s[0] / n, -s[1] / n, 1.0 / n],
             points: self.scene.points,
-            counts: Counts { monument: c[0], ground: c[1], vegetation: c[2], building: c[3], debris: c[4], outlier: c[5] },
+            counts: Counts { monument: c[0], ground: c[1], vegetation: c[2], building: c[3], debris: c[4], outlier: c[5], neighbour: c[6] },
             labels: Labels {
                 monument: Kind::Monument as u8,
                 ground: Kind::Ground as u8,
@@ -221,8 +250,9 @@ impl Synth {
                 building: Kind::Building as u8,
                 debris: Kind::Debris as u8,
                 outlier: Kind::Outlier as u8,
+                neighbour: Kind::Neighbour as u8,
             },
-            noise_sigma_m: NOISE_M,
+            noise_sigma_m: self.scene.capture.noise_m,
             tiers: p
                 .tiers
                 .iter()
@@ -238,6 +268,35 @@ impl Synth {
             damage: self.damages.clone(),
             seed: self.scene.seed,
             zedi_version: env!("CARGO_PKG_VERSION"),
+            family: FamilyTruth::of(&self.family, p),
+            holes: self.scene.capture.holes.map(|h| HolesTruth {
+                patches: h.count,
+                radius_m: h.radius_m,
+                on_edges: self.scene.holes_on_edges,
+                monument_points_removed_share: self.scene.unseen[0],
+            }),
+            occlusion: self.scene.occlusion.map(|o| OcclusionTruth {
+                height_m: o.height_m,
+                azimuth_from_deg: o.from.to_degrees(),
+                azimuth_to_deg: (o.from + o.width).to_degrees(),
+                monument_points_removed_share: self.scene.unseen[1],
+            }),
+            wall_share: self.scene.capture.wall_share,
+            neighbour: self.scene.neighbour.as_ref().map(|nb| {
+                let c = self.scene.centre;
+                NeighbourTruth {
+                    base_center: [
+                        c[0] + nb.x,
+                        c[1] + nb.y,
+                        c[2] + self.scene.ground(nb.x, nb.y),
+                    ],
+                    gap_m: nb.gap,
+                    height_m: nb.profile.height(),
+                    width_m: nb.profile.max_width(),
+                    volume_m3: nb.profile.volume(),
+                    label: Kind::Neighbour as u8,
+                }
+            }),
         }
     }
 

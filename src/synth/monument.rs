@@ -17,6 +17,9 @@ pub(crate) struct Proposal {
     pub(crate) p: [f64; 3],
     pub(crate) n: [f64; 3],
     pub(crate) fracture: bool,
+    /// |vertical component| of the true surface normal (tapers included): 0 on a vertical wall,
+    /// 1 on a flat roof.
+    pub(crate) up: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -98,6 +101,8 @@ impl Surface {
                 .get(i + 1)
                 .filter(|u| u.from_m <= t.to_m + 1e-9);
             match next {
+                // Where one section continues into an equal one there is no ledge at all.
+                Some(u) if (u.shape, u.width_bottom_m) == top => {}
                 Some(u) => {
                     let bottom = (u.shape, u.width_bottom_m);
                     if top.1 > 0.0 {
@@ -222,6 +227,7 @@ impl Patch {
                     p: [h * c - s * si, h * si + s * c, z],
                     n: [c, si, 0.0],
                     fracture: false,
+                    up: wall_up(profile, tier),
                 })
             }
             Patch::Round {
@@ -240,6 +246,7 @@ impl Patch {
                     p: [r * a.cos(), r * a.sin(), z],
                     n: [a.cos(), a.sin(), 0.0],
                     fracture: false,
+                    up: wall_up(profile, tier),
                 })
             }
             Patch::Cap {
@@ -259,6 +266,7 @@ impl Patch {
                     p: [x, y, z],
                     n: [0.0, 0.0, if up { 1.0 } else { -1.0 }],
                     fracture: false,
+                    up: 1.0,
                 })
             }
             Patch::Fracture(ref f) => {
@@ -295,17 +303,66 @@ impl Patch {
                     p,
                     n,
                     fracture: true,
+                    up: n[2].abs(),
                 })
             }
         }
     }
 }
 
+/// Change of a tier's half width per metre of height.
+fn taper(profile: &Profile, tier: usize) -> f64 {
+    let t = &profile.tiers[tier];
+    (t.width_top_m - t.width_bottom_m) / 2.0 / t.height()
+}
+
 /// Area factor of a tapered wall: the wall is longer than its height by √(1 + taper²).
 fn slant(profile: &Profile, tier: usize) -> f64 {
-    let t = &profile.tiers[tier];
-    let dhw = (t.width_top_m - t.width_bottom_m) / 2.0 / t.height();
+    let dhw = taper(profile, tier);
     (1.0 + dhw * dhw).sqrt()
+}
+
+/// |vertical component| of a tapered wall's normal: |taper| / √(1 + taper²).
+fn wall_up(profile: &Profile, tier: usize) -> f64 {
+    taper(profile, tier).abs() / slant(profile, tier)
+}
+
+/// A point on a vertical edge (a corner) of a square or octagonal tier, chosen by the edges'
+/// heights, in the monument's frame; `None` when the profile has no such tier.
+pub(crate) fn edge_point(profile: &Profile, rng: &mut Rng) -> Option<[f64; 3]> {
+    let edged: Vec<(usize, f64)> = profile
+        .tiers
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| t.shape != Shape::Circle)
+        .map(|(i, t)| {
+            (
+                i,
+                t.height() * if t.shape == Shape::Square { 4.0 } else { 8.0 },
+            )
+        })
+        .collect();
+    let mut total = 0.0;
+    let cumulative: Vec<f64> = edged
+        .iter()
+        .map(|e| {
+            total += e.1;
+            total
+        })
+        .collect();
+    if edged.is_empty() {
+        return None;
+    }
+    let t = profile.tiers[edged[rng.pick(&cumulative)].0];
+    let z = rng.range(t.from_m, t.to_m);
+    let h = t.width_at(z) / 2.0;
+    let (sides, r) = match t.shape {
+        Shape::Square => (4.0, h * std::f64::consts::SQRT_2),
+        _ => (8.0, h / (std::f64::consts::PI / 8.0).cos()),
+    };
+    let k = (rng.f64() * sides).floor();
+    let a = std::f64::consts::PI / sides + k * std::f64::consts::TAU / sides;
+    Some([r * a.cos(), r * a.sin(), z])
 }
 
 /// Whether (u, v, z) is inside the intact monument. Below its base the bottom tier continues

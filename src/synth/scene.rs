@@ -5,8 +5,9 @@
 //! Coordinates here are metres relative to the monument's base centre, x east, y north, z up;
 //! the monument's own frame is this one turned by its yaw.
 
-use super::damage::{rotate, Damage, Ground, Region};
-use super::monument::{intact_contains, Surface};
+use super::capture::{Capture, HoleGrid, HoleSpec, Occlusion};
+use super::damage::{angle_diff, rotate, Damage, Ground, Region};
+use super::monument::{edge_point, intact_contains, Surface};
 use crate::cloud::PointChunk;
 use crate::profile::Profile;
 use crate::rng::Rng;
@@ -27,17 +28,20 @@ pub enum Kind {
     Debris = 21,
     /// Scattered outliers and floaters.
     Outlier = 7,
+    /// A small stupa beside the monument (`--neighbour`): not part of it.
+    Neighbour = 22,
 }
 
 impl Kind {
     /// Every kind, in the order points of a chunk are generated.
-    pub const ALL: [Kind; 6] = [
+    pub const ALL: [Kind; 7] = [
         Kind::Monument,
         Kind::Ground,
         Kind::Vegetation,
         Kind::Building,
         Kind::Debris,
         Kind::Outlier,
+        Kind::Neighbour,
     ];
 
     /// Name used in the truth file.
@@ -49,12 +53,40 @@ impl Kind {
             Kind::Building => "building",
             Kind::Debris => "debris",
             Kind::Outlier => "outlier",
+            Kind::Neighbour => "neighbour",
         }
     }
 }
 
-/// Gaussian noise of photogrammetric surfaces, metres (σ per axis).
+/// Gaussian noise of photogrammetric surfaces, metres (σ per axis), unless `--noise` says.
 pub const NOISE_M: f64 = 0.02;
+
+/// Streams of the scene's seed for what `Capture` adds: each its own, so that the scene without
+/// them draws exactly what it always drew.
+const STREAM_HOLES: u64 = u64::MAX - 17;
+const STREAM_OCCLUSION: u64 = u64::MAX - 18;
+const STREAM_NEIGHBOUR: u64 = u64::MAX - 19;
+
+/// One visible proposal on a surface: the point in scene coordinates, in its object's own frame,
+/// whether it is a fracture, and |vertical component| of its normal.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    p: [f64; 3],
+    own: [f64; 3],
+    fracture: bool,
+    up: f64,
+}
+
+/// The small stupa of `--neighbour`, its base centre at (`x`, `y`) of the scene, turned by the
+/// monument's yaw.
+#[derive(Debug, Clone)]
+pub(crate) struct Neighbour {
+    pub(crate) profile: Profile,
+    surface: Surface,
+    pub(crate) x: f64,
+    pub(crate) y: f64,
+    pub(crate) gap: f64,
+}
 
 #[derive(Debug, Clone)]
 struct Tree {
@@ -102,8 +134,16 @@ pub(crate) struct Scene {
     trees: Vec<Tree>,
     blocks: Vec<Block>,
     mound: Option<Mound>,
+    pub(crate) capture: Capture,
+    holes: Option<HoleGrid>,
+    /// Holes centred on a vertical edge.
+    pub(crate) holes_on_edges: usize,
+    pub(crate) occlusion: Option<Occlusion>,
+    pub(crate) neighbour: Option<Neighbour>,
+    /// Expected shares of the monument's points removed by the holes and by the occlusion.
+    pub(crate) unseen: [f64; 2],
     /// Total points of each kind, in `Kind::ALL` order.
-    pub(crate) totals: [u64; 6],
+    pub(crate) totals: [u64; 7],
     pub(crate) points: u64,
 }
 
@@ -113,6 +153,7 @@ impl Scene {
         damages: &[Damage],
         points: u64,
         seed: u64,
+        capture: &Capture,
     ) -> Result<Scene, String> {
         let mut rng = Rng::new(seed, u64::MAX);
         let centre = [
@@ -133,7 +174,9 @@ impl Scene {
         let dir = rng.range(0.0, std::f64::consts::TAU);
         let slope = [tilt.tan() * dir.cos(), tilt.tan() * dir.sin()];
         let footprint = profile.max_width() / 2.0 * std::f64::consts::SQRT_2;
-        let half_extent = (2.5 * profile.max_width()).max(30.0);
+        // The scene grows with the monument (a tall narrow one by its height).
+        let half_extent = (2.5 * profile.max_width().max(0.8 * profile.height())).max(30.0);
+        let tree_count = ((8.0 * (half_extent / 50.0).powi(2)).round() as usize).max(8);
         let fade = (footprint + 2.0, footprint + 12.0);
         let bumps = (0..4)
             .map(|_| {
@@ -176,7 +219,7 @@ impl Scene {
             roof: false,
         });
         let mut trees = Vec::new();
-        while trees.len() < 8 {
+        while trees.len() < tree_count {
             let (x, y, _) = ring(&mut rng, fade.0 + 4.0, half_extent - 3.0);
             if blocks
                 .iter()
@@ -224,7 +267,7 @@ impl Scene {
         };
         let regions = super::damage::regions(damages, &profile, ground)?;
         let surface = Surface::new(&profile, &regions, z_low);
-        let totals = [0; 6];
+        let totals = [0; 7];
         let mut scene = Scene {
             profile,
             regions,
@@ -239,11 +282,93 @@ impl Scene {
             trees,
             blocks,
             mound,
+            capture: capture.clone(),
+            holes: None,
+            holes_on_edges: 0,
+            occlusion: None,
+            neighbour: None,
+            unseen: [0.0; 2],
             totals,
             points,
         };
+        if let Some(h) = capture.holes {
+            scene.place_holes(h);
+        }
+        if let Some(height_m) = capture.occlude_m {
+            let mut rng = Rng::new(seed, STREAM_OCCLUSION);
+            scene.occlusion = Some(Occlusion {
+                height_m,
+                from: rng.range(0.0, std::f64::consts::TAU),
+                width: rng.range(90.0, 150.0).to_radians(),
+            });
+        }
+        if capture.neighbour {
+            scene.place_neighbour();
+        }
         scene.share_by_area();
         Ok(scene)
+    }
+
+    /// Centres of the holes at random visible points of the monument's surface, every fourth on
+    /// a vertical edge of a square or octagonal tier where there is one.
+    fn place_holes(&mut self, spec: HoleSpec) {
+        let mut rng = Rng::new(self.seed, STREAM_HOLES);
+        let mut centres = Vec::with_capacity(spec.count);
+        while centres.len() < spec.count {
+            if centres.len() % 4 == 3 {
+                let edge = edge_point(&self.profile, &mut rng).filter(|&[u, v, z]| {
+                    let (x, y) = rotate(u, v, self.yaw);
+                    z >= self.ground(x, y) && !self.removed(u, v, z)
+                });
+                if let Some(p) = edge {
+                    centres.push(p);
+                    self.holes_on_edges += 1;
+                    continue;
+                }
+            }
+            if let Some(s) = self.monument_proposal(&mut rng) {
+                centres.push(s.own);
+            }
+        }
+        let (r, m) = (
+            spec.radius_m,
+            self.profile.max_width() / 2.0 * std::f64::consts::SQRT_2,
+        );
+        let lo = [
+            -m - r,
+            -m - r,
+            -(self.slope[0].hypot(self.slope[1])) * m - r,
+        ];
+        let hi = [m + r, m + r, self.profile.height() + r];
+        self.holes = Some(HoleGrid::new(centres, r, lo, hi));
+    }
+
+    /// The small stupa on the side of the monument farthest from the debris, its plinth 1–3 m
+    /// from the footprint along a face's normal.
+    fn place_neighbour(&mut self) {
+        let mut rng = Rng::new(self.seed, STREAM_NEIGHBOUR);
+        let profile = super::family::small_stupa(&mut rng);
+        let gap = rng.range(1.0, 3.0);
+        let turn = std::f64::consts::FRAC_PI_2;
+        let faces = (0..4).map(|k| self.yaw + f64::from(k) * turn);
+        let dir = match &self.mound {
+            Some(m) => {
+                let away = |a: &f64| angle_diff(*a, m.y.atan2(m.x)).abs();
+                faces
+                    .max_by(|a, b| away(a).total_cmp(&away(b)))
+                    .unwrap_or(self.yaw)
+            }
+            None => self.yaw + (rng.f64() * 4.0).floor() * turn,
+        };
+        let d = self.profile.max_width() / 2.0 + gap + profile.tiers[0].width_bottom_m / 2.0;
+        let surface = Surface::new(&profile, &[], -0.8);
+        self.neighbour = Some(Neighbour {
+            profile,
+            surface,
+            x: d * dir.cos(),
+            y: d * dir.sin(),
+            gap,
+        });
     }
 
     /// Shares the points out by visible surface area, so that every surface has the same density
@@ -253,8 +378,26 @@ impl Scene {
         const N: usize = 40_000;
         let mut rng = Rng::new(self.seed, u64::MAX - 1);
         let monument = {
-            let ok = (0..N).filter(|_| self.monument_accepts(&mut rng)).count();
-            self.surface.bounding_area() * ok as f64 / N as f64
+            // Holes and occlusion want their shares to a few parts in a thousand.
+            let n = if self.capture.hides() { 200_000 } else { N };
+            let (mut all, mut lost, mut seen) = (0.0, [0.0; 2], 0.0);
+            for _ in 0..n {
+                if let Some(s) = self.monument_proposal(&mut rng) {
+                    let w = self.capture.weight(s.up);
+                    let unseen = self.unseen_by(&s);
+                    all += w;
+                    for (l, u) in lost.iter_mut().zip(unseen) {
+                        if u {
+                            *l += w;
+                        }
+                    }
+                    if unseen == [false; 2] {
+                        seen += w;
+                    }
+                }
+            }
+            self.unseen = lost.map(|l| if all > 0.0 { l / all } else { 0.0 });
+            self.surface.bounding_area() * seen / n as f64
         };
         let e = self.half_extent;
         let ground = {
@@ -287,19 +430,27 @@ impl Scene {
             .mound
             .as_ref()
             .map_or(0.0, |m| std::f64::consts::PI * m.r * m.r);
+        let neighbour = self.neighbour.as_ref().map_or(0.0, |nb| {
+            let seen: f64 = (0..N)
+                .filter_map(|_| self.neighbour_proposal(nb, &mut rng))
+                .map(|s| self.capture.weight(s.up))
+                .sum();
+            nb.surface.bounding_area() * seen / N as f64
+        });
         let areas = [monument, ground, vegetation, building, debris];
-        let total: f64 = areas.iter().sum();
+        let total: f64 = areas.iter().sum::<f64>() + neighbour;
         let outlier = (self.points as f64 * 0.01).round() as u64;
         let surface_points = (self.points - outlier.min(self.points)) as f64;
-        let mut t = [0u64; 6];
+        let mut t = [0u64; 7];
         for k in 1..5 {
             t[k] = (surface_points * areas[k] / total).round() as u64;
         }
         t[5] = outlier;
+        t[6] = (surface_points * neighbour / total).round() as u64;
         let others: u64 = t[1..].iter().sum();
         t[0] = self.points.saturating_sub(others);
         self.totals = if others > self.points {
-            [self.points, 0, 0, 0, 0, 0]
+            [self.points, 0, 0, 0, 0, 0, 0]
         } else {
             t
         };
@@ -357,12 +508,12 @@ impl Scene {
     }
 
     /// Points of each kind in chunk `index` (see `chunk`), in `Kind::ALL` order.
-    fn chunk_counts(&self, index: u64, size: u64) -> [u64; 6] {
+    fn chunk_counts(&self, index: u64, size: u64) -> [u64; 7] {
         let start = index * size;
         let end = (start + size).min(self.points);
         let mut left = end - start;
-        let mut out = [0; 6];
-        for k in (0..6).rev() {
+        let mut out = [0; 7];
+        for k in (0..7).rev() {
             // Telescoping shares: summed over chunks they give each kind's total exactly.
             let t = u128::from(self.totals[k]);
             let n = u128::from(self.points.max(1));
@@ -374,8 +525,8 @@ impl Scene {
     }
 
     /// Points of each kind in the whole cloud written in chunks of `size`.
-    pub(crate) fn counts(&self, size: u64) -> [u64; 6] {
-        let mut total = [0; 6];
+    pub(crate) fn counts(&self, size: u64) -> [u64; 7] {
+        let mut total = [0; 7];
         for i in 0..self.points.div_ceil(size.max(1)) {
             for (t, c) in total.iter_mut().zip(self.chunk_counts(i, size)) {
                 *t += c;
@@ -413,6 +564,7 @@ impl Scene {
             Kind::Building => self.block_point(rng),
             Kind::Debris => self.debris_point(rng),
             Kind::Outlier => self.outlier_point(rng),
+            Kind::Neighbour => self.neighbour_point(rng),
         };
         let jitter = |r: &mut Rng| if noise > 0.0 { noise * r.normal() } else { 0.0 };
         let c = self.centre;
@@ -426,9 +578,9 @@ impl Scene {
         )
     }
 
-    /// One proposal on the monument's surface, if it is visible (above ground, not removed, on
-    /// a real fracture face): the point in scene coordinates and whether it is a fracture.
-    fn monument_proposal(&self, rng: &mut Rng) -> Option<([f64; 3], bool)> {
+    /// One proposal on the monument's surface, if it exists there (above ground, not removed, on
+    /// a real fracture face), seen or not.
+    fn monument_proposal(&self, rng: &mut Rng) -> Option<Seen> {
         const EPS: f64 = 1e-6;
         let q = self.surface.propose(&self.profile, rng)?;
         let [u, v, z] = q.p;
@@ -445,18 +597,38 @@ impl Scene {
         } else {
             !self.removed(inside[0], inside[1], inside[2])
         };
-        ok.then_some(([x, y, z], q.fracture))
+        ok.then_some(Seen {
+            p: [x, y, z],
+            own: q.p,
+            fracture: q.fracture,
+            up: q.up,
+        })
     }
 
-    fn monument_accepts(&self, rng: &mut Rng) -> bool {
-        self.monument_proposal(rng).is_some()
+    /// Whether a holes and the occlusion hide a monument's surface point.
+    fn unseen_by(&self, s: &Seen) -> [bool; 2] {
+        [
+            self.holes.as_ref().is_some_and(|h| h.contains(s.own)),
+            self.occlusion
+                .is_some_and(|o| o.hides(s.p[0], s.p[1], s.p[2])),
+        ]
+    }
+
+    /// Thinning of walls (`--wall-share`): whether the flight kept a surface point. Draws from
+    /// `rng` only when walls are sparser than roofs.
+    fn kept(&self, s: &Seen, rng: &mut Rng) -> bool {
+        self.capture.wall_share >= 1.0 || rng.f64() < self.capture.weight(s.up)
     }
 
     fn monument_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
         loop {
-            let Some((p, fracture)) = self.monument_proposal(rng) else {
+            let Some(s) = self.monument_proposal(rng) else {
                 continue;
             };
+            if self.unseen_by(&s) != [false; 2] || !self.kept(&s, rng) {
+                continue;
+            }
+            let (p, fracture) = (s.p, s.fracture);
             let rgb = if fracture {
                 vary(rng, [188, 104, 74], 18)
             } else if p[2] > self.profile.height() * 0.4 {
@@ -464,8 +636,45 @@ impl Scene {
             } else {
                 vary(rng, [166, 92, 66], 16)
             };
-            return (p, rgb, NOISE_M);
+            return (p, rgb, self.capture.noise_m);
         }
+    }
+
+    /// One proposal on the neighbour's surface, if above the ground.
+    fn neighbour_proposal(&self, nb: &Neighbour, rng: &mut Rng) -> Option<Seen> {
+        let q = nb.surface.propose(&nb.profile, rng)?;
+        let (dx, dy) = rotate(q.p[0], q.p[1], self.yaw);
+        let (x, y) = (nb.x + dx, nb.y + dy);
+        let z = self.ground(nb.x, nb.y) + q.p[2];
+        (z >= self.ground(x, y)).then_some(Seen {
+            p: [x, y, z],
+            own: q.p,
+            fracture: false,
+            up: q.up,
+        })
+    }
+
+    fn neighbour_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
+        let Some(nb) = &self.neighbour else {
+            return self.ground_point(rng);
+        };
+        loop {
+            match self.neighbour_proposal(nb, rng) {
+                Some(s) if self.kept(&s, rng) => {
+                    let rgb = vary(rng, [196, 176, 150], 14);
+                    return (s.p, rgb, self.capture.noise_m);
+                }
+                _ => continue,
+            }
+        }
+    }
+
+    /// Whether the ground at (x, y) lies under the neighbour's plinth.
+    fn under_neighbour(&self, x: f64, y: f64) -> bool {
+        self.neighbour.as_ref().is_some_and(|nb| {
+            let (a, b) = rotate(x - nb.x, y - nb.y, -self.yaw);
+            intact_contains(&nb.profile, a, b, 1e-3)
+        })
     }
 
     /// Ground at (x, y) covered by masonry, a building or the debris pile.
@@ -474,6 +683,7 @@ impl Scene {
         self.in_masonry(x, y, z + 1e-3)
             || self.in_block_footprint(x, y)
             || self.mound_height(x, y) > 0.02
+            || self.under_neighbour(x, y)
     }
 
     fn ground_point(&self, rng: &mut Rng) -> ([f64; 3], [u8; 3], f64) {
@@ -484,7 +694,11 @@ impl Scene {
             if self.ground_hidden(x, y) {
                 continue;
             }
-            return ([x, y, z], vary(rng, [138, 122, 96], 20), NOISE_M);
+            return (
+                [x, y, z],
+                vary(rng, [138, 122, 96], 20),
+                self.capture.noise_m,
+            );
         }
     }
 
@@ -497,7 +711,7 @@ impl Scene {
             return (
                 [t.x + t.trunk_r * a.cos(), t.y + t.trunk_r * a.sin(), z],
                 vary(rng, [92, 72, 52], 12),
-                NOISE_M,
+                self.capture.noise_m,
             );
         }
         // A leafy crown: a random direction on an ellipsoid, pushed in or out by the foliage.
@@ -550,7 +764,7 @@ impl Scene {
             } else {
                 vary(rng, [204, 202, 196], 10)
             };
-            return ([x, y, z], rgb, NOISE_M);
+            return ([x, y, z], rgb, self.capture.noise_m);
         }
     }
 
@@ -567,7 +781,11 @@ impl Scene {
             if self.in_masonry(x, y, z) {
                 continue;
             }
-            return ([x, y, z], vary(rng, [152, 88, 68], 30), NOISE_M);
+            return (
+                [x, y, z],
+                vary(rng, [152, 88, 68], 30),
+                self.capture.noise_m,
+            );
         }
     }
 
