@@ -296,3 +296,343 @@ fn bad_synth_usage() {
     assert_eq!(r.status.code(), Some(1));
     assert!(stderr(&r).contains("already exists"));
 }
+
+/// FNV-1a 64 of a file: a fixed fingerprint of its bytes.
+fn fingerprint(path: &Path) -> u64 {
+    std::fs::read(path)
+        .unwrap()
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        })
+}
+
+#[test]
+fn the_default_pagoda_cloud_is_unchanged_by_the_families_and_capture_options() {
+    // The bytes `zedi synth --points 200000 --seed 7` wrote before families, holes, occlusion,
+    // wall share, noise and neighbours existed.
+    let dir = tempfile::tempdir().unwrap();
+    let t = synth(dir.path(), "a.ply", &["--seed", "7", "--points", "200000"]);
+    assert_eq!(
+        fingerprint(&dir.path().join("a.ply")),
+        0x234f_8df7_390a_5e5b
+    );
+    assert_eq!(t["family"]["name"], "pagoda");
+    assert_eq!(t["wall_share"], 1.0);
+    assert_eq!(t["noise_sigma_m"], 0.02);
+    for k in ["holes", "occlusion", "neighbour"] {
+        assert!(t[k].is_null(), "{k}");
+    }
+}
+
+/// The monument's points of a scene in its own frame: (u, v) along the faces, z from the base.
+fn monument_frame(dir: &Path, name: &str, t: &serde_json::Value) -> Vec<[f64; 3]> {
+    own_frame(dir, name, t, "monument")
+}
+
+/// Points of label `kind` in the monument's frame.
+fn own_frame(dir: &Path, name: &str, t: &serde_json::Value, kind: &str) -> Vec<[f64; 3]> {
+    let c = [0, 1, 2].map(|k| t["base_center"][k].as_f64().unwrap());
+    let yaw = t["yaw_deg"].as_f64().unwrap().to_radians();
+    let label = t["labels"][kind].as_u64().unwrap() as u8;
+    labelled(&dir.join(name))
+        .into_iter()
+        .filter(|p| p.1 == label)
+        .map(|(p, _)| {
+            let (x, y) = (p[0] - c[0], p[1] - c[1]);
+            let (s, co) = yaw.sin_cos();
+            [co * x + s * y, -s * x + co * y, p[2] - c[2]]
+        })
+        .collect()
+}
+
+#[test]
+fn each_family_draws_its_sizes_and_its_profile_is_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    for (family, w, h) in [
+        ("stupa", 20.0..32.0, 22.0..32.0),
+        ("temple", 12.0..18.0, 10.0..40.0),
+        ("bulbous", 10.0..18.0, 8.0..40.0),
+    ] {
+        let mut sizes = Vec::new();
+        for seed in ["1", "2"] {
+            let name = format!("{family}{seed}.ply");
+            let t = synth(
+                dir.path(),
+                &name,
+                &["--family", family, "--seed", seed, "--points", "20000"],
+            );
+            let f = &t["family"];
+            assert_eq!(f["name"], family);
+            let (width, height) = (
+                f["width_m"].as_f64().unwrap(),
+                f["height_m"].as_f64().unwrap(),
+            );
+            assert!(
+                w.contains(&width) && h.contains(&height),
+                "{family}: {width} × {height}"
+            );
+            assert_eq!(t["height_m"].as_f64().unwrap(), height);
+            let profile = zedi::profile::Profile::load(
+                &dir.path().join(format!("{family}{seed}.profile.toml")),
+            )
+            .unwrap();
+            let intact = t["intact_volume_m3"].as_f64().unwrap();
+            assert!(
+                (profile.volume() - intact).abs() < 1e-9 * intact,
+                "{family}"
+            );
+            let tiers: f64 = t["tiers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|t| t["intact_m3"].as_f64().unwrap())
+                .sum();
+            assert!((tiers - intact).abs() < 1e-9 * intact);
+            sizes.push((width, height));
+        }
+        assert_ne!(sizes[0], sizes[1], "{family}: sizes follow the seed");
+    }
+}
+
+#[test]
+fn holes_remove_their_share_of_monument_points_and_leave_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["--family", "stupa", "--seed", "3", "--points", "300000"];
+    let plain = synth(dir.path(), "p.ply", &base);
+    let holed = synth(
+        dir.path(),
+        "h.ply",
+        &[&base[..], &["--holes", "30:1.2"]].concat(),
+    );
+    for k in [
+        "intact_volume_m3",
+        "remaining_volume_m3",
+        "damage_percent",
+        "tiers",
+    ] {
+        assert_eq!(plain[k], holed[k], "{k}");
+    }
+    let h = &holed["holes"];
+    assert_eq!(h["patches"], 30);
+    assert!(
+        h["on_edges"].as_u64().unwrap() >= 1,
+        "some holes sit on corners"
+    );
+    let share = h["monument_points_removed_share"].as_f64().unwrap();
+    // 30 disks of 1.2 m on ~1 500 m² of surface: about 9 %, less where they overlap or hang
+    // over an edge, more on the sparser walls' neighbours.
+    assert!((0.04..0.2).contains(&share), "{share}");
+    // The monument loses that share against the ground, whose area did not change.
+    let ratio = |t: &serde_json::Value| {
+        t["counts"]["monument"].as_f64().unwrap() / t["counts"]["ground"].as_f64().unwrap()
+    };
+    let kept = ratio(&holed) / ratio(&plain);
+    assert!(
+        (kept - (1.0 - share)).abs() < 0.02,
+        "kept {kept} vs 1 − {share}"
+    );
+    assert_eq!(
+        monument_frame(dir.path(), "h.ply", &holed).len() as u64,
+        holed["counts"]["monument"]
+    );
+}
+
+#[test]
+fn occlusion_leaves_no_monument_point_low_in_the_hidden_sector() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["--family", "temple", "--seed", "2", "--points", "300000"];
+    let plain = synth(dir.path(), "p.ply", &base);
+    let t = synth(
+        dir.path(),
+        "o.ply",
+        &[&base[..], &["--occlude", "2"]].concat(),
+    );
+    assert_eq!(plain["intact_volume_m3"], t["intact_volume_m3"]);
+    let o = &t["occlusion"];
+    let (from, to) = (
+        o["azimuth_from_deg"].as_f64().unwrap(),
+        o["azimuth_to_deg"].as_f64().unwrap(),
+    );
+    assert!((90.0..=150.0).contains(&(to - from)), "{from} → {to}");
+    assert_eq!(o["height_m"], 2.0);
+    let share = o["monument_points_removed_share"].as_f64().unwrap();
+    assert!(share > 0.01 && share < 0.2, "{share}");
+    let c = [0, 1].map(|k| t["base_center"][k].as_f64().unwrap());
+    let base_z = t["base_center"][2].as_f64().unwrap();
+    let label = t["labels"]["monument"].as_u64().unwrap() as u8;
+    let (mut hidden, mut low_elsewhere) = (0, 0);
+    for (p, l) in labelled(&dir.path().join("o.ply")) {
+        if l != label || p[2] - base_z > 2.0 - 0.1 {
+            continue;
+        }
+        let az = (p[1] - c[1]).atan2(p[0] - c[0]).to_degrees();
+        let inside =
+            |margin: f64| (az - from - margin).rem_euclid(360.0) <= to - from - 2.0 * margin;
+        if inside(2.0) {
+            hidden += 1;
+        } else if !inside(-2.0) {
+            low_elsewhere += 1;
+        }
+    }
+    assert_eq!(hidden, 0, "monument points below 2 m in the hidden sector");
+    assert!(
+        low_elsewhere > 1000,
+        "the base is seen elsewhere: {low_elsewhere}"
+    );
+}
+
+#[test]
+fn wall_share_thins_the_walls_against_the_roofs() {
+    let dir = tempfile::tempdir().unwrap();
+    // Bottom terrace of the built-in pagoda: walls 20 m wide and 2.5 m high, its roof the ring
+    // between the 20 m and 16 m squares at 2.5 m.
+    let walls_per_roof = |name: &str, extra: &[&str]| {
+        let t = synth(
+            dir.path(),
+            name,
+            &[&["--seed", "5", "--points", "300000"][..], extra].concat(),
+        );
+        let pts = monument_frame(dir.path(), name, &t);
+        let ring = |p: &[f64; 3]| p[0].abs().max(p[1].abs());
+        let walls = pts
+            .iter()
+            .filter(|p| p[2] > 0.4 && p[2] < 2.2 && ring(p) > 9.9)
+            .count() as f64;
+        let roofs = pts
+            .iter()
+            .filter(|p| (p[2] - 2.5).abs() < 0.1 && ring(p) > 8.3 && ring(p) < 9.7)
+            .count() as f64;
+        assert!(walls > 500.0 && roofs > 500.0, "{walls} {roofs}");
+        (walls / roofs, t)
+    };
+    let (even, _) = walls_per_roof("e.ply", &[]);
+    let (nadir, t) = walls_per_roof("n.ply", &["--wall-share", "0.25"]);
+    assert_eq!(t["wall_share"], 0.25);
+    let got = nadir / even;
+    assert!(
+        (got - 0.25).abs() < 0.03,
+        "walls/roofs fell to {got} of even, not 0.25"
+    );
+}
+
+#[test]
+fn the_neighbour_stands_apart_and_is_not_the_monument() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["--family", "bulbous", "--seed", "4", "--points", "300000"];
+    let plain = synth(dir.path(), "p.ply", &base);
+    let t = synth(
+        dir.path(),
+        "n.ply",
+        &[&base[..], &["--neighbour", "--damage", "random"]].concat(),
+    );
+    assert_eq!(plain["intact_volume_m3"], t["intact_volume_m3"]);
+    let nb = &t["neighbour"];
+    let (gap, height) = (
+        nb["gap_m"].as_f64().unwrap(),
+        nb["height_m"].as_f64().unwrap(),
+    );
+    assert!(
+        (1.0..=3.0).contains(&gap) && (3.0..=6.0).contains(&height),
+        "{nb}"
+    );
+    assert_eq!(nb["label"], t["labels"]["neighbour"]);
+    let pts = own_frame(dir.path(), "n.ply", &t, "neighbour");
+    assert_eq!(pts.len() as u64, t["counts"]["neighbour"].as_u64().unwrap());
+    assert!(pts.len() > 200);
+    // Its nearest point to the footprint (a square of the plinth's width) is `gap` away.
+    let half = t["family"]["base_width_m"].as_f64().unwrap() / 2.0;
+    let nearest = pts
+        .iter()
+        .map(|p| p[0].abs().max(p[1].abs()) - half)
+        .fold(f64::MAX, f64::min);
+    assert!(
+        (nearest - gap).abs() < 0.15,
+        "nearest {nearest} vs gap {gap}"
+    );
+    let top = pts.iter().map(|p| p[2]).fold(f64::MIN, f64::max);
+    assert!(top < height + 1.0, "{top}");
+}
+
+#[test]
+fn random_damage_suits_every_family_and_mosaics_mix_families() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut damaged = 0;
+    for family in ["pagoda", "stupa", "temple", "bulbous"] {
+        for seed in 1..=4 {
+            let s = seed.to_string();
+            let name = format!("{family}{seed}.ply");
+            let t = synth(
+                dir.path(),
+                &name,
+                &[
+                    "--family", family, "--seed", &s, "--points", "5000", "--damage", "random",
+                ],
+            );
+            let d = t["damage_percent"].as_f64().unwrap();
+            assert!((0.0..=30.5).contains(&d), "{family} {seed}: {d} %");
+            damaged += usize::from(d > 0.0);
+        }
+    }
+    assert!(damaged >= 10, "{damaged} of 16 damaged");
+    let out = dir.path().join("m.ply");
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--sites",
+        "4",
+        "--family",
+        "mixed",
+        "--points",
+        "20000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let truth: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("m.truth.json")).unwrap()).unwrap();
+    let names: Vec<&str> = truth["sites"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["family"]["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["pagoda", "stupa", "temple", "bulbous"]);
+}
+
+#[test]
+fn bad_capture_options_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.ply");
+    let o = out.to_str().unwrap();
+    for (extra, msg) in [
+        (vec!["--holes", "0:1"], "--holes"),
+        (vec!["--holes", "1001:1"], "--holes"),
+        (vec!["--holes", "5:10.5"], "--holes"),
+        (vec!["--occlude", "6"], "--occlude"),
+        (vec!["--wall-share", "0.01"], "--wall-share"),
+        (vec!["--noise", "0.2"], "--noise"),
+        (vec!["--family", "mixed"], "--sites"),
+        (
+            vec!["--family", "temple", "--damage", "wedge:1:90"],
+            "circle tiers",
+        ),
+        (
+            vec!["--family", "stupa", "--damage", "corner:4:1"],
+            "square tiers",
+        ),
+    ] {
+        let mut args = vec!["synth", "--out", o, "--points", "1000"];
+        args.extend(&extra);
+        let r = zedi(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(msg), "{args:?}: {}", stderr(&r));
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            0,
+            "{args:?}"
+        );
+    }
+    let t = synth(dir.path(), "z.ply", &["--points", "20000", "--noise", "0"]);
+    assert_eq!(t["noise_sigma_m"], 0.0);
+}

@@ -275,8 +275,8 @@ pub fn random_spec(seed: u64, profile: &Profile) -> String {
         let mut specs = Vec::new();
         let mut top = profile.height();
         if rng.f64() < 0.7 {
-            // The height above which a share of 0.5–20 % of the volume stands, by bisection.
-            let want = intact * rng.range(0.005, 0.2);
+            // The height above which a share of 0.5–26 % of the volume stands, by bisection.
+            let want = intact * rng.range(0.005, 0.26);
             let (mut lo, mut hi) = (0.0, profile.height());
             for _ in 0..60 {
                 let mid = (lo + hi) / 2.0;
