@@ -814,6 +814,44 @@ mod tests {
     }
 
     #[test]
+    fn random_damage_fits_every_family_within_30_percent() {
+        use crate::synth::Family;
+        let mut kinds = std::collections::BTreeSet::new();
+        for f in Family::ALL {
+            for seed in 0..30 {
+                let profile = f.profile(seed);
+                let spec = random_spec(seed, &profile);
+                assert_eq!(spec, random_spec(seed, &profile), "deterministic");
+                let damages: Vec<Damage> = spec
+                    .split(',')
+                    .filter(|s| !s.is_empty())
+                    .map(|s| parse(s, &profile).unwrap())
+                    .collect();
+                let regions = regions(&damages, &profile, Ground::default()).unwrap();
+                let exact: f64 = removed_volume_by_tier(&regions, &profile).iter().sum();
+                assert!(exact <= 0.3 * profile.volume(), "{f:?} {seed}: {spec}");
+                kinds.extend(
+                    spec.split(',')
+                        .filter_map(|s| s.split(':').next())
+                        .map(String::from),
+                );
+                if seed % 10 == 1 && !regions.is_empty() {
+                    // The exact volume on the family's shapes, against the Monte Carlo oracle.
+                    let (mc, sd) = monte_carlo(&profile, &regions, 400_000);
+                    assert!(
+                        (exact - mc).abs() < 4.0 * sd + 1e-9,
+                        "{f:?} {spec}: {exact} vs {mc} ± {sd}"
+                    );
+                }
+            }
+        }
+        assert!(
+            kinds.is_superset(&["corner", "spire", "wedge"].map(String::from).into()),
+            "{kinds:?}"
+        );
+    }
+
+    #[test]
     fn bottom_tier_damage_on_tilted_ground_counts_what_stood_above_the_ground() {
         let profile = example_profile();
         let ground = Ground {
