@@ -395,24 +395,31 @@ fn each_family_draws_its_sizes_and_its_profile_is_the_truth() {
     }
 }
 
-#[test]
-fn holes_remove_their_share_of_monument_points_and_leave_the_truth() {
-    let dir = tempfile::tempdir().unwrap();
-    let base = ["--family", "stupa", "--seed", "3", "--points", "300000"];
-    let plain = synth(dir.path(), "p.ply", &base);
-    let holed = synth(
-        dir.path(),
-        "h.ply",
-        &[&base[..], &["--holes", "30:1.2"]].concat(),
-    );
+/// The scene `base` without and with `extra` (capture options): the truths, after checking that
+/// the option left the truth volumes as they were.
+fn without_and_with(
+    dir: &Path,
+    base: &[&str],
+    extra: &[&str],
+) -> (serde_json::Value, serde_json::Value) {
+    let plain = synth(dir, "plain.ply", base);
+    let t = synth(dir, "with.ply", &[base, extra].concat());
     for k in [
         "intact_volume_m3",
         "remaining_volume_m3",
         "damage_percent",
         "tiers",
     ] {
-        assert_eq!(plain[k], holed[k], "{k}");
+        assert_eq!(plain[k], t[k], "{extra:?}: {k}");
     }
+    (plain, t)
+}
+
+#[test]
+fn holes_remove_their_share_of_monument_points_and_leave_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["--family", "stupa", "--seed", "3", "--points", "300000"];
+    let (plain, holed) = without_and_with(dir.path(), &base, &["--holes", "30:1.2"]);
     let h = &holed["holes"];
     assert_eq!(h["patches"], 30);
     assert!(
@@ -433,7 +440,7 @@ fn holes_remove_their_share_of_monument_points_and_leave_the_truth() {
         "kept {kept} vs 1 − {share}"
     );
     assert_eq!(
-        monument_frame(dir.path(), "h.ply", &holed).len() as u64,
+        monument_frame(dir.path(), "with.ply", &holed).len() as u64,
         holed["counts"]["monument"]
     );
 }
@@ -442,13 +449,7 @@ fn holes_remove_their_share_of_monument_points_and_leave_the_truth() {
 fn occlusion_leaves_no_monument_point_low_in_the_hidden_sector() {
     let dir = tempfile::tempdir().unwrap();
     let base = ["--family", "temple", "--seed", "2", "--points", "300000"];
-    let plain = synth(dir.path(), "p.ply", &base);
-    let t = synth(
-        dir.path(),
-        "o.ply",
-        &[&base[..], &["--occlude", "2"]].concat(),
-    );
-    assert_eq!(plain["intact_volume_m3"], t["intact_volume_m3"]);
+    let (_, t) = without_and_with(dir.path(), &base, &["--occlude", "2"]);
     let o = &t["occlusion"];
     let (from, to) = (
         o["azimuth_from_deg"].as_f64().unwrap(),
@@ -462,7 +463,7 @@ fn occlusion_leaves_no_monument_point_low_in_the_hidden_sector() {
     let base_z = t["base_center"][2].as_f64().unwrap();
     let label = t["labels"]["monument"].as_u64().unwrap() as u8;
     let (mut hidden, mut low_elsewhere) = (0, 0);
-    for (p, l) in labelled(&dir.path().join("o.ply")) {
+    for (p, l) in labelled(&dir.path().join("with.ply")) {
         if l != label || p[2] - base_z > 2.0 - 0.1 {
             continue;
         }
@@ -519,14 +520,10 @@ fn wall_share_thins_the_walls_against_the_roofs() {
 #[test]
 fn the_neighbour_stands_apart_and_is_not_the_monument() {
     let dir = tempfile::tempdir().unwrap();
-    let base = ["--family", "bulbous", "--seed", "4", "--points", "300000"];
-    let plain = synth(dir.path(), "p.ply", &base);
-    let t = synth(
-        dir.path(),
-        "n.ply",
-        &[&base[..], &["--neighbour", "--damage", "random"]].concat(),
-    );
-    assert_eq!(plain["intact_volume_m3"], t["intact_volume_m3"]);
+    let base = [
+        "--family", "bulbous", "--seed", "4", "--points", "300000", "--damage", "random",
+    ];
+    let (_, t) = without_and_with(dir.path(), &base, &["--neighbour"]);
     let nb = &t["neighbour"];
     let (gap, height) = (
         nb["gap_m"].as_f64().unwrap(),
@@ -537,7 +534,7 @@ fn the_neighbour_stands_apart_and_is_not_the_monument() {
         "{nb}"
     );
     assert_eq!(nb["label"], t["labels"]["neighbour"]);
-    let pts = own_frame(dir.path(), "n.ply", &t, "neighbour");
+    let pts = own_frame(dir.path(), "with.ply", &t, "neighbour");
     assert_eq!(pts.len() as u64, t["counts"]["neighbour"].as_u64().unwrap());
     assert!(pts.len() > 200);
     // Its nearest point to the footprint (a square of the plinth's width) is `gap` away.

@@ -59,6 +59,13 @@ pub(crate) enum Command {
     /// the foot of any damage, 1 % outliers and a few floaters, in UTM zone 46N coordinates.
     /// Classification holds each point's kind (docs/formats.md). The same seed gives the same
     /// bytes.
+    ///
+    /// Scenes zedi was not tuned on: --family stupa|temple|bulbous draws another monument with
+    /// its own sizes from the seed, --damage random a break that suits it; --holes, --occlude,
+    /// --wall-share, --noise and --neighbour make the survey see it as real flights do (scan
+    /// holes, a hidden base, sparse walls, noisier surfaces, a small stupa close by), none of
+    /// which changes the truth volumes. E.g. `zedi synth --out s.ply --family stupa --seed 4
+    /// --points 600000 --holes 30:1.2 --occlude 1.5 --wall-share 0.4 --neighbour`.
     Synth(SynthArgs),
     /// Clean a survey cloud down to the monument: ROI, ground plane, outliers, clusters.
     ///

@@ -55,7 +55,7 @@ impl HoleSpec {
         let (n, r) = s.split_once(':').ok_or_else(bad)?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;
         let radius_m: f64 = r.trim().parse().map_err(|_| bad())?;
-        if !(1..=MAX_HOLES).contains(&count) || !(radius_m > 0.0 && radius_m <= 10.0) {
+        if !((1..=MAX_HOLES).contains(&count) && radius_m > 0.0 && radius_m <= 10.0) {
             return Err(bad());
         }
         Ok(HoleSpec { count, radius_m })
