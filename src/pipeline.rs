@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::clean::{clean, CleanParams, CleanReport, PlaneReport, Stage, CLASS_MONUMENT};
 use crate::cloud::{Bounds, Columns};
+use crate::damage::verdict::{judge, Evidence, Verdict};
 use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
@@ -64,8 +65,10 @@ pub struct RunResult {
     pub volume: VolumeReport,
     /// The comparison with the reference.
     pub damage: Damage,
-    /// [lo, hi] of the damage figure.
+    /// [lo, hi] of the damage figure, within [0, 100].
     pub interval: [f64; 2],
+    /// Whether the figure can be trusted, and why not.
+    pub verdict: Verdict,
     /// The sensitivities behind the interval.
     pub sensitivities: Vec<Sensitivity>,
     /// The Hough baseline, when asked for.
@@ -173,12 +176,18 @@ pub fn run(
         damage.slabs.len() as u64,
     ));
     let t = Instant::now();
+    let plane_distance = cleaned
+        .report
+        .plane
+        .as_ref()
+        .map(|_| cleaned.report.params.plane.max_distance);
     let sensitivities = sensitivities(
         &m,
         profile,
         &placement,
         &params,
         &p.volume,
+        plane_distance,
         damage.damage_percent,
     );
     let half = sensitivities
@@ -214,11 +223,35 @@ pub fn run(
         }
     };
     let d = damage.damage_percent;
+    let b = &m.bounds;
+    let c = placement.center;
+    let cloud = &cleaned.report.bounds;
+    let edge = l.cell.max(0.5);
+    let verdict = judge(&Evidence {
+        kept: cleaned.report.points_kept,
+        candidates,
+        base_known: plane.is_some() || p.overrides.base_z.is_some(),
+        width_residual_m: placement.width_residual_m,
+        tolerance_m: params.tolerance_m,
+        reference_width_m: profile.max_width(),
+        cell_m: l.cell,
+        bridged_share: m.sections.bridged_share(&m.voxels),
+        open_share: m.sections.open_share(&m.voxels),
+        center_on_structure: (b.min[0]..=b.max[0]).contains(&c[0])
+            && (b.min[1]..=b.max[1]).contains(&c[1]),
+        at_cloud_edge: (0..2)
+            .any(|a| b.min[a] - cloud.min[a] < edge || cloud.max[a] - b.max[a] < edge),
+        half_width_pp: half,
+    });
+    for r in &verdict.reasons {
+        warnings.push(format!("{}: unreliable: {}", path.display(), r.message));
+    }
     Ok(RunResult {
         clean: cleaned.report,
         classes: cleaned.classes,
         volume: vol,
-        interval: [d - half, d + half],
+        interval: [(d - half).clamp(0.0, 100.0), (d + half).clamp(0.0, 100.0)],
+        verdict,
         damage,
         sensitivities,
         hough,
@@ -278,6 +311,7 @@ fn sensitivities(
     pl: &Placement,
     params: &DamageParams,
     vp: &VolumeParams,
+    plane_distance: Option<f64>,
     d: f64,
 ) -> Vec<Sensitivity> {
     let cell = m.voxels.lattice.cell;
@@ -321,7 +355,24 @@ fn sensitivities(
         },
         m,
     );
+    // The plane distance moves the ground cut, which the guard follows one for one.
+    let plane = plane_distance.map_or(0.0, |pd| {
+        [-pd / 2.0, pd]
+            .iter()
+            .map(|dg| {
+                let q = DamageParams {
+                    guard_m: (params.guard_m + dg).max(0.0),
+                    ..*params
+                };
+                change(pl, &q, m)
+            })
+            .fold(0.0, f64::max)
+    });
     vec![
+        Sensitivity {
+            varied: "plane distance halved or doubled",
+            change_pp: plane,
+        },
         Sensitivity {
             varied: "lattice twice as coarse",
             change_pp: grid,

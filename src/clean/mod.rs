@@ -283,6 +283,9 @@ pub struct CleanReport {
     pub plane: Option<PlaneReport>,
     /// The ROI.
     pub roi: RoiReport,
+    /// Bounds of the whole cloud.
+    #[serde(skip)]
+    pub bounds: Bounds,
     /// Tiles used for the neighbourhood stages.
     pub tiles: usize,
     /// How the neighbourhood stages fitted the memory budget.
@@ -881,6 +884,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             largest_clusters: ranked.iter().take(10).map(|r| r.size).collect(),
             radius_outliers: radius_removed,
             plane,
+            bounds,
             roi: RoiReport {
                 min: roi.min.map(fin),
                 max: roi.max.map(fin),

@@ -8,7 +8,8 @@ use serde_json::json;
 use super::args::{CleanOptions, RunArgs, VolumeOptions};
 use super::clean::{clean_params, memory_option, write_points};
 use super::volume::volume_params;
-use super::{print, Global, Usage};
+use super::{print, Exit, Global, Usage};
+use zedi::damage::verdict::Status;
 use zedi::damage::Overrides;
 use zedi::io::write::{write_file_atomic, OutFormat};
 use zedi::pipeline::{self, RunParams, RunResult};
@@ -39,13 +40,34 @@ fn default_dir(input: &Path) -> PathBuf {
     input.with_extension("zedi")
 }
 
+/// Exit code of a run whose figure is unreliable (report written, reasons in it).
+pub(crate) const EXIT_UNRELIABLE: u8 = 5;
+
 pub(crate) fn run(g: &Global, a: &RunArgs) -> Result<()> {
     let dir = a.out.clone().unwrap_or_else(|| default_dir(&a.input));
     let (result, json) = run_to(g, a, &dir)?;
     if a.json {
-        print(&(serde_json::to_string_pretty(&json)? + "\n"))
+        print(&(serde_json::to_string_pretty(&json)? + "\n"))?;
     } else {
-        print(&summary(&result, &dir))
+        print(&summary(&result, &dir))?;
+    }
+    match result.verdict.status {
+        Status::Ok => Ok(()),
+        _ => Err(Exit {
+            code: EXIT_UNRELIABLE,
+            msg: format!(
+                "{}: the figure is unreliable ({})",
+                a.input.display(),
+                result
+                    .verdict
+                    .reasons
+                    .iter()
+                    .map(|r| r.code)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+        .into()),
     }
 }
 
@@ -191,6 +213,18 @@ pub(crate) fn summary(r: &RunResult, dir: &Path) -> String {
     let d = &r.damage;
     let pl = &d.placement;
     let mut s = format!(
+        "status {}{}\n",
+        serde_json::to_value(r.verdict.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        r.verdict
+            .reasons
+            .iter()
+            .map(|x| format!("\n  {}: {}", x.code, x.message))
+            .collect::<String>()
+    );
+    s += &format!(
         "damage {:.2} % [{:.2}, {:.2}]: remaining {:.1} m³ of {:.1} m³ (missing {:.1} m³)\n",
         d.damage_percent,
         r.interval[0],

@@ -25,6 +25,8 @@ const NO_POINTS: f32 = -1.0;
 #[derive(Debug, Clone)]
 pub struct Sections {
     lattice: Lattice,
+    /// Cells added by chords across openings (band without points).
+    chord_cells: u64,
     words: usize,
     band: Vec<u64>,
     interior: Vec<u64>,
@@ -42,13 +44,14 @@ impl Sections {
         let words = l.plane().div_ceil(64);
         let mut band = vec![0u64; words * l.nz];
         let mut interior = vec![0u64; words * l.nz];
-        band.par_chunks_mut(words)
+        let chord_cells = band
+            .par_chunks_mut(words)
             .zip(interior.par_chunks_mut(words))
             .enumerate()
-            .for_each_init(
+            .map_init(
                 || (vec![0u8; l.plane()], vec![0u8; l.plane()], Vec::new()),
                 |(grid, tmp, stack), (k, (b, inn))| {
-                    label_slab(&l, v, k, (closing, chord), grid, tmp, stack);
+                    let added = label_slab(&l, v, k, (closing, chord), grid, tmp, stack);
                     for (c, lab) in grid.iter().enumerate() {
                         let bit = 1u64 << (c % 64);
                         match *lab {
@@ -57,13 +60,16 @@ impl Sections {
                             _ => {}
                         }
                     }
+                    added
                 },
-            );
+            )
+            .sum();
         let reach = (bridge_m / l.slice).round().max(1.0) as usize;
         fill_open_runs(&l, &band, &mut interior, words, reach);
         demote_unsupported(&mut band, &mut interior, words);
         Sections {
             lattice: l,
+            chord_cells,
             words,
             band,
             interior,
@@ -177,6 +183,14 @@ impl Sections {
             out[c] = w;
         }
         out.iter().map(|w| f64::from(*w)).sum()
+    }
+
+    /// Share of the surface not seen: cells the chords added, against the length of surface
+    /// they stand for (a wall's band is about two cells thick, a chord one).
+    pub fn bridged_share(&self, v: &Voxels) -> f64 {
+        let chords = self.chord_cells as f64;
+        let seen = v.all().len() as f64 / 2.0;
+        chords / (chords + seen).max(1.0)
     }
 
     /// Share of the slabs holding points whose band encloses no interior (open outlines).
@@ -333,17 +347,21 @@ fn label_slab(
     grid: &mut [u8],
     tmp: &mut [u8],
     stack: &mut Vec<usize>,
-) {
+) -> u64 {
     let (nx, ny) = (l.nx, l.ny);
     grid.fill(0);
     let plane = l.plane() as u64;
     for vox in v.slab(k) {
         grid[(vox.key % plane) as usize] = 1;
     }
+    let mut added = 0;
     if chord >= 2 {
         // Ends are found on the band grown by the closing, where a sparse ring is whole.
         dilate(grid, tmp, nx, ny, closing);
         for c in chords(tmp, nx, ny, chord, RIM + 2 * closing as isize) {
+            // Counted once, and only beyond what the closing bridges anyway.
+            added += u64::from(tmp[c] == 0);
+            tmp[c] = 1;
             grid[c] = 1;
         }
     }
@@ -391,6 +409,7 @@ fn label_slab(
             INTERIOR
         };
     }
+    added
 }
 
 /// Radius, in cells, of the square ring around a band cell on which `chords` counts the runs of
