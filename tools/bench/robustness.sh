@@ -4,7 +4,7 @@
 # (off / `--holes 30:1.2 --occlude 1.5`) × seeds. For each scene it synthesises the cloud into a
 # temporary folder, runs `zedi -q run` against the scene's own profile, records truth, estimate,
 # interval, error, whether the truth is inside the interval, exit code, status and reason codes
-# (`-` when report.json has no such field), seconds, and deletes the cloud. One markdown row per
+# (`-` when report.json has no such field), the run's wall seconds, and deletes the cloud. One markdown row per
 # scene is printed as it goes, the same row goes to the TSV file OUT, and a summary ends the run.
 # A failed synth or run is recorded (status `failed`) and the sweep goes on.
 #
@@ -21,7 +21,7 @@
 #   KEEP=1                                   keep each scene's truth.json and report.json under WORK/kept
 #
 #   ZEDI=target/release/zedi POINTS="150000 600000" bash tools/bench/robustness.sh
-#   bash tools/bench/robustness.sh --summary FILE.tsv   # only the summary of an existing TSV
+#   bash tools/bench/robustness.sh --summary A.tsv [B.tsv …]   # only the summary of existing TSVs, together
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 ZEDI=${ZEDI:-$ROOT/target/release/zedi}
@@ -40,10 +40,10 @@ command -v python3 >/dev/null || { echo "robustness.sh: python3 is needed" >&2; 
 
 COLS="family points seed damage holes truth estimate lo hi error inside exit status reasons secs detail"
 
-summary() { # the summary of a TSV written by this script, as markdown
-  python3 - "$1" <<'PY'
+summary() { # the summary of TSVs written by this script, together, as markdown
+  python3 - "$@" <<'PY'
 import csv, statistics, sys
-rows = list(csv.DictReader(open(sys.argv[1]), delimiter="\t"))
+rows = [r for p in sys.argv[1:] for r in csv.DictReader(open(p), delimiter="\t")]
 def num(s):
     try: return float(s)
     except ValueError: return None
@@ -86,7 +86,7 @@ if bad:
 PY
 }
 
-if [ "${1:-}" = --summary ]; then summary "${2:?a TSV file}"; exit; fi
+if [ "${1:-}" = --summary ]; then shift; summary "${@:?a TSV file}"; exit; fi
 [ -x "$ZEDI" ] || { echo "robustness.sh: no zedi binary at $ZEDI (build it, or set ZEDI)" >&2; exit 2; }
 
 mkdir -p "$WORK" "$(dirname "$OUT")"
