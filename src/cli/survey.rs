@@ -149,7 +149,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         .filter(|p| {
             let current = state.sites.get(&p.site.id).is_some_and(|e| {
                 e.key == p.key
-                    && e.result.status == "ok"
+                    && e.result.status != "failed"
                     && ReportFiles::in_dir(&a.out.join(&p.site.id)).json.is_file()
             });
             if current && !a.force {
@@ -393,7 +393,10 @@ fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> 
     let d = &result.damage;
     Ok(SiteResult {
         id: p.site.id.clone(),
-        status: "ok".into(),
+        status: serde_json::to_value(result.verdict.status)?
+            .as_str()
+            .unwrap_or("ok")
+            .into(),
         damage_percent: Some(d.damage_percent),
         damage_percent_interval: Some(result.interval),
         volume_m3: Some(d.remaining_volume_m3),
@@ -447,6 +450,7 @@ fn write_summary(dir: &Path, summary: &Summary, title: &str) -> Result<()> {
 /// The closing log line and the exit code.
 fn finish(log: &Log, summary: &Summary, measured: usize, dir: &Path) -> Result<()> {
     let failed = summary.failed();
+    let unreliable = summary.unreliable();
     let n = summary.sites.len();
     let level = if failed > 0 { "error" } else { "info" };
     log.event(
@@ -454,18 +458,28 @@ fn finish(log: &Log, summary: &Summary, measured: usize, dir: &Path) -> Result<(
         "finished",
         None,
         &format!(
-            "{} of {n} sites ok, {failed} failed, {measured} measured in this run; {:.1} s; summary in {}",
-            n - failed,
+            "{} of {n} sites ok, {unreliable} unreliable, {failed} failed, {measured} measured in this run; {:.1} s; summary in {}",
+            n - failed - unreliable,
             log.start.elapsed().as_secs_f64(),
             dir.join("summary.json").display()
         ),
-        json!({"sites": n, "failed": failed, "measured": measured}),
+        json!({"sites": n, "failed": failed, "unreliable": unreliable, "measured": measured}),
     );
     if failed > 0 {
         return Err(Exit {
             code: EXIT_FAILED,
             msg: format!(
                 "{failed} of {n} sites failed (see {})",
+                dir.join("summary.json").display()
+            ),
+        }
+        .into());
+    }
+    if unreliable > 0 {
+        return Err(Exit {
+            code: super::run::EXIT_UNRELIABLE,
+            msg: format!(
+                "{unreliable} of {n} sites are unreliable (reasons in their report.json; see {})",
                 dir.join("summary.json").display()
             ),
         }

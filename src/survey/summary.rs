@@ -42,7 +42,15 @@ impl Summary {
     pub fn failed(&self) -> usize {
         self.sites
             .iter()
-            .filter(|s| s.result.status != "ok")
+            .filter(|s| s.result.status == "failed")
+            .count()
+    }
+
+    /// Sites measured whose figure is unreliable.
+    pub fn unreliable(&self) -> usize {
+        self.sites
+            .iter()
+            .filter(|s| s.result.status == "unreliable")
             .count()
     }
 
