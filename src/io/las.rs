@@ -82,7 +82,7 @@ impl LasSource {
         let offset = [t.x.offset, t.y.offset, t.z.offset];
         let points = header.number_of_points();
         let b = header.bounds();
-        // Until the first point is read: the header's minimum, which some writers leave at 0.
+        // Until a sample of points is read: the header's minimum, which some writers leave at 0.
         let header_min = [b.min.x, b.min.y, b.min.z];
         let fallback = if header_min.iter().all(|v| v.is_finite()) {
             header_min
@@ -178,16 +178,16 @@ impl LasSource {
             points,
             records,
         };
-        src.meta.origin = super::origin_near(src.first_point().unwrap_or(fallback));
+        src.meta.origin = super::origin_near(src.typical_point().unwrap_or(fallback));
         Ok(src)
     }
 }
 
 impl LasSource {
-    /// The first finite point among the first records (decoded with origin 0: only its rounded
+    /// A typical point of a sample of the records (decoded with origin 0: only its rounded
     /// position matters).
-    fn first_point(&self) -> Option<[f64; 3]> {
-        super::first_finite_point(self, self.points)
+    fn typical_point(&self) -> Option<[f64; 3]> {
+        super::sample_point(self, self.points)
     }
 }
 

@@ -201,7 +201,7 @@ impl PlySource {
             src.payload = src.skip_binary_elements(&before)?;
             src.check_binary_length()?;
         }
-        src.meta.origin = src.first_point().map_or([0.0; 3], super::origin_near);
+        src.meta.origin = src.typical_point().map_or([0.0; 3], super::origin_near);
         if let CoordKind::Text { .. } = src.meta.schema.coords {
             src.meta.schema.coords = CoordKind::Text {
                 decimals: src.ascii_decimals(),
@@ -265,9 +265,9 @@ impl PlySource {
         Ok(())
     }
 
-    /// The first vertex's absolute coordinates, to choose the origin.
-    fn first_point(&self) -> Option<[f64; 3]> {
-        super::first_finite_point(self, self.vertices)
+    /// A typical vertex of a sample, to choose the origin.
+    fn typical_point(&self) -> Option<[f64; 3]> {
+        super::sample_point(self, self.vertices)
     }
 
     /// Most decimals in the coordinates of the first ascii vertex lines.
