@@ -88,6 +88,8 @@ pub(crate) fn main() -> ExitCode {
     let cli =
         Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut Cli::command()).exit());
     quiet_panics(cli.verbose);
+    // Before any thread starts: SIGINT and SIGTERM remove partial outputs, exit 130 and 143.
+    zedi::io::guard::handle_stop_signals();
     let threads = cli
         .threads
         .unwrap_or_else(zedi::stream::default_threads)

@@ -1,4 +1,5 @@
-//! Memory-mapped input files: the only `unsafe` in zedi.
+//! Memory-mapped input files: with the signal handling of [`super::guard`], the only `unsafe` in
+//! zedi.
 //!
 //! Readers decode straight from the map, and tell it which byte ranges they are done with so the
 //! kernel can drop those pages: mapped pages count towards resident memory, and without this a

@@ -6,6 +6,7 @@
 //! the others (text, LAZ) decode front to back. Either way, the stream in [`crate::stream`] owns
 //! the buffers and the threads; a source only fills the chunk it is handed.
 
+pub mod guard;
 pub mod las;
 pub mod mmap;
 pub mod ply;
@@ -117,6 +118,7 @@ pub trait Source: Send + Sync {
 
 /// Opens `path`, recognising its format from its first bytes (not its extension).
 pub fn open(path: &Path) -> Result<Box<dyn Source>> {
+    guard::note_input(path);
     let map = Arc::new(Map::open(path)?);
     let head = &map.bytes()[..map.bytes().len().min(4096)];
     if head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n") {
