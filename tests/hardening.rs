@@ -107,3 +107,341 @@ fn stray_point_does_not_degrade_coordinates() {
         }
     }
 }
+
+/// A small synthetic scene `name` in `dir` (with its `.profile.toml` beside it).
+fn small_scene(dir: &Path, name: &str, points: &str) -> std::path::PathBuf {
+    let out = dir.join(name);
+    let r = zedi(&["synth", "--quiet", "--points", points, "--out", s(&out)]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    out
+}
+
+/// Checks a refusal: exit 1, one line naming `name`, saying `what`.
+fn refused(r: &std::process::Output, name: &str, what: &str) {
+    let err = stderr(r);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("zedi: ") && err.contains(name), "{err}");
+    assert!(err.contains(what), "{err}");
+}
+
+/// Item 1: no command writes over a file it reads, whether the output is the input's own path, a
+/// symlink to it, or one of the report's files; the input is left byte for byte.
+#[test]
+fn no_command_writes_over_its_input() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let reference = d.path().join("s.profile.toml");
+    let original = std::fs::read(&scene).unwrap();
+    let c = d.path().join("c.ply");
+    std::fs::copy(&scene, &c).unwrap();
+    let link = d.path().join("link.ply");
+    std::os::unix::fs::symlink(&c, &link).unwrap();
+    for out in [&c, &link] {
+        let r = zedi(&["clean", s(&c), "--out", s(out), "--force"]);
+        refused(&r, "c.ply", "never writes over a file it reads");
+    }
+    assert_eq!(std::fs::read(&c).unwrap(), original, "clean kept c.ply");
+
+    // `run`: the input as DIR/monument.ply with --keep-cloud, as DIR/slices.csv, and the
+    // reference as DIR/report.json.
+    let ip = d.path().join("ip");
+    std::fs::create_dir(&ip).unwrap();
+    let monument = ip.join("monument.ply");
+    std::fs::copy(&scene, &monument).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&monument),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&ip),
+        "--keep-cloud",
+        "--force",
+    ]);
+    refused(&r, "monument.ply", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&monument).unwrap(), original);
+    let csv = ip.join("slices.csv");
+    std::fs::write(&csv, xyz_bytes(&cloud(100, 0.0, 0.0))).unwrap();
+    let before = std::fs::read(&csv).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&csv),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&ip),
+        "--force",
+    ]);
+    refused(&r, "slices.csv", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&csv).unwrap(), before);
+    let json = ip.join("report.json");
+    std::fs::copy(&reference, &json).unwrap();
+    let before = std::fs::read(&json).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&json),
+        "--out",
+        s(&ip),
+        "--force",
+    ]);
+    refused(&r, "report.json", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&json).unwrap(), before);
+}
+
+/// Item 3: `zedi demo` and `zedi synth --sites` replace nothing without --force.
+#[test]
+fn demo_and_synth_replace_nothing_without_force() {
+    let d = tempfile::tempdir().unwrap();
+    let demo = d.path().join("D");
+    std::fs::create_dir(&demo).unwrap();
+    std::fs::write(demo.join("scene.ply"), "mine\n").unwrap();
+    let r = zedi(&["demo", "--quiet", "--out", s(&demo), "--points", "10000"]);
+    refused(&r, "scene.ply", "pass --force");
+    assert_eq!(
+        std::fs::read_to_string(demo.join("scene.ply")).unwrap(),
+        "mine\n"
+    );
+
+    let m = d.path().join("m.ply");
+    let sites = d.path().join("m.sites");
+    std::fs::create_dir(&sites).unwrap();
+    std::fs::write(sites.join("site-01.profile.toml"), "mine\n").unwrap();
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--sites",
+        "2",
+        "--points",
+        "20000",
+        "--out",
+        s(&m),
+    ]);
+    refused(&r, "site-01.profile.toml", "pass --force");
+    assert_eq!(
+        std::fs::read_to_string(sites.join("site-01.profile.toml")).unwrap(),
+        "mine\n"
+    );
+    assert!(!m.exists(), "nothing written");
+}
+
+/// A one-site summary.json of a shard, its site `id`, with a report.
+fn shard_summary(id: &str) -> String {
+    serde_json::json!({
+        "sites": [{
+            "id": id, "status": "ok", "damage_percent": 1.0,
+            "damage_percent_interval": [0.5, 1.5], "volume_m3": 9.0,
+            "reference_volume_m3": 10.0, "report": format!("{id}/report.json"),
+            "error": null, "seconds": 0.0, "name": "x",
+            "area": {"center": [0.0, 0.0], "radius_m": 1.0}
+        }],
+        "seconds": 0.0,
+    })
+    .to_string()
+}
+
+/// Item 8: a shard's summary.json whose id is a path (`../../evil`) is refused before anything
+/// is read or written through it.
+#[test]
+fn survey_merge_refuses_ids_that_escape_out() {
+    let d = tempfile::tempdir().unwrap();
+    let shard = d.path().join("a/b/shard");
+    std::fs::create_dir_all(&shard).unwrap();
+    std::fs::write(shard.join("summary.json"), shard_summary("../../evil")).unwrap();
+    // What the crafted id points at, so that the old code found something to copy.
+    let evil = d.path().join("a/evil");
+    std::fs::create_dir_all(&evil).unwrap();
+    for f in ["report.json", "report.html", "slices.csv"] {
+        std::fs::write(evil.join(f), "{}").unwrap();
+    }
+    let out = d.path().join("x/y/out");
+    let r = zedi(&["survey-merge", s(&shard), "--out", s(&out)]);
+    refused(&r, "summary.json", "'../../evil'");
+    assert!(!d.path().join("x/evil").exists(), "written beside --out");
+}
+
+/// A catalog of one site `id` around a synthetic scene, and the scene.
+fn one_site_catalog(dir: &Path, id: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let scene = dir.join("scene.ply");
+    if !scene.exists() {
+        small_scene(dir, "scene.ply", "20000");
+    }
+    let catalog = dir.join("sites.toml");
+    std::fs::write(
+        &catalog,
+        format!(
+            "[[site]]\nid = \"{id}\"\ncenter = [0.0, 0.0]\nradius_m = 50.0\nreference = \"scene.profile.toml\"\n"
+        ),
+    )
+    .unwrap();
+    (catalog, scene)
+}
+
+/// Item 9: the survey's own file names and ids too long to name a folder are refused when the
+/// catalog is read (exit 1, naming the catalog), not at run time.
+#[test]
+fn catalog_refuses_reserved_and_overlong_ids() {
+    let d = tempfile::tempdir().unwrap();
+    let long = "a".repeat(300);
+    for (id, what) in [
+        ("summary.json", "the survey's own files"),
+        ("State.json", "the survey's own files"),
+        ("index.html", "the survey's own files"),
+        (long.as_str(), "300 characters long"),
+    ] {
+        let (catalog, scene) = one_site_catalog(d.path(), id);
+        let out = d.path().join("out");
+        let r = zedi(&[
+            "survey",
+            "--quiet",
+            s(&catalog),
+            s(&scene),
+            "--out",
+            s(&out),
+        ]);
+        refused(&r, "sites.toml", what);
+        assert!(!out.exists(), "{id}: no output folder left");
+    }
+}
+
+/// Item 10: one mosaic given twice, by the same path, a symlink or a hard link, is refused.
+#[test]
+fn same_mosaic_twice_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let (catalog, scene) = one_site_catalog(d.path(), "one");
+    let link = d.path().join("link.ply");
+    std::os::unix::fs::symlink(&scene, &link).unwrap();
+    let hard = d.path().join("hard.ply");
+    std::fs::hard_link(&scene, &hard).unwrap();
+    for twice in [&scene, &link, &hard] {
+        let out = d.path().join("out");
+        let r = zedi(&[
+            "survey",
+            "--quiet",
+            s(&catalog),
+            s(&scene),
+            s(twice),
+            "--out",
+            s(&out),
+        ]);
+        refused(
+            &r,
+            twice.file_name().unwrap().to_str().unwrap(),
+            "count twice",
+        );
+        assert!(!out.exists(), "no output folder left");
+    }
+}
+
+/// Item 11: a --force re-run that fails part way (here report.html cannot be written) leaves no
+/// report.json beside a mixed set: report.json present means the set is complete and of one run.
+#[test]
+fn failed_rerun_leaves_no_mixed_report() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "300000");
+    let reference = d.path().join("s.profile.toml");
+    let out = d.path().join("r");
+    let args = [
+        "run",
+        s(&scene),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&out),
+        "--quiet",
+    ];
+    let r = zedi(&args);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let html = out.join("report.html");
+    std::fs::remove_file(&html).unwrap();
+    std::fs::create_dir(&html).unwrap();
+    let mut again = args.to_vec();
+    again.extend(["--force", "--slice", "0.3"]);
+    let r = zedi(&again);
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(out.join("slices.csv").exists());
+    assert!(
+        !out.join("report.json").exists(),
+        "report.json of the old run beside the new slices.csv"
+    );
+}
+
+/// The `.zedi-*.part` files in `dir`.
+fn parts(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".zedi-") && n.ends_with(".part"))
+        .collect()
+}
+
+/// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run is removed by the next
+/// write into its folder (other files are not); SIGTERM and SIGINT remove the partial output and
+/// exit 143 and 130; a failed run leaves no empty output folder.
+#[test]
+fn nothing_is_left_behind() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let stale = out.join(".zedi-Ab12Cd.part");
+    std::fs::write(&stale, vec![0u8; 4096]).unwrap();
+    let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    std::fs::File::options()
+        .write(true)
+        .open(&stale)
+        .unwrap()
+        .set_modified(hour_ago)
+        .unwrap();
+    let other = out.join(".zedi-notes.txt");
+    std::fs::write(&other, "mine").unwrap();
+    let xyz = d.path().join("in.xyz");
+    std::fs::write(&xyz, xyz_bytes(&cloud(1_000_000, 690_000.0, 2_340_000.0))).unwrap();
+    let small = d.path().join("small.xyz");
+    std::fs::write(&small, xyz_bytes(&cloud(10, 0.0, 0.0))).unwrap();
+    let r = zedi(&["convert", s(&small), s(&out.join("small.ply"))]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert!(!stale.exists(), "the stale part is removed");
+    assert!(other.exists(), "other files are kept");
+
+    for (signal, code) in [("TERM", 143), ("INT", 130)] {
+        let target = out.join("big.laz");
+        let mut child = std::process::Command::new(zedi_bin())
+            .args(["--quiet", "convert", s(&xyz), s(&target)])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t = std::time::Instant::now();
+        while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert!(!parts(&out).is_empty(), "the conversion started");
+        let k = std::process::Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let st = child.wait().unwrap();
+        assert_eq!(st.code(), Some(code), "SIG{signal}: {st:?}");
+        assert!(parts(&out).is_empty(), "SIG{signal}: {:?}", parts(&out));
+        assert!(!target.exists());
+    }
+
+    // A run that fails (a bad input) leaves no folder it created.
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let bad = d.path().join("bad.ply");
+    std::fs::write(&bad, b"ply\nformat ascii 1.0\n").unwrap();
+    let new = d.path().join("new");
+    let reference = scene.with_extension("profile.toml");
+    let r = zedi(&[
+        "run",
+        s(&bad),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&new.join("nested")),
+    ]);
+    refused(&r, "bad.ply", "end_header");
+    assert!(!new.exists(), "an empty output folder is left");
+}
