@@ -445,3 +445,78 @@ fn nothing_is_left_behind() {
     refused(&r, "bad.ply", "end_header");
     assert!(!new.exists(), "an empty output folder is left");
 }
+
+/// Item 16: messages that say what is wrong. A PLY header past 16 MiB, a truncated LAZ, a LAZ
+/// corrupt in its middle, a LAS scale of 0 (refused: it put every point at the offset), a lock
+/// just created (not "pid 0"), and a catalog name a spreadsheet would run as a formula.
+#[test]
+fn messages_say_what_is_wrong() {
+    let d = tempfile::tempdir().unwrap();
+    let info = |name: &str, bytes: &[u8]| {
+        let p = d.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let r = zedi(&["info", s(&p)]);
+        assert_eq!(r.status.code(), Some(1), "{name}: {}", stderr(&r));
+        assert_eq!(stderr(&r).trim_end().lines().count(), 1, "{}", stderr(&r));
+        assert!(stderr(&r).contains(name), "{}", stderr(&r));
+        stderr(&r)
+    };
+    let mut long = b"ply\nformat ascii 1.0\n".to_vec();
+    while long.len() <= 17 << 20 {
+        long.extend_from_slice(&[b"comment ".as_slice(), &[b'x'; 1000], b"\n"].concat());
+    }
+    let err = info("long.ply", &long);
+    assert!(err.contains("16 MiB"), "{err}");
+
+    let laz = las_bytes(&cloud(200_000, 690_000.0, 1_340_000.0), true);
+    let err = info("cut.laz", &laz[..laz.len() / 2]);
+    assert!(err.contains("truncated"), "{err}");
+    let mut bad = laz.clone();
+    let mid = bad.len() / 2;
+    bad[mid..mid + 400].iter_mut().for_each(|b| *b ^= 0x5a);
+    let p = d.path().join("bad.laz");
+    std::fs::write(&p, &bad).unwrap();
+    let r = zedi(&["info", s(&p)]);
+    if r.status.code() != Some(0) {
+        assert!(!stderr(&r).contains("after point 0"), "{}", stderr(&r));
+    }
+
+    let mut las = las_bytes(&cloud(100, 690_000.0, 1_340_000.0), false);
+    las[131..139].copy_from_slice(&0f64.to_le_bytes());
+    let err = info("scale0.las", &las);
+    assert!(err.contains("x scale is 0"), "{err}");
+
+    let (catalog, scene) = one_site_catalog(d.path(), "one");
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join(".lock"), "").unwrap();
+    let r = zedi(&[
+        "survey",
+        "--quiet",
+        s(&catalog),
+        s(&scene),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(r.status.code(), Some(4), "{}", stderr(&r));
+    assert!(!stderr(&r).contains("pid 0"), "{}", stderr(&r));
+    std::fs::remove_file(out.join(".lock")).unwrap();
+
+    // A site far from the scene fails (no point), and its name comes out of summary.csv quoted.
+    std::fs::write(
+        &catalog,
+        "[[site]]\nid = \"far\"\nname = \"=HYPERLINK(1)\"\ncenter = [1e6, 1e6]\nradius_m = 5.0\nreference = \"scene.profile.toml\"\n",
+    )
+    .unwrap();
+    let r = zedi(&[
+        "survey",
+        "--quiet",
+        s(&catalog),
+        s(&scene),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert!(csv.contains(",'=HYPERLINK(1),"), "{csv}");
+}

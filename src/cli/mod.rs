@@ -1,8 +1,10 @@
 //! The command line: arguments (`args`), one module per subcommand, and the exit-code policy.
 //!
-//! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full);
-//! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0;
-//! `zedi survey`: 3 some sites failed, 4 the output folder is busy ([`Exit`]).
+//! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full, an
+//! output that would replace an input); 2 bad usage (clap's own code); a closed stdout
+//! (`zedi info | head`) ends quietly with 0; `zedi survey`: 3 some sites failed, 4 the output
+//! folder is busy ([`Exit`]); 130 and 143 stopped by SIGINT and SIGTERM (partial outputs removed,
+//! `zedi::io::guard`).
 
 mod args;
 mod clean;

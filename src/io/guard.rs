@@ -42,19 +42,22 @@ static INPUTS: Mutex<Vec<(FileId, PathBuf)>> = Mutex::new(Vec::new());
 pub fn note_input(path: &Path) {
     if let Some(id) = FileId::of(path) {
         let mut inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
-        if !inputs.iter().any(|(i, _)| *i == id) {
-            inputs.push((id, path.to_path_buf()));
-        }
+        // An entry of the same identity is an earlier path of this file, or of a removed file
+        // whose inode this one reuses: the new path replaces it.
+        inputs.retain(|(i, _)| *i != id);
+        inputs.push((id, path.to_path_buf()));
     }
 }
 
-/// The input `path` is (the path it was read by), if it is one.
+/// The input `path` is (the path it was read by), if it is one. An input whose path no longer
+/// names it (removed, as the survey's spill files are, or replaced) is none: its inode may have
+/// been reused by the very file being written.
 pub fn input_at(path: &Path) -> Option<PathBuf> {
     let id = FileId::of(path)?;
     let inputs = INPUTS.lock().unwrap_or_else(|e| e.into_inner());
     inputs
         .iter()
-        .find(|(i, _)| *i == id)
+        .find(|(i, p)| *i == id && FileId::of(p).as_ref() == Some(i))
         .map(|(_, p)| p.clone())
 }
 
