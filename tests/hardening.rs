@@ -520,3 +520,38 @@ fn messages_say_what_is_wrong() {
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert!(csv.contains(",'=HYPERLINK(1),"), "{csv}");
 }
+
+/// Item 4: an input truncated in place while zedi has it mapped is a one-line error naming the
+/// file (exit 1), not a SIGBUS, and leaves no partial output.
+#[test]
+fn input_shrinking_while_read_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.ply");
+    std::fs::write(
+        &input,
+        ply_bytes(&cloud(2_000_000, 0.0, 0.0), "binary_little_endian", "float"),
+    )
+    .unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let child = std::process::Command::new(zedi_bin())
+        .args(["--quiet", "convert", s(&input), s(&out.join("o.laz"))])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Truncate once the conversion writes (the input is mapped by then).
+    let t = std::time::Instant::now();
+    while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    std::fs::File::options()
+        .write(true)
+        .open(&input)
+        .unwrap()
+        .set_len(1000)
+        .unwrap();
+    let r = child.wait_with_output().unwrap();
+    refused(&r, "in.ply", "shrank while zedi read it");
+    assert!(parts(&out).is_empty(), "{:?}", parts(&out));
+    assert!(!out.join("o.laz").exists());
+}

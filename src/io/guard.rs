@@ -6,6 +6,7 @@
 //! spelled differently is still the same file.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
@@ -175,10 +176,58 @@ pub fn remove_leftovers() {
     all.iter().rev().for_each(remove);
 }
 
+/// The mapped input files: start address, length, path.
+static MAPS: Mutex<Vec<(usize, usize, PathBuf)>> = Mutex::new(Vec::new());
+
+/// The address of a SIGBUS fault (a mapped file that shrank), 0 when none.
+static BUS_ADDR: AtomicUsize = AtomicUsize::new(0);
+
+/// Records the map of `path` at `start..start + len`, so that a fault in it can name the file.
+pub fn note_map(start: usize, len: usize, path: &Path) {
+    let mut maps = MAPS.lock().unwrap_or_else(|e| e.into_inner());
+    maps.push((start, len, path.to_path_buf()));
+}
+
+/// Forgets the map at `start` (unmapped).
+pub fn forget_map(start: usize) {
+    let mut maps = MAPS.lock().unwrap_or_else(|e| e.into_inner());
+    maps.retain(|m| m.0 != start);
+}
+
+/// The mapped file holding `addr`, or the only one mapped.
+fn mapped_file(addr: usize) -> Option<PathBuf> {
+    let maps = MAPS.lock().unwrap_or_else(|e| e.into_inner());
+    maps.iter()
+        .find(|(s, n, _)| (*s..s + n).contains(&addr))
+        .or(maps.first().filter(|_| maps.len() == 1))
+        .map(|m| m.2.clone())
+}
+
+/// SIGBUS: a mapped file shrank under the reader (truncated or rewritten in place). The handler
+/// only notes the address and hands over to the signal thread (a SIGTERM with the address set),
+/// which names the file, removes the leftovers and exits with 1; the faulting thread waits for
+/// that (returning would fault again).
+#[cfg(unix)]
+#[allow(unsafe_code)]
+extern "C" fn on_sigbus(_: libc::c_int, info: *mut libc::siginfo_t, _: *mut libc::c_void) {
+    // SAFETY: `info` is the kernel's siginfo for this signal; kill, getpid and pause are
+    // async-signal-safe, and so is the atomic store.
+    unsafe {
+        let addr = (*info).si_addr() as usize;
+        BUS_ADDR.store(addr.max(1), Ordering::SeqCst);
+        libc::kill(libc::getpid(), libc::SIGTERM);
+        loop {
+            libc::pause();
+        }
+    }
+}
+
 /// Makes SIGINT and SIGTERM remove every registered leftover, then end the process with
-/// 128 + the signal's number (130, 143). Call it before any thread starts: it blocks the two
-/// signals in the calling thread (threads started later inherit that) and waits for them on a
-/// thread of its own, where the cleanup may take locks and allocate.
+/// 128 + the signal's number (130, 143); and a SIGBUS in a mapped input (the file shrank while
+/// read) a one-line error naming the file, exit 1, leftovers removed too. Call it before any
+/// thread starts: it blocks SIGINT and SIGTERM in the calling thread (threads started later
+/// inherit that) and waits for them on a thread of its own, where the cleanup may take locks and
+/// allocate.
 #[cfg(unix)]
 #[allow(unsafe_code)]
 pub fn handle_stop_signals() {
@@ -199,6 +248,13 @@ pub fn handle_stop_signals() {
                 let mut sig: libc::c_int = 0;
                 if libc::sigwait(&set, &mut sig) == 0 {
                     remove_leftovers();
+                    let addr = BUS_ADDR.load(Ordering::SeqCst);
+                    if addr != 0 {
+                        let file = mapped_file(addr)
+                            .map_or("an input".to_string(), |p| p.display().to_string());
+                        eprintln!("zedi: {file}: the file shrank while zedi read it (truncated or rewritten in place by another program); partial outputs removed");
+                        libc::_exit(1);
+                    }
                     let name = if sig == libc::SIGINT {
                         "SIGINT"
                     } else {
@@ -210,7 +266,13 @@ pub fn handle_stop_signals() {
             });
         if spawned.is_err() {
             libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
+            return;
         }
+        let mut bus: libc::sigaction = std::mem::zeroed();
+        bus.sa_sigaction = on_sigbus as *const () as usize;
+        bus.sa_flags = libc::SA_SIGINFO;
+        libc::sigemptyset(&mut bus.sa_mask);
+        libc::sigaction(libc::SIGBUS, &bus, std::ptr::null_mut());
     }
 }
 

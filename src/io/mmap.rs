@@ -46,6 +46,7 @@ impl Map {
             // A hint only: a failure changes nothing but speed.
             let _ = map.advise(memmap2::Advice::Sequential);
         }
+        super::guard::note_map(map.as_ptr() as usize, map.len(), path);
         Ok(Map {
             path: path.into(),
             map,
@@ -85,6 +86,12 @@ impl Map {
         {
             let _ = (start, end);
         }
+    }
+}
+
+impl Drop for Map {
+    fn drop(&mut self) {
+        super::guard::forget_map(self.map.as_ptr() as usize);
     }
 }
 
