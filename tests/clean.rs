@@ -37,7 +37,11 @@ fn the_monument_is_kept_and_little_else() {
                 "--seed", seed, "--points", "1500000", "--damage", damage, "--force",
             ],
         );
-        for extra in [&[][..], &["--auto-params"][..], &["--ground", "local"][..]] {
+        for extra in [
+            &["--params", "published"][..],
+            &[][..],
+            &["--ground", "local"][..],
+        ] {
             let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), extra);
             let kept = labels(&dir.path().join("m.ply"));
             let seed = format!("{seed} {extra:?}");
@@ -85,8 +89,11 @@ fn the_monument_is_kept_and_little_else() {
                 assert!(!report[key].is_null(), "{key}");
             }
             assert_eq!(report["points_in"], t["points"]);
-            if extra != ["--auto-params"] {
+            if extra == ["--params", "published"] {
                 assert!(report["auto_params"].is_null());
+                for c in report["choices"].as_array().unwrap() {
+                    assert_eq!(c["from"], "published", "{c}");
+                }
             } else {
                 // What it chose, and why, one reason per choice.
                 let a = &report["auto_params"];

@@ -181,7 +181,7 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0 && v <= max) {
                 return Err(usage(format!(
-                    "{name} must be a number in (0, {max}], not {v}"
+                    "{name} must be a positive number, at most {max}, not {v}"
                 )));
             }
         }

@@ -74,6 +74,9 @@ pub const CELL_SHARE: f64 = 0.05;
 pub const BRIDGED_SHARE: f64 = 0.25;
 /// Open sections above this share: the outline could not be closed.
 pub const OPEN_SHARE: f64 = 0.2;
+/// Whether `open_sections` is a reason: not yet, spire tips and roofs make it fire on intact
+/// scenes (the share is still measured).
+const OPEN_SECTIONS_CHECKED: bool = false;
 /// An interval wider than ± this many points says the figure is not pinned down.
 pub const HALF_WIDTH_PP: f64 = 5.0;
 
@@ -130,7 +133,7 @@ pub fn judge(e: &Evidence) -> Verdict {
             ),
         );
     }
-    if e.open_share > OPEN_SHARE {
+    if OPEN_SECTIONS_CHECKED && e.open_share > OPEN_SHARE {
         fail(
             "open_sections",
             format!(
@@ -199,13 +202,13 @@ mod tests {
 
     #[test]
     fn each_check_gives_its_code() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut Evidence)>)> = vec![
+        type Spoil = Box<dyn Fn(&mut Evidence)>;
+        let cases: Vec<(&str, Spoil)> = vec![
             ("fragmented", Box::new(|e| e.kept = 40)),
             ("no_ground", Box::new(|e| e.base_known = false)),
             ("profile_misfit", Box::new(|e| e.width_residual_m = 8.8)),
             ("too_sparse", Box::new(|e| e.cell_m = 1.5)),
             ("surface_gaps", Box::new(|e| e.bridged_share = 0.3)),
-            ("open_sections", Box::new(|e| e.open_share = 0.5)),
             (
                 "placement_off_structure",
                 Box::new(|e| e.center_on_structure = false),

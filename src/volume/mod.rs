@@ -81,6 +81,9 @@ pub const SLICE_SPACINGS: f64 = 4.0;
 /// faces) seen on surveys are up to about 3 m across; removed masonry leaves a scanned fracture
 /// surface instead of an opening.
 pub const BRIDGE_M: f64 = 3.0;
+/// Whether the bridge is on without `--bridge`: not yet, the chords cost analytic solids up to
+/// 3 % (a 10 m cube) and need another look (docs/method.md).
+pub const BRIDGE_BY_DEFAULT: bool = false;
 /// The bridge is at most this share of the structure's narrower horizontal extent (a small
 /// object is not bridged across its whole width).
 pub const BRIDGE_SHARE: f64 = 0.25;
@@ -319,6 +322,12 @@ pub fn measure(
 fn bridge(given: Option<f64>, b: &Bounds) -> (f64, String) {
     if let Some(m) = given {
         return (m, "given".into());
+    }
+    if !BRIDGE_BY_DEFAULT {
+        return (
+            0.0,
+            "off by default until it holds on analytic solids (docs/method.md)".into(),
+        );
     }
     let narrow = (b.max[0] - b.min[0]).min(b.max[1] - b.min[1]);
     let cap = BRIDGE_SHARE * narrow;
