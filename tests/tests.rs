@@ -6,7 +6,6 @@ mod clean;
 mod cli;
 mod errors;
 mod fuzz;
-mod hardening;
 mod hough;
 mod readers;
 mod roundtrip;

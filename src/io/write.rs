@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use tempfile::NamedTempFile;
 
-use super::{guard, Meta};
+use super::Meta;
 use crate::cloud::{CoordKind, PointChunk};
 use crate::error::{Error, Result};
 
@@ -140,8 +140,6 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 struct Output {
     target: PathBuf,
     tmp: NamedTempFile,
-    /// Removes the temporary file on SIGINT/SIGTERM too.
-    part: guard::Cleanup,
 }
 
 impl Output {
@@ -153,12 +151,8 @@ impl Output {
         if target.is_dir() {
             return Err(Error::output(target, "is a directory"));
         }
-        guard::check_output(target)?;
-        guard::sweep_parts(dir);
         let mut builder = tempfile::Builder::new();
-        builder
-            .prefix(guard::PART_PREFIX)
-            .suffix(guard::PART_SUFFIX);
+        builder.prefix(".zedi-").suffix(".part");
         // A temporary file is private (0600) by default; the output should get the permissions
         // of the file it replaces, or those of any new file (0666 less the umask).
         #[cfg(unix)]
@@ -171,10 +165,8 @@ impl Output {
         #[cfg(unix)]
         builder.permissions(perms);
         let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(target, e))?;
-        guard::hold_part(tmp.as_file());
         Ok(Output {
             target: target.into(),
-            part: guard::Cleanup::file(tmp.path()),
             tmp,
         })
     }
@@ -197,7 +189,6 @@ impl Output {
         self.tmp
             .persist(&target)
             .map_err(|e| Error::io(&target, e.error))?;
-        self.part.keep();
         Ok(())
     }
 }

@@ -142,8 +142,6 @@ impl State {
 #[derive(Debug)]
 pub struct Lock {
     path: PathBuf,
-    /// Removes the lock on SIGINT and SIGTERM too.
-    _cleanup: crate::io::guard::Cleanup,
 }
 
 /// What happened when locking.
@@ -179,10 +177,7 @@ impl Lock {
                     writeln!(f, "{}", std::process::id()).map_err(|e| Error::io(&path, e))?;
                     f.sync_all().map_err(|e| Error::io(&path, e))?;
                     return Ok(Locked::Acquired {
-                        lock: Lock {
-                            _cleanup: crate::io::guard::Cleanup::file(&path),
-                            path,
-                        },
+                        lock: Lock { path },
                         stale,
                     });
                 }
@@ -191,8 +186,7 @@ impl Lock {
                     let pid = text.trim().parse::<u32>().ok();
                     match pid {
                         Some(pid) if alive(pid) => return Ok(Locked::Busy { pid }),
-                        // Just created, its pid not yet written: busy, not stale (pid 0 says
-                        // "not known yet").
+                        // Just created, its pid not yet written: busy, not stale.
                         None if young(&path) => return Ok(Locked::Busy { pid: 0 }),
                         _ => {
                             // Re-read just before removing, so that a lock another run took

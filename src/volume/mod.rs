@@ -264,13 +264,7 @@ pub fn measure(
 
     // Pass C: occupancy.
     let t = Instant::now();
-    // The lattice's error names the cloud it was made for.
-    let mut occ = Occupancy::new(lattice).map_err(|e| match e {
-        Error::Invalid(msg) => {
-            Error::malformed(&path, format!("{msg} (its extent over --cell and --slice)"))
-        }
-        e => e,
-    })?;
+    let mut occ = Occupancy::new(lattice)?;
     each(&mut |q| occ.add(q))?;
     let voxels = occ.finish();
     stages.push(Stage::since(
