@@ -250,7 +250,11 @@ pub fn run(
         clean: cleaned.report,
         classes: cleaned.classes,
         volume: vol,
-        interval: [(d - half).clamp(0.0, 100.0), (d + half).clamp(0.0, 100.0)],
+        // Within [0, 100], but always holding the figure itself (noise can put it below 0).
+        interval: [
+            (d - half).clamp(0.0, 100.0).min(d),
+            (d + half).clamp(0.0, 100.0).max(d),
+        ],
         verdict,
         damage,
         sensitivities,

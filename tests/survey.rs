@@ -225,7 +225,9 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     let catalog = f.catalog.with_file_name("yaw-override.sites.toml");
     std::fs::write(&catalog, edited).unwrap();
     let r = survey(&catalog, &f.mosaic, &out, &[]);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    // A yaw 10° off the monument's is caught by the verdict: measured, unreliable, exit 5.
+    assert_eq!(r.status.code(), Some(5), "{}", stderr(&r));
+    assert!(stderr(&r).contains("the reference may not be this monument's"));
     let ev = events(&r);
     assert_eq!(sites_with(&ev, "skip"), ["site-01"]);
     assert_eq!(sites_with(&ev, "done"), ["site-02"]);

@@ -64,8 +64,9 @@ pub struct Evidence {
     pub half_width_pp: f64,
 }
 
-/// Monument points kept below this share of the candidates: it broke into clusters.
-pub const KEPT_SHARE: f64 = 0.5;
+/// Monument points kept below this share of the candidates: it broke into clusters (the
+/// reported case kept 3 %; a site box on a mosaic holds trees and neighbours, so 50 % is normal).
+pub const KEPT_SHARE: f64 = 0.2;
 /// Width residual above this many tolerances: the profile does not fit this monument.
 pub const RESIDUAL_TOLERANCES: f64 = 2.0;
 /// Cells wider than this share of the reference's width: too coarse to see a tier.
@@ -204,7 +205,7 @@ mod tests {
     fn each_check_gives_its_code() {
         type Spoil = Box<dyn Fn(&mut Evidence)>;
         let cases: Vec<(&str, Spoil)> = vec![
-            ("fragmented", Box::new(|e| e.kept = 40)),
+            ("fragmented", Box::new(|e| e.kept = 10)),
             ("no_ground", Box::new(|e| e.base_known = false)),
             ("profile_misfit", Box::new(|e| e.width_residual_m = 8.8)),
             ("too_sparse", Box::new(|e| e.cell_m = 1.5)),

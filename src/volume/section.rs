@@ -64,8 +64,12 @@ impl Sections {
                 },
             )
             .sum();
-        let reach = (bridge_m / l.slice).round().max(1.0) as usize;
-        fill_open_runs(&l, &band, &mut interior, words, reach);
+        if chord >= 2 {
+            let reach = (bridge_m / l.slice).round().max(1.0) as usize;
+            fill_open_runs(&l, &band, &mut interior, words, reach);
+        } else {
+            promote_enclosed(&band, &mut interior, words);
+        }
         demote_unsupported(&mut band, &mut interior, words);
         Sections {
             lattice: l,
@@ -216,6 +220,24 @@ impl Sections {
             .into_par_iter()
             .map_init(Vec::new, |buf, k| self.weights(v, k, buf) * cell2)
             .collect()
+    }
+}
+
+/// A cell that is interior in the slabs above and below it and holds no surface is interior: a
+/// ring left open in one slab (a sparse stretch the bridging missed) is filled from its
+/// neighbours instead of being lost, with the slabs next to it.
+fn promote_enclosed(band: &[u64], interior: &mut [u64], words: usize) {
+    let nz = band.len() / words;
+    let promote: Vec<(usize, u64)> = (1..nz.saturating_sub(1))
+        .flat_map(|k| (0..words).map(move |w| (k, w)))
+        .filter_map(|(k, w)| {
+            let at = k * words + w;
+            let p = interior[at - words] & interior[at + words] & !band[at] & !interior[at];
+            (p != 0).then_some((at, p))
+        })
+        .collect();
+    for (at, p) in promote {
+        interior[at] |= p;
     }
 }
 
