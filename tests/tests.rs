@@ -6,6 +6,7 @@ mod clean;
 mod cli;
 mod errors;
 mod fuzz;
+mod hardening;
 mod hough;
 mod readers;
 mod roundtrip;

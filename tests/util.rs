@@ -178,9 +178,16 @@ pub fn synth_scene(dir: &Path, name: &str, extra: &[&str]) -> serde_json::Value 
     serde_json::from_slice(&r.stdout).unwrap()
 }
 
+/// The binary under test: this build's, or `ZEDI_TEST_BIN` when set (to check that a new test
+/// fails on an older build).
+pub fn zedi_bin() -> PathBuf {
+    std::env::var_os("ZEDI_TEST_BIN")
+        .map_or_else(|| env!("CARGO_BIN_EXE_zedi").into(), PathBuf::from)
+}
+
 /// Runs the `zedi` binary.
 pub fn zedi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_zedi"))
+    Command::new(zedi_bin())
         .args(args)
         .output()
         .expect("zedi runs")

@@ -607,6 +607,10 @@ pub(crate) struct DemoArgs {
     /// Damage of the example (synth's syntax).
     #[arg(long, value_name = "SPEC", default_value = "spire:35%,corner:1:2:3")]
     pub(crate) damage: String,
+
+    /// Replace the scene and the report of an earlier demo in DIR.
+    #[arg(long)]
+    pub(crate) force: bool,
 }
 
 #[derive(Debug, Args)]

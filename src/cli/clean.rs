@@ -38,6 +38,8 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         );
     }
     let params = clean_params(&a.opts)?;
+    zedi::io::guard::note_input(&a.input);
+    zedi::io::guard::check_output(&a.out)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut done = clean(source.as_ref(), &g.stream, &params)?;

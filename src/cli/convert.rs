@@ -19,16 +19,8 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
             return Err(Usage(format!("--las-scale must be a positive number, not {s}")).into());
         }
     }
-    let same = match (a.input.canonicalize(), a.output.canonicalize()) {
-        (Ok(i), Ok(o)) => i == o,
-        _ => false,
-    };
-    if same {
-        bail!(
-            "{}: output is the input file; zedi never modifies its inputs",
-            a.output.display()
-        );
-    }
+    zedi::io::guard::note_input(&a.input);
+    zedi::io::guard::check_output(&a.output)?;
     if a.output.exists() && !a.force {
         bail!(
             "{}: already exists; pass --force to replace it",

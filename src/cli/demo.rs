@@ -41,17 +41,20 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
             a.damage
         );
     }
-    let (truth, _) = write_scene(g, &scene, OutFormat::Ply, opts, true)?;
+    let (truth, _) = write_scene(g, &scene, OutFormat::Ply, opts, a.force)?;
     let [reference, _, _] = sidecars(&scene);
     // The run's own defaults, as `zedi run scene.ply --reference … --out DIR/report` would.
-    let cli = Cli::try_parse_from([
+    let mut argv = vec![
         "zedi".as_ref(),
         "run".as_ref(),
         scene.as_os_str(),
         "--reference".as_ref(),
         reference.as_os_str(),
-        "--force".as_ref(),
-    ])?;
+    ];
+    if a.force {
+        argv.push("--force".as_ref());
+    }
+    let cli = Cli::try_parse_from(argv)?;
     let Command::Run(run) = cli.command else {
         unreachable!("parsed as run");
     };

@@ -1,8 +1,10 @@
 //! The command line: arguments (`args`), one module per subcommand, and the exit-code policy.
 //!
-//! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full);
-//! 2 bad usage (clap's own code); a closed stdout (`zedi info | head`) ends quietly with 0;
-//! `zedi survey`: 3 some sites failed, 4 the output folder is busy ([`Exit`]).
+//! Exit codes: 0 success; 1 the input or the system failed (bad file, unreadable, disk full, an
+//! output that would replace an input); 2 bad usage (clap's own code); a closed stdout
+//! (`zedi info | head`) ends quietly with 0; `zedi survey`: 3 some sites failed, 4 the output
+//! folder is busy ([`Exit`]); 130 and 143 stopped by SIGINT and SIGTERM (partial outputs removed,
+//! `zedi::io::guard`).
 
 mod args;
 mod clean;
@@ -88,6 +90,8 @@ pub(crate) fn main() -> ExitCode {
     let cli =
         Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut Cli::command()).exit());
     quiet_panics(cli.verbose);
+    // Before any thread starts: SIGINT and SIGTERM remove partial outputs, exit 130 and 143.
+    zedi::io::guard::handle_stop_signals();
     let threads = cli
         .threads
         .unwrap_or_else(zedi::stream::default_threads)

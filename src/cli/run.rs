@@ -11,6 +11,7 @@ use super::volume::volume_params;
 use super::{print, Exit, Global, Usage};
 use zedi::damage::verdict::Status;
 use zedi::damage::Overrides;
+use zedi::io::guard::Cleanup;
 use zedi::io::write::{write_file_atomic, OutFormat};
 use zedi::pipeline::{self, RunParams, RunResult};
 use zedi::profile::Profile;
@@ -112,7 +113,13 @@ pub(crate) fn run_to(
             }
         }
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    zedi::io::guard::note_input(&a.input);
+    for f in [&files.json, &files.html, &files.csv, &files.cloud] {
+        zedi::io::guard::check_output(f)?;
+    }
+    // A run that fails leaves no empty output folder behind.
+    let created = Cleanup::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create", dir.display()))?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
@@ -143,6 +150,7 @@ pub(crate) fn run_to(
     );
     let title = format!("{} — {}", a.input.display(), profile.name);
     write_report(&files, &result, &json, &title)?;
+    created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
 }
@@ -191,14 +199,21 @@ pub(crate) fn run_params(
     Ok((params, json))
 }
 
-/// Writes a run's report files; report.json last, so that its presence means the report is
-/// complete.
+/// Writes a run's report files. An old report.json is removed first and the new one written
+/// last, so that report.json present means the set beside it is complete and of one run, even
+/// when a re-run is killed or fails part way (the disk full, say).
 pub(crate) fn write_report(
     files: &ReportFiles,
     result: &RunResult,
     json: &serde_json::Value,
     title: &str,
 ) -> Result<()> {
+    match std::fs::remove_file(&files.json) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(zedi::Error::io(&files.json, e).into())
+        }
+        _ => {}
+    }
     write_file_atomic(&files.csv, report::to_csv(result).as_bytes())?;
     write_file_atomic(&files.html, report::html::to_html(result, title).as_bytes())?;
     write_file_atomic(

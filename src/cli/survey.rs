@@ -24,6 +24,7 @@ use super::args::{LogFormat, SurveyArgs, SurveyMergeArgs};
 use super::run::{run_params, write_report, ReportFiles};
 use super::{Exit, Global, Usage};
 use zedi::damage::Overrides;
+use zedi::io::guard::{Cleanup, FileId};
 use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams};
 use zedi::profile::Profile;
@@ -101,11 +102,13 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     // The command line's own parameters first: a bad option is a usage error (exit 2).
     run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
     let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
-    std::fs::create_dir_all(&a.out)
+    // A run that fails before writing anything leaves no empty folder behind.
+    let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let _lock = lock(&a.out, &log)?;
 
     let catalog = Catalog::load(&a.catalog)?;
+    refuse_repeated_mosaics(&a.mosaics)?;
     let mosaic_ids = a
         .mosaics
         .iter()
@@ -144,6 +147,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         std::fs::remove_dir_all(&spill_dir)
             .with_context(|| format!("{}: cannot clear", spill_dir.display()))?;
     }
+    // The spill files go on every error path (a full disk), on SIGINT and SIGTERM too.
+    let _spill = Cleanup::tree(&spill_dir);
     let todo: Vec<&Planned> = plans
         .iter()
         .filter(|p| {
@@ -251,7 +256,6 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 std::process::abort();
             }
         }
-        let _ = std::fs::remove_dir_all(&spill_dir);
     }
     // A run that measured nothing leaves state.json as it was (byte for byte).
     if measured > 0 {
@@ -281,14 +285,37 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     finish(&log, &summary, measured, &a.out)
 }
 
+/// Fails when one file is given twice among `mosaics` (the same path, a symlink, a hard link):
+/// each of its points would be counted twice.
+fn refuse_repeated_mosaics(mosaics: &[PathBuf]) -> Result<()> {
+    let mut seen: Vec<(FileId, &PathBuf)> = Vec::new();
+    for m in mosaics {
+        let Some(id) = FileId::of(m) else { continue };
+        if let Some((_, first)) = seen.iter().find(|(i, _)| *i == id) {
+            anyhow::bail!(
+                "{}: the same file as the mosaic {} given before it; each of its points would count twice",
+                m.display(),
+                first.display()
+            );
+        }
+        seen.push((id, m));
+    }
+    Ok(())
+}
+
 /// Locks `dir` (a stale lock is taken over with a warning), or fails with the busy code.
 fn lock(dir: &Path, log: &Log) -> Result<Lock> {
     match Lock::acquire(dir)? {
         Locked::Busy { pid } => Err(Exit {
             code: EXIT_BUSY,
             msg: format!(
-                "{}: busy: another zedi run (pid {pid}) is working in it (lock {})",
+                "{}: busy: another zedi run ({}) is working in it (lock {})",
                 dir.display(),
+                if pid == 0 {
+                    "one starting just now, its pid not yet written".to_string()
+                } else {
+                    format!("pid {pid}")
+                },
                 dir.join(".lock").display()
             ),
         }
@@ -496,7 +523,8 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         quiet: g.quiet,
         start,
     };
-    std::fs::create_dir_all(&a.out)
+    // A run that fails before writing anything leaves no empty folder behind.
+    let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let _lock = lock(&a.out, &log)?;
     let mut sites: Vec<SummarySite> = Vec::new();
@@ -517,6 +545,10 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         }
         let same = std::fs::canonicalize(dir).is_ok_and(|d| d == out_canon);
         for site in s.sites {
+            // The ids name folders read and written below: validated as the catalog does.
+            zedi::survey::check_id(&site.result.id).map_err(|e| {
+                zedi::Error::malformed(&path, format!("site {e}; it cannot be merged"))
+            })?;
             if let Some(prev) = from.insert(site.result.id.clone(), dir.clone()) {
                 anyhow::bail!(
                     "site '{}' is in both {} and {}: were the shards of one --shard N?",

@@ -126,6 +126,11 @@ pub(crate) fn write_scene(
     Ok((truth, n))
 }
 
+/// The id of the `k`-th (0-based) site of a synthetic mosaic.
+fn site_id(k: usize) -> String {
+    format!("site-{:02}", k + 1)
+}
+
 /// `scene.ply` → `scene.profile.toml`, `scene.elevation.png`, `scene.truth.json`.
 pub(crate) fn sidecars(out: &Path) -> [PathBuf; 3] {
     [".profile.toml", ".elevation.png", ".truth.json"].map(|s| beside(out, s))
@@ -231,7 +236,11 @@ fn write_mosaic(
         .expect("invariant: a file name with a suffix")
         .to_string_lossy()
         .into_owned();
-    for path in [&a.out, &catalog, &truth_path] {
+    let references = (0..sites).map(|k| refs.join(format!("{}.profile.toml", site_id(k))));
+    for path in [a.out.clone(), catalog.clone(), truth_path.clone()]
+        .into_iter()
+        .chain(references)
+    {
         if path.exists() && !a.force {
             anyhow::bail!(
                 "{}: already exists; pass --force to replace it",
@@ -285,7 +294,7 @@ fn write_mosaic(
             )?),
         };
         written += synth.write(w.as_mut(), chunk_points, g.stream.threads, &|_| {})?;
-        let id = format!("site-{:02}", k + 1);
+        let id = site_id(k);
         write_file_atomic(
             &refs.join(format!("{id}.profile.toml")),
             synth.profile().to_toml().as_bytes(),

@@ -73,16 +73,31 @@ impl LasSource {
     /// Reads and checks the header of the mapped file.
     pub fn open(map: Arc<Map>) -> Result<LasSource> {
         let path = map.path().to_path_buf();
-        let reader = Reader::new(MapCursor::new(map.clone()))
-            .map_err(|e| Error::malformed(&path, format!("bad LAS header: {e}")))?;
+        let reader = Reader::new(MapCursor::new(map.clone())).map_err(|e| {
+            let msg = if ends_early(&e) {
+                format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
+            } else {
+                format!("bad LAS header: {e}")
+            };
+            Error::malformed(&path, msg)
+        })?;
         let header = reader.header();
         let fmt = *header.point_format();
         let t = header.transforms();
         let scale = [t.x.scale, t.y.scale, t.z.scale];
         let offset = [t.x.offset, t.y.offset, t.z.offset];
+        for (s, a) in scale.iter().zip(["x", "y", "z"]) {
+            // A scale of 0 puts every point at the offset.
+            if !(s.is_finite() && *s != 0.0) {
+                return Err(Error::malformed(
+                    &path,
+                    format!("bad LAS header: the {a} scale is {s}; it must be a non-zero number"),
+                ));
+            }
+        }
         let points = header.number_of_points();
         let b = header.bounds();
-        // Until the first point is read: the header's minimum, which some writers leave at 0.
+        // Until a sample of points is read: the header's minimum, which some writers leave at 0.
         let header_min = [b.min.x, b.min.y, b.min.z];
         let fallback = if header_min.iter().all(|v| v.is_finite()) {
             header_min
@@ -178,16 +193,16 @@ impl LasSource {
             points,
             records,
         };
-        src.meta.origin = super::origin_near(src.first_point().unwrap_or(fallback));
+        src.meta.origin = super::origin_near(src.typical_point().unwrap_or(fallback));
         Ok(src)
     }
 }
 
 impl LasSource {
-    /// The first finite point among the first records (decoded with origin 0: only its rounded
+    /// A typical point of a sample of the records (decoded with origin 0: only its rounded
     /// position matters).
-    fn first_point(&self) -> Option<[f64; 3]> {
-        super::first_finite_point(self, self.points)
+    fn typical_point(&self) -> Option<[f64; 3]> {
+        super::sample_point(self, self.points)
     }
 }
 
@@ -306,9 +321,19 @@ impl SequentialDecoder for LazDecoder<'_> {
         chunk.first_record = self.done;
         crate::cloud::reserve(chunk, want as usize, self.columns);
         let got = self.reader.fill_points(want, &mut self.data).map_err(|e| {
+            let what = if ends_early(&e) {
+                "truncated or corrupt: the decompressor ran out of bytes"
+            } else {
+                "corrupt"
+            };
             Error::malformed(
                 &self.src.meta.path,
-                format!("LAZ data after point {}: {e}", self.done),
+                format!(
+                    "LAZ data of points {}–{} (of {}) is {what} ({e})",
+                    self.done + 1,
+                    self.done + want,
+                    self.src.points
+                ),
             )
         })?;
         if got < want {
@@ -325,6 +350,13 @@ impl SequentialDecoder for LazDecoder<'_> {
         chunk.records = got;
         Ok(true)
     }
+}
+
+/// True when the `las` crate failed because the bytes ended early.
+fn ends_early(e: &las::Error) -> bool {
+    matches!(e, las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof)
+        // The LAZ decompressor's own I/O error, whose type the crate does not re-export.
+        || e.to_string().contains("failed to fill whole buffer")
 }
 
 /// Checks that the LASzip VLR describes records of the header's length. The decompressor asserts

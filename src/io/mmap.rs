@@ -1,4 +1,5 @@
-//! Memory-mapped input files: the only `unsafe` in zedi.
+//! Memory-mapped input files: with the signal handling of [`super::guard`], the only `unsafe` in
+//! zedi.
 //!
 //! Readers decode straight from the map, and tell it which byte ranges they are done with so the
 //! kernel can drop those pages: mapped pages count towards resident memory, and without this a
@@ -45,6 +46,7 @@ impl Map {
             // A hint only: a failure changes nothing but speed.
             let _ = map.advise(memmap2::Advice::Sequential);
         }
+        super::guard::note_map(map.as_ptr() as usize, map.len(), path);
         Ok(Map {
             path: path.into(),
             map,
@@ -84,6 +86,12 @@ impl Map {
         {
             let _ = (start, end);
         }
+    }
+}
+
+impl Drop for Map {
+    fn drop(&mut self) {
+        super::guard::forget_map(self.map.as_ptr() as usize);
     }
 }
 

@@ -6,6 +6,7 @@
 //! the others (text, LAZ) decode front to back. Either way, the stream in [`crate::stream`] owns
 //! the buffers and the threads; a source only fills the chunk it is handed.
 
+pub mod guard;
 pub mod las;
 pub mod mmap;
 pub mod ply;
@@ -117,6 +118,7 @@ pub trait Source: Send + Sync {
 
 /// Opens `path`, recognising its format from its first bytes (not its extension).
 pub fn open(path: &Path) -> Result<Box<dyn Source>> {
+    guard::note_input(path);
     let map = Arc::new(Map::open(path)?);
     let head = &map.bytes()[..map.bytes().len().min(4096)];
     if head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n") {
@@ -139,35 +141,67 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
     }
 }
 
-/// The first point with finite coordinates among the first 1024 of `records` of `source`
-/// (decoded with the source's current origin), to choose the origin: a NaN first record must not
-/// make it 0 (an absolute f32 at UTM magnitudes is off by centimetres).
-pub(crate) fn first_finite_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
-    let n = records.min(1024) as usize;
-    if n == 0 {
+/// Records sampled to choose the origin: [`SAMPLE_RUNS`] runs of [`SAMPLE_RUN`] records spread
+/// evenly over a file that can be read by ranges, or the first `SAMPLE_RUNS × SAMPLE_RUN` of one
+/// read front to back.
+const SAMPLE_RUNS: u64 = 64;
+const SAMPLE_RUN: u64 = 16;
+
+/// A point no single stray point can move, to choose the origin from: the coordinate-wise median
+/// of the finite points among a sample of the `records` of `source` (decoded with the source's
+/// current origin). Neither a NaN first record nor a (0, 0, 0) or a far outlier may decide the
+/// origin: an absolute f32 at UTM magnitudes is off by centimetres.
+pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
+    if records == 0 {
         return None;
     }
     // A decoder may panic on corrupt data (the laz crate asserts); here that only means "no
     // origin from the data": the stream meets the same records later and reports them, guarded.
     let decode = || {
+        let mut pts = Vec::new();
         let mut chunk = PointChunk::default();
+        let mut take = |chunk: &PointChunk| pts.extend((0..chunk.len()).map(|i| chunk.absolute(i)));
         match source.access(Columns::XYZ).ok()? {
             Access::Ranges { decoder, .. } => {
-                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
+                let runs = SAMPLE_RUNS.min(records.div_ceil(SAMPLE_RUN));
+                for k in 0..runs {
+                    let start =
+                        (records - SAMPLE_RUN.min(records)) * k / runs.max(2).saturating_sub(1);
+                    let n = SAMPLE_RUN.min(records - start) as usize;
+                    chunk.clear();
+                    decoder.decode(start, n, Columns::XYZ, &mut chunk).ok()?;
+                    take(&chunk);
+                }
             }
             Access::Sequential(open) => {
+                let n = records.min(SAMPLE_RUNS * SAMPLE_RUN) as usize;
                 open().ok()?.next_chunk(n, &mut chunk).ok()?;
+                take(&chunk);
             }
         }
-        Some(chunk)
+        Some(pts)
     };
-    let chunk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
-    (0..chunk.len())
-        .map(|i| chunk.absolute(i))
-        .find(|p| p.iter().all(|v| v.is_finite()))
+    let pts = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
+    median_point(pts)
 }
 
-/// The origin for a source whose first point is `p`: each coordinate rounded down to a multiple
+/// The coordinate-wise median of the finite points of `pts`, or `None` when there is none.
+pub(crate) fn median_point(pts: impl IntoIterator<Item = [f64; 3]>) -> Option<[f64; 3]> {
+    let pts: Vec<[f64; 3]> = pts
+        .into_iter()
+        .filter(|p| p.iter().all(|v| v.is_finite()))
+        .collect();
+    if pts.is_empty() {
+        return None;
+    }
+    Some([0, 1, 2].map(|a| {
+        let mut v: Vec<f64> = pts.iter().map(|p| p[a]).collect();
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, f64::total_cmp).1
+    }))
+}
+
+/// The origin for a source whose typical point is `p` ([`sample_point`]): each coordinate rounded down to a multiple
 /// of 1024 (see [`PointChunk`] for why); 0 where the coordinate is below 1024 in magnitude (an f32
 /// is then as fine as the input) or not finite.
 pub fn origin_near(p: [f64; 3]) -> [f64; 3] {

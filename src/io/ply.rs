@@ -125,8 +125,16 @@ impl PlySource {
     pub fn open(map: Arc<Map>) -> Result<PlySource> {
         let path = map.path().to_path_buf();
         let bytes = map.bytes();
-        let header_end = find_end_header(bytes)
-            .ok_or_else(|| Error::malformed(&path, "PLY header has no 'end_header' line"))?;
+        let header_end = find_end_header(bytes).ok_or_else(|| {
+            if bytes.len() > HEADER_LIMIT {
+                Error::malformed(
+                    &path,
+                    "PLY header has no 'end_header' line in its first 16 MiB: zedi reads headers of at most 16 MiB",
+                )
+            } else {
+                Error::malformed(&path, "PLY header has no 'end_header' line")
+            }
+        })?;
         let mut reader = Reader::new(&bytes[..header_end]);
         let header = Parser::<DefaultElement>::new()
             .read_header(&mut reader)
@@ -201,7 +209,7 @@ impl PlySource {
             src.payload = src.skip_binary_elements(&before)?;
             src.check_binary_length()?;
         }
-        src.meta.origin = src.first_point().map_or([0.0; 3], super::origin_near);
+        src.meta.origin = src.typical_point().map_or([0.0; 3], super::origin_near);
         if let CoordKind::Text { .. } = src.meta.schema.coords {
             src.meta.schema.coords = CoordKind::Text {
                 decimals: src.ascii_decimals(),
@@ -265,9 +273,9 @@ impl PlySource {
         Ok(())
     }
 
-    /// The first vertex's absolute coordinates, to choose the origin.
-    fn first_point(&self) -> Option<[f64; 3]> {
-        super::first_finite_point(self, self.vertices)
+    /// A typical vertex of a sample, to choose the origin.
+    fn typical_point(&self) -> Option<[f64; 3]> {
+        super::sample_point(self, self.vertices)
     }
 
     /// Most decimals in the coordinates of the first ascii vertex lines.
@@ -633,9 +641,12 @@ fn check_unique_properties(path: &Path, header: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// The longest PLY header read.
+const HEADER_LIMIT: usize = 16 << 20;
+
 /// Offset just past the `end_header` line, if there is one in the first 16 MiB.
 fn find_end_header(bytes: &[u8]) -> Option<usize> {
-    let scan = &bytes[..bytes.len().min(16 << 20)];
+    let scan = &bytes[..bytes.len().min(HEADER_LIMIT)];
     let mut line_start = 0;
     for (i, &b) in scan.iter().enumerate() {
         if b == b'\n' {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use tempfile::NamedTempFile;
 
-use super::Meta;
+use super::{guard, Meta};
 use crate::cloud::{CoordKind, PointChunk};
 use crate::error::{Error, Result};
 
@@ -140,6 +140,8 @@ pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 struct Output {
     target: PathBuf,
     tmp: NamedTempFile,
+    /// Removes the temporary file on SIGINT/SIGTERM too.
+    part: guard::Cleanup,
 }
 
 impl Output {
@@ -151,8 +153,12 @@ impl Output {
         if target.is_dir() {
             return Err(Error::output(target, "is a directory"));
         }
+        guard::check_output(target)?;
+        guard::sweep_parts(dir);
         let mut builder = tempfile::Builder::new();
-        builder.prefix(".zedi-").suffix(".part");
+        builder
+            .prefix(guard::PART_PREFIX)
+            .suffix(guard::PART_SUFFIX);
         // A temporary file is private (0600) by default; the output should get the permissions
         // of the file it replaces, or those of any new file (0666 less the umask).
         #[cfg(unix)]
@@ -165,8 +171,10 @@ impl Output {
         #[cfg(unix)]
         builder.permissions(perms);
         let tmp = builder.tempfile_in(dir).map_err(|e| Error::io(target, e))?;
+        guard::hold_part(tmp.as_file());
         Ok(Output {
             target: target.into(),
+            part: guard::Cleanup::file(tmp.path()),
             tmp,
         })
     }
@@ -189,6 +197,7 @@ impl Output {
         self.tmp
             .persist(&target)
             .map_err(|e| Error::io(&target, e.error))?;
+        self.part.keep();
         Ok(())
     }
 }

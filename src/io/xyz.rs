@@ -184,13 +184,11 @@ impl XyzSource {
             .flat_map(|r| cols.xyz.iter().filter_map(|&k| r.1.get(k).copied()))
             .max()
             .unwrap_or(0);
-        let first = rows
-            .iter()
-            .filter_map(|r| {
-                let p = cols.xyz.map(|k| r.0.get(k).copied().unwrap_or(f64::NAN));
-                p.iter().all(|v| v.is_finite()).then_some(p)
-            })
-            .next();
+        // The origin from a typical row of the sniffed lines, so that no stray row decides it.
+        let first = super::median_point(
+            rows.iter()
+                .map(|r| cols.xyz.map(|k| r.0.get(k).copied().unwrap_or(f64::NAN))),
+        );
         let properties = match header {
             Some(h) if h.len() >= 3 => h,
             _ => {

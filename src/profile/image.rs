@@ -114,6 +114,7 @@ pub(super) fn tiers_from_image(spec: &ImageSpec, profile: &Path, dir: &Path) -> 
 
 /// Luminance of every pixel of a PNG, row-major, with its width and height.
 fn read_gray(path: &Path) -> Result<(usize, usize, Vec<u8>)> {
+    crate::io::guard::note_input(path);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let bad = |e: png::DecodingError| Error::malformed(path, format!("bad PNG: {e}"));
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));

@@ -144,6 +144,7 @@ struct ProfileFile {
 impl Profile {
     /// Reads and validates a profile file. Image paths are relative to the file.
     pub fn load(path: &Path) -> Result<Profile> {
+        crate::io::guard::note_input(path);
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path
             .parent()

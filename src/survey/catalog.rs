@@ -160,6 +160,7 @@ struct RawSite {
 impl Catalog {
     /// Loads and checks `path`.
     pub fn load(path: &Path) -> Result<Catalog> {
+        crate::io::guard::note_input(path);
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -213,9 +214,17 @@ impl Catalog {
     }
 }
 
-/// Turns a raw table into a site, or says what is wrong with it.
-fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
-    let id = raw.id.ok_or("missing `id`")?;
+/// The longest site id: it names a folder, and a path of a few of them must stay well within the
+/// system's limits (255 bytes a name).
+pub const MAX_ID_LEN: usize = 100;
+
+/// The names of a survey folder's own files, which no site id may take.
+pub const RESERVED_IDS: [&str; 4] = ["state.json", "summary.json", "summary.csv", "index.html"];
+
+/// Checks a site id wherever one is read (a catalog, a shard's summary.json): it names a folder
+/// in the survey's output, so it must be a plain name, not a path, nor one of the folder's own
+/// files.
+pub fn check_id(id: &str) -> std::result::Result<(), String> {
     let id_ok = !id.is_empty()
         && !id.starts_with('.')
         && id
@@ -226,6 +235,26 @@ fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
             "id '{id}' must be letters, digits, '-', '_' or '.' (not first): it names a folder"
         ));
     }
+    if id.len() > MAX_ID_LEN {
+        return Err(format!(
+            "id '{}…' is {} characters long; at most {MAX_ID_LEN}: it names a folder",
+            &id[..20],
+            id.len()
+        ));
+    }
+    if RESERVED_IDS.iter().any(|r| r.eq_ignore_ascii_case(id)) {
+        return Err(format!(
+            "id '{id}' is the name of one of the survey's own files ({}); choose another",
+            RESERVED_IDS.join(", ")
+        ));
+    }
+    Ok(())
+}
+
+/// Turns a raw table into a site, or says what is wrong with it.
+fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
+    let id = raw.id.ok_or("missing `id`")?;
+    check_id(&id)?;
     let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let area = match (raw.center, raw.radius_m, raw.roi) {
         (Some(center), Some(radius_m), None) => {

@@ -13,7 +13,7 @@ pub mod route;
 pub mod state;
 pub mod summary;
 
-pub use catalog::{Area, Catalog, Site, SiteParams};
+pub use catalog::{check_id, Area, Catalog, Site, SiteParams};
 pub use state::{Fnv, SiteResult};
 
 /// The shard (0-based, of `n`) that site `id` belongs to: FNV-1a of the id modulo `n`. A hash,

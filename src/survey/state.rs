@@ -142,6 +142,8 @@ impl State {
 #[derive(Debug)]
 pub struct Lock {
     path: PathBuf,
+    /// Removes the lock on SIGINT and SIGTERM too.
+    _cleanup: crate::io::guard::Cleanup,
 }
 
 /// What happened when locking.
@@ -177,7 +179,10 @@ impl Lock {
                     writeln!(f, "{}", std::process::id()).map_err(|e| Error::io(&path, e))?;
                     f.sync_all().map_err(|e| Error::io(&path, e))?;
                     return Ok(Locked::Acquired {
-                        lock: Lock { path },
+                        lock: Lock {
+                            _cleanup: crate::io::guard::Cleanup::file(&path),
+                            path,
+                        },
                         stale,
                     });
                 }
@@ -186,7 +191,8 @@ impl Lock {
                     let pid = text.trim().parse::<u32>().ok();
                     match pid {
                         Some(pid) if alive(pid) => return Ok(Locked::Busy { pid }),
-                        // Just created, its pid not yet written: busy, not stale.
+                        // Just created, its pid not yet written: busy, not stale (pid 0 says
+                        // "not known yet").
                         None if young(&path) => return Ok(Locked::Busy { pid: 0 }),
                         _ => {
                             // Re-read just before removing, so that a lock another run took

@@ -264,7 +264,13 @@ pub fn measure(
 
     // Pass C: occupancy.
     let t = Instant::now();
-    let mut occ = Occupancy::new(lattice)?;
+    // The lattice's error names the cloud it was made for.
+    let mut occ = Occupancy::new(lattice).map_err(|e| match e {
+        Error::Invalid(msg) => {
+            Error::malformed(&path, format!("{msg} (its extent over --cell and --slice)"))
+        }
+        e => e,
+    })?;
     each(&mut |q| occ.add(q))?;
     let voxels = occ.finish();
     stages.push(Stage::since(

@@ -1,0 +1,557 @@
+//! Issue 13, hardening: inputs never overwritten, coordinates never degraded by one stray point,
+//! nothing left behind or written outside --out, clear messages. One test per item, through the
+//! binary.
+
+use std::path::Path;
+
+use crate::util::*;
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The `x y z` numbers of an XYZ text file written by zedi.
+fn xyz_points(path: &Path) -> Vec<[f64; 3]> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("//") && !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|t| !t.is_empty())
+                .take(3)
+                .map(|t| t.parse().unwrap())
+                .collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// The scales and offsets, and the raw X, Y, Z integers of every record, of a LAS 1.2 file.
+fn las_points(path: &Path) -> (Vec<u8>, Vec<[i32; 3]>) {
+    let b = std::fs::read(path).unwrap();
+    let u32_at = |o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap()) as usize;
+    let (start, len, n) = (
+        u32_at(96),
+        usize::from(u16::from_le_bytes([b[105], b[106]])),
+        u32_at(107),
+    );
+    let i32_at = |o: usize| i32::from_le_bytes(b[o..o + 4].try_into().unwrap());
+    let recs = (0..n)
+        .map(|k| start + k * len)
+        .map(|o| [i32_at(o), i32_at(o + 4), i32_at(o + 8)])
+        .collect();
+    (b[131..179].to_vec(), recs)
+}
+
+/// Item 2: the origin of the relative coordinates is chosen so that no single point spoils it, a
+/// leading (0, 0, 0) or a far outlier alike: XYZ text, PLY doubles and LAS → LAS (exact) keep
+/// every other point.
+#[test]
+fn stray_point_does_not_degrade_coordinates() {
+    let d = tempfile::tempdir().unwrap();
+    // The issue's reproduction: a leading (0, 0, 0) before a georeferenced point.
+    let z = d.path().join("z.xyz");
+    std::fs::write(&z, "0 0 0\n690123.457 2340456.789 50.123\n").unwrap();
+    let o = d.path().join("o.xyz");
+    let r = zedi(&["convert", s(&z), s(&o)]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert_eq!(
+        xyz_points(&o),
+        vec![[0.0, 0.0, 0.0], [690123.457, 2340456.789, 50.123]]
+    );
+
+    let base = cloud(300, 690_123.0, 1_340_456.0);
+    for (what, stray) in [
+        ("origin", [0.0; 3]),
+        ("far", [2_000_000.0, 2_000_000.0, 1e5]),
+    ] {
+        let mut c = base.clone();
+        c.pts[0] = stray;
+        // XYZ text and PLY doubles, converted to XYZ with their own precision.
+        for (name, bytes) in [
+            (format!("{what}.xyz"), xyz_bytes(&c)),
+            (
+                format!("{what}.ply"),
+                ply_bytes(&c, "binary_little_endian", "double"),
+            ),
+        ] {
+            let input = d.path().join(&name);
+            std::fs::write(&input, bytes).unwrap();
+            let out = d.path().join(format!("{name}.out.xyz"));
+            let r = zedi(&["convert", s(&input), s(&out)]);
+            assert_eq!(r.status.code(), Some(0), "{name}: {}", stderr(&r));
+            let got = xyz_points(&out);
+            assert_eq!(got.len(), c.pts.len(), "{name}");
+            for (i, (g, w)) in got.iter().zip(&c.pts).enumerate().skip(1) {
+                for a in 0..3 {
+                    assert!(
+                        (g[a] - w[a]).abs() < 1e-4,
+                        "{name}: point {i}: {g:?} instead of {w:?}"
+                    );
+                }
+            }
+        }
+        // LAS → LAS with the same scale: exact.
+        let input = d.path().join(format!("{what}.las"));
+        std::fs::write(&input, las_bytes(&c, false)).unwrap();
+        let out = d.path().join(format!("{what}.out.las"));
+        let r = zedi(&["convert", s(&input), s(&out)]);
+        assert_eq!(r.status.code(), Some(0), "{what}.las: {}", stderr(&r));
+        let ((want_t, want), (got_t, got)) = (las_points(&input), las_points(&out));
+        assert_eq!(want_t, got_t, "{what}.las: scale and offset");
+        assert_eq!(want.len(), got.len());
+        for (i, (g, w)) in got.iter().zip(&want).enumerate().skip(1) {
+            assert_eq!(g, w, "{what}.las: point {i}");
+        }
+    }
+}
+
+/// A small synthetic scene `name` in `dir` (with its `.profile.toml` beside it).
+fn small_scene(dir: &Path, name: &str, points: &str) -> std::path::PathBuf {
+    let out = dir.join(name);
+    let r = zedi(&["synth", "--quiet", "--points", points, "--out", s(&out)]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    out
+}
+
+/// Checks a refusal: exit 1, one line naming `name`, saying `what`.
+fn refused(r: &std::process::Output, name: &str, what: &str) {
+    let err = stderr(r);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("zedi: ") && err.contains(name), "{err}");
+    assert!(err.contains(what), "{err}");
+}
+
+/// Item 1: no command writes over a file it reads, whether the output is the input's own path, a
+/// symlink to it, or one of the report's files; the input is left byte for byte.
+#[test]
+fn no_command_writes_over_its_input() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let reference = d.path().join("s.profile.toml");
+    let original = std::fs::read(&scene).unwrap();
+    let c = d.path().join("c.ply");
+    std::fs::copy(&scene, &c).unwrap();
+    let link = d.path().join("link.ply");
+    std::os::unix::fs::symlink(&c, &link).unwrap();
+    for out in [&c, &link] {
+        let r = zedi(&["clean", s(&c), "--out", s(out), "--force"]);
+        refused(&r, "c.ply", "never writes over a file it reads");
+    }
+    assert_eq!(std::fs::read(&c).unwrap(), original, "clean kept c.ply");
+
+    // `run`: the input as DIR/monument.ply with --keep-cloud, as DIR/slices.csv, and the
+    // reference as DIR/report.json.
+    let ip = d.path().join("ip");
+    std::fs::create_dir(&ip).unwrap();
+    let monument = ip.join("monument.ply");
+    std::fs::copy(&scene, &monument).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&monument),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&ip),
+        "--keep-cloud",
+        "--force",
+    ]);
+    refused(&r, "monument.ply", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&monument).unwrap(), original);
+    let csv = ip.join("slices.csv");
+    std::fs::write(&csv, xyz_bytes(&cloud(100, 0.0, 0.0))).unwrap();
+    let before = std::fs::read(&csv).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&csv),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&ip),
+        "--force",
+    ]);
+    refused(&r, "slices.csv", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&csv).unwrap(), before);
+    let json = ip.join("report.json");
+    std::fs::copy(&reference, &json).unwrap();
+    let before = std::fs::read(&json).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&json),
+        "--out",
+        s(&ip),
+        "--force",
+    ]);
+    refused(&r, "report.json", "never writes over a file it reads");
+    assert_eq!(std::fs::read(&json).unwrap(), before);
+}
+
+/// Item 3: `zedi demo` and `zedi synth --sites` replace nothing without --force.
+#[test]
+fn demo_and_synth_replace_nothing_without_force() {
+    let d = tempfile::tempdir().unwrap();
+    let demo = d.path().join("D");
+    std::fs::create_dir(&demo).unwrap();
+    std::fs::write(demo.join("scene.ply"), "mine\n").unwrap();
+    let r = zedi(&["demo", "--quiet", "--out", s(&demo), "--points", "10000"]);
+    refused(&r, "scene.ply", "pass --force");
+    assert_eq!(
+        std::fs::read_to_string(demo.join("scene.ply")).unwrap(),
+        "mine\n"
+    );
+
+    let m = d.path().join("m.ply");
+    let sites = d.path().join("m.sites");
+    std::fs::create_dir(&sites).unwrap();
+    std::fs::write(sites.join("site-01.profile.toml"), "mine\n").unwrap();
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--sites",
+        "2",
+        "--points",
+        "20000",
+        "--out",
+        s(&m),
+    ]);
+    refused(&r, "site-01.profile.toml", "pass --force");
+    assert_eq!(
+        std::fs::read_to_string(sites.join("site-01.profile.toml")).unwrap(),
+        "mine\n"
+    );
+    assert!(!m.exists(), "nothing written");
+}
+
+/// A one-site summary.json of a shard, its site `id`, with a report.
+fn shard_summary(id: &str) -> String {
+    serde_json::json!({
+        "sites": [{
+            "id": id, "status": "ok", "damage_percent": 1.0,
+            "damage_percent_interval": [0.5, 1.5], "volume_m3": 9.0,
+            "reference_volume_m3": 10.0, "report": format!("{id}/report.json"),
+            "error": null, "seconds": 0.0, "name": "x",
+            "area": {"center": [0.0, 0.0], "radius_m": 1.0}
+        }],
+        "seconds": 0.0,
+    })
+    .to_string()
+}
+
+/// Item 8: a shard's summary.json whose id is a path (`../../evil`) is refused before anything
+/// is read or written through it.
+#[test]
+fn survey_merge_refuses_ids_that_escape_out() {
+    let d = tempfile::tempdir().unwrap();
+    let shard = d.path().join("a/b/shard");
+    std::fs::create_dir_all(&shard).unwrap();
+    std::fs::write(shard.join("summary.json"), shard_summary("../../evil")).unwrap();
+    // What the crafted id points at, so that the old code found something to copy.
+    let evil = d.path().join("a/evil");
+    std::fs::create_dir_all(&evil).unwrap();
+    for f in ["report.json", "report.html", "slices.csv"] {
+        std::fs::write(evil.join(f), "{}").unwrap();
+    }
+    let out = d.path().join("x/y/out");
+    let r = zedi(&["survey-merge", s(&shard), "--out", s(&out)]);
+    refused(&r, "summary.json", "'../../evil'");
+    assert!(!d.path().join("x/evil").exists(), "written beside --out");
+}
+
+/// A catalog of one site `id` around a synthetic scene, and the scene.
+fn one_site_catalog(dir: &Path, id: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let scene = dir.join("scene.ply");
+    if !scene.exists() {
+        small_scene(dir, "scene.ply", "20000");
+    }
+    let catalog = dir.join("sites.toml");
+    std::fs::write(
+        &catalog,
+        format!(
+            "[[site]]\nid = \"{id}\"\ncenter = [0.0, 0.0]\nradius_m = 50.0\nreference = \"scene.profile.toml\"\n"
+        ),
+    )
+    .unwrap();
+    (catalog, scene)
+}
+
+/// Item 9: the survey's own file names and ids too long to name a folder are refused when the
+/// catalog is read (exit 1, naming the catalog), not at run time.
+#[test]
+fn catalog_refuses_reserved_and_overlong_ids() {
+    let d = tempfile::tempdir().unwrap();
+    let long = "a".repeat(300);
+    for (id, what) in [
+        ("summary.json", "the survey's own files"),
+        ("State.json", "the survey's own files"),
+        ("index.html", "the survey's own files"),
+        (long.as_str(), "300 characters long"),
+    ] {
+        let (catalog, scene) = one_site_catalog(d.path(), id);
+        let out = d.path().join("out");
+        let r = zedi(&[
+            "survey",
+            "--quiet",
+            s(&catalog),
+            s(&scene),
+            "--out",
+            s(&out),
+        ]);
+        refused(&r, "sites.toml", what);
+        assert!(!out.exists(), "{id}: no output folder left");
+    }
+}
+
+/// Item 10: one mosaic given twice, by the same path, a symlink or a hard link, is refused.
+#[test]
+fn same_mosaic_twice_is_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let (catalog, scene) = one_site_catalog(d.path(), "one");
+    let link = d.path().join("link.ply");
+    std::os::unix::fs::symlink(&scene, &link).unwrap();
+    let hard = d.path().join("hard.ply");
+    std::fs::hard_link(&scene, &hard).unwrap();
+    for twice in [&scene, &link, &hard] {
+        let out = d.path().join("out");
+        let r = zedi(&[
+            "survey",
+            "--quiet",
+            s(&catalog),
+            s(&scene),
+            s(twice),
+            "--out",
+            s(&out),
+        ]);
+        refused(
+            &r,
+            twice.file_name().unwrap().to_str().unwrap(),
+            "count twice",
+        );
+        assert!(!out.exists(), "no output folder left");
+    }
+}
+
+/// Item 11: a --force re-run that fails part way (here report.html cannot be written) leaves no
+/// report.json beside a mixed set: report.json present means the set is complete and of one run.
+#[test]
+fn failed_rerun_leaves_no_mixed_report() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "300000");
+    let reference = d.path().join("s.profile.toml");
+    let out = d.path().join("r");
+    let args = [
+        "run",
+        s(&scene),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&out),
+        "--quiet",
+    ];
+    let r = zedi(&args);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let html = out.join("report.html");
+    std::fs::remove_file(&html).unwrap();
+    std::fs::create_dir(&html).unwrap();
+    let mut again = args.to_vec();
+    again.extend(["--force", "--slice", "0.3"]);
+    let r = zedi(&again);
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(out.join("slices.csv").exists());
+    assert!(
+        !out.join("report.json").exists(),
+        "report.json of the old run beside the new slices.csv"
+    );
+}
+
+/// The `.zedi-*.part` files in `dir`.
+fn parts(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".zedi-") && n.ends_with(".part"))
+        .collect()
+}
+
+/// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run is removed by the next
+/// write into its folder (other files are not); SIGTERM and SIGINT remove the partial output and
+/// exit 143 and 130; a failed run leaves no empty output folder.
+#[test]
+fn nothing_is_left_behind() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let stale = out.join(".zedi-Ab12Cd.part");
+    std::fs::write(&stale, vec![0u8; 4096]).unwrap();
+    let hour_ago = std::time::SystemTime::now() - std::time::Duration::from_secs(3600);
+    std::fs::File::options()
+        .write(true)
+        .open(&stale)
+        .unwrap()
+        .set_modified(hour_ago)
+        .unwrap();
+    let other = out.join(".zedi-notes.txt");
+    std::fs::write(&other, "mine").unwrap();
+    let xyz = d.path().join("in.xyz");
+    std::fs::write(&xyz, xyz_bytes(&cloud(1_000_000, 690_000.0, 2_340_000.0))).unwrap();
+    let small = d.path().join("small.xyz");
+    std::fs::write(&small, xyz_bytes(&cloud(10, 0.0, 0.0))).unwrap();
+    let r = zedi(&["convert", s(&small), s(&out.join("small.ply"))]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    assert!(!stale.exists(), "the stale part is removed");
+    assert!(other.exists(), "other files are kept");
+
+    for (signal, code) in [("TERM", 143), ("INT", 130)] {
+        let target = out.join("big.laz");
+        let mut child = std::process::Command::new(zedi_bin())
+            .args(["--quiet", "convert", s(&xyz), s(&target)])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let t = std::time::Instant::now();
+        while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert!(!parts(&out).is_empty(), "the conversion started");
+        let k = std::process::Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        let st = child.wait().unwrap();
+        assert_eq!(st.code(), Some(code), "SIG{signal}: {st:?}");
+        assert!(parts(&out).is_empty(), "SIG{signal}: {:?}", parts(&out));
+        assert!(!target.exists());
+    }
+
+    // A run that fails (a bad input) leaves no folder it created.
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let bad = d.path().join("bad.ply");
+    std::fs::write(&bad, b"ply\nformat ascii 1.0\n").unwrap();
+    let new = d.path().join("new");
+    let reference = scene.with_extension("profile.toml");
+    let r = zedi(&[
+        "run",
+        s(&bad),
+        "--reference",
+        s(&reference),
+        "--out",
+        s(&new.join("nested")),
+    ]);
+    refused(&r, "bad.ply", "end_header");
+    assert!(!new.exists(), "an empty output folder is left");
+}
+
+/// Item 16: messages that say what is wrong. A PLY header past 16 MiB, a truncated LAZ, a LAZ
+/// corrupt in its middle, a LAS scale of 0 (refused: it put every point at the offset), a lock
+/// just created (not "pid 0"), and a catalog name a spreadsheet would run as a formula.
+#[test]
+fn messages_say_what_is_wrong() {
+    let d = tempfile::tempdir().unwrap();
+    let info = |name: &str, bytes: &[u8]| {
+        let p = d.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let r = zedi(&["info", s(&p)]);
+        assert_eq!(r.status.code(), Some(1), "{name}: {}", stderr(&r));
+        assert_eq!(stderr(&r).trim_end().lines().count(), 1, "{}", stderr(&r));
+        assert!(stderr(&r).contains(name), "{}", stderr(&r));
+        stderr(&r)
+    };
+    let mut long = b"ply\nformat ascii 1.0\n".to_vec();
+    while long.len() <= 17 << 20 {
+        long.extend_from_slice(&[b"comment ".as_slice(), &[b'x'; 1000], b"\n"].concat());
+    }
+    let err = info("long.ply", &long);
+    assert!(err.contains("16 MiB"), "{err}");
+
+    let laz = las_bytes(&cloud(200_000, 690_000.0, 1_340_000.0), true);
+    let err = info("cut.laz", &laz[..laz.len() / 2]);
+    assert!(err.contains("truncated"), "{err}");
+    let mut bad = laz.clone();
+    let mid = bad.len() / 2;
+    bad[mid..mid + 400].iter_mut().for_each(|b| *b ^= 0x5a);
+    let p = d.path().join("bad.laz");
+    std::fs::write(&p, &bad).unwrap();
+    let r = zedi(&["info", s(&p)]);
+    if r.status.code() != Some(0) {
+        assert!(!stderr(&r).contains("after point 0"), "{}", stderr(&r));
+    }
+
+    let mut las = las_bytes(&cloud(100, 690_000.0, 1_340_000.0), false);
+    las[131..139].copy_from_slice(&0f64.to_le_bytes());
+    let err = info("scale0.las", &las);
+    assert!(err.contains("x scale is 0"), "{err}");
+
+    let (catalog, scene) = one_site_catalog(d.path(), "one");
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join(".lock"), "").unwrap();
+    let r = zedi(&[
+        "survey",
+        "--quiet",
+        s(&catalog),
+        s(&scene),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(r.status.code(), Some(4), "{}", stderr(&r));
+    assert!(!stderr(&r).contains("pid 0"), "{}", stderr(&r));
+    std::fs::remove_file(out.join(".lock")).unwrap();
+
+    // A site far from the scene fails (no point), and its name comes out of summary.csv quoted.
+    std::fs::write(
+        &catalog,
+        "[[site]]\nid = \"far\"\nname = \"=HYPERLINK(1)\"\ncenter = [1e6, 1e6]\nradius_m = 5.0\nreference = \"scene.profile.toml\"\n",
+    )
+    .unwrap();
+    let r = zedi(&[
+        "survey",
+        "--quiet",
+        s(&catalog),
+        s(&scene),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert!(csv.contains(",'=HYPERLINK(1),"), "{csv}");
+}
+
+/// Item 4: an input truncated in place while zedi has it mapped is a one-line error naming the
+/// file (exit 1), not a SIGBUS, and leaves no partial output.
+#[test]
+fn input_shrinking_while_read_is_an_error() {
+    let d = tempfile::tempdir().unwrap();
+    let input = d.path().join("in.ply");
+    std::fs::write(
+        &input,
+        ply_bytes(&cloud(2_000_000, 0.0, 0.0), "binary_little_endian", "float"),
+    )
+    .unwrap();
+    let out = d.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let child = std::process::Command::new(zedi_bin())
+        .args(["--quiet", "convert", s(&input), s(&out.join("o.laz"))])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Truncate once the conversion writes (the input is mapped by then).
+    let t = std::time::Instant::now();
+    while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    std::fs::File::options()
+        .write(true)
+        .open(&input)
+        .unwrap()
+        .set_len(1000)
+        .unwrap();
+    let r = child.wait_with_output().unwrap();
+    refused(&r, "in.ply", "shrank while zedi read it");
+    assert!(parts(&out).is_empty(), "{:?}", parts(&out));
+    assert!(!out.join("o.laz").exists());
+}
