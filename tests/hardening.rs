@@ -555,3 +555,45 @@ fn input_shrinking_while_read_is_an_error() {
     assert!(parts(&out).is_empty(), "{:?}", parts(&out));
     assert!(!out.join("o.laz").exists());
 }
+
+/// Item 13: copies of one point do not make the outlier stage quadratic: 150 000 identical points
+/// cleaned with --roi finish within 30 s (0.2 s here; the previous build was still running).
+#[test]
+fn duplicate_points_are_not_quadratic() {
+    let n = 150_000;
+    let mut b = format!("ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\nend_header\n").into_bytes();
+    for _ in 0..n {
+        for v in [10.0f32, 20.0, 5.0] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let (d, input) = file("dup.ply", &b);
+    let out = d.path().join("out.ply");
+    let mut child = std::process::Command::new(zedi_bin())
+        .args([
+            "--quiet",
+            "clean",
+            s(&input),
+            "--out",
+            s(&out),
+            "--roi",
+            "0,100,0,100",
+        ])
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    let limit = std::time::Duration::from_secs(30);
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break Some(st);
+        }
+        if t.elapsed() > limit {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let status = status.unwrap_or_else(|| panic!("still running after {limit:?}"));
+    assert!(status.success(), "{status:?}");
+}

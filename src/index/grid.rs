@@ -290,8 +290,10 @@ impl Level {
         let gy =
             (self.y0 + j as f64 * self.side - y).max(y - (self.y0 + (j + 1) as f64 * self.side));
         let dxy2 = shrink(gx.max(0.0)).min(f64::MAX) + shrink(gy.max(0.0));
+        // Once k points at distance 0 are found (copies of p), no point can enter the answer:
+        // without this stop, a column of n copies was walked through by each of them (n²).
         let beyond = |out: &Vec<f32>, extra: f64| {
-            out.len() == k && dxy2 + extra > grow(f64::from(out[k - 1]))
+            out.len() == k && (out[k - 1] == 0.0 || dxy2 + extra > grow(f64::from(out[k - 1])))
         };
         if beyond(out, 0.0) {
             return;
