@@ -147,48 +147,36 @@ fn no_command_writes_over_its_input() {
     // reference as DIR/report.json.
     let ip = d.path().join("ip");
     std::fs::create_dir(&ip).unwrap();
+    let run_keeps = |input: &Path, reference: &Path, kept: &Path, extra: &[&str]| {
+        let before = std::fs::read(kept).unwrap();
+        let mut args = vec![
+            "run",
+            s(input),
+            "--reference",
+            s(reference),
+            "--out",
+            s(&ip),
+        ];
+        args.extend_from_slice(extra);
+        let r = zedi(&args);
+        let name = kept.file_name().unwrap().to_str().unwrap();
+        refused(&r, name, "never writes over a file it reads");
+        assert_eq!(std::fs::read(kept).unwrap(), before, "{name}");
+    };
     let monument = ip.join("monument.ply");
     std::fs::copy(&scene, &monument).unwrap();
-    let r = zedi(&[
-        "run",
-        s(&monument),
-        "--reference",
-        s(&reference),
-        "--out",
-        s(&ip),
-        "--keep-cloud",
-        "--force",
-    ]);
-    refused(&r, "monument.ply", "never writes over a file it reads");
-    assert_eq!(std::fs::read(&monument).unwrap(), original);
+    run_keeps(
+        &monument,
+        &reference,
+        &monument,
+        &["--keep-cloud", "--force"],
+    );
     let csv = ip.join("slices.csv");
     std::fs::write(&csv, xyz_bytes(&cloud(100, 0.0, 0.0))).unwrap();
-    let before = std::fs::read(&csv).unwrap();
-    let r = zedi(&[
-        "run",
-        s(&csv),
-        "--reference",
-        s(&reference),
-        "--out",
-        s(&ip),
-        "--force",
-    ]);
-    refused(&r, "slices.csv", "never writes over a file it reads");
-    assert_eq!(std::fs::read(&csv).unwrap(), before);
+    run_keeps(&csv, &reference, &csv, &["--force"]);
     let json = ip.join("report.json");
     std::fs::copy(&reference, &json).unwrap();
-    let before = std::fs::read(&json).unwrap();
-    let r = zedi(&[
-        "run",
-        s(&scene),
-        "--reference",
-        s(&json),
-        "--out",
-        s(&ip),
-        "--force",
-    ]);
-    refused(&r, "report.json", "never writes over a file it reads");
-    assert_eq!(std::fs::read(&json).unwrap(), before);
+    run_keeps(&scene, &json, &json, &["--force"]);
 }
 
 /// Item 3: `zedi demo` and `zedi synth --sites` replace nothing without --force.
@@ -279,6 +267,14 @@ fn one_site_catalog(dir: &Path, id: &str) -> (std::path::PathBuf, std::path::Pat
     (catalog, scene)
 }
 
+/// `zedi survey --quiet CATALOG MOSAICS… --out OUT`.
+fn survey(catalog: &Path, mosaics: &[&Path], out: &Path) -> std::process::Output {
+    let mut args = vec!["survey", "--quiet", s(catalog)];
+    args.extend(mosaics.iter().map(|m| s(m)));
+    args.extend(["--out", s(out)]);
+    zedi(&args)
+}
+
 /// Item 9: the survey's own file names and ids too long to name a folder are refused when the
 /// catalog is read (exit 1, naming the catalog), not at run time.
 #[test]
@@ -293,14 +289,7 @@ fn catalog_refuses_reserved_and_overlong_ids() {
     ] {
         let (catalog, scene) = one_site_catalog(d.path(), id);
         let out = d.path().join("out");
-        let r = zedi(&[
-            "survey",
-            "--quiet",
-            s(&catalog),
-            s(&scene),
-            "--out",
-            s(&out),
-        ]);
+        let r = survey(&catalog, &[&scene], &out);
         refused(&r, "sites.toml", what);
         assert!(!out.exists(), "{id}: no output folder left");
     }
@@ -317,15 +306,7 @@ fn same_mosaic_twice_is_refused() {
     std::fs::hard_link(&scene, &hard).unwrap();
     for twice in [&scene, &link, &hard] {
         let out = d.path().join("out");
-        let r = zedi(&[
-            "survey",
-            "--quiet",
-            s(&catalog),
-            s(&scene),
-            s(twice),
-            "--out",
-            s(&out),
-        ]);
+        let r = survey(&catalog, &[&scene, twice], &out);
         refused(
             &r,
             twice.file_name().unwrap().to_str().unwrap(),
@@ -377,6 +358,22 @@ fn parts(dir: &Path) -> Vec<String> {
         .collect()
 }
 
+/// `zedi convert INPUT TARGET`, started, once its partial output is there.
+fn converting(input: &Path, target: &Path) -> std::process::Child {
+    let child = std::process::Command::new(zedi_bin())
+        .args(["--quiet", "convert", s(input), s(target)])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let dir = target.parent().unwrap();
+    let t = std::time::Instant::now();
+    while parts(dir).is_empty() && t.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    assert!(!parts(dir).is_empty(), "the conversion started");
+    child
+}
+
 /// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run is removed by the next
 /// write into its folder (other files are not); SIGTERM and SIGINT remove the partial output and
 /// exit 143 and 130; a failed run leaves no empty output folder.
@@ -407,16 +404,7 @@ fn nothing_is_left_behind() {
 
     for (signal, code) in [("TERM", 143), ("INT", 130)] {
         let target = out.join("big.laz");
-        let mut child = std::process::Command::new(zedi_bin())
-            .args(["--quiet", "convert", s(&xyz), s(&target)])
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
-        let t = std::time::Instant::now();
-        while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
-            std::thread::sleep(std::time::Duration::from_millis(2));
-        }
-        assert!(!parts(&out).is_empty(), "the conversion started");
+        let mut child = converting(&xyz, &target);
         let k = std::process::Command::new("kill")
             .args([&format!("-{signal}"), &child.id().to_string()])
             .status()
@@ -490,14 +478,7 @@ fn messages_say_what_is_wrong() {
     let out = d.path().join("out");
     std::fs::create_dir(&out).unwrap();
     std::fs::write(out.join(".lock"), "").unwrap();
-    let r = zedi(&[
-        "survey",
-        "--quiet",
-        s(&catalog),
-        s(&scene),
-        "--out",
-        s(&out),
-    ]);
+    let r = survey(&catalog, &[&scene], &out);
     assert_eq!(r.status.code(), Some(4), "{}", stderr(&r));
     assert!(!stderr(&r).contains("pid 0"), "{}", stderr(&r));
     std::fs::remove_file(out.join(".lock")).unwrap();
@@ -508,14 +489,7 @@ fn messages_say_what_is_wrong() {
         "[[site]]\nid = \"far\"\nname = \"=HYPERLINK(1)\"\ncenter = [1e6, 1e6]\nradius_m = 5.0\nreference = \"scene.profile.toml\"\n",
     )
     .unwrap();
-    let r = zedi(&[
-        "survey",
-        "--quiet",
-        s(&catalog),
-        s(&scene),
-        "--out",
-        s(&out),
-    ]);
+    let r = survey(&catalog, &[&scene], &out);
     assert_eq!(r.status.code(), Some(3), "{}", stderr(&r));
     let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
     assert!(csv.contains(",'=HYPERLINK(1),"), "{csv}");
@@ -534,16 +508,8 @@ fn input_shrinking_while_read_is_an_error() {
     .unwrap();
     let out = d.path().join("out");
     std::fs::create_dir(&out).unwrap();
-    let child = std::process::Command::new(zedi_bin())
-        .args(["--quiet", "convert", s(&input), s(&out.join("o.laz"))])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
     // Truncate once the conversion writes (the input is mapped by then).
-    let t = std::time::Instant::now();
-    while parts(&out).is_empty() && t.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(2));
-    }
+    let child = converting(&input, &out.join("o.laz"));
     std::fs::File::options()
         .write(true)
         .open(&input)
