@@ -141,48 +141,35 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
     }
 }
 
-/// Records sampled to choose the origin: [`SAMPLE_RUNS`] runs of [`SAMPLE_RUN`] records spread
-/// evenly over a file that can be read by ranges, or the first `SAMPLE_RUNS × SAMPLE_RUN` of one
-/// read front to back.
-const SAMPLE_RUNS: u64 = 64;
-const SAMPLE_RUN: u64 = 16;
+/// Records sampled to choose the origin: the first 1024, whatever the access, so that a LAS file
+/// and its LAZ twin get the same origin and decode to the same coordinates.
+const SAMPLE_RECORDS: u64 = 1024;
 
 /// A point no single stray point can move, to choose the origin from: the coordinate-wise median
-/// of the finite points among a sample of the `records` of `source` (decoded with the source's
-/// current origin). Neither a NaN first record nor a (0, 0, 0) or a far outlier may decide the
-/// origin: an absolute f32 at UTM magnitudes is off by centimetres.
+/// of the finite points among the first records of `source` (decoded with the source's current
+/// origin). Neither a NaN first record nor a (0, 0, 0) or a far outlier may decide the origin:
+/// an absolute f32 at UTM magnitudes is off by centimetres.
 pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
-    if records == 0 {
+    let n = records.min(SAMPLE_RECORDS) as usize;
+    if n == 0 {
         return None;
     }
     // A decoder may panic on corrupt data (the laz crate asserts); here that only means "no
     // origin from the data": the stream meets the same records later and reports them, guarded.
     let decode = || {
-        let mut pts = Vec::new();
         let mut chunk = PointChunk::default();
-        let mut take = |chunk: &PointChunk| pts.extend((0..chunk.len()).map(|i| chunk.absolute(i)));
         match source.access(Columns::XYZ).ok()? {
             Access::Ranges { decoder, .. } => {
-                let runs = SAMPLE_RUNS.min(records.div_ceil(SAMPLE_RUN));
-                for k in 0..runs {
-                    let start =
-                        (records - SAMPLE_RUN.min(records)) * k / runs.max(2).saturating_sub(1);
-                    let n = SAMPLE_RUN.min(records - start) as usize;
-                    chunk.clear();
-                    decoder.decode(start, n, Columns::XYZ, &mut chunk).ok()?;
-                    take(&chunk);
-                }
+                decoder.decode(0, n, Columns::XYZ, &mut chunk).ok()?
             }
             Access::Sequential(open) => {
-                let n = records.min(SAMPLE_RUNS * SAMPLE_RUN) as usize;
                 open().ok()?.next_chunk(n, &mut chunk).ok()?;
-                take(&chunk);
             }
         }
-        Some(pts)
+        Some(chunk)
     };
-    let pts = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
-    median_point(pts)
+    let chunk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
+    median_point((0..chunk.len()).map(|i| chunk.absolute(i)))
 }
 
 /// The coordinate-wise median of the finite points of `pts`, or `None` when there is none.
