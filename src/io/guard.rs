@@ -144,8 +144,15 @@ impl Cleanup {
             d = p.parent();
         }
         std::fs::create_dir_all(dir)?;
-        // Innermost first, so that removing them in order can remove them all.
-        Ok(missing.iter().map(|p| Cleanup::empty_dir(p)).collect())
+        // Registered outermost first (a signal removes the newest first) and returned innermost
+        // first (dropped in order): either way a folder goes before its parent.
+        let mut created: Vec<Cleanup> = missing
+            .iter()
+            .rev()
+            .map(|p| Cleanup::empty_dir(p))
+            .collect();
+        created.reverse();
+        Ok(created)
     }
 
     fn new(l: Leftover) -> Cleanup {
