@@ -334,7 +334,8 @@ fn failed_rerun_leaves_no_mixed_report() {
         "--quiet",
     ];
     let r = zedi(&args);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    // Written whole, whatever the figure's status (5: unreliable, on this sparse scene).
+    assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
     let html = out.join("report.html");
     std::fs::remove_file(&html).unwrap();
     std::fs::create_dir(&html).unwrap();

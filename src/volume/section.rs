@@ -189,11 +189,12 @@ impl Sections {
         out.iter().map(|w| f64::from(*w)).sum()
     }
 
-    /// Share of the surface not seen: cells the chords added, against the length of surface
-    /// they stand for (a wall's band is about two cells thick, a chord one).
+    /// Share of the surface not seen: cells the chords added against those holding points
+    /// (calibrated on punched holes: 13.5 % of a pagoda's points removed in 30 patches read
+    /// about as much).
     pub fn bridged_share(&self, v: &Voxels) -> f64 {
         let chords = self.chord_cells as f64;
-        let seen = v.all().len() as f64 / 2.0;
+        let seen = v.all().len() as f64;
         chords / (chords + seen).max(1.0)
     }
 
@@ -451,8 +452,8 @@ fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usiz
         let r = rim;
         let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
         v.extend((-r..r).map(|j| (r, j)));
-        v.extend((-r..r).map(|i| (r - i, r)));
-        v.extend((-r..r).map(|j| (-r, r - j)));
+        v.extend((-r..r).map(|i| (-i, r)));
+        v.extend((-r..r).map(|j| (-r, -j)));
         v
     };
     let ends: Vec<(isize, isize)> = (0..h)
