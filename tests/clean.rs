@@ -38,8 +38,8 @@ fn the_monument_is_kept_and_little_else() {
             ],
         );
         for extra in [
+            &["--params", "published"][..],
             &[][..],
-            &["--params", "auto"][..],
             &["--ground", "local"][..],
         ] {
             let report = clean(&dir.path().join("s.ply"), &dir.path().join("m.ply"), extra);
@@ -89,7 +89,7 @@ fn the_monument_is_kept_and_little_else() {
                 assert!(!report[key].is_null(), "{key}");
             }
             assert_eq!(report["points_in"], t["points"]);
-            if extra != ["--params", "auto"] {
+            if extra == ["--params", "published"] {
                 assert!(report["auto_params"].is_null());
                 for c in report["choices"].as_array().unwrap() {
                     assert_eq!(c["from"], "published", "{c}");

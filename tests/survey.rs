@@ -240,7 +240,8 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     // A changed parameter changes every key: both sites are measured again (and give other
     // figures, since the lattice differs).
     let r = survey(&f.catalog, &f.mosaic, &out, &["--closing", "2"]);
-    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    // Measured whatever the figures' status (closing 2 makes site-01's interval wide: exit 5).
+    assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
     let ev = events(&r);
     assert_eq!(sites_with(&ev, "done"), ["site-01", "site-02"]);
     assert_eq!(sites_with(&ev, "routed").len(), 1);

@@ -323,12 +323,11 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M", default_value_t = 2.0)]
     pub(crate) roi_margin: f64,
 
-    /// Where the distances not given come from: `published` (the study's values: plane 0.2 m,
-    /// clusters 0.17 m, SOR k 8 and ratio 1) or `auto` (measured on this cloud: its noise and
-    /// point spacing; report.json says what was measured and the rule; right where the
-    /// published values break a monument into clusters, not yet on every mosaic site, so not
-    /// yet the default). An option given explicitly always wins over either.
-    #[arg(long, value_enum, default_value = "published")]
+    /// Where the distances not given come from: `auto` (measured on this cloud: its noise and
+    /// point spacing; report.json says what was measured and the rule) or `published` (the
+    /// study's values: plane 0.2 m, clusters 0.17 m, SOR k 8 and ratio 1, to reproduce it).
+    /// An option given explicitly always wins over either.
+    #[arg(long, value_enum, default_value = "auto")]
     pub(crate) params: ParamsArg,
 
     /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance) [default:
@@ -390,7 +389,7 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_enum, default_value = "plane")]
     pub(crate) ground: GroundArg,
 
-    /// The same as `--params auto`.
+    /// Kept for old scripts: the same as `--params auto`, the default.
     #[arg(long, hide = true)]
     pub(crate) auto_params: bool,
 

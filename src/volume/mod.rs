@@ -81,9 +81,6 @@ pub const SLICE_SPACINGS: f64 = 4.0;
 /// faces) seen on surveys are up to about 3 m across; removed masonry leaves a scanned fracture
 /// surface instead of an opening.
 pub const BRIDGE_M: f64 = 3.0;
-/// Whether the bridge is on without `--bridge`: not yet, the chords cost analytic solids up to
-/// 3 % (a 10 m cube) and need another look (docs/method.md).
-pub const BRIDGE_BY_DEFAULT: bool = true;
 /// The bridge is at most this share of the structure's narrower horizontal extent (a small
 /// object is not bridged across its whole width).
 pub const BRIDGE_SHARE: f64 = 0.25;
