@@ -320,12 +320,6 @@ fn bridge(given: Option<f64>, b: &Bounds) -> (f64, String) {
     if let Some(m) = given {
         return (m, "given".into());
     }
-    if !BRIDGE_BY_DEFAULT {
-        return (
-            0.0,
-            "off by default until it holds on analytic solids (docs/method.md)".into(),
-        );
-    }
     let narrow = (b.max[0] - b.min[0]).min(b.max[1] - b.min[1]);
     let cap = BRIDGE_SHARE * narrow;
     if cap < BRIDGE_M {
