@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde_json::json;
 
-use super::args::{CleanOptions, RunArgs, VolumeOptions};
+use super::args::{CleanOptions, ParamsArg, RunArgs, VolumeOptions};
 use super::clean::{clean_params, memory_option, write_points};
 use super::volume::volume_params;
 use super::{print, Exit, Global, Usage};
@@ -181,9 +181,14 @@ pub(crate) fn run_params(
             return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());
         }
     }
+    let mut volume_p = volume_params(volume, memory)?;
+    // The published method bridges nothing: its runs are reproduced exactly.
+    if clean.params == ParamsArg::Published && volume_p.bridge_m.is_none() {
+        volume_p.bridge_m = Some(0.0);
+    }
     let params = RunParams {
         clean: clean_params(clean)?,
-        volume: volume_params(volume, memory)?,
+        volume: volume_p,
         overrides,
         tolerance_m: tolerance,
         hough: None,

@@ -64,11 +64,10 @@ impl Sections {
                 },
             )
             .sum();
+        promote_enclosed(&band, &mut interior, words);
         if chord >= 2 {
             let reach = (bridge_m / l.slice).round().max(1.0) as usize;
             fill_open_runs(&l, &band, &mut interior, words, reach);
-        } else {
-            promote_enclosed(&band, &mut interior, words);
         }
         demote_unsupported(&mut band, &mut interior, words);
         Sections {
@@ -441,9 +440,10 @@ const RIM: isize = 3;
 
 /// The cells of the chords that close a slab's openings: every end of a ring (a band cell
 /// around which the band leaves in one direction only: one run of band on the square ring
-/// `rim` cells out) is joined to every other end at most `max` cells away by a straight line
-/// that crosses no band on its way. Lines between the ends on either side of an opening close
-/// it; lines between other ends run through space the ring encloses anyway.
+/// `rim` cells out) is joined to the nearest other end at most `max` cells away by a straight
+/// line that crosses free cells and no band on its way (across an opening). The ends on
+/// either side of an opening are each other's nearest; joining every pair instead meshes the
+/// inside of a small, sparse ring with chords and leaves it no interior.
 fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usize> {
     let (w, h) = (nx as isize, ny as isize);
     let at =
@@ -468,26 +468,27 @@ fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usiz
         })
         .collect();
     let max2 = (max * max) as isize;
-    let mut out = Vec::new();
+    // A line that crosses free cells between the band around its two ends, and no band there.
     let mut line = Vec::new();
-    for (a, &(ai, aj)) in ends.iter().enumerate() {
-        for &(bi, bj) in &ends[a + 1..] {
-            let d2 = (bi - ai).pow(2) + (bj - aj).pow(2);
-            if d2 > max2 {
-                continue;
-            }
-            line.clear();
-            raster_line((ai, aj), (bi, bj), &mut line);
-            // Free on its way: the stretch between the band around either end holds no band.
-            let inner = line.iter().skip_while(|p| at(p.0, p.1)).collect::<Vec<_>>();
-            let free = inner
-                .iter()
-                .rev()
-                .skip_while(|p| at(p.0, p.1))
-                .all(|p| !at(p.0, p.1));
-            if free {
-                out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
-            }
+    let crosses = |a: (isize, isize), b: (isize, isize), line: &mut Vec<(isize, isize)>| {
+        line.clear();
+        raster_line(a, b, line);
+        let inner: Vec<_> = line.iter().skip_while(|p| at(p.0, p.1)).collect();
+        let mut mid = inner.iter().rev().skip_while(|p| at(p.0, p.1)).peekable();
+        mid.peek().is_some() && mid.all(|p| !at(p.0, p.1))
+    };
+    let mut out = Vec::new();
+    for &a in &ends {
+        // The nearest end across an opening: one chord per end, not a mesh of them.
+        let best = ends
+            .iter()
+            .map(|&b| (b, (b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)))
+            .filter(|&(_, d2)| d2 > 0 && d2 <= max2)
+            .filter(|&(b, _)| crosses(a, b, &mut line))
+            .min_by_key(|&(_, d2)| d2);
+        if let Some((b, _)) = best {
+            crosses(a, b, &mut line);
+            out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
         }
     }
     out
