@@ -32,6 +32,8 @@ struct Report {
     bytes_per_second: f64,
     peak_rss_bytes: Option<u64>,
     zedi_version: &'static str,
+    /// The coordinate reference system the file declares (null when none).
+    srs: Option<zedi::io::srs::Srs>,
     #[serde(skip_serializing_if = "Option::is_none")]
     tiles: Option<zedi::tiles::GridSummary>,
 }
@@ -123,6 +125,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
         peak_rss_bytes: zedi::memory::peak_rss_bytes(),
         zedi_version: env!("CARGO_PKG_VERSION"),
+        srs: meta.srs.clone(),
         tiles,
     };
     if a.json {
@@ -170,6 +173,9 @@ fn text(r: &Report) -> String {
             r.bounds.max[a] - r.bounds.min[a]
         );
     }
+    if let Some(srs) = &r.srs {
+        s += &format!("crs         {}{}\n", srs.label(), units_text(srs));
+    }
     s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
     if let Some(t) = &r.tiles {
         s += &format!(
@@ -184,4 +190,15 @@ fn text(r: &Report) -> String {
         r.bytes_per_second / 1e6
     );
     s
+}
+
+/// ", units US survey foot / metre" for the text report.
+fn units_text(srs: &zedi::io::srs::Srs) -> String {
+    let name =
+        |u: &Option<zedi::io::srs::Unit>| u.as_ref().map_or("?".to_string(), |u| u.name.clone());
+    format!(
+        ", units {} (horizontal) / {} (vertical)",
+        name(&srs.units.horizontal),
+        name(&srs.units.vertical)
+    )
 }

@@ -8,6 +8,7 @@
 //! rgb: [[u16; 3]; n] or []    16-bit full range (an 8-bit value v is stored as v * 257)
 //! intensity: [u16; n] or []
 //! classification: [u8; n] or []
+//! las: [u8; n × las_record_len] or []   the source's LAS point records, when asked for
 //! ```
 //!
 //! Why f32 relative to an origin: kernels read one to three columns, and f32 halves the bytes in
@@ -40,6 +41,12 @@ pub struct PointChunk {
     pub intensity: Vec<u16>,
     /// Classification (ASPRS classes for LAS), empty when absent.
     pub classification: Vec<u8>,
+    /// The source's own LAS point records (uncompressed, `las_record_len` bytes each, extra bytes
+    /// included), when [`Columns::las_records`](crate::cloud::Columns) was asked for and the
+    /// source is LAS or LAZ: a LAS writer copies every field from them. Empty otherwise.
+    pub las: Vec<u8>,
+    /// Bytes per record in `las` (0 when `las` is empty).
+    pub las_record_len: usize,
 }
 
 impl PointChunk {
@@ -61,6 +68,7 @@ impl PointChunk {
         self.rgb.clear();
         self.intensity.clear();
         self.classification.clear();
+        self.las.clear();
         self.records = 0;
     }
 
@@ -109,6 +117,17 @@ impl PointChunk {
         retain(&mut self.rgb, &keep);
         retain(&mut self.intensity, &keep);
         retain(&mut self.classification, &keep);
+        if self.las_record_len > 0 && !self.las.is_empty() {
+            let len = self.las_record_len;
+            let mut k = 0;
+            for (i, &keep) in keep.iter().enumerate() {
+                if keep {
+                    self.las.copy_within(i * len..(i + 1) * len, k * len);
+                    k += 1;
+                }
+            }
+            self.las.truncate(k * len);
+        }
         Some((first, removed))
     }
 }
@@ -140,6 +159,14 @@ pub fn reserve(chunk: &mut PointChunk, n: usize, columns: crate::cloud::Columns)
     }
     if columns.classification {
         chunk.classification.reserve_exact(n);
+    }
+}
+
+impl PointChunk {
+    /// The LAS record of point `i`, if the chunk carries records.
+    pub fn las_record(&self, i: usize) -> Option<&[u8]> {
+        let len = self.las_record_len;
+        (len > 0).then(|| self.las.get(i * len..(i + 1) * len))?
     }
 }
 

@@ -68,6 +68,9 @@ pub struct Columns {
     pub intensity: bool,
     /// Decode classification.
     pub classification: bool,
+    /// Carry the source's raw LAS point records (LAS and LAZ sources only; see
+    /// [`PointChunk::las`](crate::cloud::PointChunk)), for writers that keep every field.
+    pub las_records: bool,
 }
 
 impl Columns {
@@ -76,12 +79,14 @@ impl Columns {
         rgb: false,
         intensity: false,
         classification: false,
+        las_records: false,
     };
     /// Every column the source has.
     pub const ALL: Columns = Columns {
         rgb: true,
         intensity: true,
         classification: true,
+        las_records: false,
     };
 
     /// The columns asked for that the source actually has.
@@ -90,6 +95,7 @@ impl Columns {
             rgb: self.rgb && schema.rgb_bits.is_some(),
             intensity: self.intensity && schema.intensity,
             classification: self.classification && schema.classification,
+            las_records: self.las_records,
         }
     }
 
@@ -98,5 +104,7 @@ impl Columns {
         12 + 6 * usize::from(self.rgb)
             + 2 * usize::from(self.intensity)
             + usize::from(self.classification)
+            // A LAS record is 20–67 bytes plus any extra bytes: 48 is a typical one.
+            + 48 * usize::from(self.las_records)
     }
 }

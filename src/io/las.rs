@@ -114,8 +114,19 @@ impl LasSource {
         if fmt.has_nir {
             properties.push("nir".into());
         }
-        if fmt.extra_bytes > 0 {
-            properties.push(format!("extra_bytes[{}]", fmt.extra_bytes));
+        properties.extend(extra_byte_names(header, fmt.extra_bytes));
+        let srs = match super::srs::Srs::from_las(header) {
+            Ok(srs) => srs,
+            Err(e) => {
+                warnings.push(format!("{}: {e}; no CRS reported", path.display()));
+                None
+            }
+        };
+        if let Some(w) = srs
+            .as_ref()
+            .and_then(|s| s.units_warning(Some(fallback[0])))
+        {
+            warnings.push(format!("{}: {w}", path.display()));
         }
         let records = if fmt.is_compressed {
             check_laszip_items(header, &path)?;
@@ -169,6 +180,8 @@ impl LasSource {
             file_bytes: map.bytes().len() as u64,
             las_point_format: Some(format_number),
             warnings,
+            srs,
+            las_header: Some(Box::new(header.clone())),
         };
         let mut src = LasSource {
             map,
@@ -278,6 +291,12 @@ impl LasSource {
                 each().map(|rec| [u16_at(rec, at), u16_at(rec, at + 2), u16_at(rec, at + 4)]),
             );
         }
+        if columns.las_records {
+            chunk.las_record_len = r.len;
+            chunk
+                .las
+                .extend_from_slice(&recs[..recs.len() / r.len * r.len]);
+        }
     }
 }
 
@@ -376,4 +395,50 @@ fn laz_batch(header: &las::Header, limit: u64) -> u64 {
     let threads = rayon::current_num_threads() as u64;
     let even = chunks / threads * threads;
     chunk_size * if even > 0 { even } else { chunks }
+}
+
+/// The names of the extra-byte dimensions, from the extra-bytes VLR (LASF_Spec 4: 192 bytes per
+/// dimension, its name at byte 4, its data type at byte 2); unnamed bytes as `extra_bytes[N]`.
+pub fn extra_byte_names(header: &las::Header, extra: u16) -> Vec<String> {
+    let mut names = Vec::new();
+    let mut used = 0usize;
+    if let Some(v) = header
+        .all_vlrs()
+        .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+    {
+        for d in v.data.chunks_exact(192) {
+            let size = extra_bytes_size(d);
+            let raw = &d[4..36];
+            let end = raw.iter().position(|&b| b == 0).unwrap_or(raw.len());
+            let name = String::from_utf8_lossy(&raw[..end]).trim().to_string();
+            if size == 0 || used + size > usize::from(extra) {
+                break;
+            }
+            names.push(if name.is_empty() {
+                format!("extra_bytes@{used}")
+            } else {
+                name
+            });
+            used += size;
+        }
+    }
+    if used < usize::from(extra) {
+        names.push(format!("extra_bytes[{}]", usize::from(extra) - used));
+    }
+    names
+}
+
+/// Bytes of one extra-bytes dimension described by `d` (its data type at byte 2: LAS 1.4 R15
+/// table 24; type 0 = undocumented bytes, `options` at byte 3 holds how many; 11–30 are the
+/// deprecated 2- and 3-element arrays).
+fn extra_bytes_size(d: &[u8]) -> usize {
+    const BASE: [usize; 10] = [1, 1, 2, 2, 4, 4, 8, 8, 4, 8];
+    let data_type = d[2];
+    match data_type {
+        0 => usize::from(d[3]),
+        1..=10 => BASE[usize::from(data_type) - 1],
+        11..=20 => 2 * BASE[usize::from(data_type) - 11],
+        21..=30 => 3 * BASE[usize::from(data_type) - 21],
+        _ => 0,
+    }
 }

@@ -9,6 +9,7 @@
 pub mod las;
 pub mod mmap;
 pub mod ply;
+pub mod srs;
 pub mod write;
 pub mod xyz;
 
@@ -73,6 +74,11 @@ pub struct Meta {
     pub las_point_format: Option<u8>,
     /// Things about the file a user should hear (the file is still read).
     pub warnings: Vec<String>,
+    /// The coordinate reference system the file declares, if any.
+    pub srs: Option<srs::Srs>,
+    /// The LAS header of a LAS/LAZ source (VLRs and EVLRs included), which the LAS writer starts
+    /// from so that what it writes keeps the source's version, format, fields and CRS.
+    pub las_header: Option<Box<::las::Header>>,
 }
 
 /// Decodes any run of records on its own: the stream calls it from several threads at once.

@@ -181,6 +181,8 @@ impl PlySource {
                 file_bytes: bytes.len() as u64,
                 las_point_format: None,
                 warnings: Vec::new(),
+                srs: None,
+                las_header: None,
             },
             layout,
             big_endian,

@@ -217,6 +217,8 @@ impl XyzSource {
             file_bytes: bytes.len() as u64,
             las_point_format: None,
             warnings: Vec::new(),
+            srs: None,
+            las_header: None,
         };
         Ok(XyzSource {
             map,

@@ -179,6 +179,8 @@ impl Synth {
             file_bytes: 0,
             las_point_format: None,
             warnings: Vec::new(),
+            srs: None,
+            las_header: None,
         }
     }
 
