@@ -175,6 +175,16 @@ pub(crate) struct ConvertArgs {
     /// LAS/LAZ output scale in the cloud's units [default: the input's LAS scale, else 0.001].
     #[arg(long, value_name = "S")]
     pub(crate) las_scale: Option<f64>,
+
+    /// LAS/LAZ output version, 1.0–1.4 [default: the input's, else 1.2; raised if
+    /// --point-format needs it]. What the target cannot hold is named in a warning.
+    #[arg(long, value_name = "1.N")]
+    pub(crate) las_version: Option<String>,
+
+    /// LAS/LAZ output point format, 0–10 [default: the input's, else 2 with colour, 0 without;
+    /// with only --las-version, the nearest format that version holds].
+    #[arg(long, value_name = "N")]
+    pub(crate) point_format: Option<u8>,
 }
 
 #[derive(Debug, Args)]

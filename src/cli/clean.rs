@@ -118,6 +118,7 @@ pub(crate) fn write_points(
     let mut writer = write::create(out, format, &meta, &WriteOptions::default())?;
     let mut opts = g.stream.clone();
     opts.columns = Columns::ALL;
+    opts.columns.las_records = matches!(format, OutFormat::Las | OutFormat::Laz);
     let mut pid = 0usize;
     let mut chunk = PointChunk::default();
     let mut written = 0u64;
@@ -136,6 +137,10 @@ pub(crate) fn write_points(
                 if let Some(v) = c.intensity.get(i) {
                     chunk.intensity.push(*v);
                 }
+                if let Some(r) = c.las_record(i) {
+                    chunk.las.extend_from_slice(r);
+                    chunk.las_record_len = c.las_record_len;
+                }
                 if keep_classes {
                     chunk.classification.push(class);
                 } else if let Some(v) = c.classification.get(i) {
@@ -147,6 +152,7 @@ pub(crate) fn write_points(
         written += chunk.len() as u64;
         writer.write(&chunk)
     })?;
+    writer.warnings().iter().for_each(|w| g.warn(w));
     writer.finish()?;
     Ok(written)
 }

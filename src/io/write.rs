@@ -10,6 +10,9 @@ use std::path::{Path, PathBuf};
 
 use tempfile::NamedTempFile;
 
+mod las;
+
+use super::srs::Srs;
 use super::Meta;
 use crate::cloud::{CoordKind, PointChunk};
 use crate::error::{Error, Result};
@@ -19,9 +22,9 @@ use crate::error::{Error, Result};
 pub enum OutFormat {
     /// Binary little-endian PLY.
     Ply,
-    /// LAS 1.2.
+    /// LAS (the source's version and point format unless told otherwise).
     Las,
-    /// LAZ (LAS 1.2, compressed).
+    /// LAZ (compressed LAS).
     Laz,
     /// Text, one `x y z [r g b]` line per point.
     Xyz,
@@ -58,12 +61,25 @@ pub struct WriteOptions {
     pub ply_coords: Option<PlyCoords>,
     /// LAS scale (default: the source's LAS scale, else 0.001).
     pub las_scale: Option<f64>,
+    /// LAS version (major, minor) (default: the source's, else 1.2; raised when the point format
+    /// needs it).
+    pub las_version: Option<(u8, u8)>,
+    /// LAS point format (default: the source's, else 2 with colour, 0 without; lowered to the
+    /// nearest one the version holds).
+    pub point_format: Option<u8>,
+    /// The CRS to record when the source declares none (`zedi synth`: EPSG:32646).
+    pub srs: Option<Srs>,
 }
 
 /// A destination for points.
 pub trait PointWriter {
     /// Appends a chunk.
     fn write(&mut self, chunk: &PointChunk) -> Result<()>;
+    /// What the output could not hold or had to add, one line each, gathered since the last
+    /// call (take them after the last `write`, before `finish`).
+    fn warnings(&mut self) -> Vec<String> {
+        Vec::new()
+    }
     /// Completes the file and moves it into place; returns the number of points written.
     fn finish(self: Box<Self>) -> Result<u64>;
 }
@@ -94,7 +110,7 @@ pub fn create(
             )?)
         }
         OutFormat::Las | OutFormat::Laz => {
-            Box::new(LasWriter::new(out, format == OutFormat::Laz, src, opts)?)
+            Box::new(las::LasWriter::new(out, format == OutFormat::Laz, src, opts)?)
         }
         OutFormat::Xyz => {
             let decimals = match src.schema.coords {
@@ -331,132 +347,6 @@ impl PointWriter for PlyWriter {
         drop(self.w);
         self.out.commit()?;
         Ok(n)
-    }
-}
-
-/// LAS 1.2 / LAZ through the `las` crate: point format 2 with colour, else 0.
-struct LasWriter {
-    out: Output,
-    /// `None` once closed.
-    w: Unclosed,
-    rgb: bool,
-    scale: [f64; 3],
-    offset: [f64; 3],
-    format: las::point::Format,
-    transforms: las::Vector<las::Transform>,
-    n: u64,
-}
-
-impl LasWriter {
-    fn new(out: Output, compress: bool, src: &Meta, opts: &WriteOptions) -> Result<Self> {
-        let (mut scale, offset) = match src.schema.coords {
-            CoordKind::Scaled { scale, offset } => (scale, offset),
-            _ => ([0.001; 3], src.origin),
-        };
-        if let Some(s) = opts.las_scale {
-            scale = [s; 3];
-        }
-        let rgb = src.schema.rgb_bits.is_some();
-        let mut format = las::point::Format::new(if rgb { 2 } else { 0 })
-            .expect("invariant: formats 0 and 2 exist");
-        format.is_compressed = compress;
-        let mut b = las::Builder::from((1, 2));
-        b.point_format = format;
-        b.generating_software = format!("zedi {}", env!("CARGO_PKG_VERSION"));
-        b.system_identifier = "zedi convert".into();
-        let t = |a: usize| las::Transform {
-            scale: scale[a],
-            offset: offset[a],
-        };
-        b.transforms = las::Vector {
-            x: t(0),
-            y: t(1),
-            z: t(2),
-        };
-        let transforms = b.transforms;
-        let header = b
-            .into_header()
-            .map_err(|e| Error::output(&out.target, e.to_string()))?;
-        let w = las::Writer::new(out.buffered()?, header)
-            .map_err(|e| Error::output(&out.target, e.to_string()))?;
-        Ok(LasWriter {
-            out,
-            w: Unclosed(Some(w)),
-            rgb,
-            scale,
-            offset,
-            format,
-            transforms,
-            n: 0,
-        })
-    }
-}
-
-impl PointWriter for LasWriter {
-    fn write(&mut self, c: &PointChunk) -> Result<()> {
-        let mut fmt = self.format;
-        fmt.is_compressed = false;
-        let mut buf = Vec::with_capacity(c.len() * usize::from(fmt.len()));
-        for i in 0..c.len() {
-            let p = c.absolute(i);
-            for ((v, offset), scale) in p.iter().zip(self.offset).zip(self.scale) {
-                let q = ((v - offset) / scale).round();
-                if !(f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&q) {
-                    return Err(Error::output(
-                        &self.out.target,
-                        format!("coordinate {v} does not fit LAS with scale {scale} and offset {offset}"),
-                    ));
-                }
-                buf.extend_from_slice(&(q as i32).to_le_bytes());
-            }
-            buf.extend_from_slice(&c.intensity.get(i).copied().unwrap_or(0).to_le_bytes());
-            buf.push(0b0000_1001); // return 1 of 1
-            buf.push(c.classification.get(i).copied().unwrap_or(0) & 0x1f);
-            buf.extend_from_slice(&[0, 0, 0, 0]); // scan angle, user data, point source id
-            if self.rgb {
-                let rgb = c.rgb.get(i).copied().unwrap_or([0; 3]);
-                rgb.iter()
-                    .for_each(|v| buf.extend_from_slice(&v.to_le_bytes()));
-            }
-        }
-        let data = las::PointDataBuilder::new()
-            .with_format(fmt)
-            .with_transforms(self.transforms)
-            .build_from_bytes(buf)
-            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
-        let w = self.w.0.as_mut().expect("invariant: open until finish");
-        w.write_points(&data)
-            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
-        self.n += c.len() as u64;
-        Ok(())
-    }
-
-    fn finish(mut self: Box<Self>) -> Result<u64> {
-        let mut w = self.w.0.take().expect("invariant: open until finish");
-        let inner = w.close().and_then(|()| w.into_inner());
-        let mut inner = match inner {
-            Ok(inner) => inner,
-            Err(e) => return Err(Error::output(&self.out.target, e.to_string())),
-        };
-        inner.flush().map_err(|e| self.out.err(e))?;
-        drop(inner);
-        let n = self.n;
-        let LasWriter { out, .. } = *self;
-        out.commit()?;
-        Ok(n)
-    }
-}
-
-/// The crate's LAS writer, which is never dropped unclosed: it closes itself on drop and panics
-/// if that fails. An unfinished writer (an error upstream) is forgotten instead; its output is
-/// abandoned anyway, and its buffers are leaked once.
-struct Unclosed(Option<las::Writer<BufWriter<File>>>);
-
-impl Drop for Unclosed {
-    fn drop(&mut self) {
-        if let Some(w) = self.0.take() {
-            std::mem::forget(w);
-        }
     }
 }
 
