@@ -6,6 +6,7 @@ mod clean;
 mod cli;
 mod errors;
 mod fuzz;
+mod geodata;
 mod hough;
 mod readers;
 mod roundtrip;

@@ -30,7 +30,7 @@ use crate::io::Meta;
 #[derive(Debug, Default)]
 struct Losses {
     classes_above_31: u64,
-    returns_above_7: u64,
+    returns_above_max: u64,
     scanner_channel: u64,
     overlap_as_class_12: u64,
     scan_angle_rounded: u64,
@@ -48,6 +48,11 @@ pub(super) struct LasWriter {
     source: Option<(PointFormat, Vector<Transform>)>,
     /// Records can be copied as they are.
     copy: bool,
+    /// The largest return number the target holds: 5 before LAS 1.4 (the header counts five),
+    /// 7 in a legacy format of LAS 1.4, 15 in the extended formats.
+    max_return: u8,
+    /// "1.2", for warnings.
+    version: String,
     losses: Losses,
     warnings: Vec<String>,
     n: u64,
@@ -201,6 +206,14 @@ impl LasWriter {
             transforms,
             source,
             copy,
+            max_return: if format.is_extended {
+                15
+            } else if version < Version::new(1, 4) {
+                5
+            } else {
+                7
+            },
+            version: format!("{}.{}", version.major, version.minor),
             losses: Losses::default(),
             warnings: warnings
                 .into_iter()
@@ -223,7 +236,7 @@ impl LasWriter {
             (p.x, p.y, p.z) = (x, y, z);
         }
         let class = c.classification.get(i).copied();
-        p.flags = flags_for(p.flags, class, self.format.is_extended, &mut self.losses);
+        p.flags = flags_for(p.flags, class, self.max_return, &mut self.losses);
         p.scan_angle = match (p.scan_angle, self.format.is_extended) {
             (ScanAngle::Rank(r), true) => ScanAngle::Scaled((f32::from(r) / 0.006).round() as i16),
             (ScanAngle::Scaled(s), false) => {
@@ -264,7 +277,7 @@ impl LasWriter {
             ..Default::default()
         };
         if !self.format.is_extended {
-            p.flags = flags_for(p.flags, Some(class), false, &mut self.losses);
+            p.flags = flags_for(p.flags, Some(class), self.max_return, &mut self.losses);
         }
         fit_optional(&mut p, &self.format);
         p.write_to(&mut self.buf, &self.format)
@@ -292,9 +305,10 @@ impl LasWriter {
     }
 }
 
-/// The record's flags in the target's layout, with `class` (the chunk's, when it has one)
-/// replacing the classification; counts what a legacy target cannot hold.
-fn flags_for(flags: Flags, class: Option<u8>, extended: bool, losses: &mut Losses) -> Flags {
+/// The record's flags in the target's layout (extended when `max_return` is 15), with `class`
+/// (the chunk's, when it has one) replacing the classification; counts what a legacy target
+/// cannot hold.
+fn flags_for(flags: Flags, class: Option<u8>, max_return: u8, losses: &mut Losses) -> Flags {
     // The extended layout: returns, then synthetic/key-point/withheld/overlap, scanner channel,
     // scan direction and edge, then the full class byte.
     let (mut a, mut b, mut c) = match flags {
@@ -308,13 +322,13 @@ fn flags_for(flags: Flags, class: Option<u8>, extended: bool, losses: &mut Losse
     if let Some(class) = class {
         c = class;
     }
-    if extended {
+    if max_return == 15 {
         return Flags::ThreeByte(a, b, c);
     }
     let (ret, num) = (a & 0x0f, a >> 4);
-    if ret > 7 || num > 7 {
-        losses.returns_above_7 += 1;
-        a = (num.min(7) << 4) | ret.min(7);
+    if ret > max_return || num > max_return {
+        losses.returns_above_max += 1;
+        a = (num.min(max_return) << 4) | ret.min(max_return);
     }
     if b & 0x30 != 0 {
         losses.scanner_channel += 1;
@@ -571,7 +585,7 @@ impl PointWriter for LasWriter {
         let t = self.out.target.display();
         let counted = [
             (l.classes_above_31, "had classes above 31, which point format {f} cannot hold: written as class 0"),
-            (l.returns_above_7, "had return numbers above 7: written as 7"),
+            (l.returns_above_max, "had return numbers above {r}, which LAS {v} cannot hold: written as {r}"),
             (l.scanner_channel, "had a scanner channel, which point format {f} cannot hold: dropped"),
             (l.overlap_as_class_12, "had the overlap flag: written as class 12 (overlap)"),
             (l.scan_angle_rounded, "had scan angles finer than 1°: rounded to whole degrees"),
@@ -579,7 +593,11 @@ impl PointWriter for LasWriter {
         let mut w = std::mem::take(&mut self.warnings);
         for (n, what) in counted {
             if n > 0 {
-                w.push(format!("{t}: {n} points {}", what.replace("{f}", &f.to_string())));
+                let what = what
+                    .replace("{f}", &f.to_string())
+                    .replace("{r}", &self.max_return.to_string())
+                    .replace("{v}", &self.version);
+                w.push(format!("{t}: {n} points {what}"));
             }
         }
         self.losses = Losses::default();
@@ -588,11 +606,14 @@ impl PointWriter for LasWriter {
 
     fn finish(mut self: Box<Self>) -> Result<u64> {
         let mut w = self.w.0.take().expect("invariant: open until finish");
-        let inner = w.close().and_then(|()| w.into_inner());
-        let mut inner = match inner {
-            Ok(inner) => inner,
-            Err(e) => return Err(Error::output(&self.out.target, e.to_string())),
-        };
+        if let Err(e) = w.close() {
+            // Dropped, the crate's writer would try to close again and panic.
+            std::mem::forget(w);
+            return Err(Error::output(&self.out.target, e.to_string()));
+        }
+        let mut inner = w
+            .into_inner()
+            .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
         inner.flush().map_err(|e| self.out.err(e))?;
         drop(inner);
         let n = self.n;

@@ -1,0 +1,282 @@
+//! Faithful geodata (issue 15): LAS/LAZ written from the source's header keep every field of
+//! every point, the extra bytes and the CRS; what a chosen target cannot hold is named; the CRS
+//! of the shared files is reported.
+
+use std::path::Path;
+
+use crate::util::*;
+
+/// An extra-bytes descriptor (LASF_Spec 4, 192 bytes): `data_type` (3 = u16, 9 = f32), `name`.
+fn extra_bytes_descriptor(data_type: u8, name: &str) -> Vec<u8> {
+    let mut d = vec![0u8; 192];
+    d[2] = data_type;
+    d[4..4 + name.len()].copy_from_slice(name.as_bytes());
+    d
+}
+
+const WKT: &str = r#"PROJCS["RGF93 v1 / Lambert-93",GEOGCS["RGF93 v1",DATUM["Reseau_Geodesique_Francais_1993_v1",SPHEROID["GRS 1980",6378137,298.257222101]],PRIMEM["Greenwich",0],UNIT["degree",0.0174532925199433]],PROJECTION["Lambert_Conformal_Conic_2SP"],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AUTHORITY["EPSG","2154"]]"#;
+
+/// A LAS 1.4 file of point format `pf` with 6 extra bytes (Deviation u16, Reflectance f32), a
+/// WKT CRS, and points whose every field varies (classes up to 255, 15 returns, scanner
+/// channels, flags, scan angles, GPS time, colour, NIR).
+fn las14(path: &Path, pf: u8, n: u32) {
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(pf).unwrap();
+    b.point_format.extra_bytes = 6;
+    b.generating_software = "zedi tests".into();
+    b.transforms = las::Vector {
+        x: las::Transform {
+            scale: 0.001,
+            offset: 651_000.0,
+        },
+        y: las::Transform {
+            scale: 0.001,
+            offset: 6_862_000.0,
+        },
+        z: las::Transform {
+            scale: 0.0005,
+            offset: 0.0,
+        },
+    };
+    let mut data = extra_bytes_descriptor(3, "Deviation");
+    data.extend(extra_bytes_descriptor(9, "Reflectance"));
+    b.vlrs.push(las::Vlr {
+        user_id: "LASF_Spec".into(),
+        record_id: 4,
+        description: "extra bytes".into(),
+        data,
+    });
+    let mut header = b.into_header().unwrap();
+    header.set_wkt_crs(WKT.as_bytes().to_vec()).unwrap();
+    let mut w = las::Writer::from_path(path, header).unwrap();
+    for i in 0..n {
+        let h = i.wrapping_mul(2_654_435_761);
+        let returns = 1 + (h % 15) as u8;
+        let mut extra = ((h % 5000) as u16).to_le_bytes().to_vec();
+        extra.extend((i as f32 * 0.25).to_le_bytes());
+        let p = las::Point {
+            x: 651_000.0 + f64::from(h % 100_000) * 0.001,
+            y: 6_862_000.0 + f64::from((h >> 7) % 100_000) * 0.001,
+            z: 20.0 + f64::from(i % 4000) * 0.0005,
+            intensity: (h >> 3) as u16,
+            return_number: 1 + (h >> 5) as u8 % returns,
+            number_of_returns: returns,
+            scan_direction: if h & 1 == 0 {
+                las::point::ScanDirection::LeftToRight
+            } else {
+                las::point::ScanDirection::RightToLeft
+            },
+            is_edge_of_flight_line: h & 2 != 0,
+            classification: las::point::Classification::new(
+                [2, 6, 65, 200, 31, 32][(i % 6) as usize],
+            )
+            .unwrap(),
+            is_synthetic: h & 4 != 0,
+            is_key_point: h & 8 != 0,
+            is_withheld: h & 16 != 0,
+            is_overlap: h & 32 != 0,
+            scanner_channel: (h >> 9) as u8 & 3,
+            scan_angle: ((h % 3000) as f32 - 1500.0) * 0.006,
+            user_data: (h >> 11) as u8,
+            point_source_id: (h >> 13) as u16,
+            gps_time: Some(3.0e8 + f64::from(i) * 1e-5),
+            color: (pf != 6).then(|| las::Color::new(h as u16, (h >> 4) as u16, (h >> 8) as u16)),
+            waveform: None,
+            nir: (pf == 8).then_some((h >> 2) as u16),
+            extra_bytes: extra,
+        };
+        w.write_point(p).unwrap();
+    }
+    w.close().unwrap();
+}
+
+fn run_ok(args: &[&str]) -> String {
+    let out = zedi(args);
+    assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+    stderr(&out)
+}
+
+/// `zedi info --json --quiet FILE`, parsed.
+fn info(path: &Path) -> serde_json::Value {
+    let out = zedi(&["info", "--json", "--quiet", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn read_all(path: &Path) -> (las::Header, las::PointData) {
+    let mut r = las::Reader::from_path(path).unwrap();
+    let d = r.read_all().unwrap();
+    (r.header().clone(), d)
+}
+
+#[test]
+fn las14_formats_6_7_8_survive_laz_and_back_bit_for_bit() {
+    for pf in [6u8, 7, 8] {
+        let dir = tempfile::tempdir().unwrap();
+        let src = dir.path().join("in.las");
+        let laz = dir.path().join("mid.laz");
+        let back = dir.path().join("back.las");
+        las14(&src, pf, 20_000);
+        let s = |p: &Path| p.to_str().unwrap().to_string();
+        let w1 = run_ok(&["convert", &s(&src), &s(&laz)]);
+        let w2 = run_ok(&["convert", &s(&laz), &s(&back)]);
+        assert!(!w1.contains("warning") && !w2.contains("warning"), "{w1}{w2}");
+        let (ha, a) = read_all(&src);
+        let (hl, l) = read_all(&laz);
+        let (hb, b) = read_all(&back);
+        assert!(hl.point_format().is_compressed);
+        for (h, d) in [(&hl, &l), (&hb, &b)] {
+            assert_eq!(h.version(), ha.version(), "format {pf}");
+            assert_eq!(h.point_format().to_u8().unwrap(), pf);
+            assert_eq!(h.point_format().extra_bytes, 6);
+            assert_eq!(h.transforms(), ha.transforms());
+            assert_eq!(d.len(), a.len());
+            // Every field of every point: the records are the same bytes.
+            assert!(d.raw_bytes() == a.raw_bytes(), "format {pf}: records differ");
+            assert_eq!(h.get_wkt_crs_bytes(), ha.get_wkt_crs_bytes(), "format {pf}");
+            let eb = |h: &las::Header| {
+                h.all_vlrs()
+                    .find(|v| v.user_id == "LASF_Spec" && v.record_id == 4)
+                    .map(|v| v.data.clone())
+            };
+            assert_eq!(eb(h), eb(&ha));
+            assert_eq!(h.bounds(), ha.bounds());
+            assert_eq!(h.number_of_points(), ha.number_of_points());
+        }
+        let pts: Vec<las::Point> = b.points().map(Result::unwrap).collect();
+        assert!(pts.iter().any(|p| u8::from(p.classification) == 200));
+        assert!(pts.iter().any(|p| p.number_of_returns > 7 && p.scanner_channel > 0));
+        let info = info(&back);
+        assert_eq!(info["srs"]["epsg"], 2154);
+        assert_eq!(info["srs"]["units"]["horizontal"]["name"], "metre");
+        let props: Vec<&str> = info["properties"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        assert!(props.ends_with(&["Deviation", "Reflectance"]), "{props:?}");
+    }
+}
+
+#[test]
+fn a_legacy_target_names_what_it_cannot_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("in.las");
+    let out = dir.path().join("out.las");
+    las14(&src, 8, 600);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let w = run_ok(&["convert", &s(&src), &s(&out), "--las-version", "1.2"]);
+    for what in [
+        "cannot hold NIR",
+        "classes above 31",
+        "return numbers above 5",
+        "scanner channel",
+        "overlap flag",
+    ] {
+        assert!(w.contains(what), "no warning about {what}: {w}");
+    }
+    let (h, d) = read_all(&out);
+    assert_eq!((h.version().minor, h.point_format().to_u8().unwrap()), (2, 3));
+    assert_eq!(h.point_format().extra_bytes, 6, "extra bytes are kept");
+    assert_eq!(d.len(), 600);
+    // GPS time, colour and the extra bytes survive a change of format.
+    let (_, a) = read_all(&src);
+    let pa: Vec<las::Point> = a.points().map(Result::unwrap).collect();
+    let pb: Vec<las::Point> = d.points().map(Result::unwrap).collect();
+    for (p, q) in pa.iter().zip(&pb) {
+        assert_eq!((p.x, p.y, p.z), (q.x, q.y, q.z));
+        assert_eq!((p.gps_time, p.color, &p.extra_bytes), (q.gps_time, q.color, &q.extra_bytes));
+        assert_eq!((p.intensity, p.user_data, p.point_source_id), (q.intensity, q.user_data, q.point_source_id));
+        let c = u8::from(p.classification);
+        if !p.is_overlap && c <= 31 {
+            assert_eq!(u8::from(q.classification), c);
+        }
+        assert_eq!((p.is_synthetic, p.is_key_point, p.is_withheld), (q.is_synthetic, q.is_key_point, q.is_withheld));
+    }
+    // And back to 1.4: the WKT is still there.
+    let up = dir.path().join("up.las");
+    run_ok(&["convert", &s(&out), &s(&up), "--point-format", "7"]);
+    let (hu, _) = read_all(&up);
+    assert_eq!(hu.version().minor, 4);
+    assert!(hu.get_wkt_crs_bytes().is_some());
+}
+
+#[test]
+fn ply_to_las_says_what_it_adds() {
+    let c = cloud(200, 690_000.0, 2_340_000.0);
+    let (dir, ply) = file("in.ply", &ply_bytes(&c, "binary_little_endian", "double"));
+    let las = dir.path().join("out.las");
+    let w = run_ok(&[
+        "convert",
+        ply.to_str().unwrap(),
+        las.to_str().unwrap(),
+    ]);
+    assert!(w.contains("adds return 1 of 1"), "{w}");
+    assert!(w.contains("LAS written from ply-binary-le"), "{w}");
+}
+
+#[test]
+fn info_reports_the_crs_of_the_shared_files() {
+    let Some(dir) = shared_data() else { return };
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+    let epsg = |name: &str| match name {
+        "NAD83 / UTM zone 12N" => Some(26912),
+        "NAD83(CSRS) / MTM zone 7" => Some(2949),
+        "WGS 84" => Some(4326),
+        _ => None,
+    };
+    let mut with_crs = 0;
+    for entry in manifest.as_array().unwrap() {
+        if entry["kind"] != "las" {
+            continue;
+        }
+        let name = entry["file"].as_str().unwrap();
+        let v = info(&dir.join(name));
+        match entry["crs"].as_str() {
+            None => assert!(v["srs"].is_null(), "{name}: {}", v["srs"]),
+            Some(crs) => {
+                with_crs += 1;
+                let srs = &v["srs"];
+                assert!(srs.is_object(), "{name}: no srs");
+                match epsg(crs) {
+                    Some(code) => assert_eq!(srs["epsg"], code, "{name}"),
+                    None => assert_eq!(srs["name"], crs, "{name}"),
+                }
+            }
+        }
+    }
+    assert_eq!(with_crs, 6);
+}
+
+#[test]
+fn a_cloud_in_feet_is_warned_about() {
+    let Some(dir) = shared_data() else { return };
+    let out = zedi(&["info", dir.join("autzen_trim.laz").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0));
+    let w = stderr(&out);
+    assert!(w.contains("coordinates are in foot") && w.contains("not metres"), "{w}");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("crs ") && text.contains("foot"), "{text}");
+}
+
+#[test]
+fn convert_carries_the_crs_of_a_shared_file() {
+    let Some(dir) = shared_data() else { return };
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("conifer.las");
+    let src = dir.join("lidR_MixedConifer.laz");
+    run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+    let (ha, a) = read_all(&src);
+    let (hb, b) = read_all(&out);
+    assert!(a.raw_bytes() == b.raw_bytes());
+    let keys = |h: &las::Header| {
+        h.all_vlrs()
+            .filter(|v| v.is_crs())
+            .map(|v| (v.record_id, v.data.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(keys(&ha), keys(&hb));
+    assert_eq!(info(&out)["srs"]["epsg"], 26912);
+}
