@@ -280,3 +280,20 @@ fn convert_carries_the_crs_of_a_shared_file() {
     assert_eq!(keys(&ha), keys(&hb));
     assert_eq!(info(&out)["srs"]["epsg"], 26912);
 }
+
+#[test]
+fn synth_las_records_utm_46n() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("scene.las");
+    run_ok(&[
+        "synth",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--points",
+        "20000",
+    ]);
+    let srs = &info(&out)["srs"];
+    assert_eq!(srs["epsg"], 32646, "{srs}");
+    assert_eq!(srs["units"]["horizontal"]["name"], "metre");
+}

@@ -100,7 +100,7 @@ pub(crate) fn write_scene(
     let chunk_points = g.stream.chunk_points;
     let truth = synth.truth(chunk_points);
 
-    let mut writer = write::create(out, format, &synth.meta(), &WriteOptions::default())?;
+    let mut writer = write::create(out, format, &synth.meta(), &utm_46n())?;
     let bar =
         (!g.quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(points));
     let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
@@ -133,6 +133,17 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
     let mut s = out.with_extension("").into_os_string();
     s.push(suffix);
     PathBuf::from(s)
+}
+
+/// The CRS of the synthetic scenes (they stand around Bagan), recorded by the LAS writer.
+fn utm_46n() -> WriteOptions {
+    WriteOptions {
+        srs: Some(zedi::io::srs::Srs::projected_epsg(
+            32646,
+            "WGS 84 / UTM zone 46N",
+        )),
+        ..WriteOptions::default()
+    }
 }
 
 /// Where the first monument of a mosaic stands (UTM zone 46N, Bagan); the others follow east
@@ -216,7 +227,7 @@ fn write_mosaic(
                 &a.out,
                 format,
                 &synth.meta(),
-                &WriteOptions::default(),
+                &utm_46n(),
             )?),
         };
         written += synth.write(w.as_mut(), chunk_points, g.stream.threads, &|_| {})?;
