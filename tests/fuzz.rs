@@ -32,6 +32,8 @@ fn seeds() -> Vec<(&'static str, Vec<u8>)> {
         ("p.las", las_bytes(&c, false)),
         ("p.laz", las_bytes(&c, true)),
         ("p.xyz", xyz_bytes(&c)),
+        ("p.pts", pts_bytes(&c)),
+        ("p.ptx", ptx_bytes(&c, [690_000.0, 2_340_000.0, 0.0])),
     ]
 }
 
@@ -48,14 +50,14 @@ proptest! {
     })]
 
     #[test]
-    fn truncated_files_do_not_panic(which in 0usize..6, cut in 0.0f64..1.0) {
+    fn truncated_files_do_not_panic(which in 0usize..8, cut in 0.0f64..1.0) {
         let (name, bytes) = &seeds()[which];
         let n = (bytes.len() as f64 * cut) as usize;
         read_all(&bytes[..n], name);
     }
 
     #[test]
-    fn mutated_files_do_not_panic(which in 0usize..6, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
+    fn mutated_files_do_not_panic(which in 0usize..8, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
         let (name, bytes) = &seeds()[which];
         let mut b = bytes.clone();
         // Most edits land in the header, where a reader's checks live.

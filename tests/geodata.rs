@@ -120,7 +120,10 @@ fn las14_formats_6_7_8_survive_laz_and_back_bit_for_bit() {
         let s = |p: &Path| p.to_str().unwrap().to_string();
         let w1 = run_ok(&["convert", &s(&src), &s(&laz)]);
         let w2 = run_ok(&["convert", &s(&laz), &s(&back)]);
-        assert!(!w1.contains("warning") && !w2.contains("warning"), "{w1}{w2}");
+        assert!(
+            !w1.contains("warning") && !w2.contains("warning"),
+            "{w1}{w2}"
+        );
         let (ha, a) = read_all(&src);
         let (hl, l) = read_all(&laz);
         let (hb, b) = read_all(&back);
@@ -132,7 +135,10 @@ fn las14_formats_6_7_8_survive_laz_and_back_bit_for_bit() {
             assert_eq!(h.transforms(), ha.transforms());
             assert_eq!(d.len(), a.len());
             // Every field of every point: the records are the same bytes.
-            assert!(d.raw_bytes() == a.raw_bytes(), "format {pf}: records differ");
+            assert!(
+                d.raw_bytes() == a.raw_bytes(),
+                "format {pf}: records differ"
+            );
             assert_eq!(h.get_wkt_crs_bytes(), ha.get_wkt_crs_bytes(), "format {pf}");
             let eb = |h: &las::Header| {
                 h.all_vlrs()
@@ -145,7 +151,9 @@ fn las14_formats_6_7_8_survive_laz_and_back_bit_for_bit() {
         }
         let pts: Vec<las::Point> = b.points().map(Result::unwrap).collect();
         assert!(pts.iter().any(|p| u8::from(p.classification) == 200));
-        assert!(pts.iter().any(|p| p.number_of_returns > 7 && p.scanner_channel > 0));
+        assert!(pts
+            .iter()
+            .any(|p| p.number_of_returns > 7 && p.scanner_channel > 0));
         let info = info(&back);
         assert_eq!(info["srs"]["epsg"], 2154);
         assert_eq!(info["srs"]["units"]["horizontal"]["name"], "metre");
@@ -177,7 +185,10 @@ fn a_legacy_target_names_what_it_cannot_hold() {
         assert!(w.contains(what), "no warning about {what}: {w}");
     }
     let (h, d) = read_all(&out);
-    assert_eq!((h.version().minor, h.point_format().to_u8().unwrap()), (2, 3));
+    assert_eq!(
+        (h.version().minor, h.point_format().to_u8().unwrap()),
+        (2, 3)
+    );
     assert_eq!(h.point_format().extra_bytes, 6, "extra bytes are kept");
     assert_eq!(d.len(), 600);
     // GPS time, colour and the extra bytes survive a change of format.
@@ -186,13 +197,22 @@ fn a_legacy_target_names_what_it_cannot_hold() {
     let pb: Vec<las::Point> = d.points().map(Result::unwrap).collect();
     for (p, q) in pa.iter().zip(&pb) {
         assert_eq!((p.x, p.y, p.z), (q.x, q.y, q.z));
-        assert_eq!((p.gps_time, p.color, &p.extra_bytes), (q.gps_time, q.color, &q.extra_bytes));
-        assert_eq!((p.intensity, p.user_data, p.point_source_id), (q.intensity, q.user_data, q.point_source_id));
+        assert_eq!(
+            (p.gps_time, p.color, &p.extra_bytes),
+            (q.gps_time, q.color, &q.extra_bytes)
+        );
+        assert_eq!(
+            (p.intensity, p.user_data, p.point_source_id),
+            (q.intensity, q.user_data, q.point_source_id)
+        );
         let c = u8::from(p.classification);
         if !p.is_overlap && c <= 31 {
             assert_eq!(u8::from(q.classification), c);
         }
-        assert_eq!((p.is_synthetic, p.is_key_point, p.is_withheld), (q.is_synthetic, q.is_key_point, q.is_withheld));
+        assert_eq!(
+            (p.is_synthetic, p.is_key_point, p.is_withheld),
+            (q.is_synthetic, q.is_key_point, q.is_withheld)
+        );
     }
     // And back to 1.4: the WKT is still there.
     let up = dir.path().join("up.las");
@@ -207,11 +227,7 @@ fn ply_to_las_says_what_it_adds() {
     let c = cloud(200, 690_000.0, 2_340_000.0);
     let (dir, ply) = file("in.ply", &ply_bytes(&c, "binary_little_endian", "double"));
     let las = dir.path().join("out.las");
-    let w = run_ok(&[
-        "convert",
-        ply.to_str().unwrap(),
-        las.to_str().unwrap(),
-    ]);
+    let w = run_ok(&["convert", ply.to_str().unwrap(), las.to_str().unwrap()]);
     assert!(w.contains("adds return 1 of 1"), "{w}");
     assert!(w.contains("LAS written from ply-binary-le"), "{w}");
 }
@@ -256,7 +272,10 @@ fn a_cloud_in_feet_is_warned_about() {
     let out = zedi(&["info", dir.join("autzen_trim.laz").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0));
     let w = stderr(&out);
-    assert!(w.contains("coordinates are in foot") && w.contains("not metres"), "{w}");
+    assert!(
+        w.contains("coordinates are in foot") && w.contains("not metres"),
+        "{w}"
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("crs ") && text.contains("foot"), "{text}");
 }

@@ -264,3 +264,141 @@ fn xyz_header_names_choose_the_columns() {
     let (_d, path) = file("bom.xyz", b"\xEF\xBB\xBF1 2 3\n4 5 6\n");
     assert_eq!(collect(&path, &opts(1, 10)).unwrap().pts.len(), 2);
 }
+
+/// Leica PTS: the count line is not a point and the fourth column is intensity, not red.
+#[test]
+fn pts_keeps_intensity_and_colour() {
+    let c = cloud(500, 690_000.0, 2_340_000.0);
+    let (_d, path) = file("scan.pts", &pts_bytes(&c));
+    let src = zedi::io::open(&path).unwrap();
+    assert_eq!(src.meta().format.name(), "pts");
+    assert_eq!(
+        src.meta().properties,
+        ["x", "y", "z", "intensity", "red", "green", "blue"]
+    );
+    let mut intensity = Vec::new();
+    let mut rgb = Vec::new();
+    let mut pts = Vec::new();
+    zedi::stream::for_each_chunk(src.as_ref(), &opts(2, 64), |ch| {
+        intensity.extend_from_slice(&ch.intensity);
+        rgb.extend_from_slice(&ch.rgb);
+        pts.extend((0..ch.len()).map(|i| ch.absolute(i)));
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(pts.len(), 500);
+    // f32 relative to the origin: finer than 0.1 mm here.
+    for (p, q) in pts.iter().zip(&c.pts) {
+        assert!((0..3).all(|k| (p[k] - q[k]).abs() < 1e-4), "{p:?} vs {q:?}");
+    }
+    let want: Vec<[u16; 3]> = c
+        .rgb
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|v| v.map(|x| u16::from(x) * 257))
+        .collect();
+    assert_eq!(rgb, want);
+    // Leica's −2048…2047 → (i + 2048) × 16.
+    let want: Vec<u16> = (0..500).map(|i| (i % 4096) as u16 * 16).collect();
+    assert_eq!(intensity, want);
+}
+
+#[test]
+fn pts_and_ptx_with_lying_counts_fail_in_one_line() {
+    let c = cloud(50, 690_000.0, 2_340_000.0);
+    let pts = pts_bytes(&c);
+    let body = &pts[pts.iter().position(|&b| b == b'\n').unwrap() + 1..];
+    let ptx = ptx_bytes(&c, [690_000.0, 2_340_000.0, 0.0]);
+    let half = &ptx[..ptx.len() / 2];
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        (
+            "more.pts",
+            [b"60\n".as_slice(), body].concat(),
+            "declares 60 points",
+        ),
+        (
+            "fewer.pts",
+            [b"40\n".as_slice(), body].concat(),
+            "more follow",
+        ),
+        ("cut.ptx", half.to_vec(), "truncated"),
+        (
+            "header.ptx",
+            b"50\n1\n0 0 0\n1 0 0\n".to_vec(),
+            "PTX header ends",
+        ),
+        (
+            "words.ptx",
+            b"2\n1\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\nx 0 1 0\n0 0 0 1\n".to_vec(),
+            "PTX line 9",
+        ),
+        (
+            "huge.ptx",
+            b"1000000000000000\n1\n".to_vec(),
+            "whole number",
+        ),
+    ];
+    for (name, bytes, want) in cases {
+        let (_d, path) = file(name, &bytes);
+        let out = zedi(&["info", path.to_str().unwrap()]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{name}: {err}");
+        assert!(err.contains(want) && err.contains(name), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+    }
+}
+
+/// PTX: every point is moved by its scan's transform; cells with no return are skipped.
+#[test]
+fn ptx_applies_the_scan_transform() {
+    let c = cloud(300, 690_000.0, 2_340_000.0);
+    let mut bytes = ptx_bytes(&c, [690_000.0, 2_340_000.0, 0.0]);
+    // A second scan, rotated 90° about z and shifted: (x, y) → (−y, x) + (10, 20).
+    bytes.extend_from_slice(
+        b"2\n1\n10 20 0\n0 1 0\n-1 0 0\n0 0 1\n0 1 0 0\n-1 0 0 0\n0 0 1 0\n10 20 0 1\n1 2 3 0.25\n0 0 0 0\n",
+    );
+    let (_d, path) = file("scans.ptx", &bytes);
+    let got = collect(&path, &opts(2, 64)).unwrap();
+    assert_eq!(got.pts.len(), 301);
+    for (p, q) in got.pts.iter().zip(&c.pts) {
+        assert!((0..3).all(|k| (p[k] - q[k]).abs() < 1e-4), "{p:?} vs {q:?}");
+    }
+    let last = got.pts[300];
+    assert!(
+        (last[0] - 8.0).abs() < 1e-6
+            && (last[1] - 21.0).abs() < 1e-6
+            && (last[2] - 3.0).abs() < 1e-6,
+        "{last:?}"
+    );
+    assert_eq!(got.nonfinite, 0);
+}
+
+#[test]
+fn meshes_are_refused_by_name() {
+    let mut stl = vec![0u8; 80];
+    stl.extend(1u32.to_le_bytes());
+    stl.extend([0u8; 50]);
+    for (name, bytes, kind) in [
+        (
+            "m.obj",
+            b"# made by hand\nv 1 2 3\nv 4 5 6\nv 7 8 9\nf 1 2 3\n".to_vec(),
+            "OBJ",
+        ),
+        (
+            "m.stl",
+            b"solid m\n facet normal 0 0 1\n outer loop\n".to_vec(),
+            "STL",
+        ),
+        ("b.stl", stl, "STL"),
+    ] {
+        let (_d, path) = file(name, &bytes);
+        let out = zedi(&["info", path.to_str().unwrap()]);
+        let err = stderr(&out);
+        assert!(
+            err.contains(&format!("{kind} is a mesh format; zedi reads")),
+            "{name}: {err}"
+        );
+        assert!(!err.contains("line 2"), "{err}");
+    }
+}

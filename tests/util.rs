@@ -103,6 +103,48 @@ pub fn xyz_bytes(c: &Cloud) -> Vec<u8> {
     s.into_bytes()
 }
 
+/// Leica PTS: a count line, then `x y z intensity r g b` (intensity in Leica's −2048…2047).
+pub fn pts_bytes(c: &Cloud) -> Vec<u8> {
+    let mut s = format!("{}\n", c.pts.len());
+    for (i, p) in c.pts.iter().enumerate() {
+        let rgb = c.rgb.as_ref().map_or([0; 3], |r| r[i]);
+        let intensity = (i % 4096) as i32 - 2048;
+        s += &format!(
+            "{:.3} {:.3} {:.3} {intensity} {} {} {}\n",
+            p[0], p[1], p[2], rgb[0], rgb[1], rgb[2]
+        );
+    }
+    s.into_bytes()
+}
+
+/// Leica PTX: one scan of `c.pts.len()` × 1 cells, its points relative to `shift` (the
+/// transform's translation), intensity 0.5 and colour.
+pub fn ptx_bytes(c: &Cloud, shift: [f64; 3]) -> Vec<u8> {
+    let mut s = format!(
+        "{}\n1\n{} {} {}\n1 0 0\n0 1 0\n0 0 1\n1 0 0 0\n0 1 0 0\n0 0 1 0\n{} {} {} 1\n",
+        c.pts.len(),
+        shift[0],
+        shift[1],
+        shift[2],
+        shift[0],
+        shift[1],
+        shift[2]
+    );
+    for (i, p) in c.pts.iter().enumerate() {
+        let rgb = c.rgb.as_ref().map_or([0; 3], |r| r[i]);
+        s += &format!(
+            "{:.3} {:.3} {:.3} 0.5 {} {} {}\n",
+            p[0] - shift[0],
+            p[1] - shift[1],
+            p[2] - shift[2],
+            rgb[0],
+            rgb[1],
+            rgb[2]
+        );
+    }
+    s.into_bytes()
+}
+
 /// LAS bytes written by the `las` crate itself (an independent writer), format 2, scale 0.001.
 pub fn las_bytes(c: &Cloud, compressed: bool) -> Vec<u8> {
     let mut b = las::Builder::from((1, 2));

@@ -46,7 +46,13 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
         las_version: a
             .las_version
             .as_deref()
-            .map(|v| parse_las_version(v).ok_or_else(|| Usage(format!("--las-version '{v}': expected 1.0, 1.1, 1.2, 1.3 or 1.4"))))
+            .map(|v| {
+                parse_las_version(v).ok_or_else(|| {
+                    Usage(format!(
+                        "--las-version '{v}': expected 1.0, 1.1, 1.2, 1.3 or 1.4"
+                    ))
+                })
+            })
             .transpose()?,
         point_format: match a.point_format {
             Some(p) if p > 10 => {
@@ -58,7 +64,9 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
     };
     let las_out = matches!(format, OutFormat::Las | OutFormat::Laz);
     if !las_out && (opts.las_version.is_some() || opts.point_format.is_some()) {
-        return Err(Usage("--las-version and --point-format need a .las or .laz output".into()).into());
+        return Err(
+            Usage("--las-version and --point-format need a .las or .laz output".into()).into(),
+        );
     }
     let mut writer = write::create(&a.output, format, source.meta(), &opts)?;
     let mut stream = g.stream.clone();

@@ -223,12 +223,7 @@ fn write_mosaic(
         synth.place_at(at);
         let w = match &mut writer {
             Some(w) => w,
-            None => writer.insert(write::create(
-                &a.out,
-                format,
-                &synth.meta(),
-                &utm_46n(),
-            )?),
+            None => writer.insert(write::create(&a.out, format, &synth.meta(), &utm_46n())?),
         };
         written += synth.write(w.as_mut(), chunk_points, g.stream.threads, &|_| {})?;
         let id = format!("site-{:02}", k + 1);

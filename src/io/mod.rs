@@ -9,6 +9,7 @@
 pub mod las;
 pub mod mmap;
 pub mod ply;
+pub mod ptx;
 pub mod srs;
 pub mod write;
 pub mod xyz;
@@ -35,6 +36,10 @@ pub enum Format {
     Laz,
     /// Whitespace- or comma-separated text, `x y z [r g b]` per line.
     Xyz,
+    /// Leica PTS: count lines, then `x y z intensity [r g b]` per line.
+    Pts,
+    /// Leica PTX: per scan a header (grid size, scanner pose, transform), then its points.
+    Ptx,
 }
 
 impl Format {
@@ -47,6 +52,8 @@ impl Format {
             Format::Las => "las",
             Format::Laz => "laz",
             Format::Xyz => "xyz",
+            Format::Pts => "pts",
+            Format::Ptx => "ptx",
         }
     }
 }
@@ -134,8 +141,25 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
             path,
             "PLY magic 'ply' is not followed by a line break",
         ))
+    } else if let Some(kind) = mesh_kind(map.bytes()) {
+        Err(Error::malformed(
+            path,
+            format!(
+                "{kind} is a mesh format; zedi reads point clouds (PLY, LAS/LAZ, XYZ, PTS, PTX): \
+                 export the mesh's vertices as PLY or XYZ, or sample its surface"
+            ),
+        ))
+    } else if head.starts_with(b"ASTM-E57") {
+        Err(Error::malformed(
+            path,
+            "E57 is not read yet; convert it to LAS or PLY first (pdal translate, CloudCompare)",
+        ))
     } else if xyz::looks_like_text(head) {
-        Ok(Box::new(xyz::XyzSource::open(map)?))
+        match text_kind(head) {
+            TextKind::Ptx => Ok(Box::new(ptx::PtxSource::open(map)?)),
+            TextKind::Pts => Ok(Box::new(xyz::XyzSource::open(map, true)?)),
+            TextKind::Xyz => Ok(Box::new(xyz::XyzSource::open(map, false)?)),
+        }
     } else {
         Err(Error::UnknownFormat {
             path: path.into(),
@@ -143,6 +167,59 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
                 .into(),
         })
     }
+}
+
+/// Which text format: PTX starts with two count lines (columns, rows), PTS with one.
+enum TextKind {
+    Xyz,
+    Pts,
+    Ptx,
+}
+
+fn text_kind(head: &[u8]) -> TextKind {
+    let mut lines = head
+        .split(|&b| b == b'\n')
+        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
+        .filter(|l| !l.trim_ascii().is_empty());
+    let first = lines.next().unwrap_or_default();
+    let first = first.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(first);
+    if !xyz::is_count_line(first) {
+        return TextKind::Xyz;
+    }
+    match lines.next() {
+        Some(l) if xyz::is_count_line(l) => TextKind::Ptx,
+        _ => TextKind::Pts,
+    }
+}
+
+/// "OBJ" or "STL" when the file is a Wavefront OBJ or an STL (ASCII or binary) mesh.
+fn mesh_kind(bytes: &[u8]) -> Option<&'static str> {
+    // Binary STL: an 80-byte header, a triangle count, 50 bytes per triangle.
+    if bytes.len() >= 84 {
+        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        if n > 0 && 84 + 50 * n == bytes.len() as u64 {
+            return Some("STL");
+        }
+    }
+    let head = &bytes[..bytes.len().min(4096)];
+    if head.starts_with(b"solid") && head.windows(5).any(|w| w == b"facet") {
+        return Some("STL");
+    }
+    let mut obj = 0;
+    for line in head.split(|&b| b == b'\n').take(200) {
+        let t = line.trim_ascii();
+        let word = t
+            .split(|b| b.is_ascii_whitespace())
+            .next()
+            .unwrap_or_default();
+        match word {
+            b"v" | b"vn" | b"vt" | b"f" | b"o" | b"g" | b"mtllib" | b"usemtl" | b"s" => obj += 1,
+            b"" => {}
+            w if w.starts_with(b"#") => {}
+            _ => return None,
+        }
+    }
+    (obj > 0).then_some("OBJ")
 }
 
 /// The first point with finite coordinates among the first 1024 of `records` of `source`

@@ -109,9 +109,12 @@ pub fn create(
                 },
             )?)
         }
-        OutFormat::Las | OutFormat::Laz => {
-            Box::new(las::LasWriter::new(out, format == OutFormat::Laz, src, opts)?)
-        }
+        OutFormat::Las | OutFormat::Laz => Box::new(las::LasWriter::new(
+            out,
+            format == OutFormat::Laz,
+            src,
+            opts,
+        )?),
         OutFormat::Xyz => {
             let decimals = match src.schema.coords {
                 CoordKind::Text { decimals } => Some(usize::from(decimals)),

@@ -3,6 +3,11 @@
 //! starting with `#` or `//` are comments; blank lines are skipped. Colour is read from columns
 //! 4–6 when every data line has at least six columns; it is 8-bit unless a value above 255 occurs
 //! in the first lines.
+//!
+//! Leica PTS is the same text with a point-count line before each scan (a line holding one
+//! integer) and columns `x y z intensity [r g b]` (or `x y z r g b`, or `x y z`). Its intensity is
+//! mapped to 16 bits: Leica's signed range −2048…2047 as (i + 2048) × 16 when a value is negative
+//! in the first lines, a 0…1 float × 65535 when none exceeds 1, else as is (clamped).
 
 use std::path::Path;
 use std::sync::Arc;
@@ -25,6 +30,9 @@ pub struct XyzSource {
     data_start: usize,
     data_line: u64,
     cols: Layout,
+    /// PTS: count lines are skipped.
+    pts: bool,
+    intensity_scale: IntensityScale,
 }
 
 /// Which columns hold x, y, z and colour.
@@ -32,6 +40,7 @@ pub struct XyzSource {
 struct Layout {
     xyz: [usize; 3],
     rgb: Option<[usize; 3]>,
+    intensity: Option<usize>,
 }
 
 impl Layout {
@@ -52,11 +61,26 @@ impl Layout {
                     (Some(r), Some(g), Some(b)) if r.max(g).max(b) < min_cols => Some([r, g, b]),
                     _ => None,
                 },
+                intensity: None,
             },
             _ => Layout {
                 xyz: [0, 1, 2],
                 rgb: (min_cols >= 6).then_some([3, 4, 5]),
+                intensity: None,
             },
+        }
+    }
+
+    /// PTS columns: `x y z`, `x y z i`, `x y z r g b` or `x y z i r g b`.
+    fn pts(min_cols: usize) -> Layout {
+        Layout {
+            xyz: [0, 1, 2],
+            rgb: match min_cols {
+                6 => Some([3, 4, 5]),
+                c if c >= 7 => Some([4, 5, 6]),
+                _ => None,
+            },
+            intensity: (min_cols == 4 || min_cols >= 7).then_some(3),
         }
     }
 
@@ -66,6 +90,7 @@ impl Layout {
             .xyz
             .iter()
             .chain(self.rgb.iter().flatten())
+            .chain(self.intensity.iter())
             .max()
             .copied()
             .unwrap_or(2);
@@ -82,7 +107,7 @@ pub fn looks_like_text(head: &[u8]) -> bool {
     !head.is_empty() && !head.contains(&0) && control * 100 <= head.len()
 }
 
-fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
+pub(crate) fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
     line.split(|&b| b == b' ' || b == b'\t' || b == b',' || b == b';')
         .filter(|t| !t.is_empty())
 }
@@ -90,6 +115,44 @@ fn tokens(line: &[u8]) -> impl Iterator<Item = &[u8]> {
 fn is_comment(line: &[u8]) -> bool {
     let t = line.trim_ascii_start();
     t.is_empty() || t.starts_with(b"#") || t.starts_with(b"//")
+}
+
+/// A line holding one unsigned integer: a PTS or PTX count line.
+pub(crate) fn is_count_line(line: &[u8]) -> bool {
+    let t = line.trim_ascii();
+    !t.is_empty() && t.iter().all(u8::is_ascii_digit)
+}
+
+/// How PTS intensity becomes 16 bits (see the module's documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum IntensityScale {
+    /// Leica's −2048…2047.
+    Leica,
+    /// 0…1.
+    Unit,
+    /// As is.
+    Raw,
+}
+
+impl IntensityScale {
+    fn from_range(min: f64, max: f64) -> IntensityScale {
+        if min < 0.0 {
+            IntensityScale::Leica
+        } else if max <= 1.0 {
+            IntensityScale::Unit
+        } else {
+            IntensityScale::Raw
+        }
+    }
+
+    fn apply(self, v: f64) -> u16 {
+        let v = match self {
+            IntensityScale::Leica => (v + 2048.0) * 16.0,
+            IntensityScale::Unit => v * 65535.0,
+            IntensityScale::Raw => v,
+        };
+        v.round().clamp(0.0, 65535.0) as u16
+    }
 }
 
 fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
@@ -110,8 +173,9 @@ fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
 }
 
 impl XyzSource {
-    /// Looks at the first lines: header, columns, colour depth, decimals.
-    pub fn open(map: Arc<Map>) -> Result<XyzSource> {
+    /// Looks at the first lines: header, columns, colour depth, decimals. With `pts`, the file
+    /// is Leica PTS: count lines are skipped and the fourth column is intensity.
+    pub fn open(map: Arc<Map>, pts: bool) -> Result<XyzSource> {
         let path = map.path().to_path_buf();
         let bytes = map.bytes();
         // A UTF-8 byte order mark (Windows exports) is not part of the first line.
@@ -124,8 +188,16 @@ impl XyzSource {
         let mut data_line = 0;
         let mut header: Option<Vec<String>> = None;
         let mut rows: Vec<(Vec<f64>, Vec<u8>)> = Vec::new();
+        // PTS: where the first count line is (the decoder checks every scan against its count).
+        let mut count_start = None;
         for (n, (start, line)) in lines(&bytes[body..]).enumerate() {
             if is_comment(line) {
+                continue;
+            }
+            if pts && is_count_line(line) {
+                if data_start.is_none() && count_start.is_none() {
+                    count_start = Some((body + start, n as u64));
+                }
                 continue;
             }
             let toks: Vec<&[u8]> = tokens(line).collect();
@@ -168,9 +240,24 @@ impl XyzSource {
                 break;
             }
         }
-        let data_start = data_start.ok_or_else(|| Error::NoPoints { path: path.clone() })?;
+        let mut data_start = data_start.ok_or_else(|| Error::NoPoints { path: path.clone() })?;
+        if let Some((start, line)) = count_start {
+            (data_start, data_line) = (start, line);
+        }
         let min_cols = rows.iter().map(|r| r.0.len()).min().unwrap_or(3);
-        let cols = Layout::from_header(header.as_deref(), min_cols);
+        let cols = if pts {
+            Layout::pts(min_cols)
+        } else {
+            Layout::from_header(header.as_deref(), min_cols)
+        };
+        let (imin, imax) = cols.intensity.map_or((0.0, 0.0), |k| {
+            rows.iter()
+                .filter_map(|r| r.0.get(k).copied())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                })
+        });
+        let intensity_scale = IntensityScale::from_range(imin, imax);
         let max_colour = cols
             .rgb
             .map(|c| {
@@ -192,9 +279,12 @@ impl XyzSource {
             })
             .next();
         let properties = match header {
-            Some(h) if h.len() >= 3 => h,
+            Some(h) if h.len() >= 3 && !pts => h,
             _ => {
                 let mut p: Vec<String> = ["x", "y", "z"].map(String::from).into();
+                if cols.intensity.is_some() {
+                    p.push("intensity".into());
+                }
                 if cols.rgb.is_some() {
                     p.extend(["red", "green", "blue"].map(String::from));
                 }
@@ -203,13 +293,13 @@ impl XyzSource {
         };
         let meta = Meta {
             path,
-            format: Format::Xyz,
+            format: if pts { Format::Pts } else { Format::Xyz },
             version: String::new(),
             declared_points: None,
             properties,
             schema: Schema {
                 rgb_bits: cols.rgb.map(|_| if max_colour > 255.0 { 16 } else { 8 }),
-                intensity: false,
+                intensity: cols.intensity.is_some(),
                 classification: false,
                 coords: CoordKind::Text { decimals },
             },
@@ -226,6 +316,8 @@ impl XyzSource {
             data_start,
             data_line,
             cols,
+            pts,
+            intensity_scale,
         })
     }
 
@@ -244,6 +336,9 @@ impl Source for XyzSource {
         if !columns.rgb {
             cols.rgb = None;
         }
+        if !columns.intensity {
+            cols.intensity = None;
+        }
         Ok(Access::Sequential(Box::new(move || {
             Ok(Box::new(XyzDecoder {
                 src: self,
@@ -252,6 +347,7 @@ impl Source for XyzSource {
                 done: 0,
                 released: 0,
                 cols,
+                block: None,
             }) as _)
         })))
     }
@@ -264,6 +360,31 @@ struct XyzDecoder<'a> {
     done: u64,
     released: usize,
     cols: Layout,
+    /// PTS: the current scan's count line (its number and line) and the points seen since.
+    block: Option<(u64, u64, u64)>,
+}
+
+impl XyzDecoder<'_> {
+    /// Checks that the scan that ends here (at the end of the file with `at_eof`) held as many
+    /// points as its count line declared.
+    fn end_block(&self, at_eof: bool) -> Result<()> {
+        match self.block {
+            Some((declared, at, seen)) if seen < declared => Err(if at_eof {
+                Error::Truncated {
+                    path: self.src.path().into(),
+                    what: "points (PTS count line)",
+                    expected: declared,
+                    actual: seen,
+                }
+            } else {
+                Error::malformed(
+                    self.src.path(),
+                    format!("the PTS count line {at} declares {declared} points but its scan holds {seen}"),
+                )
+            }),
+            _ => Ok(()),
+        }
+    }
 }
 
 impl SequentialDecoder for XyzDecoder<'_> {
@@ -281,6 +402,23 @@ impl SequentialDecoder for XyzDecoder<'_> {
             let line = line.strip_suffix(b"\r").unwrap_or(line);
             if is_comment(line) {
                 continue;
+            }
+            if self.src.pts && is_count_line(line) {
+                self.end_block(false)?;
+                let declared = String::from_utf8_lossy(line.trim_ascii())
+                    .parse()
+                    .unwrap_or(u64::MAX);
+                self.block = Some((declared, self.line, 0));
+                continue;
+            }
+            if let Some((declared, at, seen)) = &mut self.block {
+                *seen += 1;
+                if *seen > *declared {
+                    return Err(Error::malformed(
+                        self.src.path(),
+                        format!("line {}: the PTS count line {at} declares {declared} points but more follow", self.line),
+                    ));
+                }
             }
             let need = self.cols.needed();
             let mut toks: [&[u8]; 16] = [&[]; 16];
@@ -321,8 +459,17 @@ impl SequentialDecoder for XyzDecoder<'_> {
                 };
                 chunk.rgb.push([c(value(r)?), c(value(g)?), c(value(b)?)]);
             }
+            if let Some(i) = self.cols.intensity {
+                chunk
+                    .intensity
+                    .push(self.src.intensity_scale.apply(value(i)?));
+            }
             chunk.records += 1;
             self.done += 1;
+        }
+        if self.pos >= bytes.len() && self.src.pts {
+            // The last scan ends with the file: a shorter one means a truncated file.
+            self.end_block(true)?;
         }
         if self.pos >= self.released + RELEASE_STEP {
             self.src.map.release(self.released, self.pos);

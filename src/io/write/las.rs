@@ -226,12 +226,18 @@ impl LasWriter {
 
     /// Appends the target record of point `i` of `c`, re-encoded from the source's record `rec`.
     fn convert(&mut self, c: &PointChunk, i: usize, rec: &[u8]) -> Result<()> {
-        let (sf, st) = self.source.expect("invariant: records come from a LAS source");
+        let (sf, st) = self
+            .source
+            .expect("invariant: records come from a LAS source");
         let mut p = las::raw::Point::read_from(rec, &sf)
             .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
         if st != self.transforms {
             let xyz = [p.x, p.y, p.z];
-            let abs = [st.x.direct(xyz[0]), st.y.direct(xyz[1]), st.z.direct(xyz[2])];
+            let abs = [
+                st.x.direct(xyz[0]),
+                st.y.direct(xyz[1]),
+                st.z.direct(xyz[2]),
+            ];
             let [x, y, z] = self.quantise(abs)?;
             (p.x, p.y, p.z) = (x, y, z);
         }
@@ -385,9 +391,13 @@ fn format_losses(from: &PointFormat, to: &PointFormat) -> Vec<String> {
     let (f, t) = (from.to_u8().unwrap_or(0), to.to_u8().unwrap_or(0));
     for (name, had, has) in fields {
         if had && !has {
-            w.push(format!("point format {t} cannot hold {name}: dropped (the source's format {f} has it)"));
+            w.push(format!(
+                "point format {t} cannot hold {name}: dropped (the source's format {f} has it)"
+            ));
         } else if has && !had {
-            w.push(format!("point format {t} adds {name}, written as 0 (the source's format {f} has none)"));
+            w.push(format!(
+                "point format {t} adds {name}, written as 0 (the source's format {f} has none)"
+            ));
         }
     }
     w
@@ -538,7 +548,9 @@ impl PointWriter for LasWriter {
         self.buf.clear();
         let len = usize::from(self.format.len());
         self.buf.reserve(c.len() * len);
-        let records = self.source.is_some() && c.las_record_len > 0 && c.las.len() >= c.len() * c.las_record_len;
+        let records = self.source.is_some()
+            && c.las_record_len > 0
+            && c.las.len() >= c.len() * c.las_record_len;
         if records && self.copy {
             self.buf.extend_from_slice(&c.las[..c.len() * len]);
             if !c.classification.is_empty() {
@@ -584,11 +596,26 @@ impl PointWriter for LasWriter {
         let f = self.format.to_u8().unwrap_or(0);
         let t = self.out.target.display();
         let counted = [
-            (l.classes_above_31, "had classes above 31, which point format {f} cannot hold: written as class 0"),
-            (l.returns_above_max, "had return numbers above {r}, which LAS {v} cannot hold: written as {r}"),
-            (l.scanner_channel, "had a scanner channel, which point format {f} cannot hold: dropped"),
-            (l.overlap_as_class_12, "had the overlap flag: written as class 12 (overlap)"),
-            (l.scan_angle_rounded, "had scan angles finer than 1°: rounded to whole degrees"),
+            (
+                l.classes_above_31,
+                "had classes above 31, which point format {f} cannot hold: written as class 0",
+            ),
+            (
+                l.returns_above_max,
+                "had return numbers above {r}, which LAS {v} cannot hold: written as {r}",
+            ),
+            (
+                l.scanner_channel,
+                "had a scanner channel, which point format {f} cannot hold: dropped",
+            ),
+            (
+                l.overlap_as_class_12,
+                "had the overlap flag: written as class 12 (overlap)",
+            ),
+            (
+                l.scan_angle_rounded,
+                "had scan angles finer than 1°: rounded to whole degrees",
+            ),
         ];
         let mut w = std::mem::take(&mut self.warnings);
         for (n, what) in counted {
