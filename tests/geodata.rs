@@ -316,3 +316,62 @@ fn synth_las_records_utm_46n() {
     assert_eq!(srs["epsg"], 32646, "{srs}");
     assert_eq!(srs["units"]["horizontal"]["name"], "metre");
 }
+
+/// `zedi info --summary` answers from the header: a LAZ whose compressed points are garbage
+/// still gets its count, bounds, dimensions and CRS.
+#[test]
+fn info_summary_reads_no_point() {
+    let c = cloud(5000, 690_000.0, 2_340_000.0);
+    let mut bytes = las_bytes(&c, true);
+    let start = u32::from_le_bytes(bytes[96..100].try_into().unwrap()) as usize;
+    // Keep the chunk-table offset and the table (at the end), spoil the chunk between.
+    let end = bytes.len() - 64;
+    for b in &mut bytes[start + 8 + 100..end] {
+        *b = 0xA5;
+    }
+    let (_d, path) = file("spoilt.laz", &bytes);
+    let full = zedi(&["info", "--json", "--quiet", path.to_str().unwrap()]);
+    assert_ne!(full.status.code(), Some(0), "the points are unreadable");
+    let out = zedi(&[
+        "info",
+        "--summary",
+        "--json",
+        "--quiet",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["summary"], true);
+    assert_eq!(v["points"], 5000);
+    let min_x = c.pts.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
+    // The header's (written by the las crate from unrounded coordinates: within a scale step).
+    assert!(
+        (v["bounds"]["min"][0].as_f64().unwrap() - min_x).abs() <= 1e-3,
+        "{} vs {min_x}",
+        v["bounds"]
+    );
+    // Text formats have no such header.
+    let (_d2, xyz) = file("p.xyz", &xyz_bytes(&c));
+    let out = zedi(&["info", "--summary", xyz.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+}
+
+/// A LAZ chunk table that declares billions of chunks is refused before the decompressor
+/// allocates for them.
+#[test]
+fn a_lying_laz_chunk_table_is_one_error() {
+    let c = cloud(500, 690_000.0, 2_340_000.0);
+    let mut bytes = las_bytes(&c, true);
+    let start = u32::from_le_bytes(bytes[96..100].try_into().unwrap()) as usize;
+    let table = i64::from_le_bytes(bytes[start..start + 8].try_into().unwrap()) as usize;
+    bytes[table + 4..table + 8].copy_from_slice(&0xA5A5_A5A5u32.to_le_bytes());
+    let (_d, path) = file("lying.laz", &bytes);
+    for args in [vec!["info"], vec!["info", "--summary"]] {
+        let mut a = args.clone();
+        a.push(path.to_str().unwrap());
+        let out = zedi(&a);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("chunk table declares"), "{err}");
+    }
+}

@@ -146,6 +146,11 @@ pub(crate) struct InfoArgs {
     #[arg(long)]
     pub(crate) json: bool,
 
+    /// Answer from the header alone, without reading the points: declared count, header bounds
+    /// (LAS), dimensions, CRS. Fast on any size; XYZ/PTS/PTX have no such header.
+    #[arg(long, conflicts_with = "tiles")]
+    pub(crate) summary: bool,
+
     /// Also gather per-voxel statistics (a second pass): columns of --voxel metres with their
     /// point count and z spread; shows density and how much of the scene stands above ground.
     #[arg(long)]

@@ -19,7 +19,10 @@ struct Report {
     declared_points: Option<u64>,
     nonfinite_skipped: u64,
     properties: Vec<String>,
-    bounds: JsonBounds,
+    /// The data's bounds; with --summary, the header's (LAS), or null.
+    bounds: Option<JsonBounds>,
+    /// True when the points were not read (--summary): counts and bounds are the header's.
+    summary: bool,
     origin: [f64; 3],
     coordinates: &'static str,
     las_point_format: Option<u8>,
@@ -49,6 +52,14 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let source = zedi::io::open(&a.file)?;
     let meta = source.meta().clone();
     meta.warnings.iter().for_each(|w| g.warn(w));
+    if a.summary {
+        let r = header_report(&meta, started.elapsed().as_secs_f64())?;
+        return if a.json {
+            print(&(serde_json::to_string_pretty(&r)? + "\n"))
+        } else {
+            print(&text(&r))
+        };
+    }
     // Info needs coordinates only: skipping the other columns makes the scan faster and lighter.
     let mut opts = g.stream.clone();
     opts.columns = Columns::XYZ;
@@ -95,12 +106,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             summary.nonfinite
         ));
     }
-    let (coordinates, scale, offset) = match meta.schema.coords {
-        CoordKind::F32 => ("f32", None, None),
-        CoordKind::F64 => ("f64", None, None),
-        CoordKind::Scaled { scale, offset } => ("scaled-i32", Some(scale), Some(offset)),
-        CoordKind::Text { .. } => ("text", None, None),
-    };
+    let (coordinates, scale, offset) = coordinates(&meta);
     let r = Report {
         path: a.file.display().to_string(),
         format: meta.format.name(),
@@ -109,10 +115,11 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         declared_points: meta.declared_points,
         nonfinite_skipped: summary.nonfinite,
         properties: meta.properties.clone(),
-        bounds: JsonBounds {
+        bounds: Some(JsonBounds {
             min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
             max: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.max[i], i)),
-        },
+        }),
+        summary: false,
         origin: meta.origin,
         coordinates,
         las_point_format: meta.las_point_format,
@@ -133,6 +140,61 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     } else {
         print(&text(&r))
     }
+}
+
+/// How the coordinates are stored, and the LAS scale and offset.
+fn coordinates(meta: &zedi::io::Meta) -> (&'static str, Option<[f64; 3]>, Option<[f64; 3]>) {
+    match meta.schema.coords {
+        CoordKind::F32 => ("f32", None, None),
+        CoordKind::F64 => ("f64", None, None),
+        CoordKind::Scaled { scale, offset } => ("scaled-i32", Some(scale), Some(offset)),
+        CoordKind::Text { .. } => ("text", None, None),
+    }
+}
+
+/// The report of `--summary`: what the header says, no point decoded.
+fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
+    let Some(points) = meta.declared_points else {
+        return Err(super::Usage(format!(
+            "{}: --summary needs a header that declares the point count; {} has none (drop --summary to count the points)",
+            meta.path.display(),
+            meta.format.name()
+        ))
+        .into());
+    };
+    let bounds = meta.las_header.as_ref().map(|h| {
+        let b = h.bounds();
+        JsonBounds {
+            min: [b.min.x, b.min.y, b.min.z],
+            max: [b.max.x, b.max.y, b.max.z],
+        }
+    });
+    let (coordinates, scale, offset) = coordinates(meta);
+    Ok(Report {
+        path: meta.path.display().to_string(),
+        format: meta.format.name(),
+        version: meta.version.clone(),
+        points,
+        declared_points: Some(points),
+        nonfinite_skipped: 0,
+        properties: meta.properties.clone(),
+        bounds,
+        summary: true,
+        origin: meta.origin,
+        coordinates,
+        las_point_format: meta.las_point_format,
+        scale,
+        offset,
+        rgb_bits: meta.schema.rgb_bits,
+        file_bytes: meta.file_bytes,
+        seconds,
+        points_per_second: 0.0,
+        bytes_per_second: 0.0,
+        peak_rss_bytes: zedi::memory::peak_rss_bytes(),
+        zedi_version: env!("CARGO_PKG_VERSION"),
+        srs: meta.srs.clone(),
+        tiles: None,
+    })
 }
 
 fn text(r: &Report) -> String {
@@ -166,11 +228,13 @@ fn text(r: &Report) -> String {
     }
     s += "\n";
     for (a, name) in ["x", "y", "z"].iter().enumerate() {
+        let Some(b) = &r.bounds else { break };
         s += &format!(
-            "{name}           {:.4} .. {:.4} (extent {:.4})\n",
-            r.bounds.min[a],
-            r.bounds.max[a],
-            r.bounds.max[a] - r.bounds.min[a]
+            "{name}           {:.4} .. {:.4} (extent {:.4}){}\n",
+            b.min[a],
+            b.max[a],
+            b.max[a] - b.min[a],
+            if r.summary { " (header)" } else { "" }
         );
     }
     if let Some(srs) = &r.srs {
@@ -181,6 +245,12 @@ fn text(r: &Report) -> String {
         s += &format!(
             "voxels      {}×{} columns of {:.2}, {} occupied; points per column min {} median {} max {}; density {:.1} per unit²; {} columns with z spread > 2\n",
             t.size[0], t.size[1], t.cell_m, t.occupied, t.points_per_cell[0], t.points_per_cell[1], t.points_per_cell[2], t.density, t.tall_cells
+        );
+    }
+    if r.summary {
+        return s + &format!(
+            "header      {:.3} s, points not read (--summary)\n",
+            r.seconds
         );
     }
     s += &format!(

@@ -73,6 +73,7 @@ impl LasSource {
     /// Reads and checks the header of the mapped file.
     pub fn open(map: Arc<Map>) -> Result<LasSource> {
         let path = map.path().to_path_buf();
+        check_chunk_table(map.bytes(), &path)?;
         let reader = Reader::new(MapCursor::new(map.clone()))
             .map_err(|e| Error::malformed(&path, format!("bad LAS header: {e}")))?;
         let header = reader.header();
@@ -369,6 +370,52 @@ fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()
         return Err(Error::malformed(
             path,
             format!("LASzip items describe {size}-byte points but the header's point format has {record} bytes"),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks the LAZ chunk table's declared number of chunks: the decompressor allocates its table
+/// from that count before reading it, so a damaged one (0xA5A5A5A5 chunks) asks for tens of GB
+/// and aborts the process. A chunk holds at least one point.
+/// Runs before the crate opens the file (its LAZ reader reads the table when it opens).
+fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let raw = las::raw::Header::read_from(bytes)
+        .map_err(|e| Error::malformed(path, format!("bad LAS header: {e}")))?;
+    // Bits 6 and 7 of the point format mark LAZ.
+    if raw.point_data_record_format & 0xc0 == 0 {
+        return Ok(());
+    }
+    let points = match raw.large_file {
+        Some(l) if raw.number_of_point_records == 0 => l.number_of_point_records,
+        _ => u64::from(raw.number_of_point_records),
+    };
+    let start = raw.offset_to_point_data as usize;
+    let Some(off) = bytes.get(start..start + 8) else {
+        return Err(Error::malformed(
+            path,
+            "LAZ point data ends before its chunk-table offset",
+        ));
+    };
+    let off = i64::from_le_bytes(off.try_into().expect("invariant: 8 bytes"));
+    // -1 (or 0): written without a table (a streaming writer); the decompressor then reads on.
+    if off <= 0 {
+        return Ok(());
+    }
+    let Some(head) = usize::try_from(off).ok().and_then(|o| bytes.get(o..o + 8)) else {
+        return Err(Error::malformed(
+            path,
+            format!(
+                "LAZ chunk table offset {off} is beyond the end of the file ({} bytes)",
+                bytes.len()
+            ),
+        ));
+    };
+    let chunks = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
+    if chunks > points.max(1) {
+        return Err(Error::malformed(
+            path,
+            format!("LAZ chunk table declares {chunks} chunks for {points} points"),
         ));
     }
     Ok(())
