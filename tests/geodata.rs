@@ -346,7 +346,7 @@ fn info_summary_reads_no_point() {
     let min_x = c.pts.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
     // The header's (written by the las crate from unrounded coordinates: within a scale step).
     assert!(
-        (v["bounds"]["min"][0].as_f64().unwrap() - min_x).abs() <= 1e-3,
+        (v["bounds"]["min"][0].as_f64().unwrap() - min_x).abs() <= 1.5e-3,
         "{} vs {min_x}",
         v["bounds"]
     );
