@@ -40,15 +40,17 @@ pub(crate) struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
-    /// Describe a point cloud: format, point count, properties, bounds, read speed.
+    /// Describe a point cloud: format, point count, properties, bounds, CRS, read speed.
     ///
     /// The bounds and count come from reading every point (not from the header), so `info` is
-    /// also a check that the file is whole.
+    /// also a check that the file is whole; --summary answers from the header alone.
     Info(InfoArgs),
     /// Convert a point cloud to PLY, LAS, LAZ or XYZ (format from OUT's extension).
     ///
-    /// Coordinates, colour, intensity and classification are kept. The output is written to a
-    /// temporary file beside OUT and renamed when complete.
+    /// LAS/LAZ from LAS/LAZ keeps the version, point format, every field of every point, the
+    /// extra bytes and the CRS; a chosen --las-version/--point-format, or another format, warns
+    /// about what it cannot hold. The output is written to a temporary file beside OUT and
+    /// renamed when complete.
     Convert(ConvertArgs),
     /// Make a synthetic survey scene with exact ground truth.
     ///
