@@ -419,7 +419,7 @@ fn adds_and_loses(src: &Meta, to: &PointFormat) -> String {
         .properties
         .iter()
         .map(String::as_str)
-        .filter(|p| !carried.contains(p) && !(to.has_color && *p == "alpha"))
+        .filter(|p| !(carried.contains(p) || (to.has_color && *p == "alpha")))
         .collect();
     let mut s = format!(
         "LAS written from {}: adds return 1 of 1, scan angle 0, user data 0, point source 0{}{}",
