@@ -98,7 +98,15 @@ fn run_ok(args: &[&str]) -> String {
 
 /// `zedi info --json --quiet FILE`, parsed.
 fn info(path: &Path) -> serde_json::Value {
-    let out = zedi(&["info", "--json", "--quiet", path.to_str().unwrap()]);
+    info_with(path, &[])
+}
+
+/// `zedi info --json --quiet EXTRA… FILE`, required to succeed, parsed.
+fn info_with(path: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["info", "--json", "--quiet"];
+    args.extend_from_slice(extra);
+    args.push(path.to_str().unwrap());
+    let out = zedi(&args);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -332,15 +340,7 @@ fn info_summary_reads_no_point() {
     let (_d, path) = file("spoilt.laz", &bytes);
     let full = zedi(&["info", "--json", "--quiet", path.to_str().unwrap()]);
     assert_ne!(full.status.code(), Some(0), "the points are unreadable");
-    let out = zedi(&[
-        "info",
-        "--summary",
-        "--json",
-        "--quiet",
-        path.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = info_with(&path, &["--summary"]);
     assert_eq!(v["summary"], true);
     assert_eq!(v["points"], 5000);
     let min_x = c.pts.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);

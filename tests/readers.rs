@@ -42,13 +42,7 @@ fn every_format_reads_back_what_was_written() {
                 assert!((g[a] - w[a]).abs() < 2e-4, "{name}: {g:?} vs {w:?}");
             }
         }
-        let want: Vec<[u16; 3]> = c
-            .rgb
-            .as_ref()
-            .unwrap()
-            .iter()
-            .map(|p| p.map(|v| u16::from(v) * 257))
-            .collect();
+        let want = rgb16(&c);
         assert_eq!(got.rgb, want, "{name}");
     }
 }
@@ -291,14 +285,7 @@ fn pts_keeps_intensity_and_colour() {
     for (p, q) in pts.iter().zip(&c.pts) {
         assert!((0..3).all(|k| (p[k] - q[k]).abs() < 1e-4), "{p:?} vs {q:?}");
     }
-    let want: Vec<[u16; 3]> = c
-        .rgb
-        .as_ref()
-        .unwrap()
-        .iter()
-        .map(|v| v.map(|x| u16::from(x) * 257))
-        .collect();
-    assert_eq!(rgb, want);
+    assert_eq!(rgb, rgb16(&c));
     // Leica's −2048…2047 → (i + 2048) × 16.
     let want: Vec<u16> = (0..500).map(|i| (i % 4096) as u16 * 16).collect();
     assert_eq!(intensity, want);

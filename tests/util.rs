@@ -41,6 +41,13 @@ pub fn cloud(n: usize, x0: f64, y0: f64) -> Cloud {
     }
 }
 
+/// The cloud's colours as a reader delivers them: 16-bit, an 8-bit value v as v × 257.
+pub fn rgb16(c: &Cloud) -> Vec<[u16; 3]> {
+    c.rgb.as_ref().map_or(Vec::new(), |r| {
+        r.iter().map(|p| p.map(|v| u16::from(v) * 257)).collect()
+    })
+}
+
 /// PLY bytes. `encoding` is `ascii`, `binary_little_endian` or `binary_big_endian`; `ty` the
 /// coordinate type (`float` or `double`).
 pub fn ply_bytes(c: &Cloud, encoding: &str, ty: &str) -> Vec<u8> {

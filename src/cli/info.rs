@@ -106,34 +106,18 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             summary.nonfinite
         ));
     }
-    let (coordinates, scale, offset) = coordinates(&meta);
     let r = Report {
-        path: a.file.display().to_string(),
-        format: meta.format.name(),
-        version: meta.version.clone(),
         points: summary.points,
-        declared_points: meta.declared_points,
         nonfinite_skipped: summary.nonfinite,
-        properties: meta.properties.clone(),
         bounds: Some(JsonBounds {
             min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
             max: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.max[i], i)),
         }),
         summary: false,
-        origin: meta.origin,
-        coordinates,
-        las_point_format: meta.las_point_format,
-        scale,
-        offset,
-        rgb_bits: meta.schema.rgb_bits,
-        file_bytes: meta.file_bytes,
-        seconds,
         points_per_second: summary.records as f64 / seconds.max(1e-9),
         bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
-        peak_rss_bytes: zedi::memory::peak_rss_bytes(),
-        zedi_version: env!("CARGO_PKG_VERSION"),
-        srs: meta.srs.clone(),
         tiles,
+        ..header_fields(&meta, seconds)
     };
     if a.json {
         print(&(serde_json::to_string_pretty(&r)? + "\n"))
@@ -169,17 +153,28 @@ fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
             max: [b.max.x, b.max.y, b.max.z],
         }
     });
-    let (coordinates, scale, offset) = coordinates(meta);
     Ok(Report {
+        points,
+        declared_points: Some(points),
+        bounds,
+        summary: true,
+        ..header_fields(meta, seconds)
+    })
+}
+
+/// The report's fields that come from the metadata; the counts, bounds and rates are zero.
+fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
+    let (coordinates, scale, offset) = coordinates(meta);
+    Report {
         path: meta.path.display().to_string(),
         format: meta.format.name(),
         version: meta.version.clone(),
-        points,
-        declared_points: Some(points),
+        points: 0,
+        declared_points: meta.declared_points,
         nonfinite_skipped: 0,
         properties: meta.properties.clone(),
-        bounds,
-        summary: true,
+        bounds: None,
+        summary: false,
         origin: meta.origin,
         coordinates,
         las_point_format: meta.las_point_format,
@@ -194,7 +189,7 @@ fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
         zedi_version: env!("CARGO_PKG_VERSION"),
         srs: meta.srs.clone(),
         tiles: None,
-    })
+    }
 }
 
 fn text(r: &Report) -> String {

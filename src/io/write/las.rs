@@ -356,26 +356,17 @@ fn flags_for(flags: Flags, class: Option<u8>, max_return: u8, losses: &mut Losse
 /// Gives `p` exactly the optional fields of `format`: fields it lacks are dropped (the warning
 /// was given when the writer was made), fields it needs are zero.
 fn fit_optional(p: &mut las::raw::Point, format: &PointFormat) {
-    if !format.has_gps_time {
-        p.gps_time = None;
-    } else if p.gps_time.is_none() {
-        p.gps_time = Some(0.0);
+    fn fit<T>(slot: &mut Option<T>, has: bool, zero: T) {
+        if !has {
+            *slot = None;
+        } else if slot.is_none() {
+            *slot = Some(zero);
+        }
     }
-    if !format.has_color {
-        p.color = None;
-    } else if p.color.is_none() {
-        p.color = Some(las::Color::default());
-    }
-    if !format.has_nir {
-        p.nir = None;
-    } else if p.nir.is_none() {
-        p.nir = Some(0);
-    }
-    if !format.has_waveform {
-        p.waveform = None;
-    } else if p.waveform.is_none() {
-        p.waveform = Some(Default::default());
-    }
+    fit(&mut p.gps_time, format.has_gps_time, 0.0);
+    fit(&mut p.color, format.has_color, las::Color::default());
+    fit(&mut p.nir, format.has_nir, 0);
+    fit(&mut p.waveform, format.has_waveform, Default::default());
     p.extra_bytes.resize(usize::from(format.extra_bytes), 0);
 }
 
