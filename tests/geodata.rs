@@ -375,3 +375,16 @@ fn a_lying_laz_chunk_table_is_one_error() {
         assert!(err.contains("chunk table declares"), "{err}");
     }
 }
+
+/// lidR_Topography.laz (LAS 1.2) has points with 6 returns: the 1.2 header counts five, so
+/// they are clamped with a warning rather than failing the write.
+#[test]
+fn six_returns_in_las_1_2_are_named() {
+    let Some(dir) = shared_data() else { return };
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("topo.las");
+    let src = dir.join("lidR_Topography.laz");
+    let w = run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+    assert!(w.contains("12 points had return numbers above 5"), "{w}");
+    assert_eq!(read_all(&out).1.len(), read_all(&src).1.len());
+}

@@ -560,6 +560,17 @@ impl PointWriter for LasWriter {
                     }
                 }
             }
+            if self.max_return < 7 {
+                // Legacy records hold returns up to 7, but a header before LAS 1.4 counts five.
+                for rec in self.buf.chunks_exact_mut(len) {
+                    let (ret, num) = (rec[14] & 7, (rec[14] >> 3) & 7);
+                    if ret > self.max_return || num > self.max_return {
+                        self.losses.returns_above_max += 1;
+                        let m = self.max_return;
+                        rec[14] = (rec[14] & 0xc0) | (num.min(m) << 3) | ret.min(m);
+                    }
+                }
+            }
         } else if records {
             for i in 0..c.len() {
                 let rec = c.las_record(i).expect("invariant: checked above");
