@@ -339,6 +339,8 @@ fn info_summary_reads_no_point() {
     }
     let (_d, path) = file("spoilt.laz", &bytes);
     let full = zedi(&["info", "--json", "--quiet", path.to_str().unwrap()]);
+    // (That header was written by the las crate, which rounds maxima up a grid step; zedi's
+    // LAS writer writes the stored integers' bounds: see header_bounds_are_the_data_bounds.)
     assert_ne!(full.status.code(), Some(0), "the points are unreadable");
     let v = info_with(&path, &["--summary"]);
     assert_eq!(v["summary"], true);
@@ -387,4 +389,35 @@ fn six_returns_in_las_1_2_are_named() {
     let w = run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
     assert!(w.contains("12 points had return numbers above 5"), "{w}");
     assert_eq!(read_all(&out).1.len(), read_all(&src).1.len());
+}
+
+/// The header's bounds are those of the stored points (the las crate alone rounds the maxima up
+/// to the next grid step when (max − offset) / scale lands a hair above an integer).
+#[test]
+fn header_bounds_are_the_data_bounds() {
+    let c = cloud(20_000, 690_000.0, 2_340_000.0);
+    let (dir, src) = file("in.las", &las_bytes(&c, false));
+    for out in ["out.las", "out.laz"] {
+        let out = dir.path().join(out);
+        run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+        let (h, d) = read_all(&out);
+        let fold = |v: Vec<f64>| {
+            v.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                })
+        };
+        let b = h.bounds();
+        for (k, (lo, hi)) in [
+            fold(d.x().collect()),
+            fold(d.y().collect()),
+            fold(d.z().collect()),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (hlo, hhi) = [(b.min.x, b.max.x), (b.min.y, b.max.y), (b.min.z, b.max.z)][k];
+            assert_eq!((hlo, hhi), (lo, hi), "axis {k}");
+        }
+    }
 }

@@ -15,7 +15,7 @@
 //! are among them.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, Write};
 
 use las::point::Format as PointFormat;
 use las::raw::point::{Flags, ScanAngle};
@@ -57,6 +57,8 @@ pub(super) struct LasWriter {
     warnings: Vec<String>,
     n: u64,
     buf: Vec<u8>,
+    /// The smallest and largest stored integer x, y, z written.
+    grid: [[i32; 3]; 2],
 }
 
 /// The point format a version can hold that is closest to `pf` (the one with the same fields
@@ -221,6 +223,7 @@ impl LasWriter {
                 .collect(),
             n: 0,
             buf: Vec::new(),
+            grid: [[i32::MAX; 3], [i32::MIN; 3]],
         })
     }
 
@@ -581,6 +584,13 @@ impl PointWriter for LasWriter {
                 self.encode(c, i)?;
             }
         }
+        for rec in self.buf.chunks_exact(len) {
+            for a in 0..3 {
+                let v = i32::from_le_bytes(rec[4 * a..4 * a + 4].try_into().expect("4 bytes"));
+                self.grid[0][a] = self.grid[0][a].min(v);
+                self.grid[1][a] = self.grid[1][a].max(v);
+            }
+        }
         let data = las::PointDataBuilder::new()
             .with_format(self.format)
             .with_transforms(self.transforms)
@@ -643,6 +653,22 @@ impl PointWriter for LasWriter {
         let mut inner = w
             .into_inner()
             .map_err(|e| Error::output(&self.out.target, e.to_string()))?;
+        // The crate rounds the header's maxima up to the next grid step ((max − offset) / scale
+        // lands a hair above an integer): write the bounds of the stored integers instead.
+        if self.n > 0 {
+            let t = [self.transforms.x, self.transforms.y, self.transforms.z];
+            let mut b = Vec::with_capacity(48);
+            for a in 0..3 {
+                for v in [self.grid[1][a], self.grid[0][a]] {
+                    b.extend_from_slice(&t[a].direct(v).to_le_bytes());
+                }
+            }
+            // max x, min x, max y, min y, max z, min z at byte 179 of every LAS header.
+            inner
+                .seek(std::io::SeekFrom::Start(179))
+                .and_then(|_| inner.write_all(&b))
+                .map_err(|e| self.out.err(e))?;
+        }
         inner.flush().map_err(|e| self.out.err(e))?;
         drop(inner);
         let n = self.n;
