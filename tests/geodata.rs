@@ -288,13 +288,28 @@ fn a_cloud_in_feet_is_warned_about() {
     assert!(text.contains("crs ") && text.contains("foot"), "{text}");
 }
 
+/// Converts the shared file `name` to LAS in a temporary directory: (the directory, the source,
+/// the output, the warnings); `None` when ../shared/data is absent.
+fn convert_shared(
+    name: &str,
+) -> Option<(
+    tempfile::TempDir,
+    std::path::PathBuf,
+    std::path::PathBuf,
+    String,
+)> {
+    let src = shared_data()?.join(name);
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("out.las");
+    let w = run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+    Some((t, src, out, w))
+}
+
 #[test]
 fn convert_carries_the_crs_of_a_shared_file() {
-    let Some(dir) = shared_data() else { return };
-    let t = tempfile::tempdir().unwrap();
-    let out = t.path().join("conifer.las");
-    let src = dir.join("lidR_MixedConifer.laz");
-    run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+    let Some((_t, src, out, _)) = convert_shared("lidR_MixedConifer.laz") else {
+        return;
+    };
     let (ha, a) = read_all(&src);
     let (hb, b) = read_all(&out);
     assert!(a.raw_bytes() == b.raw_bytes());
@@ -382,11 +397,9 @@ fn a_lying_laz_chunk_table_is_one_error() {
 /// they are clamped with a warning rather than failing the write.
 #[test]
 fn six_returns_in_las_1_2_are_named() {
-    let Some(dir) = shared_data() else { return };
-    let t = tempfile::tempdir().unwrap();
-    let out = t.path().join("topo.las");
-    let src = dir.join("lidR_Topography.laz");
-    let w = run_ok(&["convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+    let Some((_t, src, out, w)) = convert_shared("lidR_Topography.laz") else {
+        return;
+    };
     assert!(w.contains("12 points had return numbers above 5"), "{w}");
     assert_eq!(read_all(&out).1.len(), read_all(&src).1.len());
 }

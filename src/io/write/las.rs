@@ -658,9 +658,9 @@ impl PointWriter for LasWriter {
         if self.n > 0 {
             let t = [self.transforms.x, self.transforms.y, self.transforms.z];
             let mut b = Vec::with_capacity(48);
-            for a in 0..3 {
+            for (a, t) in t.iter().enumerate() {
                 for v in [self.grid[1][a], self.grid[0][a]] {
-                    b.extend_from_slice(&t[a].direct(v).to_le_bytes());
+                    b.extend_from_slice(&t.direct(v).to_le_bytes());
                 }
             }
             // max x, min x, max y, min y, max z, min z at byte 179 of every LAS header.
