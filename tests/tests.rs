@@ -7,6 +7,7 @@ mod cli;
 mod errors;
 mod fuzz;
 mod geodata;
+mod hardening;
 mod hough;
 mod readers;
 mod roundtrip;

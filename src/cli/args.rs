@@ -61,6 +61,13 @@ pub(crate) enum Command {
     /// the foot of any damage, 1 % outliers and a few floaters, in UTM zone 46N coordinates.
     /// Classification holds each point's kind (docs/formats.md). The same seed gives the same
     /// bytes.
+    ///
+    /// Scenes zedi was not tuned on: --family stupa|temple|bulbous draws another monument with
+    /// its own sizes from the seed, --damage random a break that suits it; --holes, --occlude,
+    /// --wall-share, --noise and --neighbour make the survey see it as real flights do (scan
+    /// holes, a hidden base, sparse walls, noisier surfaces, a small stupa close by), none of
+    /// which changes the truth volumes. E.g. `zedi synth --out s.ply --family stupa --seed 4
+    /// --points 600000 --holes 30:1.2 --occlude 1.5 --wall-share 0.4 --neighbour`.
     Synth(SynthArgs),
     /// Clean a survey cloud down to the monument: ROI, ground plane, outliers, clusters.
     ///
@@ -208,18 +215,57 @@ pub(crate) struct SynthArgs {
     #[arg(long, value_name = "S", default_value_t = 1)]
     pub(crate) seed: u64,
 
-    /// The intact monument as a profile file (docs/formats.md) [default: a built-in 24 m
-    /// Bagan-style pagoda: three square terraces, an octagonal drum, a bell and a spire].
+    /// The intact monument as a profile file (docs/formats.md); overrides --family.
     #[arg(long, value_name = "P.toml")]
     pub(crate) profile: Option<PathBuf>,
+
+    /// The kind of monument, its sizes drawn from --seed (see its profile in OUT.profile.toml):
+    /// `pagoda` the built-in 24 m Bagan-style pagoda (three square terraces, an octagonal drum,
+    /// a bell, a spire; fixed sizes); `stupa` a wide three-terrace stupa 20–32 m wide and 22–32 m
+    /// tall (square terraces, octagonal drum, circular bell, cone spire); `temple` a temple block
+    /// on a square base 12–18 m wide (three receding square terraces, a square-pyramid sikhara);
+    /// `bulbous` a bulbous stupa on a square or octagonal plinth 10–18 m wide (a bell that widens
+    /// then narrows, a spire); `mixed` (with --sites only) cycles pagoda, stupa, temple, bulbous
+    /// over the sites.
+    #[arg(long, value_enum, default_value = "pagoda")]
+    pub(crate) family: FamilyArg,
 
     /// Damage, repeatable or comma-separated; tiers count from 1 at the bottom:
     /// `spire:H` or `spire:P%` (broken off above H m or P % of the height),
     /// `corner:T:D[:Q]` (corner of square tier T gone, D m deep, quadrant Q = 1..4),
     /// `wedge:T:A[:B[:Z]]` (A° sector of circle tier T gone, centred on azimuth B°, from height
-    /// Z m). [default: none, an intact monument]
+    /// Z m), `random` (a mix of those three that the monument's tiers can take, drawn from the
+    /// seed, 0–30 % of the volume; one seed in six intact). [default: none, an intact monument]
     #[arg(long, value_name = "SPEC")]
     pub(crate) damage: Vec<String>,
+
+    /// Scan holes: N patches (1–1000) of radius R m (0 < R ≤ 10) centred at random points of
+    /// the monument's surface (every fourth on a corner edge), where no monument point is made.
+    /// The masonry is there, unseen: the truth volumes do not change; OUT.truth.json gives the
+    /// share of monument points removed. E.g. `--holes 30:1.2`.
+    #[arg(long, value_name = "N:R")]
+    pub(crate) holes: Option<String>,
+
+    /// Hide the lowest H m (0 < H ≤ 5, heights above the base centre) of the monument over one
+    /// side, an azimuth range of 90–150° drawn from the seed, as behind trees or under eaves:
+    /// no monument points there. The truth volumes do not change.
+    #[arg(long, value_name = "H")]
+    pub(crate) occlude: Option<f64>,
+
+    /// Density of vertical surfaces as a share F of horizontal ones (0.05 ≤ F ≤ 1), as a
+    /// nadir-heavy flight sees them; a surface whose normal has vertical component n gets
+    /// F + (1 − F)·|n| of the roofs' density. --points stays the total.
+    #[arg(long, value_name = "F", default_value_t = 1.0)]
+    pub(crate) wall_share: f64,
+
+    /// Gaussian noise of the surfaces, σ per axis in metres (0 ≤ M ≤ 0.1; canopies keep 5 cm).
+    #[arg(long, value_name = "M", default_value_t = zedi::synth::NOISE_M)]
+    pub(crate) noise: f64,
+
+    /// Add a small stupa (3–6 m tall) 1–3 m from the monument's footprint, on the side away from
+    /// the debris, labelled `neighbour` (22): not part of the monument or its truth volume.
+    #[arg(long)]
+    pub(crate) neighbour: bool,
 
     /// Output format [default: from the extension of --out].
     #[arg(long, value_enum)]
@@ -294,10 +340,18 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M", default_value_t = 2.0)]
     pub(crate) roi_margin: f64,
 
-    /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance; the published
-    /// method used 0.2 m).
-    #[arg(long, value_name = "M", default_value_t = 0.2)]
-    pub(crate) plane_distance: f64,
+    /// Where the distances not given come from: `published` (the study's values: plane 0.2 m,
+    /// clusters 0.17 m, SOR k 8 and ratio 1) or `auto` (measured on this cloud: its noise and
+    /// point spacing; report.json says what was measured and the rule; right where the
+    /// published values break a monument into clusters, not yet on every mosaic site, so not
+    /// yet the default). An option given explicitly always wins over either.
+    #[arg(long, value_enum, default_value = "published")]
+    pub(crate) params: ParamsArg,
+
+    /// Largest distance of a ground-plane inlier (MATLAB pcfitplane's maxDistance) [default:
+    /// auto: 2.5 × the measured noise of the ground; published: 0.2 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) plane_distance: Option<f64>,
 
     /// Direction the ground's normal must be near.
     #[arg(
@@ -318,13 +372,15 @@ pub(crate) struct CleanOptions {
     pub(crate) sor_k: usize,
 
     /// Statistical outlier threshold: mean + RATIO × sd of the mean neighbour distances.
-    #[arg(long, value_name = "RATIO", default_value_t = 1.0)]
-    pub(crate) sor_std_ratio: f64,
+    /// [default: auto: puts the threshold at median + 3 robust σ of the measured distances;
+    /// published: 1.0].
+    #[arg(long, value_name = "RATIO")]
+    pub(crate) sor_std_ratio: Option<f64>,
 
-    /// Points closer than this are one cluster (MATLAB pcsegdist's minDistance; the published
-    /// method used 0.17 m).
-    #[arg(long, value_name = "M", default_value_t = 0.17)]
-    pub(crate) cluster_distance: f64,
+    /// Points closer than this are one cluster (MATLAB pcsegdist's minDistance) [default: auto:
+    /// 5 × the median distance of a candidate to its k nearest; published: 0.17 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) cluster_distance: Option<f64>,
 
     /// Smallest cluster counted as a cluster.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -351,9 +407,8 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_enum, default_value = "plane")]
     pub(crate) ground: GroundArg,
 
-    /// Derive the plane distance, cluster distance and SOR std ratio from the cloud's measured
-    /// noise and point spacing (replacing those options); prints what it chose and why.
-    #[arg(long)]
+    /// The same as `--params auto`.
+    #[arg(long, hide = true)]
     pub(crate) auto_params: bool,
 
     /// Spill tiles to disk even when they fit in memory.
@@ -409,6 +464,22 @@ pub(crate) struct VolumeOptions {
     /// Closing radius in cells: bridges gaps of up to 2 × this in sparse outlines.
     #[arg(long, value_name = "CELLS", default_value_t = 1)]
     pub(crate) closing: usize,
+
+    /// Longest opening in a section's ring closed by a straight chord between the ring's two
+    /// ends: a hole in the scan (removed masonry leaves a scanned fracture surface, not ends).
+    /// Rings open over at most this height take the interior of the closed sections around
+    /// them. 0 turns both off [default: 3 m, at most ¼ of the structure's narrower width].
+    #[arg(long, value_name = "M")]
+    pub(crate) bridge: Option<f64>,
+}
+
+/// Where the parameters not given come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum ParamsArg {
+    /// Measured on the cloud (default).
+    Auto,
+    /// The published study's values.
+    Published,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -553,6 +624,10 @@ pub(crate) struct DemoArgs {
     /// Damage of the example (synth's syntax).
     #[arg(long, value_name = "SPEC", default_value = "spire:35%,corner:1:2:3")]
     pub(crate) damage: String,
+
+    /// Replace the scene and the report of an earlier demo in DIR.
+    #[arg(long)]
+    pub(crate) force: bool,
 }
 
 #[derive(Debug, Args)]
@@ -621,6 +696,34 @@ pub(crate) enum GroundArg {
     Plane,
     /// A plane per tile, blended.
     Local,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum FamilyArg {
+    /// The built-in 24 m pagoda.
+    Pagoda,
+    /// A wide three-terrace stupa.
+    Stupa,
+    /// A temple block with a square sikhara.
+    Temple,
+    /// A bulbous stupa on a plinth.
+    Bulbous,
+    /// With --sites: the four families in turn.
+    Mixed,
+}
+
+impl FamilyArg {
+    /// The family of site `k` (0 for a single scene).
+    pub(crate) fn family(self, k: usize) -> zedi::synth::Family {
+        use zedi::synth::Family;
+        match self {
+            FamilyArg::Pagoda => Family::Pagoda,
+            FamilyArg::Stupa => Family::Stupa,
+            FamilyArg::Temple => Family::Temple,
+            FamilyArg::Bulbous => Family::Bulbous,
+            FamilyArg::Mixed => Family::ALL[k % Family::ALL.len()],
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

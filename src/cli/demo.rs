@@ -9,7 +9,7 @@ use super::run::{run_to, summary};
 use super::synth::{sidecars, write_scene};
 use super::{print, Global, Usage};
 use zedi::io::write::OutFormat;
-use zedi::synth::{example_profile, parse_damage, SynthOptions};
+use zedi::synth::{example_profile, parse_damage, Capture, SynthOptions};
 
 pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
     let profile = example_profile();
@@ -30,6 +30,8 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
         seed: a.seed,
         profile,
         damages,
+        family: "pagoda".into(),
+        capture: Capture::default(),
     };
     if !g.quiet {
         eprintln!(
@@ -39,17 +41,20 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
             a.damage
         );
     }
-    let (truth, _) = write_scene(g, &scene, OutFormat::Ply, opts, true)?;
+    let (truth, _) = write_scene(g, &scene, OutFormat::Ply, opts, a.force)?;
     let [reference, _, _] = sidecars(&scene);
     // The run's own defaults, as `zedi run scene.ply --reference … --out DIR/report` would.
-    let cli = Cli::try_parse_from([
+    let mut argv = vec![
         "zedi".as_ref(),
         "run".as_ref(),
         scene.as_os_str(),
         "--reference".as_ref(),
         reference.as_os_str(),
-        "--force".as_ref(),
-    ])?;
+    ];
+    if a.force {
+        argv.push("--force".as_ref());
+    }
+    let cli = Cli::try_parse_from(argv)?;
     let Command::Run(run) = cli.command else {
         unreachable!("parsed as run");
     };

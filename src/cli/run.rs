@@ -8,8 +8,10 @@ use serde_json::json;
 use super::args::{CleanOptions, RunArgs, VolumeOptions};
 use super::clean::{clean_params, memory_option, write_points};
 use super::volume::volume_params;
-use super::{print, Global, Usage};
+use super::{print, Exit, Global, Usage};
+use zedi::damage::verdict::Status;
 use zedi::damage::Overrides;
+use zedi::io::guard::Cleanup;
 use zedi::io::write::{write_file_atomic, OutFormat};
 use zedi::pipeline::{self, RunParams, RunResult};
 use zedi::profile::Profile;
@@ -39,13 +41,34 @@ fn default_dir(input: &Path) -> PathBuf {
     input.with_extension("zedi")
 }
 
+/// Exit code of a run whose figure is unreliable (report written, reasons in it).
+pub(crate) const EXIT_UNRELIABLE: u8 = 5;
+
 pub(crate) fn run(g: &Global, a: &RunArgs) -> Result<()> {
     let dir = a.out.clone().unwrap_or_else(|| default_dir(&a.input));
     let (result, json) = run_to(g, a, &dir)?;
     if a.json {
-        print(&(serde_json::to_string_pretty(&json)? + "\n"))
+        print(&(serde_json::to_string_pretty(&json)? + "\n"))?;
     } else {
-        print(&summary(&result, &dir))
+        print(&summary(&result, &dir))?;
+    }
+    match result.verdict.status {
+        Status::Ok => Ok(()),
+        _ => Err(Exit {
+            code: EXIT_UNRELIABLE,
+            msg: format!(
+                "{}: the figure is unreliable ({})",
+                a.input.display(),
+                result
+                    .verdict
+                    .reasons
+                    .iter()
+                    .map(|r| r.code)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+        .into()),
     }
 }
 
@@ -90,10 +113,17 @@ pub(crate) fn run_to(
             }
         }
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    zedi::io::guard::note_input(&a.input);
+    for f in [&files.json, &files.html, &files.csv, &files.cloud] {
+        zedi::io::guard::check_output(f)?;
+    }
+    // A run that fails leaves no empty output folder behind.
+    let created = Cleanup::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create", dir.display()))?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let mut result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
+    super::clean::tell_choices(g, &result.clean);
     result.warnings.iter().for_each(|w| g.warn(w));
     if a.keep_cloud {
         let t = std::time::Instant::now();
@@ -120,6 +150,7 @@ pub(crate) fn run_to(
     );
     let title = format!("{} — {}", a.input.display(), profile.name);
     write_report(&files, &result, &json, &title)?;
+    created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
 }
@@ -168,14 +199,21 @@ pub(crate) fn run_params(
     Ok((params, json))
 }
 
-/// Writes a run's report files; report.json last, so that its presence means the report is
-/// complete.
+/// Writes a run's report files. An old report.json is removed first and the new one written
+/// last, so that report.json present means the set beside it is complete and of one run, even
+/// when a re-run is killed or fails part way (the disk full, say).
 pub(crate) fn write_report(
     files: &ReportFiles,
     result: &RunResult,
     json: &serde_json::Value,
     title: &str,
 ) -> Result<()> {
+    match std::fs::remove_file(&files.json) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(zedi::Error::io(&files.json, e).into())
+        }
+        _ => {}
+    }
     write_file_atomic(&files.csv, report::to_csv(result).as_bytes())?;
     write_file_atomic(&files.html, report::html::to_html(result, title).as_bytes())?;
     write_file_atomic(
@@ -190,6 +228,18 @@ pub(crate) fn summary(r: &RunResult, dir: &Path) -> String {
     let d = &r.damage;
     let pl = &d.placement;
     let mut s = format!(
+        "status {}{}\n",
+        serde_json::to_value(r.verdict.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        r.verdict
+            .reasons
+            .iter()
+            .map(|x| format!("\n  {}: {}", x.code, x.message))
+            .collect::<String>()
+    );
+    s += &format!(
         "damage {:.2} % [{:.2}, {:.2}]: remaining {:.1} m³ of {:.1} m³ (missing {:.1} m³)\n",
         d.damage_percent,
         r.interval[0],

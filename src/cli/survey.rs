@@ -24,6 +24,7 @@ use super::args::{LogFormat, SurveyArgs, SurveyMergeArgs};
 use super::run::{run_params, write_report, ReportFiles};
 use super::{Exit, Global, Usage};
 use zedi::damage::Overrides;
+use zedi::io::guard::{Cleanup, FileId};
 use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams};
 use zedi::profile::Profile;
@@ -101,11 +102,13 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     // The command line's own parameters first: a bad option is a usage error (exit 2).
     run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
     let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
-    std::fs::create_dir_all(&a.out)
+    // A run that fails before writing anything leaves no empty folder behind.
+    let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let _lock = lock(&a.out, &log)?;
 
     let catalog = Catalog::load(&a.catalog)?;
+    refuse_repeated_mosaics(&a.mosaics)?;
     let mosaic_ids = a
         .mosaics
         .iter()
@@ -144,12 +147,14 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         std::fs::remove_dir_all(&spill_dir)
             .with_context(|| format!("{}: cannot clear", spill_dir.display()))?;
     }
+    // The spill files go on every error path (a full disk), on SIGINT and SIGTERM too.
+    let _spill = Cleanup::tree(&spill_dir);
     let todo: Vec<&Planned> = plans
         .iter()
         .filter(|p| {
             let current = state.sites.get(&p.site.id).is_some_and(|e| {
                 e.key == p.key
-                    && e.result.status == "ok"
+                    && e.result.status != "failed"
                     && ReportFiles::in_dir(&a.out.join(&p.site.id)).json.is_file()
             });
             if current && !a.force {
@@ -251,7 +256,6 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 std::process::abort();
             }
         }
-        let _ = std::fs::remove_dir_all(&spill_dir);
     }
     // A run that measured nothing leaves state.json as it was (byte for byte).
     if measured > 0 {
@@ -281,14 +285,37 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     finish(&log, &summary, measured, &a.out)
 }
 
+/// Fails when one file is given twice among `mosaics` (the same path, a symlink, a hard link):
+/// each of its points would be counted twice.
+fn refuse_repeated_mosaics(mosaics: &[PathBuf]) -> Result<()> {
+    let mut seen: Vec<(FileId, &PathBuf)> = Vec::new();
+    for m in mosaics {
+        let Some(id) = FileId::of(m) else { continue };
+        if let Some((_, first)) = seen.iter().find(|(i, _)| *i == id) {
+            anyhow::bail!(
+                "{}: the same file as the mosaic {} given before it; each of its points would count twice",
+                m.display(),
+                first.display()
+            );
+        }
+        seen.push((id, m));
+    }
+    Ok(())
+}
+
 /// Locks `dir` (a stale lock is taken over with a warning), or fails with the busy code.
 fn lock(dir: &Path, log: &Log) -> Result<Lock> {
     match Lock::acquire(dir)? {
         Locked::Busy { pid } => Err(Exit {
             code: EXIT_BUSY,
             msg: format!(
-                "{}: busy: another zedi run (pid {pid}) is working in it (lock {})",
+                "{}: busy: another zedi run ({}) is working in it (lock {})",
                 dir.display(),
+                if pid == 0 {
+                    "one starting just now, its pid not yet written".to_string()
+                } else {
+                    format!("pid {pid}")
+                },
                 dir.join(".lock").display()
             ),
         }
@@ -318,12 +345,18 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
             $(if let Some(v) = p.$from { $to = v; })*
         };
     }
+    if p.plane_distance.is_some() {
+        clean.plane_distance = p.plane_distance;
+    }
+    if p.sor_std_ratio.is_some() {
+        clean.sor_std_ratio = p.sor_std_ratio;
+    }
+    if p.cluster_distance.is_some() {
+        clean.cluster_distance = p.cluster_distance;
+    }
     set!(
-        plane_distance => clean.plane_distance,
         plane_max_angle => clean.plane_max_angle,
         sor_k => clean.sor_k,
-        sor_std_ratio => clean.sor_std_ratio,
-        cluster_distance => clean.cluster_distance,
         min_cluster_points => clean.min_cluster_points,
         roi_margin => clean.roi_margin,
         voxel => clean.voxel,
@@ -387,7 +420,10 @@ fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> 
     let d = &result.damage;
     Ok(SiteResult {
         id: p.site.id.clone(),
-        status: "ok".into(),
+        status: serde_json::to_value(result.verdict.status)?
+            .as_str()
+            .unwrap_or("ok")
+            .into(),
         damage_percent: Some(d.damage_percent),
         damage_percent_interval: Some(result.interval),
         volume_m3: Some(d.remaining_volume_m3),
@@ -441,6 +477,7 @@ fn write_summary(dir: &Path, summary: &Summary, title: &str) -> Result<()> {
 /// The closing log line and the exit code.
 fn finish(log: &Log, summary: &Summary, measured: usize, dir: &Path) -> Result<()> {
     let failed = summary.failed();
+    let unreliable = summary.unreliable();
     let n = summary.sites.len();
     let level = if failed > 0 { "error" } else { "info" };
     log.event(
@@ -448,18 +485,28 @@ fn finish(log: &Log, summary: &Summary, measured: usize, dir: &Path) -> Result<(
         "finished",
         None,
         &format!(
-            "{} of {n} sites ok, {failed} failed, {measured} measured in this run; {:.1} s; summary in {}",
-            n - failed,
+            "{} of {n} sites ok, {unreliable} unreliable, {failed} failed, {measured} measured in this run; {:.1} s; summary in {}",
+            n - failed - unreliable,
             log.start.elapsed().as_secs_f64(),
             dir.join("summary.json").display()
         ),
-        json!({"sites": n, "failed": failed, "measured": measured}),
+        json!({"sites": n, "failed": failed, "unreliable": unreliable, "measured": measured}),
     );
     if failed > 0 {
         return Err(Exit {
             code: EXIT_FAILED,
             msg: format!(
                 "{failed} of {n} sites failed (see {})",
+                dir.join("summary.json").display()
+            ),
+        }
+        .into());
+    }
+    if unreliable > 0 {
+        return Err(Exit {
+            code: super::run::EXIT_UNRELIABLE,
+            msg: format!(
+                "{unreliable} of {n} sites are unreliable (reasons in their report.json; see {})",
                 dir.join("summary.json").display()
             ),
         }
@@ -476,7 +523,8 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         quiet: g.quiet,
         start,
     };
-    std::fs::create_dir_all(&a.out)
+    // A run that fails before writing anything leaves no empty folder behind.
+    let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let _lock = lock(&a.out, &log)?;
     let mut sites: Vec<SummarySite> = Vec::new();
@@ -497,6 +545,10 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         }
         let same = std::fs::canonicalize(dir).is_ok_and(|d| d == out_canon);
         for site in s.sites {
+            // The ids name folders read and written below: validated as the catalog does.
+            zedi::survey::check_id(&site.result.id).map_err(|e| {
+                zedi::Error::malformed(&path, format!("site {e}; it cannot be merged"))
+            })?;
             if let Some(prev) = from.insert(site.result.id.clone(), dir.clone()) {
                 anyhow::bail!(
                     "site '{}' is in both {} and {}: were the shards of one --shard N?",
