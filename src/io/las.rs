@@ -438,7 +438,7 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
         return Err(Error::malformed(
             path,
             format!(
-                "LAZ chunk table offset {off} is beyond the end of the file ({} bytes)",
+                "truncated: the LAZ chunk table at offset {off} is beyond the end of the file ({} bytes)",
                 bytes.len()
             ),
         ));
