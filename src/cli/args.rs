@@ -40,15 +40,17 @@ pub(crate) struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub(crate) enum Command {
-    /// Describe a point cloud: format, point count, properties, bounds, read speed.
+    /// Describe a point cloud: format, point count, properties, bounds, CRS, read speed.
     ///
     /// The bounds and count come from reading every point (not from the header), so `info` is
-    /// also a check that the file is whole.
+    /// also a check that the file is whole; --summary answers from the header alone.
     Info(InfoArgs),
     /// Convert a point cloud to PLY, LAS, LAZ or XYZ (format from OUT's extension).
     ///
-    /// Coordinates, colour, intensity and classification are kept. The output is written to a
-    /// temporary file beside OUT and renamed when complete.
+    /// LAS/LAZ from LAS/LAZ keeps the version, point format, every field of every point, the
+    /// extra bytes and the CRS; a chosen --las-version/--point-format, or another format, warns
+    /// about what it cannot hold. The output is written to a temporary file beside OUT and
+    /// renamed when complete.
     Convert(ConvertArgs),
     /// Make a synthetic survey scene with exact ground truth.
     ///
@@ -153,6 +155,11 @@ pub(crate) struct InfoArgs {
     #[arg(long)]
     pub(crate) json: bool,
 
+    /// Answer from the header alone, without reading the points: declared count, header bounds
+    /// (LAS), dimensions, CRS. Fast on any size; XYZ/PTS/PTX have no such header.
+    #[arg(long, conflicts_with = "tiles")]
+    pub(crate) summary: bool,
+
     /// Also gather per-voxel statistics (a second pass): columns of --voxel metres with their
     /// point count and z spread; shows density and how much of the scene stands above ground.
     #[arg(long)]
@@ -182,6 +189,16 @@ pub(crate) struct ConvertArgs {
     /// LAS/LAZ output scale in the cloud's units [default: the input's LAS scale, else 0.001].
     #[arg(long, value_name = "S")]
     pub(crate) las_scale: Option<f64>,
+
+    /// LAS/LAZ output version, 1.0–1.4 [default: the input's, else 1.2; raised if
+    /// --point-format needs it]. What the target cannot hold is named in a warning.
+    #[arg(long, value_name = "1.N")]
+    pub(crate) las_version: Option<String>,
+
+    /// LAS/LAZ output point format, 0–10 [default: the input's, else 2 with colour, 0 without;
+    /// with only --las-version, the nearest format that version holds].
+    #[arg(long, value_name = "N")]
+    pub(crate) point_format: Option<u8>,
 }
 
 #[derive(Debug, Args)]

@@ -103,7 +103,7 @@ pub(crate) fn write_scene(
     let chunk_points = g.stream.chunk_points;
     let truth = synth.truth(chunk_points);
 
-    let mut writer = write::create(out, format, &synth.meta(), &WriteOptions::default())?;
+    let mut writer = write::create(out, format, &synth.meta(), &utm_46n())?;
     let bar =
         (!g.quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(points));
     let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
@@ -141,6 +141,17 @@ fn beside(out: &Path, suffix: &str) -> PathBuf {
     let mut s = out.with_extension("").into_os_string();
     s.push(suffix);
     PathBuf::from(s)
+}
+
+/// The CRS of the synthetic scenes (they stand around Bagan), recorded by the LAS writer.
+fn utm_46n() -> WriteOptions {
+    WriteOptions {
+        srs: Some(zedi::io::srs::Srs::projected_epsg(
+            32646,
+            "WGS 84 / UTM zone 46N",
+        )),
+        ..WriteOptions::default()
+    }
 }
 
 /// Where the first monument of a mosaic stands (UTM zone 46N, Bagan); the others follow east
@@ -286,12 +297,7 @@ fn write_mosaic(
         synth.place_at(at);
         let w = match &mut writer {
             Some(w) => w,
-            None => writer.insert(write::create(
-                &a.out,
-                format,
-                &synth.meta(),
-                &WriteOptions::default(),
-            )?),
+            None => writer.insert(write::create(&a.out, format, &synth.meta(), &utm_46n())?),
         };
         written += synth.write(w.as_mut(), chunk_points, g.stream.threads, &|_| {})?;
         let id = site_id(k);
