@@ -15,4 +15,5 @@ mod run;
 mod shared;
 mod survey;
 mod synth;
+mod trust;
 mod volume;

@@ -142,12 +142,14 @@ pub(crate) fn run_to(
             n,
         ));
     }
-    let json = report::to_json(
+    let mut json = report::to_json(
         &result,
         &a.input.display().to_string(),
         &a.reference.display().to_string(),
         parameters,
     );
+    // The cloud's coordinate system, as its file states it (null when it states none).
+    json["srs"] = serde_json::to_value(&source.meta().srs)?;
     let title = format!("{} — {}", a.input.display(), profile.name);
     write_report(&files, &result, &json, &title)?;
     created.into_iter().for_each(Cleanup::keep);
