@@ -236,7 +236,6 @@ pub fn run(
         reference_width_m: profile.max_width(),
         cell_m: l.cell,
         bridged_share: m.sections.bridged_share(&m.voxels),
-        open_share: m.sections.open_share(&m.voxels),
         center_on_structure: (b.min[0]..=b.max[0]).contains(&c[0])
             && (b.min[1]..=b.max[1]).contains(&c[1]),
         at_cloud_edge: (0..2)

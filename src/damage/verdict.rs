@@ -54,8 +54,6 @@ pub struct Evidence {
     pub cell_m: f64,
     /// Share of the measured band cells that hold no point (bridged openings).
     pub bridged_share: f64,
-    /// Share of the sections with surface that enclose nothing.
-    pub open_share: f64,
     /// Whether the placed centre lies inside the measured structure's footprint.
     pub center_on_structure: bool,
     /// Whether the structure reaches the cloud's edge in x or y.
@@ -73,11 +71,6 @@ pub const RESIDUAL_TOLERANCES: f64 = 2.0;
 pub const CELL_SHARE: f64 = 0.05;
 /// Bridged openings above this share of the surface: too much of it was not seen.
 pub const BRIDGED_SHARE: f64 = 0.25;
-/// Open sections above this share: the outline could not be closed.
-pub const OPEN_SHARE: f64 = 0.2;
-/// Whether `open_sections` is a reason: not yet, spire tips and roofs make it fire on intact
-/// scenes (the share is still measured).
-const OPEN_SECTIONS_CHECKED: bool = false;
 /// An interval wider than ± this many points says the figure is not pinned down.
 pub const HALF_WIDTH_PP: f64 = 5.0;
 
@@ -134,16 +127,6 @@ pub fn judge(e: &Evidence) -> Verdict {
             ),
         );
     }
-    if OPEN_SECTIONS_CHECKED && e.open_share > OPEN_SHARE {
-        fail(
-            "open_sections",
-            format!(
-                "{:.0} % of the sections stay open after bridging (over {:.0} %): their inside could not be told from the outside",
-                100.0 * e.open_share,
-                100.0 * OPEN_SHARE
-            ),
-        );
-    }
     if !e.center_on_structure {
         fail(
             "placement_off_structure",
@@ -187,7 +170,6 @@ mod tests {
             reference_width_m: 20.0,
             cell_m: 0.1,
             bridged_share: 0.02,
-            open_share: 0.0,
             center_on_structure: true,
             at_cloud_edge: false,
             half_width_pp: 0.5,

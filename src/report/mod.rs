@@ -82,7 +82,7 @@ fn used_params(r: &RunResult, mut params: Value) -> Value {
 /// Every data-dependent value the run used, with where it came from.
 fn parameters_used(r: &RunResult) -> Value {
     let mut v: Vec<Value> = r.clean.choices.iter().map(|c| json!(c)).collect();
-    let lattice = |given: bool, what: &str| {
+    let lattice = |given: bool, what: f64| {
         if given {
             ("given", "given".to_string())
         } else {
@@ -99,15 +99,26 @@ fn parameters_used(r: &RunResult) -> Value {
     };
     let d = &r.damage.params;
     let rows = [
-        ("cell_m", r.volume.cell_m, lattice(r.given.cell, "4")),
-        ("slice_m", r.volume.slice_m, lattice(r.given.slice, "4")),
+        (
+            "cell_m",
+            r.volume.cell_m,
+            lattice(r.given.cell, crate::volume::CELL_SPACINGS),
+        ),
+        (
+            "slice_m",
+            r.volume.slice_m,
+            lattice(r.given.slice, crate::volume::SLICE_SPACINGS),
+        ),
         (
             "tolerance_m",
             d.tolerance_m,
             if r.given.tolerance {
                 ("given", "given".to_string())
             } else {
-                ("measured", "2 cells".to_string())
+                (
+                    "measured",
+                    format!("{} cells", crate::pipeline::TOLERANCE_CELLS),
+                )
             },
         ),
         (
