@@ -376,13 +376,21 @@ fn label_slab(
     for vox in v.slab(k) {
         grid[(vox.key % plane) as usize] = 1;
     }
-    let mut added = 0;
+    // Chord cells without points, and whether each lies beyond what the closing bridges.
+    let mut bridged: Vec<(usize, bool)> = Vec::new();
     if chord >= 2 {
         // Ends are found on the band grown by the closing, where a sparse ring is whole.
         dilate(grid, tmp, nx, ny, closing);
-        for c in chords(tmp, nx, ny, chord, RIM + 2 * closing as isize) {
-            // Counted once, and only beyond what the closing bridges anyway.
-            added += u64::from(tmp[c] == 0);
+        for c in chords(
+            (tmp, grid),
+            nx,
+            ny,
+            chord,
+            (RIM + 2 * closing as isize, closing),
+        ) {
+            if grid[c] == 0 {
+                bridged.push((c, tmp[c] == 0));
+            }
             tmp[c] = 1;
             grid[c] = 1;
         }
@@ -431,6 +439,29 @@ fn label_slab(
             INTERIOR
         };
     }
+    // A chord with no exterior beside it lies inside another (the straight one inside the
+    // chord round a corner): it bounds nothing, and its cells are interior.
+    let mut added = 0;
+    bridged.sort_unstable();
+    bridged.dedup();
+    for &(c, beyond) in &bridged {
+        let (i, j) = ((c % nx) as isize, (c / nx) as isize);
+        let outside = (-1..=1).any(|dj| {
+            (-1..=1).any(|di| {
+                let (a, b) = (i + di, j + dj);
+                a >= 0
+                    && b >= 0
+                    && (a as usize) < nx
+                    && (b as usize) < ny
+                    && grid[b as usize * nx + a as usize] == EXTERIOR
+            })
+        });
+        if outside {
+            added += u64::from(beyond);
+        } else {
+            grid[c] = INTERIOR;
+        }
+    }
     added
 }
 
@@ -438,17 +469,41 @@ fn label_slab(
 /// band, beyond the closing's growth: 3 sees past a two-cell-thick wall's own width.
 const RIM: isize = 3;
 
+/// A ring end on a slab's grid: its cell, and the direction the ring runs out of it (none for a
+/// piece of ring).
+type End = ((isize, isize), Option<[f64; 2]>);
+
 /// The cells of the chords that close a slab's openings: every end of a ring (a band cell
-/// around which the band leaves in one direction only: one run of band on the square ring
-/// `rim` cells out) is joined to the nearest other end at most `max` cells away by a straight
-/// line that crosses free cells and no band on its way (across an opening). The ends on
+/// around which the band leaves in one direction only: one run, on the square ring `rim` cells
+/// out, of the band connected to the cell inside that square; or none, for a piece of ring
+/// wholly inside that square) is joined to the nearest other
+/// end at most `max` cells away by a straight line that crosses free cells and no band on its
+/// way (across an opening). Only the connected band counts, or the far side of an opening
+/// narrower than the rim would make its ends look like the middle of a ring. The ends on
 /// either side of an opening are each other's nearest; joining every pair instead meshes the
 /// inside of a small, sparse ring with chords and leaves it no interior.
-fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usize> {
+fn chords(
+    (grid, points): (&[u8], &[u8]),
+    nx: usize,
+    ny: usize,
+    max: usize,
+    (rim, closing): (isize, usize),
+) -> Vec<usize> {
     let (w, h) = (nx as isize, ny as isize);
     let at =
         |i: isize, j: isize| i >= 0 && j >= 0 && i < w && j < h && grid[(j * w + i) as usize] == 1;
-    let rim: Vec<(isize, isize)> = {
+    // An end of the grown band, moved to the nearest cell holding points, so that the chords
+    // run where the surface does and not `closing` cells outside it.
+    let r = closing as isize;
+    let snap = |(i, j): (isize, isize)| {
+        (-r..=r)
+            .flat_map(|dj| (-r..=r).map(move |di| (i + di, j + dj)))
+            .filter(|&(a, b)| a >= 0 && b >= 0 && a < w && b < h)
+            .filter(|&(a, b)| points[(b * w + a) as usize] == 1)
+            .min_by_key(|&(a, b)| (a - i).pow(2) + (b - j).pow(2))
+            .unwrap_or((i, j))
+    };
+    let ring: Vec<(isize, isize)> = {
         let r = rim;
         let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
         v.extend((-r..r).map(|j| (r, j)));
@@ -456,21 +511,40 @@ fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usiz
         v.extend((-r..r).map(|j| (-r, -j)));
         v
     };
-    let ends: Vec<(isize, isize)> = (0..h)
+    let mut window = Window::new(rim);
+    // Each end with the direction the ring runs out of it (from the centroid of the band
+    // behind it); a piece has none.
+    let ends: Vec<End> = (0..h)
         .flat_map(|j| (0..w).map(move |i| (i, j)))
         .filter(|&(i, j)| at(i, j))
-        .filter(|&(i, j)| {
-            let on: Vec<bool> = rim.iter().map(|(di, dj)| at(i + di, j + dj)).collect();
+        .filter_map(|(i, j)| {
+            window.reach(|di, dj| at(i + di, j + dj));
+            let on: Vec<bool> = ring
+                .iter()
+                .map(|&(di, dj)| window.reached(di, dj))
+                .collect();
             let runs = (0..on.len())
                 .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
                 .count();
-            runs == 1
+            // A piece wholly inside the window (a stretch of ring between two openings, a
+            // lone point in one) is an end too.
+            if !on.contains(&true) {
+                Some((snap((i, j)), None))
+            } else if runs == 1 && window.count() <= window.area() * THIN_SHARE {
+                Some((snap((i, j)), window.heading()))
+            } else {
+                None
+            }
         })
         .collect();
+    let mut ends = ends;
+    ends.sort_by_key(|e| e.0);
+    ends.dedup_by_key(|e| e.0);
     let max2 = (max * max) as isize;
-    // A line that crosses free cells between the band around its two ends, and no band there.
     let mut line = Vec::new();
-    let crosses = |a: (isize, isize), b: (isize, isize), line: &mut Vec<(isize, isize)>| {
+    // The line from `a` to `b` crosses free cells, and only free cells, between the band
+    // around `a` and the band around `b`: it spans an opening.
+    let free_between = |a: (isize, isize), b: (isize, isize), line: &mut Vec<(isize, isize)>| {
         line.clear();
         raster_line(a, b, line);
         let inner: Vec<_> = line.iter().skip_while(|p| at(p.0, p.1)).collect();
@@ -478,20 +552,199 @@ fn chords(grid: &[u8], nx: usize, ny: usize, max: usize, rim: isize) -> Vec<usiz
         mid.peek().is_some() && mid.all(|p| !at(p.0, p.1))
     };
     let mut out = Vec::new();
-    for &a in &ends {
+    let mut leg = Vec::new();
+    for &(a, da) in &ends {
         // The nearest end across an opening: one chord per end, not a mesh of them.
         let best = ends
             .iter()
-            .map(|&b| (b, (b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)))
-            .filter(|&(_, d2)| d2 > 0 && d2 <= max2)
-            .filter(|&(b, _)| crosses(a, b, &mut line))
-            .min_by_key(|&(_, d2)| d2);
-        if let Some((b, _)) = best {
-            crosses(a, b, &mut line);
-            out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
+            .map(|&(b, db)| (b, db, (b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)))
+            .filter(|&(_, _, d2)| d2 > 0 && d2 <= max2)
+            .filter(|&(b, db, _)| {
+                // A piece must lie ahead (or noise inside a ring beside an end takes its chord);
+                // a ring end may lie across a corner.
+                let least = |d: Option<[f64; 2]>| {
+                    if d.is_some() {
+                        MIN_FACING_END
+                    } else {
+                        MIN_FACING
+                    }
+                };
+                faces(a, da, b, least(db)) && faces(b, db, a, least(da))
+            })
+            .filter(|&(b, _, _)| free_between(a, b, &mut line))
+            .min_by_key(|&(_, _, d2)| d2);
+        let Some((b, db, _)) = best else { continue };
+        // Where the two ends run towards a corner the opening hides, the chord goes round it.
+        let corner = da
+            .zip(db)
+            .and_then(|(da, db)| corner(a, da, b, db))
+            .filter(|&x| {
+                (0..w).contains(&x.0) && (0..h).contains(&x.1) && !at(x.0, x.1) && {
+                    leg.clear();
+                    raster_line(a, x, &mut leg);
+                    let from_a = leg
+                        .iter()
+                        .skip_while(|p| at(p.0, p.1))
+                        .all(|p| !at(p.0, p.1));
+                    leg.clear();
+                    raster_line(x, b, &mut leg);
+                    let mut to_b = leg.iter().rev().skip_while(|p| at(p.0, p.1));
+                    from_a && to_b.all(|p| !at(p.0, p.1))
+                }
+            });
+        line.clear();
+        match corner {
+            Some(x) => {
+                raster_line(a, x, &mut line);
+                raster_line(x, b, &mut line);
+            }
+            None => raster_line(a, b, &mut line),
         }
+        out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
     }
     out
+}
+
+/// Whether an end at `a` running along `da` faces `b`: the cosine of the angle between `da` and
+/// the way to `b` is at least `least`; a piece (no direction) faces every way.
+fn faces(a: (isize, isize), da: Option<[f64; 2]>, b: (isize, isize), least: f64) -> bool {
+    da.is_none_or(|d| {
+        let ab = [(b.0 - a.0) as f64, (b.1 - a.1) as f64];
+        (d[0] * ab[0] + d[1] * ab[1]) >= least * ab[0].hypot(ab[1])
+    })
+}
+
+/// Least cosine between an end's direction and the way to another ring end: an opening over
+/// a corner puts the other end up to a right angle aside (and a little more on a sparse
+/// ring), but never behind.
+const MIN_FACING_END: f64 = -0.2;
+
+/// The corner where the rays from `a` along `da` and from `b` along `db` (unit vectors) meet,
+/// if they meet ahead of both, no farther from either than `a` is from `b`, at an angle
+/// (nearly parallel rays are one straight wall).
+fn corner(
+    a: (isize, isize),
+    da: [f64; 2],
+    b: (isize, isize),
+    db: [f64; 2],
+) -> Option<(isize, isize)> {
+    let cross = |u: [f64; 2], v: [f64; 2]| u[0] * v[1] - u[1] * v[0];
+    let denom = cross(da, db);
+    if denom.abs() < MIN_CORNER_SIN {
+        return None;
+    }
+    let ab = [(b.0 - a.0) as f64, (b.1 - a.1) as f64];
+    let t = cross(ab, db) / denom;
+    let s = cross(ab, da) / denom;
+    let span = ab[0].hypot(ab[1]);
+    // Both ends must face the opening (a ragged edge of a roof has ends that face outwards).
+    let facing = (da[0] * ab[0] + da[1] * ab[1]) / span >= MIN_FACING
+        && -(db[0] * ab[0] + db[1] * ab[1]) / span >= MIN_FACING;
+    (facing && t > 0.0 && s > 0.0 && t <= span && s <= span).then(|| {
+        (
+            (a.0 as f64 + t * da[0]).round() as isize,
+            (a.1 as f64 + t * da[1]).round() as isize,
+        )
+    })
+}
+
+/// Largest share of its window the band around an end may fill: the end of a ring fills a
+/// strip (a quarter of the window for a wall two cells thick, grown by the closing), the edge
+/// of a roof or of a wide band half of it, and is no end.
+const THIN_SHARE: f64 = 0.4;
+
+/// Cosine of the largest angle between an end's direction and the chord for the chord to go
+/// round a corner (60°: a right-angled corner puts 45° there).
+const MIN_FACING: f64 = 0.5;
+
+/// Sine of the smallest angle between two ring ends' directions that makes a corner: under
+/// about 25° they are one wall (or one gently curved ring) and the straight chord is closer.
+const MIN_CORNER_SIN: f64 = 0.42;
+
+/// The band cells of a square window (radius `r` around a cell) 8-connected to its centre
+/// within the window.
+struct Window {
+    r: isize,
+    side: isize,
+    seen: Vec<bool>,
+    stack: Vec<(isize, isize)>,
+}
+
+impl Window {
+    fn new(r: isize) -> Window {
+        let side = 2 * r + 1;
+        Window {
+            r,
+            side,
+            seen: vec![false; (side * side) as usize],
+            stack: Vec::new(),
+        }
+    }
+
+    /// Marks the cells (offsets from the centre) for which `band` holds and that connect to
+    /// the centre through such cells inside the window.
+    fn reach(&mut self, band: impl Fn(isize, isize) -> bool) {
+        self.seen.fill(false);
+        self.stack.clear();
+        self.stack.push((0, 0));
+        while let Some((i, j)) = self.stack.pop() {
+            let slot = ((j + self.r) * self.side + i + self.r) as usize;
+            if self.seen[slot] || !band(i, j) {
+                continue;
+            }
+            self.seen[slot] = true;
+            for dj in -1..=1 {
+                for di in -1..=1 {
+                    let (a, b) = (i + di, j + dj);
+                    if a.abs() <= self.r && b.abs() <= self.r && (di, dj) != (0, 0) {
+                        self.stack.push((a, b));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The direction the band runs out of the window's cell: the principal axis of the
+    /// reached cells (along the wall, whichever cell across it is the centre), pointing from
+    /// their centroid towards the centre.
+    fn heading(&self) -> Option<[f64; 2]> {
+        let cells: Vec<(f64, f64)> = (-self.r..=self.r)
+            .flat_map(|j| (-self.r..=self.r).map(move |i| (i, j)))
+            .filter(|&(i, j)| self.reached(i, j))
+            .map(|(i, j)| (i as f64, j as f64))
+            .collect();
+        let n = cells.len() as f64;
+        let (mx, my) = cells
+            .iter()
+            .fold((0.0, 0.0), |(x, y), c| (x + c.0 / n, y + c.1 / n));
+        let (mut xx, mut yy, mut xy) = (0.0, 0.0, 0.0);
+        for (x, y) in &cells {
+            xx += (x - mx) * (x - mx);
+            yy += (y - my) * (y - my);
+            xy += (x - mx) * (y - my);
+        }
+        let angle = 0.5 * (2.0 * xy).atan2(xx - yy);
+        let axis = [angle.cos(), angle.sin()];
+        let ahead = -mx * axis[0] - my * axis[1];
+        (ahead.abs() > 0.5).then(|| {
+            let sign = ahead.signum();
+            [sign * axis[0], sign * axis[1]]
+        })
+    }
+
+    /// Cells reached.
+    fn count(&self) -> f64 {
+        self.seen.iter().filter(|s| **s).count() as f64
+    }
+
+    /// Cells in the window.
+    fn area(&self) -> f64 {
+        (self.side * self.side) as f64
+    }
+
+    fn reached(&self, i: isize, j: isize) -> bool {
+        self.seen[((j + self.r) * self.side + i + self.r) as usize]
+    }
 }
 
 /// The cells of the 8-connected line from `a` to `b` (Bresenham), into `out`.
@@ -594,5 +847,42 @@ mod tests {
         let area = s.areas(&v)[1];
         // Interior 19 × 19 cells + half the band's ring of 80 cells (less the gap).
         assert!((area - 4.0).abs() < 0.12, "area {area}");
+    }
+
+    /// The outline of a 4 × 4 square (cell 0.1) with its points removed where `hole` holds,
+    /// over three slabs: the middle slab's area with a bridge of 1.0.
+    fn square_with(hole: impl Fn(f64, f64) -> bool) -> f64 {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        for t in 0..=400 {
+            let u = t as f64 / 100.0;
+            for p in [[u, 0.0], [u, 4.0], [0.0, u], [4.0, u]] {
+                if hole(p[0], p[1]) {
+                    continue;
+                }
+                for z in [0.5, 1.5, 2.5] {
+                    o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                }
+            }
+        }
+        let v = o.finish();
+        Sections::new(&v, 1, 1.0).areas(&v)[1]
+    }
+
+    /// An opening of five cells (wider than the closing bridges, narrower than the rim on
+    /// which ends are found) is closed: the far side of it does not hide the ends.
+    #[test]
+    fn an_opening_narrower_than_the_rim_is_bridged() {
+        let area = square_with(|x, y| y == 0.0 && (1.8..2.3).contains(&x));
+        assert!((area - 16.0).abs() < 0.3, "area {area}");
+    }
+
+    /// A hole over a corner (0.6 along both walls) is closed round the corner, not across it
+    /// (a straight chord would cut off ≈ 0.18 m²).
+    #[test]
+    fn a_hole_over_a_corner_is_bridged_round_it() {
+        let area = square_with(|x, y| x > 3.4 && y > 3.4);
+        let whole = square_with(|_, _| false);
+        assert!((area - whole).abs() < 0.08, "area {area} against {whole}");
     }
 }
