@@ -18,6 +18,9 @@ use super::lattice::{Lattice, Voxels};
 const EXTERIOR: u8 = 0;
 const BAND: u8 = 1;
 const INTERIOR: u8 = 2;
+/// Cells added to the longest chord for the lattice's discretisation of an opening.
+const CHORD_SLACK: usize = 2;
+
 /// Marks a band cell without points while weights are computed.
 const NO_POINTS: f32 = -1.0;
 
@@ -40,7 +43,13 @@ impl Sections {
     /// around them (see `fill_open_runs`).
     pub fn new(v: &Voxels, closing: usize, bridge_m: f64) -> Sections {
         let l = v.lattice;
-        let chord = (bridge_m / l.cell).round() as usize;
+        // An opening of `bridge_m` between surfaces is up to a cell longer at either end
+        // between the centres of the cells that hold them.
+        let chord = if bridge_m > 0.0 {
+            (bridge_m / l.cell).round() as usize + CHORD_SLACK
+        } else {
+            0
+        };
         let words = l.plane().div_ceil(64);
         let mut band = vec![0u64; words * l.nz];
         let mut interior = vec![0u64; words * l.nz];
@@ -251,8 +260,8 @@ fn closed(band: &[u64], interior: &[u64]) -> bool {
 }
 
 /// Rings that stay open over a few slabs (a hole in the scan larger than the chords reach,
-/// the base hidden on one side) take the interior of a closed slab near them, minus their own
-/// surface: of the nearest closed slabs above and below, at most `reach` slabs away, the one
+/// the base hidden on one side) take the interior of a closed slab near them, or the inside of
+/// a roof's footprint, minus their own surface: of the nearest such slabs above and below, at most `reach` slabs away, the one
 /// whose outline the open slab's own surface follows best, if it follows at least
 /// `FOLLOWED` of it. (A removed piece leaves a scanned fracture surface, so its slabs are
 /// closed and keep their own interior; a tier's step inside the run picks the neighbour of
@@ -264,12 +273,27 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
     let is_closed: Vec<bool> = (0..nz)
         .map(|k| closed(&slab(band, k), &slab(interior, k)))
         .collect();
+    // What a slab can lend: the inside of its footprint (surface and interior) if its ring is
+    // closed or its surface fills the footprint (a roof, a tier's top); an open ring nothing.
+    let lends: Vec<Option<Vec<u64>>> = (0..nz)
+        .map(|k| {
+            let footprint: Vec<u64> = slab(band, k)
+                .iter()
+                .zip(slab(interior, k))
+                .map(|(b, i)| b | i)
+                .collect();
+            let inner = inside_outline(l, &footprint);
+            let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+            let edge = count(&footprint) - count(&inner);
+            (is_closed[k] || count(&inner) >= ROOF_RATIO * edge.max(1)).then_some(inner)
+        })
+        .collect();
     let has_band = |k: usize| band[k * words..(k + 1) * words].iter().any(|w| *w != 0);
     let nearest = |k: usize, up: bool| {
         (1..=reach)
             .map(|d| if up { k + d } else { k.wrapping_sub(d) })
             .take_while(|&kk| kk < nz && has_band(kk))
-            .find(|&kk| is_closed[kk])
+            .find(|&kk| lends[kk].is_some())
     };
     let fills: Vec<(usize, Vec<u64>)> = (0..nz)
         .filter(|&k| has_band(k) && !is_closed[k])
@@ -278,10 +302,8 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
             [nearest(k, true), nearest(k, false)]
                 .into_iter()
                 .flatten()
-                .map(|kk| {
-                    let from = slab(interior, kk);
-                    (followed(l, &own, &from), from)
-                })
+                .filter_map(|kk| lends[kk].clone())
+                .map(|from| (followed(l, &own, &from), from))
                 .filter(|(f, _)| *f >= FOLLOWED)
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .map(|(_, from)| (k, from))
@@ -293,6 +315,29 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
             interior[at] |= f & !band[at];
         }
     }
+}
+
+/// A slab whose surface fills its footprint (a roof, a tier's top) holds at least this many
+/// cells inside the footprint's outline per cell on it; an open ring holds almost none.
+const ROOF_RATIO: usize = 4;
+
+/// The cells of `region` (bit masks of one slab of `l`) that have all four neighbours in it.
+fn inside_outline(l: &Lattice, region: &[u64]) -> Vec<u64> {
+    let nx = l.nx;
+    let bit = |c: usize| region[c / 64] >> (c % 64) & 1 == 1;
+    let mut out = vec![0u64; region.len()];
+    for c in (0..l.plane()).filter(|&c| bit(c)) {
+        let (i, j) = (c % nx, c / nx);
+        if i > 0
+            && j > 0
+            && i + 1 < nx
+            && j + 1 < l.ny
+            && [c - 1, c + 1, c - nx, c + nx].iter().all(|&d| bit(d))
+        {
+            out[c / 64] |= 1 << (c % 64);
+        }
+    }
+    out
 }
 
 /// Share of a neighbour's interior outline an open ring must follow to take its interior.
