@@ -11,17 +11,18 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::clean::{clean, CleanParams, CleanReport, PlaneReport, Stage, CLASS_MONUMENT};
-use crate::cloud::{Bounds, Columns};
+use crate::clean::{clean, CleanParams, CleanReport, Kept, Outputs, PlaneReport, Stage};
+use crate::cloud::Bounds;
 use crate::damage::verdict::{judge, Evidence, Verdict};
 use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
 use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
+use crate::io::write::{self, OutFormat, WriteOptions};
 use crate::io::Source;
 use crate::profile::Profile;
-use crate::stream::{for_each_chunk, StreamOptions};
-use crate::volume::{self, Measured, Selection, VolumeParams, VolumeReport};
+use crate::stream::{PointSet, StreamOptions};
+use crate::volume::{self, Measured, VolumeParams, VolumeReport};
 
 /// Parameters of a run.
 #[derive(Debug, Clone)]
@@ -36,6 +37,8 @@ pub struct RunParams {
     pub tolerance_m: Option<f64>,
     /// Also run the Hough baseline on the monument (its base set to the placed base).
     pub hough: Option<HoughParams>,
+    /// Also write the monument's points, with every column of the source, to this PLY file.
+    pub keep_cloud: Option<std::path::PathBuf>,
 }
 
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
@@ -59,8 +62,6 @@ pub struct Sensitivity {
 pub struct RunResult {
     /// Cleaning summary.
     pub clean: CleanReport,
-    /// Class per input point.
-    pub classes: Vec<u8>,
     /// The slice integrator's volume of the monument (everything kept, no reference).
     pub volume: VolumeReport,
     /// The comparison with the reference.
@@ -103,7 +104,19 @@ pub fn run(
     p: &RunParams,
 ) -> Result<RunResult> {
     let path = source.meta().path.clone();
-    let cleaned = clean(source, opts, &p.clean)?;
+    // The cleaning keeps the candidates and the monument among them: the later stages read
+    // them, never the input again (two decodes of the input in all).
+    let mut cp = p.clean.clone();
+    cp.outputs = Outputs {
+        classes: false,
+        kept: true,
+        attributes: p.keep_cloud.is_some(),
+    };
+    let cleaned = clean(source, opts, &cp)?;
+    let kept = cleaned
+        .kept
+        .as_ref()
+        .expect("invariant: the cleaning was asked to keep the monument");
     let mut stages = cleaned.report.stages.clone();
     let mut warnings = cleaned.warnings.clone();
     if cleaned.report.points_kept == 0 {
@@ -142,11 +155,7 @@ pub fn run(
         let base = base_guess(b);
         (base - 1.0, base + height + 1.0)
     };
-    let select = Selection {
-        classes: Some(&cleaned.classes),
-        keep: CLASS_MONUMENT,
-    };
-    let m = volume::measure(source, opts, select, &p.volume, Some(&span))?;
+    let m = volume::measure(kept, &p.volume, Some(&span))?;
     stages.extend(m.stages.iter().cloned());
     warnings.extend(m.warnings.iter().cloned());
     let t = Instant::now();
@@ -210,7 +219,7 @@ pub fn run(
         None => None,
         Some(hp) => {
             let t = Instant::now();
-            let sample = sample_points(source, opts, select, DEFAULT_MAX_POINTS)?;
+            let sample = sample_points(kept, DEFAULT_MAX_POINTS)?;
             let seen = sample.seen();
             let hp = HoughParams {
                 base_z: Some(placement.base_z),
@@ -245,9 +254,14 @@ pub fn run(
     for r in &verdict.reasons {
         warnings.push(format!("{}: unreliable: {}", path.display(), r.message));
     }
+    if let Some(out) = &p.keep_cloud {
+        let t = Instant::now();
+        let (n, w) = write_kept(source, kept, out)?;
+        warnings.extend(w);
+        stages.push(Stage::since("write cloud", t, kept.monument_points(), n));
+    }
     Ok(RunResult {
         clean: cleaned.report,
-        classes: cleaned.classes,
         volume: vol,
         // Within [0, 100], but always holding the figure itself (noise can put it below 0).
         interval: [
@@ -276,32 +290,31 @@ pub fn ground_under(plane: Option<&Plane>, b: &Bounds) -> Option<f64> {
     plane.and_then(|pl| plane_height(pl, c[0], c[1]))
 }
 
-/// Streams the points of `source` that `select` picks (every point, or the monument of a
-/// cleaned source: its class per point from `clean`) into a bounded uniform sample of
-/// `capacity` points, in stream order: the input of the Hough baseline. The same selection in
-/// the same order gives the same sample, so `zedi hough --clean` on a raw cloud and
-/// `zedi hough` on the monument `zedi clean` wrote from it see the same points.
-pub fn sample_points(
-    source: &dyn Source,
-    opts: &StreamOptions,
-    select: Selection,
-    capacity: usize,
-) -> Result<Reservoir> {
+/// Reads `points` (every point of a file, or the monument the cleaning kept) into a bounded
+/// uniform sample of `capacity` points, in input order: the input of the Hough baseline. The
+/// same points in the same order give the same sample, so `zedi hough --clean` on a raw cloud
+/// and `zedi hough` on the monument `zedi clean` wrote from it see the same points.
+pub fn sample_points(points: &dyn PointSet, capacity: usize) -> Result<Reservoir> {
     let mut sample = Reservoir::new(capacity);
-    let mut pid = 0usize;
-    let mut o = opts.clone();
-    o.columns = Columns::XYZ;
-    for_each_chunk(source, &o, |c| {
-        match select.classes {
-            None => (0..c.len()).for_each(|i| sample.push(c.absolute(i))),
-            Some(classes) => (0..c.len())
-                .filter(|&i| classes[pid + i] == select.keep)
-                .for_each(|i| sample.push(c.absolute(i))),
-        }
-        pid += c.len();
+    points.for_each(&mut |c| {
+        (0..c.len()).for_each(|i| sample.push(c.absolute(i)));
         Ok(())
     })?;
     Ok(sample)
+}
+
+/// Writes the monument's kept points (every column of `source` the cleaning kept) to the PLY
+/// file `out`, in input order: the points written and the writer's warnings.
+fn write_kept(
+    source: &dyn Source,
+    kept: &Kept,
+    out: &std::path::Path,
+) -> Result<(u64, Vec<String>)> {
+    let mut w = write::create(out, OutFormat::Ply, source.meta(), &WriteOptions::default())?;
+    kept.for_each(&mut |c| w.write(c))?;
+    let warnings = w.warnings();
+    let n = w.finish()?;
+    Ok((n, warnings))
 }
 
 /// The damage figure's changes under each variation of the method's judgement calls. Each

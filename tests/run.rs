@@ -329,3 +329,69 @@ fn an_roi_box_on_a_mosaic_fits_its_own_ground() {
         assert!((got - want).abs() <= 1.0, "site {i}: {got} vs {want}");
     }
 }
+
+/// The input is decoded twice whatever the options (issue 14): the cleaning's two passes; the
+/// volume, the Hough baseline and the monument's cloud read what the cleaning kept, in memory
+/// or spilled beside the report, and give the same figures either way.
+#[test]
+fn the_input_is_decoded_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "s.ply", "8", Some("spire:40%"), "300000");
+    let scene = dir.path().join("s.ply");
+    let reference = dir.path().join("s.profile.toml");
+    let mut figures = Vec::new();
+    for extra in [
+        &[][..],
+        &["--hough", "--keep-cloud"][..],
+        &["--hough", "--keep-cloud", "--spill"][..],
+    ] {
+        let out = dir.path().join(format!("r{}", figures.len()));
+        let r = run(&scene, &reference, &out, extra);
+        let input = r["points"]["input"].as_u64().unwrap();
+        assert_eq!(input, 300_000);
+        let stages = r["stages"].as_array().unwrap();
+        let decoded: Vec<(&str, u64)> = stages
+            .iter()
+            .map(|s| {
+                (
+                    s["name"].as_str().unwrap(),
+                    s["points_decoded"].as_u64().unwrap(),
+                )
+            })
+            .filter(|(_, n)| *n > 0)
+            .collect();
+        assert_eq!(
+            decoded,
+            [("bounds+sample", input), ("roi+ground", input)],
+            "{extra:?}"
+        );
+        if extra.contains(&"--keep-cloud") {
+            let names: Vec<&str> = stages.iter().map(|s| s["name"].as_str().unwrap()).collect();
+            assert!(names.contains(&"hough") && names.contains(&"write cloud"));
+            let o = zedi(&[
+                "info",
+                "--json",
+                "--quiet",
+                out.join("monument.ply").to_str().unwrap(),
+            ]);
+            let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(info["points"], r["points"]["structure"], "{extra:?}");
+        }
+        // Nothing spilled is left beside the report.
+        let mut files: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        files.sort();
+        files.retain(|f| f != "monument.ply");
+        assert_eq!(files, ["report.html", "report.json", "slices.csv"]);
+        figures.push((
+            r["damage_percent"].as_f64().unwrap(),
+            r["volume_m3"].as_f64().unwrap(),
+            r["hough"]["damage_percent"].as_f64(),
+        ));
+    }
+    assert_eq!(figures[0].0, figures[1].0);
+    assert_eq!(figures[0].1, figures[1].1);
+    assert_eq!(figures[1], figures[2], "spilled and in memory");
+}

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 
 use crate::util::*;
 use zedi::stream::StreamOptions;
-use zedi::volume::{measure, report, AreaMethod, Selection, VolumeParams};
+use zedi::volume::{measure, report, AreaMethod, VolumeParams};
 
 /// SplitMix64: deterministic, well-mixed samples without a dependency.
 struct Rng(u64);
@@ -152,14 +152,12 @@ fn volume_of(pts: &[[f64; 3]], dir: &Path, p: &VolumeParams) -> f64 {
     let path = dir.join("shape.ply");
     std::fs::write(&path, ply_bytes(&cloud, "binary_little_endian", "double")).unwrap();
     let src = zedi::io::open(&path).unwrap();
-    let m = measure(
-        src.as_ref(),
-        &StreamOptions::with_threads(2),
-        Selection::ALL,
-        p,
-        None,
-    )
-    .unwrap();
+    let opts = StreamOptions::with_threads(2);
+    let points = zedi::stream::Streamed {
+        source: src.as_ref(),
+        opts: &opts,
+    };
+    let m = measure(&points, p, None).unwrap();
     report(&m, AreaMethod::Raster).volume_m3
 }
 

@@ -3,20 +3,24 @@
 //! monument (the largest cluster in the ROI).
 //!
 //! ```text
-//! pass 1  bounds                                   (stream)
-//! pass 2  voxel statistics + reservoir sample      (stream)   → MSAC plane, ROI
-//! pass 3  ROI ∩ above the plane → candidates       (stream)   → tiles
+//! pass 1  bounds + column counts + reservoir sample (stream)   → MSAC plane, ROI
+//! pass 2  ROI ∩ above the plane → candidates       (stream)   → tiles (+ the kept log)
 //!         SOR distances, clusters                  (tiles with halos, rayon; exact)
-//! pass 4  the kept points written                  (stream, by the caller)
+//! pass 3  the kept points written                  (stream, by `zedi clean`)
 //! ```
 //!
-//! Memory: the voxel grid, the sample, one class byte per input point, the candidates (in
-//! memory, or spilled to one file per tile when the budget is short) and the working sets of the
-//! tiles being processed; `clean` plans tile sizes from `--memory` and refuses only when even
-//! spilled tiles of a few thousand points would not fit.
+//! The input is decoded twice. Later stages of `zedi run` (volume, Hough, the monument's cloud)
+//! read the candidates the cleaning kept, in input order (`Kept`), not the input.
+//!
+//! Memory: the voxel grid, the sample, the candidates (in memory, or spilled to one file per
+//! tile when the budget is short), the kept log beside them, and the working sets of the tiles
+//! being processed; one class byte per input point only when `Outputs::classes` asks for it.
+//! `clean` plans tile sizes from `--memory` and refuses only when even spilled tiles of a few
+//! thousand points would not fit.
 
 pub mod auto;
 pub mod ground;
+pub mod kept;
 pub mod tiled;
 
 use std::time::Instant;
@@ -31,9 +35,10 @@ use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFi
 use crate::io::Source;
 use crate::rng::Rng;
 use crate::stream::{for_each_chunk, StreamOptions};
-use crate::tiles::VoxelGrid;
+use crate::tiles::{ColumnCounts, VoxelGrid};
 use auto::AutoReport;
 use ground::{Ground, LocalGround};
+pub use kept::Kept;
 use tiled::{Cand, TileGrid, TileWriter};
 
 /// Class codes written with `--keep-classes` (ASPRS): never classified / other.
@@ -155,6 +160,31 @@ pub struct CleanParams {
     /// Where spilled tiles go (default: the system's temporary folder).
     #[serde(skip)]
     pub spill_dir: Option<std::path::PathBuf>,
+    /// What the caller needs from the cleaning besides its report.
+    #[serde(skip)]
+    pub outputs: Outputs,
+}
+
+/// What `clean` hands back besides its report (what later stages read instead of the input).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outputs {
+    /// A class per input point (`Cleaned::classes`): one byte per point, for writing every
+    /// point with its class.
+    pub classes: bool,
+    /// The candidates and the monument among them (`Cleaned::kept`).
+    pub kept: bool,
+    /// The kept points also carry the source's colour, intensity and class (to write them).
+    pub attributes: bool,
+}
+
+impl Default for Outputs {
+    fn default() -> Self {
+        Outputs {
+            classes: true,
+            kept: false,
+            attributes: false,
+        }
+    }
 }
 
 impl Default for CleanParams {
@@ -177,6 +207,7 @@ impl Default for CleanParams {
             ground_distance_m: None,
             ground_model: GroundModel::Plane,
             spill_dir: None,
+            outputs: Outputs::default(),
         }
     }
 }
@@ -192,6 +223,9 @@ pub struct Stage {
     pub points_in: u64,
     /// Points out.
     pub points_out: u64,
+    /// Points this stage decoded from the input file (0 when it read what an earlier stage
+    /// kept): a run's sum is the number of passes over the input times its points.
+    pub points_decoded: u64,
     /// The process's peak resident memory when the stage ended, bytes (where the platform tells).
     pub peak_rss_bytes: Option<u64>,
 }
@@ -204,8 +238,15 @@ impl Stage {
             seconds: started.elapsed().as_secs_f64(),
             points_in,
             points_out,
+            points_decoded: 0,
             peak_rss_bytes: crate::memory::peak_rss_bytes(),
         }
+    }
+
+    /// The same stage, recorded as having decoded `n` points of the input.
+    pub fn decoded(mut self, n: u64) -> Stage {
+        self.points_decoded = n;
+        self
     }
 }
 
@@ -300,13 +341,15 @@ pub struct CleanReport {
     pub choices: Vec<Choice>,
 }
 
-/// The result: the report and a class per input point (in stream order).
-#[derive(Debug, Clone)]
+/// The result: the report, and what `CleanParams::outputs` asked for.
+#[derive(Debug)]
 pub struct Cleaned {
     /// Summary.
     pub report: CleanReport,
-    /// Class code per point: `CLASS_*`.
+    /// Class code per input point (`CLASS_*`, in stream order); empty unless asked for.
     pub classes: Vec<u8>,
+    /// The candidates and the monument, when asked for.
+    pub kept: Option<Kept>,
     /// Warnings for the user (no plane found, …).
     pub warnings: Vec<String>,
 }
@@ -490,10 +533,13 @@ fn plan_memory(
     columns: &[(f64, f64, u32)],
     origin: [f64; 3],
     extent: [f64; 2],
+    kept_per: u64,
 ) -> std::result::Result<MemoryPlan, String> {
     let batch = rayon::current_num_threads().max(1);
     let budget = p.memory_bytes;
     let plan = |spill: bool, per: u64, min_tile: u64| -> Option<MemoryPlan> {
+        // The kept points are on disk when the tiles are.
+        let per = per + if spill { 0 } else { kept_per };
         let base = fixed + candidates * per + if spill { SPILL_BUFFER_BYTES as u64 } else { 0 };
         let room = budget.checked_sub(base)?;
         // The halo adds about half a tile at small sides.
@@ -528,7 +574,7 @@ fn plan_memory(
         })
 }
 
-/// Runs passes 1–3 over `source` (the caller streams pass 4 with `classes`).
+/// Runs passes 1–2 over `source` (`zedi clean` streams pass 3 with `classes`).
 pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Result<Cleaned> {
     // The parameters used: the caller's, or those `--auto-params` derives along the way.
     let mut p = p.clone();
@@ -543,34 +589,20 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut stages = Vec::new();
     let mut warnings = Vec::new();
 
-    // Pass 1: bounds.
-    let t = Instant::now();
-    let mut bounds = Bounds::default();
-    let s1 = for_each_chunk(source, &o, |c| {
-        bounds.add_chunk(c);
-        Ok(())
-    })?;
-    let n = s1.points;
-    if n == 0 {
-        return Err(Error::NoPoints { path });
-    }
-    if n > u64::from(u32::MAX) {
-        return Err(Error::Invalid(format!(
-            "{}: {n} points: clean handles at most 2^32 − 1",
-            path.display()
-        )));
-    }
-    stages.push(Stage::since("bounds", t, n, n));
-
-    // Pass 2: voxel statistics and a reservoir sample (Algorithm R, seeded: reproducible).
+    // Pass 1: bounds, column counts and a reservoir sample (Algorithm R, seeded: reproducible).
     let t = Instant::now();
     let origin = source.meta().origin;
-    let mut grid = VoxelGrid::new(&bounds, p.voxel_m);
-    let mut sample: Vec<[f64; 3]> = Vec::with_capacity(p.sample_points.min(n as usize));
+    let mut bounds = Bounds::default();
+    let mut counts = ColumnCounts::new(p.voxel_m);
+    let mut sample: Vec<[f64; 3]> = Vec::with_capacity(
+        p.sample_points
+            .min(source.meta().declared_points.unwrap_or(0) as usize),
+    );
     let mut rng = Rng::new(p.plane.seed, 0x5a6d);
     let mut seen = 0u64;
-    for_each_chunk(source, &o, |c| {
-        grid.add_chunk(c);
+    let s1 = for_each_chunk(source, &o, |c| {
+        bounds.add_chunk(c);
+        counts.add_chunk(c);
         for i in 0..c.len() {
             let a = c.absolute(i);
             let rel = [a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]];
@@ -586,7 +618,22 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         }
         Ok(())
     })?;
-    stages.push(Stage::since("voxels", t, n, n));
+    let n = s1.points;
+    if n == 0 {
+        return Err(Error::NoPoints { path });
+    }
+    if n > u64::from(u32::MAX) {
+        return Err(Error::Invalid(format!(
+            "{}: {n} points: clean handles at most 2^32 − 1",
+            path.display()
+        )));
+    }
+    // The grid over the bounds (the ROI and the local ground read its geometry), with the
+    // column counts the memory plan reads.
+    let mut grid = VoxelGrid::new(&bounds, p.voxel_m);
+    counts.onto(&mut grid);
+    drop(counts);
+    stages.push(Stage::since("bounds+sample", t, n, n).decoded(s1.points));
 
     // The ground: MSAC on the whole sample (where ground dominates) finds the plane and with it
     // the ROI; the plane is then refined by least squares on the sample's inliers inside the ROI.
@@ -691,13 +738,34 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         (roi_estimate as f64 * (above as f64 / in_roi as f64 * 1.1 + 0.01)).min(roi_estimate as f64)
             as u64
     };
-    let fixed = n
+    let outputs = p.outputs;
+    let kept_columns = if outputs.attributes {
+        Columns::ALL.present_in(&source.meta().schema)
+    } else {
+        Columns::XYZ
+    };
+    // Per candidate beyond the tiles: its record kept for the later stages, and its input id
+    // when classes per input point are asked for.
+    let kept_per = if outputs.kept {
+        Kept::memory_per_record(kept_columns) as u64
+    } else {
+        0
+    } + if outputs.classes { 4 } else { 0 };
+    let fixed = if outputs.classes { n } else { 0 }
         + grid.cells.len() as u64 * 32
         + p.sample_points as u64 * 48
         + opts.memory_bound_bytes() as u64
         + BASE_BYTES;
-    let plan = plan_memory(p, fixed, cand_estimate, &columns, roi_origin, extent)
-        .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
+    let plan = plan_memory(
+        p,
+        fixed,
+        cand_estimate,
+        &columns,
+        roi_origin,
+        extent,
+        kept_per,
+    )
+    .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
     let t = Instant::now();
     let ground_model = fit.as_ref().map(|f| match p.ground_model {
         GroundModel::Plane => Ground::Plane(f.plane),
@@ -720,7 +788,26 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     }
     let thr = p.plane.max_distance;
     p.ground_distance_m = Some(thr);
-    let mut classes = vec![CLASS_OTHER; n as usize];
+    let mut classes = if outputs.classes {
+        vec![CLASS_OTHER; n as usize]
+    } else {
+        Vec::new()
+    };
+    // Input ids of the candidates, for the classes.
+    let mut cand_ids: Vec<u32> = Vec::new();
+    let spill_dir = p.spill_dir.clone().unwrap_or_else(std::env::temp_dir);
+    let mut kept = outputs
+        .kept
+        .then(|| {
+            Kept::new(
+                &path,
+                origin,
+                kept_columns,
+                cand_estimate as usize,
+                plan.spill.then_some(spill_dir.as_path()),
+            )
+        })
+        .transpose()?;
     let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
     let mut writer = if plan.spill {
         TileWriter::disk(tile_grid, p.spill_dir.as_deref(), SPILL_BUFFER_BYTES)?
@@ -731,7 +818,13 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     };
     let (mut points_roi, mut ground) = (0u64, 0u64);
     let mut pid = 0u32;
-    for_each_chunk(source, &o, |c| {
+    // Candidates are named by their rank in the stream.
+    let mut rank = 0u32;
+    let mut o2 = o.clone();
+    if outputs.attributes {
+        o2.columns = kept_columns;
+    }
+    let s2 = for_each_chunk(source, &o2, |c| {
         for i in 0..c.len() {
             let a = c.absolute(i);
             if roi.contains(a) {
@@ -740,7 +833,9 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                     g.height([a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]])
                 });
                 if d < thr {
-                    classes[pid as usize] = CLASS_GROUND;
+                    if outputs.classes {
+                        classes[pid as usize] = CLASS_GROUND;
+                    }
                     ground += 1;
                 } else {
                     writer.push(Cand {
@@ -749,8 +844,15 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                             (a[1] - roi_origin[1]) as f32,
                             (a[2] - roi_origin[2]) as f32,
                         ],
-                        id: pid,
+                        id: rank,
                     })?;
+                    rank += 1;
+                    if outputs.classes {
+                        cand_ids.push(pid);
+                    }
+                    if let Some(k) = kept.as_mut() {
+                        k.push(c, i)?;
+                    }
                 }
             }
             pid += 1;
@@ -766,7 +868,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     }
     let candidates = writer.len();
     let tiled = writer.finish()?;
-    stages.push(Stage::since("roi+ground", t, n, candidates as u64));
+    stages.push(Stage::since("roi+ground", t, n, candidates as u64).decoded(s2.points));
 
     if let Some(a) = auto.as_mut() {
         a.spacing_m = auto::spacing(&tiled)?;
@@ -846,20 +948,34 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut sets = tiled.cluster_sets(p.cluster_distance_m as f32, &keep, plan.batch)?;
     let ranked = ranked_sets(&mut sets, &keep, p.min_cluster_points);
     let monument = ranked.first().map(|r| r.root);
-    let mut kept = 0u64;
-    tiled.for_each_id(|i, id| {
-        if !keep[i] {
-            classes[id as usize] = CLASS_NOISE;
+    let mut points_kept = 0u64;
+    let mut marks: Vec<u32> = Vec::new();
+    tiled.for_each_id(|i, rank| {
+        let class = if !keep[i] {
+            CLASS_NOISE
         } else if monument.is_some_and(|m| sets.find(i as u32) == m) {
-            classes[id as usize] = CLASS_MONUMENT;
-            kept += 1;
+            points_kept += 1;
+            if kept.is_some() {
+                marks.push(rank);
+            }
+            CLASS_MONUMENT
+        } else {
+            return;
+        };
+        if outputs.classes {
+            classes[cand_ids[rank as usize] as usize] = class;
         }
     })?;
+    drop(cand_ids);
+    if let Some(k) = kept.as_mut() {
+        k.set_monument(|mark| marks.iter().for_each(|&r| mark(u64::from(r))))?;
+    }
+    drop(marks);
     stages.push(Stage::since(
         "clusters",
         t,
         candidates as u64 - outliers,
-        kept,
+        points_kept,
     ));
 
     let plane = fit.as_ref().map(|f| {
@@ -880,7 +996,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             outliers,
             ground,
             clusters: ranked.len() as u64,
-            points_kept: kept,
+            points_kept,
             largest_clusters: ranked.iter().take(10).map(|r| r.size).collect(),
             radius_outliers: radius_removed,
             plane,
@@ -904,6 +1020,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             auto_params: auto,
         },
         classes,
+        kept,
         warnings,
     })
 }

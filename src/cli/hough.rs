@@ -8,11 +8,10 @@ use clap::{parser::ValueSource, ArgMatches, Args};
 use super::args::{CleanOptions, HoughArgs};
 use super::clean::{clean_params, memory_option, summary, tell};
 use super::{print, Global, Usage};
-use zedi::clean::{clean, CleanReport, PlaneReport, CLASS_MONUMENT};
+use zedi::clean::{clean, CleanReport, PlaneReport};
 use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
 use zedi::pipeline::{ground_under, sample_points};
-use zedi::volume::Selection;
 
 pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
@@ -62,23 +61,30 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let (sample, cleaned) = match &clean_params {
         None => {
-            let all = Selection::ALL;
-            (
-                sample_points(source.as_ref(), &g.stream, all, a.max_points)?,
-                None,
-            )
+            let all = zedi::stream::Streamed {
+                source: source.as_ref(),
+                opts: &g.stream,
+            };
+            (sample_points(&all, a.max_points)?, None)
         }
         Some(cp) => {
-            let done = clean(source.as_ref(), &g.stream, cp)?;
+            // The monument is read from what the cleaning kept, not from the file again.
+            let mut cp = cp.clone();
+            cp.outputs = zedi::clean::Outputs {
+                classes: false,
+                kept: true,
+                attributes: false,
+            };
+            let done = clean(source.as_ref(), &g.stream, &cp)?;
             tell(g, &done);
             if done.report.points_kept == 0 {
                 anyhow::bail!("{name}: no monument left after cleaning");
             }
-            let monument = Selection {
-                classes: Some(&done.classes),
-                keep: CLASS_MONUMENT,
-            };
-            let s = sample_points(source.as_ref(), &g.stream, monument, a.max_points)?;
+            let monument = done
+                .kept
+                .as_ref()
+                .expect("invariant: the cleaning was asked to keep the monument");
+            let s = sample_points(monument, a.max_points)?;
             (s, Some(done.report))
         }
     };

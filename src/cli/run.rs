@@ -6,13 +6,13 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use super::args::{CleanOptions, ParamsArg, RunArgs, VolumeOptions};
-use super::clean::{clean_params, memory_option, write_points};
+use super::clean::{clean_params, memory_option};
 use super::volume::volume_params;
 use super::{print, Exit, Global, Usage};
 use zedi::damage::verdict::Status;
 use zedi::damage::Overrides;
 use zedi::io::guard::Cleanup;
-use zedi::io::write::{write_file_atomic, OutFormat};
+use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams, RunResult};
 use zedi::profile::Profile;
 use zedi::report;
@@ -122,26 +122,14 @@ pub(crate) fn run_to(
         .with_context(|| format!("{}: cannot create", dir.display()))?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let mut result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
+    if a.keep_cloud {
+        params.keep_cloud = Some(files.cloud.clone());
+    }
+    // Spilled tiles and kept points go beside the report.
+    params.clean.spill_dir = Some(dir.to_path_buf());
+    let result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
     super::clean::tell_choices(g, &result.clean);
     result.warnings.iter().for_each(|w| g.warn(w));
-    if a.keep_cloud {
-        let t = std::time::Instant::now();
-        let n = write_points(
-            g,
-            source.as_ref(),
-            &result.classes,
-            false,
-            &files.cloud,
-            OutFormat::Ply,
-        )?;
-        result.stages.push(zedi::clean::Stage::since(
-            "write cloud",
-            t,
-            result.clean.points_in,
-            n,
-        ));
-    }
     let mut json = report::to_json(
         &result,
         &a.input.display().to_string(),
@@ -194,6 +182,7 @@ pub(crate) fn run_params(
         overrides,
         tolerance_m: tolerance,
         hough: None,
+        keep_cloud: None,
     };
     let json = json!({
         "clean": params.clean,

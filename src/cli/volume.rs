@@ -5,7 +5,7 @@ use anyhow::Result;
 use super::args::{AreaArg, VolumeArgs, VolumeOptions};
 use super::clean::memory_option;
 use super::{print, Global, Usage};
-use zedi::volume::{self, AreaMethod, Selection, VolumeParams};
+use zedi::volume::{self, AreaMethod, VolumeParams};
 
 /// The integrator's parameters of the command line, checked.
 pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumeParams> {
@@ -48,7 +48,11 @@ pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
     let params = volume_params(&a.opts, memory)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let m = volume::measure(source.as_ref(), &g.stream, Selection::ALL, &params, None)?;
+    let points = zedi::stream::Streamed {
+        source: source.as_ref(),
+        opts: &g.stream,
+    };
+    let m = volume::measure(&points, &params, None)?;
     m.warnings.iter().for_each(|w| g.warn(w));
     let r = volume::report(&m, params.area);
     if a.json {

@@ -290,3 +290,38 @@ where
     }
     Ok(summary)
 }
+
+/// Points a stage can read, in input order: a whole source decoded from its file, or what an
+/// earlier stage kept (the cleaning's monument).
+pub trait PointSet {
+    /// The file the points come from (for messages).
+    fn path(&self) -> &std::path::Path;
+    /// Whether reading the points decodes the input file.
+    fn decodes_input(&self) -> bool;
+    /// Hands every point to `f`, chunk by chunk in input order; returns the points delivered.
+    fn for_each(&self, f: &mut dyn FnMut(&PointChunk) -> Result<()>) -> Result<u64>;
+}
+
+/// Every point of a source, x, y and z only, decoded from its file at each read.
+pub struct Streamed<'a> {
+    /// The source.
+    pub source: &'a dyn Source,
+    /// How to stream it (its columns are ignored: x, y, z only).
+    pub opts: &'a StreamOptions,
+}
+
+impl PointSet for Streamed<'_> {
+    fn path(&self) -> &std::path::Path {
+        &self.source.meta().path
+    }
+
+    fn decodes_input(&self) -> bool {
+        true
+    }
+
+    fn for_each(&self, f: &mut dyn FnMut(&PointChunk) -> Result<()>) -> Result<u64> {
+        let mut o = self.opts.clone();
+        o.columns = Columns::XYZ;
+        Ok(for_each_chunk(self.source, &o, f)?.points)
+    }
+}

@@ -3,4 +3,4 @@
 
 mod voxels;
 
-pub use voxels::{CellStats, GridSummary, VoxelGrid};
+pub use voxels::{CellStats, ColumnCounts, GridSummary, VoxelGrid};

@@ -174,6 +174,133 @@ impl VoxelGrid {
     }
 }
 
+/// Point counts per grid column gathered before the cloud's bounds are known: columns of side
+/// `cell` on the lattice of absolute multiples of `cell`, the grid growing as points arrive and
+/// its cell doubling when it would pass `MAX_CELLS`. Once the bounds are known, [`onto`]
+/// carries the counts onto a [`VoxelGrid`] over them (each column to the cell holding its
+/// centre): close enough for what they are used for, planning memory and tiles.
+///
+/// [`onto`]: ColumnCounts::onto
+#[derive(Debug, Clone)]
+pub struct ColumnCounts {
+    cell: f64,
+    /// Lattice index of column (0, 0).
+    lo: [i64; 2],
+    nx: usize,
+    ny: usize,
+    counts: Vec<u32>,
+}
+
+impl ColumnCounts {
+    /// No column yet, columns of side `cell`.
+    pub fn new(cell: f64) -> ColumnCounts {
+        ColumnCounts {
+            cell: cell.max(1e-9),
+            lo: [0, 0],
+            nx: 0,
+            ny: 0,
+            counts: Vec::new(),
+        }
+    }
+
+    /// Counts every point of `chunk`.
+    pub fn add_chunk(&mut self, c: &PointChunk) {
+        for i in 0..c.len() {
+            let x = c.origin[0] + f64::from(c.x[i]);
+            let y = c.origin[1] + f64::from(c.y[i]);
+            self.add(x, y);
+        }
+    }
+
+    /// Counts one point at absolute (x, y).
+    pub fn add(&mut self, x: f64, y: f64) {
+        let (i, j) = ((x / self.cell).floor(), (y / self.cell).floor());
+        if !(i.is_finite() && j.is_finite()) {
+            return;
+        }
+        let (i, j) = (i as i64, j as i64);
+        let (di, dj) = (i - self.lo[0], j - self.lo[1]);
+        if di < 0 || dj < 0 || di >= self.nx as i64 || dj >= self.ny as i64 {
+            self.grow(i, j);
+            return self.add(x, y);
+        }
+        self.counts[dj as usize * self.nx + di as usize] += 1;
+    }
+
+    /// Grows the grid to hold lattice column (i, j), with room to spare, coarsening as needed.
+    fn grow(&mut self, i: i64, j: i64) {
+        if self.counts.is_empty() {
+            (self.lo, self.nx, self.ny) = ([i - 8, j - 8], 17, 17);
+            self.counts = vec![0; 17 * 17];
+            return;
+        }
+        let span = |lo: i64, n: usize, v: i64| {
+            let (a, b) = (lo.min(v), (lo + n as i64 - 1).max(v));
+            // Double the side along a growing axis: O(log) regrowths.
+            let extra = if v < lo || v > lo + n as i64 - 1 {
+                (b - a + 1).max(16)
+            } else {
+                0
+            };
+            if v < lo {
+                (a - extra / 2, (b - a + 1 + extra) as usize)
+            } else {
+                (a, (b - a + 1 + extra) as usize)
+            }
+        };
+        let (x0, nx) = span(self.lo[0], self.nx, i);
+        let (y0, ny) = span(self.lo[1], self.ny, j);
+        if (nx as f64) * (ny as f64) > MAX_CELLS {
+            self.coarsen();
+            return;
+        }
+        let mut counts = vec![0; nx * ny];
+        for r in 0..self.ny {
+            let (oj, oi) = (
+                (self.lo[1] + r as i64 - y0) as usize,
+                (self.lo[0] - x0) as usize,
+            );
+            counts[oj * nx + oi..oj * nx + oi + self.nx]
+                .copy_from_slice(&self.counts[r * self.nx..(r + 1) * self.nx]);
+        }
+        (self.lo, self.nx, self.ny, self.counts) = ([x0, y0], nx, ny, counts);
+    }
+
+    /// Columns twice as wide (each the sum of four).
+    fn coarsen(&mut self) {
+        let lo = [self.lo[0].div_euclid(2), self.lo[1].div_euclid(2)];
+        let hi = [
+            (self.lo[0] + self.nx as i64 - 1).div_euclid(2),
+            (self.lo[1] + self.ny as i64 - 1).div_euclid(2),
+        ];
+        let (nx, ny) = ((hi[0] - lo[0] + 1) as usize, (hi[1] - lo[1] + 1) as usize);
+        let mut counts = vec![0; nx * ny];
+        for r in 0..self.ny {
+            for q in 0..self.nx {
+                let i = ((self.lo[0] + q as i64).div_euclid(2) - lo[0]) as usize;
+                let j = ((self.lo[1] + r as i64).div_euclid(2) - lo[1]) as usize;
+                counts[j * nx + i] += self.counts[r * self.nx + q];
+            }
+        }
+        (self.cell, self.lo, self.nx, self.ny, self.counts) = (2.0 * self.cell, lo, nx, ny, counts);
+    }
+
+    /// Adds the counts to `grid`'s cells, each column to the cell holding its centre.
+    pub fn onto(&self, grid: &mut VoxelGrid) {
+        for r in 0..self.ny {
+            for q in 0..self.nx {
+                let n = self.counts[r * self.nx + q];
+                if n > 0 {
+                    let x = (self.lo[0] + q as i64) as f64 * self.cell + self.cell / 2.0;
+                    let y = (self.lo[1] + r as i64) as f64 * self.cell + self.cell / 2.0;
+                    let k = grid.index(x, y);
+                    grid.cells[k].count += n;
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,5 +346,34 @@ mod tests {
         let g = VoxelGrid::new(&b, 0.5);
         assert!(g.cells.len() as f64 <= MAX_CELLS * 1.01);
         assert!(g.cell > 40.0);
+    }
+
+    #[test]
+    fn column_counts_grow_and_land_on_the_grid() {
+        let mut c = ColumnCounts::new(1.0);
+        let pts = [
+            [690_000.5, 2_340_000.5],
+            [689_950.2, 2_340_030.0],
+            [690_080.9, 2_339_900.1],
+            [690_000.7, 2_340_000.2],
+        ];
+        for p in pts {
+            c.add(p[0], p[1]);
+        }
+        let b = Bounds {
+            min: [689_950.0, 2_339_900.0, 0.0],
+            max: [690_081.0, 2_340_031.0, 1.0],
+        };
+        let mut g = VoxelGrid::new(&b, 1.0);
+        c.onto(&mut g);
+        assert_eq!(g.cells.iter().map(|c| c.count).sum::<u32>(), 4);
+        assert_eq!(g.cells[g.index(690_000.5, 2_340_000.5)].count, 2);
+        // Far apart: the columns coarsen instead of growing past the cap.
+        let mut far = ColumnCounts::new(1.0);
+        far.add(0.0, 0.0);
+        far.add(1.0e5, 1.0e5);
+        far.add(-1.0e5, 3.0);
+        assert!(far.counts.len() as f64 <= MAX_CELLS);
+        assert_eq!(far.counts.iter().sum::<u32>(), 3);
     }
 }

@@ -2,14 +2,15 @@
 //! area is measured, and the volume is Σ area × thickness.
 //!
 //! ```text
-//! pass A  bounds + a reservoir of seed points          (stream)
-//! pass B  point spacing in boxes around the seeds      (stream)  → cell, slice
-//! pass C  occupancy of the slab lattice                (stream)  → voxels (sparse)
+//! pass A  bounds + a reservoir of seed points          (points)
+//! pass B  point spacing in boxes around the seeds      (points)  → cell, slice
+//! pass C  occupancy of the slab lattice                (points)  → voxels (sparse)
 //!         sections: band / interior / exterior per slab (rayon, 2 bits per cell)
 //! ```
 //!
-//! Memory is the sparse voxels (≈ 24 B per occupied voxel) and 2 bits per lattice cell; the
-//! points themselves are never held.
+//! The points are a file streamed three times (`zedi volume`) or what the cleaning kept
+//! (`zedi run`). Memory is the sparse voxels (≈ 24 B per occupied voxel) and 2 bits per lattice
+//! cell; the points themselves are never held here.
 
 pub mod alpha;
 pub mod hull;
@@ -23,11 +24,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::clean::Stage;
-use crate::cloud::{Bounds, Columns};
+use crate::cloud::Bounds;
 use crate::error::{Error, Result};
-use crate::io::Source;
 use crate::rng::Rng;
-use crate::stream::{for_each_chunk, StreamOptions};
+use crate::stream::PointSet;
 use lattice::{Lattice, Occupancy, Voxels};
 use section::Sections;
 use spacing::SpacingProbe;
@@ -103,24 +103,6 @@ impl Default for VolumeParams {
     }
 }
 
-/// Which points of a source to measure: all, or those whose class (one per point, in stream
-/// order, from `clean`) is `keep`.
-#[derive(Debug, Clone, Copy)]
-pub struct Selection<'a> {
-    /// Class per point, or `None` for every point.
-    pub classes: Option<&'a [u8]>,
-    /// The class kept.
-    pub keep: u8,
-}
-
-impl Selection<'_> {
-    /// Every point.
-    pub const ALL: Selection<'static> = Selection {
-        classes: None,
-        keep: 0,
-    };
-}
-
 /// The measured structure: its occupancy and sections.
 #[derive(Debug)]
 pub struct Measured {
@@ -145,39 +127,27 @@ pub struct Measured {
 /// Heights (absolute) the lattice must reach, from the measured points' bounds.
 pub type ZSpan<'a> = &'a dyn Fn(&Bounds) -> (f64, f64);
 
-/// Streams `source` three times (bounds, spacing, occupancy) and labels the sections. The
+/// Reads `points` three times (bounds, spacing, occupancy) and labels the sections. The
 /// lattice's slabs reach at least `z_span` when given, so a reference taller than what remains
 /// can be compared slab by slab.
 pub fn measure(
-    source: &dyn Source,
-    opts: &StreamOptions,
-    select: Selection<'_>,
+    points: &dyn PointSet,
     p: &VolumeParams,
     z_span: Option<ZSpan<'_>>,
 ) -> Result<Measured> {
-    let path = source.meta().path.clone();
-    let mut o = opts.clone();
-    o.columns = Columns::XYZ;
+    let path = points.path().to_path_buf();
     let mut stages = Vec::new();
     let mut warnings = Vec::new();
     let each = |f: &mut dyn FnMut([f64; 3])| -> Result<u64> {
-        let mut pid = 0usize;
-        let mut n = 0u64;
-        for_each_chunk(source, &o, |c| {
+        points.for_each(&mut |c| {
             for i in 0..c.len() {
-                if select
-                    .classes
-                    .is_none_or(|cl| cl.get(pid + i) == Some(&select.keep))
-                {
-                    f(c.absolute(i));
-                    n += 1;
-                }
+                f(c.absolute(i));
             }
-            pid += c.len();
             Ok(())
-        })?;
-        Ok(n)
+        })
     };
+    // Points of the input decoded by a pass.
+    let decoded = |n: u64| if points.decodes_input() { n } else { 0 };
 
     // Pass A: bounds and seeds (Algorithm R).
     let t = Instant::now();
@@ -201,7 +171,7 @@ pub fn measure(
     if points == 0 {
         return Err(Error::NoPoints { path });
     }
-    stages.push(Stage::since("structure bounds", t, points, points));
+    stages.push(Stage::since("structure bounds", t, points, points).decoded(decoded(points)));
 
     // Pass B: spacing.
     let t = Instant::now();
@@ -215,14 +185,15 @@ pub fn measure(
     }
     let surface = 2.0 * (ext[0] * ext[1] + ext[0] * ext[2] + ext[1] * ext[2]);
     let guess = (surface / points as f64).sqrt().max(f64::MIN_POSITIVE);
+    let mut spacing_read = 0;
     let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
         None
     } else {
         let mut probe = SpacingProbe::new(seeds, 10.0 * guess, 20_000);
-        each(&mut |q| probe.add(q))?;
+        spacing_read = each(&mut |q| probe.add(q))?;
         probe.finish()
     };
-    stages.push(Stage::since("spacing", t, points, points));
+    stages.push(Stage::since("spacing", t, points, points).decoded(decoded(spacing_read)));
     let spacing = spacing_m.unwrap_or_else(|| {
         if p.cell_m.is_none() || p.slice_m.is_none() {
             warnings.push(format!(
@@ -270,12 +241,9 @@ pub fn measure(
     })?;
     each(&mut |q| occ.add(q))?;
     let voxels = occ.finish();
-    stages.push(Stage::since(
-        "occupancy",
-        t,
-        points,
-        voxels.all().len() as u64,
-    ));
+    stages.push(
+        Stage::since("occupancy", t, points, voxels.all().len() as u64).decoded(decoded(points)),
+    );
 
     let t = Instant::now();
     let bridge = bridge(p.bridge_m, &bounds);
