@@ -4,8 +4,9 @@
 //! The uncertainty interval is the damage figure ± the root sum of squares of its changes when
 //! each judgement call of the method is varied within its plausible range (see
 //! docs/method.md): the lattice (twice as coarse), the tolerance (halved, doubled), the
-//! placement (yaw ± 1°, centre ± one cell along x and y), the guard (+ 0.5 m), plus a floor
-//! for what those do not cover.
+//! placement (yaw ± 1°, centre ± one cell along x and y), the guard (+ 0.5 m), the plane
+//! distance and the cluster distance (halved, doubled), plus a floor for what those do not
+//! cover.
 
 use std::time::Instant;
 
@@ -14,7 +15,9 @@ use serde::Serialize;
 use crate::clean::{clean, CleanParams, CleanReport, Kept, Outputs, PlaneReport, Stage};
 use crate::cloud::Bounds;
 use crate::damage::verdict::{judge, Evidence, Verdict};
-use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
+use crate::damage::{
+    compare, figures, place, plane_height, Damage, DamageParams, Overrides, Placement,
+};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
 use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
@@ -111,6 +114,7 @@ pub fn run(
         classes: false,
         kept: true,
         attributes: p.keep_cloud.is_some(),
+        cluster_variants: true,
     };
     let cleaned = clean(source, opts, &cp)?;
     let kept = cleaned
@@ -192,13 +196,14 @@ pub fn run(
         .map(|_| cleaned.report.params.plane.max_distance);
     let sensitivities = sensitivities(
         &m,
+        kept,
         profile,
         &placement,
         &params,
         &p.volume,
         plane_distance,
         damage.damage_percent,
-    );
+    )?;
     let half = sensitivities
         .iter()
         .map(|s| s.change_pp * s.change_pp)
@@ -317,77 +322,87 @@ fn write_kept(
     Ok((n, warnings))
 }
 
-/// The damage figure's changes under each variation of the method's judgement calls. Each
-/// variation recomputes the cells' solid shares rather than keeping them from the first
-/// comparison: kept, they would cost ~8 bytes per footprint cell per slab (≈ 200 MB on a 25 M
-/// scene), against ~0.25 s per recomputation.
+/// The damage figure's changes under each variation of the method's judgement calls. The
+/// variations of the placement, the tolerance and the guard are figured in one pass over the
+/// slabs (`damage::figures`: each cell's solid share computed once per slab, the sums once per
+/// placement and tolerance, the guard only re-adds them); the coarser lattice is its own
+/// measurement.
+#[allow(clippy::too_many_arguments)]
 fn sensitivities(
     m: &Measured,
+    kept: &Kept,
     profile: &Profile,
     pl: &Placement,
     params: &DamageParams,
     vp: &VolumeParams,
     plane_distance: Option<f64>,
     d: f64,
-) -> Vec<Sensitivity> {
+) -> Result<Vec<Sensitivity>> {
     let cell = m.voxels.lattice.cell;
-    let change = |p: &Placement, q: &DamageParams, mm: &Measured| {
-        (compare(mm, profile, p, q).damage_percent - d).abs()
-    };
     let coarse = m.coarsened(2, vp.closing);
-    let grid = change(pl, params, &coarse);
-    let tolerance = [0.5, 2.0]
-        .iter()
-        .map(|f| {
-            let q = DamageParams {
-                tolerance_m: params.tolerance_m * f,
-                ..*params
-            };
-            change(pl, &q, m)
-        })
-        .fold(0.0, f64::max);
-    let mut moved = Vec::new();
+    let coarse_d = figures(&coarse, profile, &[(*pl, *params)])[0];
+    let grid = (coarse_d - d).abs();
+    drop(coarse);
+    // The monument the cleaning finds at half and twice its cluster distance, measured on the
+    // lattice twice as coarse against the monument on it (an eighth of the cells: a variant
+    // differs by the few points the distance joins or parts).
+    let mut cluster = 0.0f64;
+    for (_, points, same) in kept.variants() {
+        if same {
+            continue;
+        }
+        let mv = m.other_points_coarsened(&points, 2, vp.closing)?;
+        cluster = cluster.max((figures(&mv, profile, &[(*pl, *params)])[0] - coarse_d).abs());
+    }
+    let mut variants: Vec<(Placement, DamageParams)> = Vec::new();
+    // Tolerance halved and doubled.
+    for f in [0.5, 2.0] {
+        let q = DamageParams {
+            tolerance_m: params.tolerance_m * f,
+            ..*params
+        };
+        variants.push((*pl, q));
+    }
+    // Yaw ± 1°, centre ± one cell along x and y.
     for dyaw in [-1.0, 1.0] {
-        moved.push(Placement {
+        let q = Placement {
             yaw_deg: pl.yaw_deg + dyaw,
             ..*pl
-        });
+        };
+        variants.push((q, *params));
     }
     for (dx, dy) in [(cell, 0.0), (-cell, 0.0), (0.0, cell), (0.0, -cell)] {
-        moved.push(Placement {
+        let q = Placement {
             center: [pl.center[0] + dx, pl.center[1] + dy],
             ..*pl
-        });
+        };
+        variants.push((q, *params));
     }
-    let placement = moved
+    // The guard + 0.5 m; the plane distance moves the ground cut, which the guard follows one
+    // for one.
+    let guard = |g: f64| DamageParams {
+        guard_m: g,
+        ..*params
+    };
+    variants.push((*pl, guard(params.guard_m + 0.5)));
+    if let Some(pd) = plane_distance {
+        for dg in [-pd / 2.0, pd] {
+            variants.push((*pl, guard((params.guard_m + dg).max(0.0))));
+        }
+    }
+    let change: Vec<f64> = figures(m, profile, &variants)
         .iter()
-        .map(|q| change(q, params, m))
-        .fold(0.0, f64::max);
-    let guard = change(
-        pl,
-        &DamageParams {
-            guard_m: params.guard_m + 0.5,
-            ..*params
-        },
-        m,
-    );
-    // The plane distance moves the ground cut, which the guard follows one for one.
-    let plane = plane_distance.map_or(0.0, |pd| {
-        [-pd / 2.0, pd]
-            .iter()
-            .map(|dg| {
-                let q = DamageParams {
-                    guard_m: (params.guard_m + dg).max(0.0),
-                    ..*params
-                };
-                change(pl, &q, m)
-            })
-            .fold(0.0, f64::max)
-    });
-    vec![
+        .map(|f| (f - d).abs())
+        .collect();
+    let most = |r: std::ops::Range<usize>| {
+        change
+            .get(r)
+            .map_or(0.0, |c| c.iter().copied().fold(0.0, f64::max))
+    };
+    Ok(vec![
         Sensitivity {
             varied: "plane distance halved or doubled",
-            change_pp: plane,
+            change_pp: most(9..11),
         },
         Sensitivity {
             varied: "lattice twice as coarse",
@@ -395,15 +410,19 @@ fn sensitivities(
         },
         Sensitivity {
             varied: "tolerance halved or doubled",
-            change_pp: tolerance,
+            change_pp: most(0..2),
         },
         Sensitivity {
             varied: "yaw ± 1°, centre ± 1 cell",
-            change_pp: placement,
+            change_pp: most(2..8),
         },
         Sensitivity {
             varied: "guard + 0.5 m",
-            change_pp: guard,
+            change_pp: most(8..9),
         },
-    ]
+        Sensitivity {
+            varied: "cluster distance halved or doubled",
+            change_pp: cluster,
+        },
+    ])
 }

@@ -41,6 +41,50 @@ pub struct Kept {
     len: u64,
     monument: Vec<u64>,
     monument_points: u64,
+    /// The monument at other cluster distances: (distance, one bit per record, points).
+    variants: Vec<(f64, Vec<u64>, u64)>,
+}
+
+/// One bit per record, set for `marked`: the bits and how many were set.
+fn bits_of(len: u64, mut marked: impl FnMut(&mut dyn FnMut(u64))) -> (Vec<u64>, u64) {
+    let mut bits = vec![0u64; len.div_ceil(64) as usize];
+    let mut n = 0u64;
+    marked(&mut |k| {
+        let w = &mut bits[(k / 64) as usize];
+        let m = 1u64 << (k % 64);
+        if *w & m == 0 {
+            *w |= m;
+            n += 1;
+        }
+    });
+    (bits, n)
+}
+
+fn is_set(bits: &[u64], k: u64) -> bool {
+    bits.get((k / 64) as usize)
+        .is_some_and(|w| w & (1 << (k % 64)) != 0)
+}
+
+/// The points of a `Kept` marked by one set of bits: the monument, or the monument at another
+/// cluster distance.
+pub struct Marked<'a> {
+    kept: &'a Kept,
+    bits: &'a [u64],
+}
+
+impl PointSet for Marked<'_> {
+    fn path(&self) -> &Path {
+        &self.kept.path
+    }
+
+    fn decodes_input(&self) -> bool {
+        false
+    }
+
+    fn for_each(&self, f: &mut dyn FnMut(&PointChunk) -> Result<()>) -> Result<u64> {
+        self.kept
+            .for_each_marked(self.bits, crate::stream::DEFAULT_CHUNK_POINTS, f)
+    }
 }
 
 fn record_len(c: Columns) -> usize {
@@ -85,6 +129,7 @@ impl Kept {
             len: 0,
             monument: Vec::new(),
             monument_points: 0,
+            variants: Vec::new(),
         })
     }
 
@@ -144,17 +189,8 @@ impl Kept {
     }
 
     /// Marks the monument: `is_monument(k)` for every record k.
-    pub fn set_monument(&mut self, mut is_monument: impl FnMut(&mut dyn FnMut(u64))) -> Result<()> {
-        let mut bits = vec![0u64; self.len.div_ceil(64) as usize];
-        let mut n = 0u64;
-        is_monument(&mut |k| {
-            let w = &mut bits[(k / 64) as usize];
-            let m = 1u64 << (k % 64);
-            if *w & m == 0 {
-                *w |= m;
-                n += 1;
-            }
-        });
+    pub fn set_monument(&mut self, is_monument: impl FnMut(&mut dyn FnMut(u64))) -> Result<()> {
+        let (bits, n) = bits_of(self.len, is_monument);
         self.monument = bits;
         self.monument_points = n;
         if let Log::Disk { file, writer } = &mut self.log {
@@ -170,23 +206,35 @@ impl Kept {
         self.monument_points
     }
 
+    /// Records the monument found at cluster distance `distance`: `marked(k)` for its records.
+    pub fn add_variant(&mut self, distance: f64, marked: impl FnMut(&mut dyn FnMut(u64))) {
+        let (bits, n) = bits_of(self.len, marked);
+        self.variants.push((distance, bits, n));
+    }
+
+    /// The monuments at other cluster distances: (distance, its points, whether it is the
+    /// monument's very points).
+    pub fn variants(&self) -> impl Iterator<Item = (f64, Marked<'_>, bool)> + '_ {
+        self.variants.iter().map(|(d, bits, n)| {
+            (
+                *d,
+                Marked { kept: self, bits },
+                *n == self.monument_points && *bits == self.monument,
+            )
+        })
+    }
+
     /// The columns the records carry beside x, y, z.
     pub fn columns(&self) -> Columns {
         self.columns
     }
 
-    fn is_monument(&self, k: u64) -> bool {
-        self.monument
-            .get((k / 64) as usize)
-            .is_some_and(|w| w & (1 << (k % 64)) != 0)
-    }
-
-    /// Decodes records `first..first + bytes.len() / rec` into `out` (monument points only).
-    fn decode(&self, bytes: &[u8], first: u64, out: &mut PointChunk) {
+    /// Decodes records `first..first + bytes.len() / rec` into `out` (those set in `bits`).
+    fn decode(&self, bits: &[u64], bytes: &[u8], first: u64, out: &mut PointChunk) {
         let f = |b: &[u8], i: usize| f32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
         let h = |b: &[u8], i: usize| u16::from_le_bytes([b[i], b[i + 1]]);
         for (j, r) in bytes.chunks_exact(self.rec).enumerate() {
-            if !self.is_monument(first + j as u64) {
+            if !is_set(bits, first + j as u64) {
                 continue;
             }
             out.x.push(f(r, 0));
@@ -213,6 +261,16 @@ impl Kept {
         chunk_points: usize,
         f: &mut dyn FnMut(&PointChunk) -> Result<()>,
     ) -> Result<u64> {
+        self.for_each_marked(&self.monument, chunk_points, f)
+    }
+
+    /// The points set in `bits`, in input order, in chunks of about `chunk_points` records read.
+    fn for_each_marked(
+        &self,
+        bits: &[u64],
+        chunk_points: usize,
+        f: &mut dyn FnMut(&PointChunk) -> Result<()>,
+    ) -> Result<u64> {
         let per = chunk_points.max(1);
         let mut chunk = PointChunk {
             origin: self.origin,
@@ -221,7 +279,7 @@ impl Kept {
         let mut seen = 0u64;
         let mut emit = |bytes: &[u8], first: u64, chunk: &mut PointChunk| -> Result<()> {
             chunk.clear();
-            self.decode(bytes, first, chunk);
+            self.decode(bits, bytes, first, chunk);
             chunk.records = chunk.len() as u64;
             if !chunk.is_empty() {
                 seen += chunk.len() as u64;

@@ -28,7 +28,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::cloud::{Bounds, Columns};
-use crate::cluster::ranked_sets;
+use crate::cluster::{ranked_sets, RankedSet};
 use crate::error::{Error, Result};
 use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
 use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFit};
@@ -175,6 +175,9 @@ pub struct Outputs {
     pub kept: bool,
     /// The kept points also carry the source's colour, intensity and class (to write them).
     pub attributes: bool,
+    /// The kept points also mark the monument found at half and at twice the cluster distance
+    /// (`Kept::variant`, for the uncertainty).
+    pub cluster_variants: bool,
 }
 
 impl Default for Outputs {
@@ -183,6 +186,7 @@ impl Default for Outputs {
             classes: true,
             kept: false,
             attributes: false,
+            cluster_variants: false,
         }
     }
 }
@@ -572,6 +576,48 @@ fn plan_memory(
                 budget >> 20
             )
         })
+}
+
+/// The ranks of the monument's points when the candidates are clustered at `distance`. At a
+/// shorter distance than the monument's (`in_monument`) the clusters split it, so only its
+/// points are clustered, unless its largest piece is no larger than `second`, the next cluster
+/// found at the cleaning's distance (then another cluster may be the largest, and all are).
+fn variant_monument(
+    tiled: &tiled::Tiled,
+    distance: f64,
+    keep: &[bool],
+    in_monument: &[bool],
+    second: u32,
+    p: &CleanParams,
+    batch: usize,
+) -> Result<Vec<u32>> {
+    let largest = |mask: &[bool]| -> Result<(crate::cluster::UnionFind, Option<RankedSet>)> {
+        let mut sets = tiled.cluster_sets(distance as f32, mask, batch)?;
+        let first = ranked_sets(&mut sets, mask, p.min_cluster_points)
+            .first()
+            .copied();
+        Ok((sets, first))
+    };
+    let (mut sets, mut first, mut mask) = (None, None, keep);
+    if distance < p.cluster_distance_m {
+        let (s, f) = largest(in_monument)?;
+        if f.is_some_and(|f| f.size > second) {
+            (sets, first, mask) = (Some(s), f, in_monument);
+        }
+    }
+    let (mut sets, first) = match sets {
+        Some(s) => (s, first),
+        None => largest(keep)?,
+    };
+    let mut marks = Vec::new();
+    if let Some(m) = first {
+        tiled.for_each_id(|i, rank| {
+            if mask[i] && sets.find(i as u32) == m.root {
+                marks.push(rank);
+            }
+        })?;
+    }
+    Ok(marks)
 }
 
 /// Runs passes 1–2 over `source` (`zedi clean` streams pass 3 with `classes`).
@@ -969,6 +1015,19 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     drop(cand_ids);
     if let Some(k) = kept.as_mut() {
         k.set_monument(|mark| marks.iter().for_each(|&r| mark(u64::from(r))))?;
+        if outputs.cluster_variants {
+            let in_monument: Vec<bool> = (0..keep.len() as u32)
+                .map(|i| keep[i as usize] && monument.is_some_and(|m| sets.find(i) == m))
+                .collect();
+            drop(sets);
+            let second = ranked.get(1).map_or(0, |r| r.size);
+            for f in [0.5, 2.0] {
+                let d = p.cluster_distance_m * f;
+                let marks =
+                    variant_monument(&tiled, d, &keep, &in_monument, second, p, plan.batch)?;
+                k.add_variant(d, |mark| marks.iter().for_each(|&r| mark(u64::from(r))));
+            }
+        }
     }
     drop(marks);
     stages.push(Stage::since(

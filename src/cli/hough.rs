@@ -74,6 +74,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 classes: false,
                 kept: true,
                 attributes: false,
+                cluster_variants: false,
             };
             let done = clean(source.as_ref(), &g.stream, &cp)?;
             tell(g, &done);

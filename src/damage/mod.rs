@@ -175,100 +175,214 @@ fn volume_by_tier(profile: &Profile, a: f64, b: f64) -> Vec<f64> {
         .collect()
 }
 
-/// Per-slab sums gathered in parallel.
-struct SlabSums {
+/// Where the reference stands and how far outside it measured area still counts: what the
+/// per-slab sums depend on (the guard only changes how they are added up).
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    placement: Placement,
+    tolerance_m: f64,
+}
+
+impl PartialEq for Frame {
+    fn eq(&self, o: &Frame) -> bool {
+        let (a, b) = (&self.placement, &o.placement);
+        a.center == b.center
+            && a.yaw_deg == b.yaw_deg
+            && a.base_z == b.base_z
+            && self.tolerance_m == o.tolerance_m
+    }
+}
+
+/// One slab's sums for one frame.
+#[derive(Debug, Clone, Copy, Default)]
+struct SlabSum {
+    /// Measured section area (all of it).
     measured: f64,
+    /// Measured area inside the grown reference section.
     inside: f64,
-    /// Cells inside the reference section: (cell, measured solid share), for the views.
+}
+
+/// What one slab adds to the views and the pixel fill (the first frame only).
+struct SlabViews {
+    /// Cells inside the reference section: (cell, measured solid share).
     cells: Vec<(u32, f32)>,
     silhouette: Vec<bool>,
     present: Vec<bool>,
 }
 
-/// Compares `m` with `profile` placed at `pl`.
-pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
+/// The views' geometry for a frame.
+#[derive(Debug, Clone, Copy)]
+struct ViewGeometry {
+    elev_cell: f64,
+    elev_nx: usize,
+    elev_u0: f64,
+    reach: f64,
+}
+
+impl ViewGeometry {
+    fn of(m: &Measured, profile: &Profile, f: &Frame) -> ViewGeometry {
+        let l = m.voxels.lattice;
+        let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + f.tolerance_m + l.cell;
+        ViewGeometry {
+            elev_cell: l.cell,
+            elev_nx: (2.0 * reach / l.cell).ceil() as usize + 1,
+            elev_u0: -reach,
+            reach,
+        }
+    }
+}
+
+/// (u, v) in the frame of placement `pl`: u along its yaw.
+fn frame_of(pl: &Placement) -> impl Fn(f64, f64) -> (f64, f64) + Copy {
+    let (sin, cos) = pl.yaw_deg.to_radians().sin_cos();
+    let c = pl.center;
+    move |x: f64, y: f64| {
+        let (dx, dy) = (x - c[0], y - c[1]);
+        (cos * dx + sin * dy, -sin * dx + cos * dy)
+    }
+}
+
+/// Slabs whose cells' shares are worked on at once: the views' cell lists are bounded by them.
+const SLAB_BATCH: usize = 64;
+
+/// Per slab and per frame, the measured and the inside areas, the cells' solid shares computed
+/// once per slab for all frames; `views`, when given, receives the first frame's view sums of
+/// every slab, in slab order.
+fn slab_sums(
+    m: &Measured,
+    profile: &Profile,
+    frames: &[Frame],
+    mut views: Option<&mut dyn FnMut(usize, SlabViews)>,
+) -> Vec<Vec<SlabSum>> {
     let l = m.voxels.lattice;
     let cell2 = l.cell * l.cell;
-    let (sin, cos) = pl.yaw_deg.to_radians().sin_cos();
-    let to_frame = |x: f64, y: f64| {
-        let (dx, dy) = (x - pl.center[0], y - pl.center[1]);
-        (cos * dx + sin * dy, -sin * dx + cos * dy)
-    };
     let height = profile.height();
-    let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + p.tolerance_m + l.cell;
-    let elev_cell = l.cell;
-    let elev_nx = (2.0 * reach / elev_cell).ceil() as usize + 1;
-    let elev_u0 = -reach;
-
-    let sums: Vec<SlabSums> = (0..l.nz)
-        .into_par_iter()
-        .map_init(Vec::new, |w, k| {
-            let a = l.bottom(k) - pl.base_z;
-            let b = a + l.slice;
-            let area = m.sections.weights(&m.voxels, k, w) * cell2;
-            let mut s = SlabSums {
-                measured: area,
-                inside: 0.0,
-                cells: Vec::new(),
-                silhouette: vec![false; elev_nx],
-                present: vec![false; elev_nx],
-            };
-            let Some((shape, width)) = widest(profile, a.max(0.0), b.min(height)) else {
-                return s;
-            };
-            let grown = width + 2.0 * p.tolerance_m;
-            let half = width / 2.0;
-            for (col, sil) in s.silhouette.iter_mut().enumerate() {
-                let u = elev_u0 + (col as f64 + 0.5) * elev_cell;
-                *sil = u.abs() <= half;
-            }
-            // Only cells near the footprint: its bounding box in absolute coordinates.
-            let r = grown * std::f64::consts::FRAC_1_SQRT_2 + l.cell;
-            let ci = |x: f64, n: usize, o: f64| {
-                (((x - o) / l.cell).floor().max(0.0) as usize).min(n - 1)
-            };
-            let (i0, i1) = (
-                ci(pl.center[0] - r, l.nx, l.origin[0]),
-                ci(pl.center[0] + r, l.nx, l.origin[0]),
-            );
-            let (j0, j1) = (
-                ci(pl.center[1] - r, l.ny, l.origin[1]),
-                ci(pl.center[1] + r, l.ny, l.origin[1]),
-            );
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let c = j * l.nx + i;
-                    let [x, y] = l.centre(c);
-                    let (u, v) = to_frame(x, y);
-                    if !shape.contains(grown, u, v) {
-                        continue;
+    let geometry = frames.first().map(|f| ViewGeometry::of(m, profile, f));
+    let want_views = views.is_some();
+    let mut out = vec![vec![SlabSum::default(); l.nz]; frames.len()];
+    for first in (0..l.nz).step_by(SLAB_BATCH) {
+        let last = (first + SLAB_BATCH).min(l.nz);
+        let batch: Vec<(Vec<SlabSum>, Option<SlabViews>)> = (first..last)
+            .into_par_iter()
+            .map_init(Vec::new, |w, k| {
+                let area = m.sections.weights(&m.voxels, k, w) * cell2;
+                let mut sums = Vec::with_capacity(frames.len());
+                let mut sv = None;
+                for (f, frame) in frames.iter().enumerate() {
+                    let pl = &frame.placement;
+                    let to_frame = frame_of(pl);
+                    let a = l.bottom(k) - pl.base_z;
+                    let b = a + l.slice;
+                    let mut s = SlabSum {
+                        measured: area,
+                        inside: 0.0,
+                    };
+                    let with_views = want_views && f == 0;
+                    let g = geometry.expect("invariant: there is a first frame");
+                    let mut v = with_views.then(|| SlabViews {
+                        cells: Vec::new(),
+                        silhouette: vec![false; g.elev_nx],
+                        present: vec![false; g.elev_nx],
+                    });
+                    if let Some((shape, width)) = widest(profile, a.max(0.0), b.min(height)) {
+                        let grown = width + 2.0 * frame.tolerance_m;
+                        let half = width / 2.0;
+                        if let Some(v) = v.as_mut() {
+                            for (col, sil) in v.silhouette.iter_mut().enumerate() {
+                                let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
+                                *sil = u.abs() <= half;
+                            }
+                        }
+                        // Only cells near the footprint: its bounding box in absolute
+                        // coordinates.
+                        let r = grown * std::f64::consts::FRAC_1_SQRT_2 + l.cell;
+                        let ci = |x: f64, n: usize, o: f64| {
+                            (((x - o) / l.cell).floor().max(0.0) as usize).min(n - 1)
+                        };
+                        let (i0, i1) = (
+                            ci(pl.center[0] - r, l.nx, l.origin[0]),
+                            ci(pl.center[0] + r, l.nx, l.origin[0]),
+                        );
+                        let (j0, j1) = (
+                            ci(pl.center[1] - r, l.ny, l.origin[1]),
+                            ci(pl.center[1] + r, l.ny, l.origin[1]),
+                        );
+                        for j in j0..=j1 {
+                            for i in i0..=i1 {
+                                let c = j * l.nx + i;
+                                let [x, y] = l.centre(c);
+                                let (u, vv) = to_frame(x, y);
+                                if !shape.contains(grown, u, vv) {
+                                    continue;
+                                }
+                                let share = w[c];
+                                s.inside += f64::from(share) * cell2;
+                                if let Some(v) = v.as_mut() {
+                                    if shape.contains(width, u, vv) {
+                                        v.cells.push((c as u32, share));
+                                    }
+                                }
+                            }
+                        }
+                        if let Some(v) = v.as_mut() {
+                            for vox in m.voxels.slab(k) {
+                                let [x, y] = l.centre(l.split(vox.key).1);
+                                let (u, _) = to_frame(x, y);
+                                let col = ((u - g.elev_u0) / g.elev_cell).floor();
+                                if col >= 0.0 && (col as usize) < g.elev_nx {
+                                    v.present[col as usize] = true;
+                                }
+                            }
+                        }
                     }
-                    let share = w[c];
-                    s.inside += f64::from(share) * cell2;
-                    if shape.contains(width, u, v) {
-                        s.cells.push((c as u32, share));
+                    sums.push(s);
+                    if v.is_some() {
+                        sv = v;
                     }
                 }
+                (sums, sv)
+            })
+            .collect();
+        for (k, (sums, sv)) in (first..last).zip(batch) {
+            for (f, s) in sums.into_iter().enumerate() {
+                out[f][k] = s;
             }
-            for v in m.voxels.slab(k) {
-                let [x, y] = l.centre(l.split(v.key).1);
-                let (u, _) = to_frame(x, y);
-                let col = ((u - elev_u0) / elev_cell).floor();
-                if col >= 0.0 && (col as usize) < elev_nx {
-                    s.present[col as usize] = true;
-                }
+            if let (Some(cb), Some(sv)) = (views.as_mut(), sv) {
+                cb(k, sv);
             }
-            s
-        })
-        .collect();
+        }
+    }
+    out
+}
 
-    // Slab rows; the guard's slabs take the remaining share of the three slabs above it.
+/// The volumes of a comparison: the slab rows and the tiers' sums.
+struct Tally {
+    slabs: Vec<SlabRow>,
+    tier_ref: Vec<f64>,
+    tier_rem: Vec<f64>,
+}
+
+impl Tally {
+    fn reference(&self) -> f64 {
+        self.tier_ref.iter().sum()
+    }
+
+    fn remaining(&self) -> f64 {
+        self.tier_rem.iter().sum()
+    }
+}
+
+/// Adds up the slabs' sums; the guard's slabs take the remaining share of the three slabs above
+/// it.
+fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[SlabSum]) -> Tally {
+    let l = m.voxels.lattice;
+    let height = profile.height();
     let mut slabs: Vec<SlabRow> = Vec::new();
     let mut tier_ref = vec![0.0; profile.tiers.len()];
     let mut tier_rem = vec![0.0; profile.tiers.len()];
     let rows: Vec<(usize, f64, f64, f64)> = (0..l.nz)
         .filter_map(|k| {
-            let a = l.bottom(k) - pl.base_z;
+            let a = l.bottom(k) - base_z;
             let b = a + l.slice;
             let vref: f64 = volume_by_tier(profile, a, b).iter().sum();
             (vref > 0.0).then_some((k, a, b, vref))
@@ -276,7 +390,7 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
         .collect();
     let trusted: Vec<f64> = rows
         .iter()
-        .filter(|(_, a, _, _)| *a >= p.guard_m)
+        .filter(|(_, a, _, _)| *a >= guard_m)
         .take(3)
         .map(|(k, _, _, vref)| sums[*k].inside * l.slice / vref)
         .collect();
@@ -287,7 +401,7 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
     };
     for (k, a, b, vref) in &rows {
         let s = &sums[*k];
-        let extrapolated = *a < p.guard_m;
+        let extrapolated = *a < guard_m;
         let remaining = if extrapolated {
             vref * low_share
         } else {
@@ -310,24 +424,59 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
             extrapolated,
         });
     }
-    let reference: f64 = tier_ref.iter().sum();
-    let remaining: f64 = tier_rem.iter().sum();
-    let tiers = profile
-        .tiers
+    Tally {
+        slabs,
+        tier_ref,
+        tier_rem,
+    }
+}
+
+/// The damage figures of `m` against `profile` for each (placement, parameters): the cells'
+/// shares are computed once per slab for all of them, the sums once per placement and
+/// tolerance, and only the adding up per guard (the uncertainty's variations).
+pub fn figures(
+    m: &Measured,
+    profile: &Profile,
+    variants: &[(Placement, DamageParams)],
+) -> Vec<f64> {
+    let mut frames: Vec<Frame> = Vec::new();
+    let which: Vec<usize> = variants
         .iter()
-        .enumerate()
-        .map(|(i, t)| TierRow {
-            tier: i + 1,
-            shape: t.shape,
-            from_m: t.from_m,
-            to_m: t.to_m,
-            reference_volume_m3: tier_ref[i],
-            remaining_volume_m3: tier_rem[i],
-            damage_percent: percent(tier_ref[i], tier_rem[i]),
+        .map(|(pl, p)| {
+            let f = Frame {
+                placement: *pl,
+                tolerance_m: p.tolerance_m,
+            };
+            frames.iter().position(|g| *g == f).unwrap_or_else(|| {
+                frames.push(f);
+                frames.len() - 1
+            })
         })
         .collect();
+    let sums = slab_sums(m, profile, &frames, None);
+    variants
+        .iter()
+        .zip(which)
+        .map(|((pl, p), f)| {
+            let t = tally(m, profile, pl.base_z, p.guard_m, &sums[f]);
+            percent(t.reference(), t.remaining())
+        })
+        .collect()
+}
 
-    // Pixel fill and the views.
+/// Compares `m` with `profile` placed at `pl`.
+pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
+    let l = m.voxels.lattice;
+    let cell2 = l.cell * l.cell;
+    let to_frame = frame_of(pl);
+    let frame = Frame {
+        placement: *pl,
+        tolerance_m: p.tolerance_m,
+    };
+    let g = ViewGeometry::of(m, profile, &frame);
+    let (elev_cell, elev_nx, elev_u0, reach) = (g.elev_cell, g.elev_nx, g.elev_u0, g.reach);
+
+    // Pixel fill and the views, slab by slab as the sums come.
     let (mut sil, mut miss) = (0u64, 0u64);
     let mut elev_missing = vec![0f32; elev_nx * l.nz];
     let mut elev_reference = vec![false; elev_nx * l.nz];
@@ -344,7 +493,7 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
             .then(|| tj as usize * top_nx + ti as usize)
     };
     let area_scale = (cell2 / (top_cell * top_cell)) as f32;
-    for (k, s) in sums.iter().enumerate() {
+    let mut add_views = |k: usize, s: SlabViews| {
         let a = l.bottom(k) - pl.base_z;
         for col in 0..elev_nx {
             if !s.silhouette[col] {
@@ -357,7 +506,7 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
             }
         }
         if a < p.guard_m {
-            continue;
+            return;
         }
         let mut col_ref = vec![0f32; elev_nx];
         let mut col_miss = vec![0f32; elev_nx];
@@ -380,7 +529,29 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
                 elev_missing[k * elev_nx + col] = col_miss[col] / col_ref[col];
             }
         }
-    }
+    };
+    let sums = slab_sums(m, profile, &[frame], Some(&mut add_views));
+    let Tally {
+        slabs,
+        tier_ref,
+        tier_rem,
+    } = tally(m, profile, pl.base_z, p.guard_m, &sums[0]);
+    let reference: f64 = tier_ref.iter().sum();
+    let remaining: f64 = tier_rem.iter().sum();
+    let tiers = profile
+        .tiers
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TierRow {
+            tier: i + 1,
+            shape: t.shape,
+            from_m: t.from_m,
+            to_m: t.to_m,
+            reference_volume_m3: tier_ref[i],
+            remaining_volume_m3: tier_rem[i],
+            damage_percent: percent(tier_ref[i], tier_rem[i]),
+        })
+        .collect();
     let pixel_fill = PixelFill {
         silhouette_pixels: sil,
         missing_pixels: miss,

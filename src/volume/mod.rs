@@ -309,7 +309,29 @@ impl Measured {
     /// The same points on a lattice `f` times coarser (for the sensitivity of a result to the
     /// cell and slice).
     pub fn coarsened(&self, f: usize, closing: usize) -> Measured {
-        let voxels = self.voxels.coarsen(f, f);
+        self.coarsened_from(self.voxels.coarsen(f, f), closing)
+    }
+
+    /// Other points (`points`: a variant of the structure) on this lattice made `f` times
+    /// coarser, as `coarsened` makes it for these: the two compare like for like. Points off
+    /// the lattice are left out.
+    pub fn other_points_coarsened(
+        &self,
+        points: &dyn PointSet,
+        f: usize,
+        closing: usize,
+    ) -> Result<Measured> {
+        let mut occ = Occupancy::new(self.voxels.lattice)?;
+        let n = points.for_each(&mut |c| {
+            (0..c.len()).for_each(|i| occ.add(c.absolute(i)));
+            Ok(())
+        })?;
+        let mut m = self.coarsened_from(occ.finish().coarsen(f, f), closing);
+        m.points = n;
+        Ok(m)
+    }
+
+    fn coarsened_from(&self, voxels: Voxels, closing: usize) -> Measured {
         let sections = Sections::new(&voxels, closing, self.bridge.0);
         Measured {
             voxels,
