@@ -18,15 +18,72 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
     let d = f64::from(distance);
     let side = d / 3f64.sqrt();
     let key = |p: &[f32; 3]| p.map(|v| (f64::from(v) / side).floor() as i64);
+    let cells3: Vec<[i64; 3]> = points.iter().map(key).collect();
+    // Cells offset from the lowest by at most 2^20 along every axis (all but absurd inputs)
+    // are packed into one word, 21 bits per axis in x, y, z order: one multiply to hash, one
+    // compare to sort, the same order as the triples.
+    let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+    for k in &cells3 {
+        for a in 0..3 {
+            lo[a] = lo[a].min(k[a]);
+            hi[a] = hi[a].max(k[a]);
+        }
+    }
+    const BITS: u32 = 21;
+    const PAD: i64 = 4;
+    if (0..3).all(|a| hi[a] - lo[a] + 2 * PAD < 1 << BITS) {
+        let pack = |k: [i64; 3]| {
+            let c = |a: usize| (k[a] - lo[a] + PAD) as u64;
+            (c(0) << (2 * BITS)) | (c(1) << BITS) | c(2)
+        };
+        let keys: Vec<u64> = cells3.into_iter().map(pack).collect();
+        let shift = |o: [i64; 3]| (o[0] << (2 * BITS)) + (o[1] << BITS) + o[2];
+        join_cells(points, distance, sets, &keys, shift);
+    } else {
+        join_cells(points, distance, sets, &cells3, |o| o);
+    }
+}
+
+/// A cell key: added to an offset's own form, it names the neighbour cell (within the padding
+/// of a packed key, so no field carries into another).
+trait CellKey: Copy + Ord + std::hash::Hash {
+    type Offset: Copy;
+    fn offset(self, o: Self::Offset) -> Self;
+}
+
+impl CellKey for u64 {
+    type Offset = i64;
+    fn offset(self, o: i64) -> u64 {
+        self.wrapping_add_signed(o)
+    }
+}
+
+impl CellKey for [i64; 3] {
+    type Offset = [i64; 3];
+    fn offset(self, o: [i64; 3]) -> [i64; 3] {
+        [self[0] + o[0], self[1] + o[1], self[2] + o[2]]
+    }
+}
+
+fn join_cells<K: CellKey>(
+    points: &[[f32; 3]],
+    distance: f32,
+    sets: &mut UnionFind,
+    keys: &[K],
+    offset_of: impl Fn([i64; 3]) -> K::Offset,
+) {
+    let d = f64::from(distance);
+    let side = d / 3f64.sqrt();
     // Points sorted by cell: each cell is a run.
     let mut order: Vec<u32> = (0..points.len() as u32).collect();
-    let keys: Vec<[i64; 3]> = points.iter().map(key).collect();
     order.sort_unstable_by_key(|&i| keys[i as usize]);
-    let mut cells: IntMap<[i64; 3], (usize, usize)> = HashMap::default();
+    let mut cells: IntMap<K, (usize, usize)> = HashMap::default();
+    let mut sorted: Vec<K> = Vec::new();
     let mut start = 0;
     for i in 1..=order.len() {
         if i == order.len() || keys[order[i] as usize] != keys[order[start] as usize] {
             cells.insert(keys[order[start] as usize], (start, i));
+            sorted.push(keys[order[start] as usize]);
             // Within a cell every pair is within d.
             for j in start + 1..i {
                 sets.union(order[start], order[j]);
@@ -49,20 +106,18 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
                         .map(|&c| ((c.abs() - 1).max(0) as f64 * side).powi(2))
                         .sum();
                     if gap2 <= d * d {
-                        offsets.push(o);
+                        offsets.push(offset_of(o));
                     }
                 }
             }
         }
     }
     let d2 = distance * distance;
-    let mut keys_sorted: Vec<&[i64; 3]> = cells.keys().collect();
-    keys_sorted.sort_unstable();
-    for k in keys_sorted {
-        let (a0, a1) = cells[k];
-        for o in &offsets {
-            let nk = [k[0] + o[0], k[1] + o[1], k[2] + o[2]];
-            let Some(&(b0, b1)) = cells.get(&nk) else {
+    // The cells in key order (as the points were sorted).
+    for k in sorted {
+        let (a0, a1) = cells[&k];
+        for &o in &offsets {
+            let Some(&(b0, b1)) = cells.get(&k.offset(o)) else {
                 continue;
             };
             if sets.find(order[a0]) == sets.find(order[b0]) {
