@@ -308,9 +308,16 @@ fn slab_sums(
                             ci(pl.center[1] + r, l.ny, l.origin[1]),
                         );
                         for j in j0..=j1 {
+                            // As `l.centre(c)` gives it, without a division per cell.
+                            let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
                             for i in i0..=i1 {
                                 let c = j * l.nx + i;
-                                let [x, y] = l.centre(c);
+                                // A cell without material adds nothing to the sums (only the
+                                // views count it, as missing).
+                                if v.is_none() && w[c] == 0.0 {
+                                    continue;
+                                }
+                                let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
                                 let (u, vv) = to_frame(x, y);
                                 if !shape.contains(grown, u, vv) {
                                     continue;
