@@ -88,7 +88,8 @@ fi
 
 # One run: prints a line; $1 label, $2 binary, $3 input.
 run_one() {
-    local label=$1 bin=$2 input=$3 out=$WORK/out-$label
+    local label=$1 bin=$2 input=$3
+    local out=$WORK/out-$label
     cat "$input" > /dev/null
     set +e
     /usr/bin/time -v "$bin" --quiet run "$input" --reference "$scene.profile.toml" \
