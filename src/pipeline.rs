@@ -4,24 +4,28 @@
 //! The uncertainty interval is the damage figure ± the root sum of squares of its changes when
 //! each judgement call of the method is varied within its plausible range (see
 //! docs/method.md): the lattice (twice as coarse), the tolerance (halved, doubled), the
-//! placement (yaw ± 1°, centre ± one cell along x and y), the guard (+ 0.5 m), plus a floor
-//! for what those do not cover.
+//! placement (yaw ± 1°, centre ± one cell along x and y), the guard (+ 0.5 m), the plane
+//! distance and the cluster distance (halved, doubled), plus a floor for what those do not
+//! cover.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::clean::{clean, CleanParams, CleanReport, PlaneReport, Stage, CLASS_MONUMENT};
-use crate::cloud::{Bounds, Columns};
+use crate::clean::{clean, CleanParams, CleanReport, Kept, Outputs, PlaneReport, Stage};
+use crate::cloud::Bounds;
 use crate::damage::verdict::{judge, Evidence, Verdict};
-use crate::damage::{compare, place, plane_height, Damage, DamageParams, Overrides, Placement};
+use crate::damage::{
+    compare, figures, place, plane_height, Damage, DamageParams, Overrides, Placement,
+};
 use crate::error::{Error, Result};
 use crate::fit::Plane;
 use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
+use crate::io::write::{self, OutFormat, WriteOptions};
 use crate::io::Source;
 use crate::profile::Profile;
-use crate::stream::{for_each_chunk, StreamOptions};
-use crate::volume::{self, Measured, Selection, VolumeParams, VolumeReport};
+use crate::stream::{PointSet, StreamOptions};
+use crate::volume::{self, Measured, VolumeParams, VolumeReport};
 
 /// Parameters of a run.
 #[derive(Debug, Clone)]
@@ -36,6 +40,8 @@ pub struct RunParams {
     pub tolerance_m: Option<f64>,
     /// Also run the Hough baseline on the monument (its base set to the placed base).
     pub hough: Option<HoughParams>,
+    /// Also write the monument's points, with every column of the source, to this PLY file.
+    pub keep_cloud: Option<std::path::PathBuf>,
 }
 
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
@@ -59,8 +65,6 @@ pub struct Sensitivity {
 pub struct RunResult {
     /// Cleaning summary.
     pub clean: CleanReport,
-    /// Class per input point.
-    pub classes: Vec<u8>,
     /// The slice integrator's volume of the monument (everything kept, no reference).
     pub volume: VolumeReport,
     /// The comparison with the reference.
@@ -103,7 +107,20 @@ pub fn run(
     p: &RunParams,
 ) -> Result<RunResult> {
     let path = source.meta().path.clone();
-    let cleaned = clean(source, opts, &p.clean)?;
+    // The cleaning keeps the candidates and the monument among them: the later stages read
+    // them, never the input again (two decodes of the input in all).
+    let mut cp = p.clean.clone();
+    cp.outputs = Outputs {
+        classes: false,
+        kept: true,
+        attributes: p.keep_cloud.is_some(),
+        cluster_variants: true,
+    };
+    let cleaned = clean(source, opts, &cp)?;
+    let kept = cleaned
+        .kept
+        .as_ref()
+        .expect("invariant: the cleaning was asked to keep the monument");
     let mut stages = cleaned.report.stages.clone();
     let mut warnings = cleaned.warnings.clone();
     if cleaned.report.points_kept == 0 {
@@ -142,11 +159,7 @@ pub fn run(
         let base = base_guess(b);
         (base - 1.0, base + height + 1.0)
     };
-    let select = Selection {
-        classes: Some(&cleaned.classes),
-        keep: CLASS_MONUMENT,
-    };
-    let m = volume::measure(source, opts, select, &p.volume, Some(&span))?;
+    let m = volume::measure(kept, &p.volume, Some(&span))?;
     stages.extend(m.stages.iter().cloned());
     warnings.extend(m.warnings.iter().cloned());
     let t = Instant::now();
@@ -183,13 +196,14 @@ pub fn run(
         .map(|_| cleaned.report.params.plane.max_distance);
     let sensitivities = sensitivities(
         &m,
+        kept,
         profile,
         &placement,
         &params,
         &p.volume,
         plane_distance,
         damage.damage_percent,
-    );
+    )?;
     let half = sensitivities
         .iter()
         .map(|s| s.change_pp * s.change_pp)
@@ -210,7 +224,7 @@ pub fn run(
         None => None,
         Some(hp) => {
             let t = Instant::now();
-            let sample = sample_points(source, opts, select, DEFAULT_MAX_POINTS)?;
+            let sample = sample_points(kept, DEFAULT_MAX_POINTS)?;
             let seen = sample.seen();
             let hp = HoughParams {
                 base_z: Some(placement.base_z),
@@ -245,9 +259,14 @@ pub fn run(
     for r in &verdict.reasons {
         warnings.push(format!("{}: unreliable: {}", path.display(), r.message));
     }
+    if let Some(out) = &p.keep_cloud {
+        let t = Instant::now();
+        let (n, w) = write_kept(source, kept, out)?;
+        warnings.extend(w);
+        stages.push(Stage::since("write cloud", t, kept.monument_points(), n));
+    }
     Ok(RunResult {
         clean: cleaned.report,
-        classes: cleaned.classes,
         volume: vol,
         // Within [0, 100], but always holding the figure itself (noise can put it below 0).
         interval: [
@@ -276,105 +295,114 @@ pub fn ground_under(plane: Option<&Plane>, b: &Bounds) -> Option<f64> {
     plane.and_then(|pl| plane_height(pl, c[0], c[1]))
 }
 
-/// Streams the points of `source` that `select` picks (every point, or the monument of a
-/// cleaned source: its class per point from `clean`) into a bounded uniform sample of
-/// `capacity` points, in stream order: the input of the Hough baseline. The same selection in
-/// the same order gives the same sample, so `zedi hough --clean` on a raw cloud and
-/// `zedi hough` on the monument `zedi clean` wrote from it see the same points.
-pub fn sample_points(
-    source: &dyn Source,
-    opts: &StreamOptions,
-    select: Selection,
-    capacity: usize,
-) -> Result<Reservoir> {
+/// Reads `points` (every point of a file, or the monument the cleaning kept) into a bounded
+/// uniform sample of `capacity` points, in input order: the input of the Hough baseline. The
+/// same points in the same order give the same sample, so `zedi hough --clean` on a raw cloud
+/// and `zedi hough` on the monument `zedi clean` wrote from it see the same points.
+pub fn sample_points(points: &dyn PointSet, capacity: usize) -> Result<Reservoir> {
     let mut sample = Reservoir::new(capacity);
-    let mut pid = 0usize;
-    let mut o = opts.clone();
-    o.columns = Columns::XYZ;
-    for_each_chunk(source, &o, |c| {
-        match select.classes {
-            None => (0..c.len()).for_each(|i| sample.push(c.absolute(i))),
-            Some(classes) => (0..c.len())
-                .filter(|&i| classes[pid + i] == select.keep)
-                .for_each(|i| sample.push(c.absolute(i))),
-        }
-        pid += c.len();
+    points.for_each(&mut |c| {
+        (0..c.len()).for_each(|i| sample.push(c.absolute(i)));
         Ok(())
     })?;
     Ok(sample)
 }
 
-/// The damage figure's changes under each variation of the method's judgement calls. Each
-/// variation recomputes the cells' solid shares rather than keeping them from the first
-/// comparison: kept, they would cost ~8 bytes per footprint cell per slab (≈ 200 MB on a 25 M
-/// scene), against ~0.25 s per recomputation.
+/// Writes the monument's kept points (every column of `source` the cleaning kept) to the PLY
+/// file `out`, in input order: the points written and the writer's warnings.
+fn write_kept(
+    source: &dyn Source,
+    kept: &Kept,
+    out: &std::path::Path,
+) -> Result<(u64, Vec<String>)> {
+    let mut w = write::create(out, OutFormat::Ply, source.meta(), &WriteOptions::default())?;
+    kept.for_each(&mut |c| w.write(c))?;
+    let warnings = w.warnings();
+    let n = w.finish()?;
+    Ok((n, warnings))
+}
+
+/// The damage figure's changes under each variation of the method's judgement calls. The
+/// variations of the placement, the tolerance and the guard are figured in one pass over the
+/// slabs (`damage::figures`: each cell's solid share computed once per slab, the sums once per
+/// placement and tolerance, the guard only re-adds them); the coarser lattice is its own
+/// measurement.
+#[allow(clippy::too_many_arguments)]
 fn sensitivities(
     m: &Measured,
+    kept: &Kept,
     profile: &Profile,
     pl: &Placement,
     params: &DamageParams,
     vp: &VolumeParams,
     plane_distance: Option<f64>,
     d: f64,
-) -> Vec<Sensitivity> {
+) -> Result<Vec<Sensitivity>> {
     let cell = m.voxels.lattice.cell;
-    let change = |p: &Placement, q: &DamageParams, mm: &Measured| {
-        (compare(mm, profile, p, q).damage_percent - d).abs()
-    };
     let coarse = m.coarsened(2, vp.closing);
-    let grid = change(pl, params, &coarse);
-    let tolerance = [0.5, 2.0]
-        .iter()
-        .map(|f| {
-            let q = DamageParams {
-                tolerance_m: params.tolerance_m * f,
-                ..*params
-            };
-            change(pl, &q, m)
-        })
-        .fold(0.0, f64::max);
-    let mut moved = Vec::new();
+    let coarse_d = figures(&coarse, profile, &[(*pl, *params)])[0];
+    let grid = (coarse_d - d).abs();
+    drop(coarse);
+    // The monument the cleaning finds at half and twice its cluster distance, measured on the
+    // lattice twice as coarse against the monument on it (an eighth of the cells: a variant
+    // differs by the few points the distance joins or parts).
+    let mut cluster = 0.0f64;
+    for (_, points, same) in kept.variants() {
+        if same {
+            continue;
+        }
+        let mv = m.other_points_coarsened(&points, 2, vp.closing)?;
+        cluster = cluster.max((figures(&mv, profile, &[(*pl, *params)])[0] - coarse_d).abs());
+    }
+    let mut variants: Vec<(Placement, DamageParams)> = Vec::new();
+    // Tolerance halved and doubled.
+    for f in [0.5, 2.0] {
+        let q = DamageParams {
+            tolerance_m: params.tolerance_m * f,
+            ..*params
+        };
+        variants.push((*pl, q));
+    }
+    // Yaw ± 1°, centre ± one cell along x and y.
     for dyaw in [-1.0, 1.0] {
-        moved.push(Placement {
+        let q = Placement {
             yaw_deg: pl.yaw_deg + dyaw,
             ..*pl
-        });
+        };
+        variants.push((q, *params));
     }
     for (dx, dy) in [(cell, 0.0), (-cell, 0.0), (0.0, cell), (0.0, -cell)] {
-        moved.push(Placement {
+        let q = Placement {
             center: [pl.center[0] + dx, pl.center[1] + dy],
             ..*pl
-        });
+        };
+        variants.push((q, *params));
     }
-    let placement = moved
+    // The guard + 0.5 m; the plane distance moves the ground cut, which the guard follows one
+    // for one.
+    let guard = |g: f64| DamageParams {
+        guard_m: g,
+        ..*params
+    };
+    variants.push((*pl, guard(params.guard_m + 0.5)));
+    if let Some(pd) = plane_distance {
+        for dg in [-pd / 2.0, pd] {
+            variants.push((*pl, guard((params.guard_m + dg).max(0.0))));
+        }
+    }
+    let change: Vec<f64> = figures(m, profile, &variants)
         .iter()
-        .map(|q| change(q, params, m))
-        .fold(0.0, f64::max);
-    let guard = change(
-        pl,
-        &DamageParams {
-            guard_m: params.guard_m + 0.5,
-            ..*params
-        },
-        m,
-    );
-    // The plane distance moves the ground cut, which the guard follows one for one.
-    let plane = plane_distance.map_or(0.0, |pd| {
-        [-pd / 2.0, pd]
-            .iter()
-            .map(|dg| {
-                let q = DamageParams {
-                    guard_m: (params.guard_m + dg).max(0.0),
-                    ..*params
-                };
-                change(pl, &q, m)
-            })
-            .fold(0.0, f64::max)
-    });
-    vec![
+        .map(|f| (f - d).abs())
+        .collect();
+    let most = |r: std::ops::Range<usize>| {
+        change
+            .get(r)
+            .map_or(0.0, |c| c.iter().copied().fold(0.0, f64::max))
+    };
+    Ok(vec![
         Sensitivity {
             varied: "plane distance halved or doubled",
-            change_pp: plane,
+            change_pp: most(9..11),
         },
         Sensitivity {
             varied: "lattice twice as coarse",
@@ -382,15 +410,19 @@ fn sensitivities(
         },
         Sensitivity {
             varied: "tolerance halved or doubled",
-            change_pp: tolerance,
+            change_pp: most(0..2),
         },
         Sensitivity {
             varied: "yaw ± 1°, centre ± 1 cell",
-            change_pp: placement,
+            change_pp: most(2..8),
         },
         Sensitivity {
             varied: "guard + 0.5 m",
-            change_pp: guard,
+            change_pp: most(8..9),
         },
-    ]
+        Sensitivity {
+            varied: "cluster distance halved or doubled",
+            change_pp: cluster,
+        },
+    ])
 }
