@@ -10,6 +10,7 @@ mod geodata;
 mod hardening;
 mod hough;
 mod readers;
+mod report;
 mod roundtrip;
 mod run;
 mod shared;

@@ -151,7 +151,16 @@ pub(crate) fn run_to(
     // The cloud's coordinate system, as its file states it (null when it states none).
     json["srs"] = serde_json::to_value(&source.meta().srs)?;
     let title = format!("{} — {}", a.input.display(), profile.name);
-    write_report(&files, &result, &json, &title)?;
+    let input = a.input.display().to_string();
+    let reference = a.reference.display().to_string();
+    let page = report::html::Page {
+        title: &title,
+        input: &input,
+        reference: &reference,
+        profile: &profile,
+        srs: source.meta().srs.as_ref(),
+    };
+    write_report(&files, &result, &json, &page)?;
     created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
@@ -213,7 +222,7 @@ pub(crate) fn write_report(
     files: &ReportFiles,
     result: &RunResult,
     json: &serde_json::Value,
-    title: &str,
+    page: &report::html::Page,
 ) -> Result<()> {
     match std::fs::remove_file(&files.json) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -222,7 +231,7 @@ pub(crate) fn write_report(
         _ => {}
     }
     write_file_atomic(&files.csv, report::to_csv(result).as_bytes())?;
-    write_file_atomic(&files.html, report::html::to_html(result, title).as_bytes())?;
+    write_file_atomic(&files.html, report::html::to_html(result, page).as_bytes())?;
     write_file_atomic(
         &files.json,
         (serde_json::to_string_pretty(json)? + "\n").as_bytes(),

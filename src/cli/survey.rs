@@ -171,6 +171,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         .collect();
 
     let mut measured = 0;
+    // The mosaics' coordinate system (the first that states one), for the reports and the map.
+    let mut srs: Option<zedi::io::srs::Srs> = None;
     if !todo.is_empty() {
         let t = Instant::now();
         let sources = a
@@ -184,6 +186,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 .iter()
                 .for_each(|w| log.event("warn", "warning", None, w, json!({})));
         }
+        srs = sources.iter().find_map(|s| s.meta().srs.clone());
         let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
         let routed = route(&sources, &areas, &spill_dir, &g.stream, budget as usize)?;
         drop(sources);
@@ -213,7 +216,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 None => Err(anyhow::anyhow!(
                     "no point of any mosaic falls inside its area"
                 )),
-                Some((path, _)) => measure(g, a, p, path, &log),
+                Some((path, _)) => measure(g, a, p, path, srs.as_ref(), &log),
             };
             if let Some((path, _)) = &file {
                 let _ = std::fs::remove_file(path);
@@ -257,6 +260,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             }
         }
     }
+    drop(srs);
     // A run that measured nothing leaves state.json as it was (byte for byte).
     if measured > 0 {
         state.save(&a.out)?;
@@ -392,7 +396,14 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
 }
 
 /// Measures one site from its spill file and writes its report into DIR/<id>/.
-fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> Result<SiteResult> {
+fn measure(
+    g: &Global,
+    a: &SurveyArgs,
+    p: &Planned,
+    spill: &Path,
+    srs: Option<&zedi::io::srs::Srs>,
+    log: &Log,
+) -> Result<SiteResult> {
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
@@ -415,8 +426,16 @@ fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> 
     json["site"] = json!({"id": p.site.id, "name": p.site.name, "area": p.site.area});
     let dir = a.out.join(&p.site.id);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    json["srs"] = serde_json::to_value(srs)?;
     let title = format!("{} ({}) — {}", p.site.name, p.site.id, p.profile.name);
-    write_report(&ReportFiles::in_dir(&dir), &result, &json, &title)?;
+    let page = report::html::Page {
+        title: &title,
+        input: &input,
+        reference: &p.site.reference,
+        profile: &p.profile,
+        srs,
+    };
+    write_report(&ReportFiles::in_dir(&dir), &result, &json, &page)?;
     let d = &result.damage;
     Ok(SiteResult {
         id: p.site.id.clone(),

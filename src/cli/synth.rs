@@ -306,13 +306,15 @@ fn write_mosaic(
             synth.profile().to_toml().as_bytes(),
         )?;
         toml += &format!(
-            "\n[[site]]\nid = \"{id}\"\nname = \"Synthetic {} {}\"\ncenter = [{:.3}, {:.3}]\nradius_m = {:.3}\nreference = \"{refs_name}/{id}.profile.toml\"\n",
+            "\n[[site]]\nid = \"{id}\"\nname = \"Synthetic {} {}\"\ncenter = [{:.3}, {:.3}]\nradius_m = {:.3}\nreference = {}\n",
             // A profile file's sites have always been called pagodas.
             if family == "profile" { "pagoda" } else { &family },
             k + 1,
             at[0],
             at[1],
-            0.4 * spacing
+            0.4 * spacing,
+            // A TOML string: the file's name may hold quotes or backslashes.
+            toml::Value::String(format!("{refs_name}/{id}.profile.toml"))
         );
         let mut t = serde_json::to_value(synth.truth(chunk_points))?;
         t["id"] = serde_json::json!(id);

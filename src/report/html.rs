@@ -3,54 +3,81 @@
 
 use std::fmt::Write;
 
+use crate::damage::verdict::Status;
 use crate::damage::Views;
+use crate::io::srs::Srs;
 use crate::pipeline::RunResult;
+use crate::profile::Profile;
 
-const STYLE: &str = "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1000px;color:#222}\
-h1{font-size:1.5em}h2{font-size:1.15em;margin-top:1.6em}table{border-collapse:collapse}\
-td,th{padding:.2em .7em;border-bottom:1px solid #ddd;text-align:right}th:first-child,td:first-child{text-align:left}\
-.big{font-size:2.2em;font-weight:600}.muted{color:#666}.row{display:flex;gap:2em;flex-wrap:wrap;align-items:flex-start}\
-figure{margin:0}figcaption{color:#555;font-size:.9em}img{image-rendering:pixelated;border:1px solid #ccc}";
+const STYLE: &str = "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1100px;padding:0 1em;color:#222}\
+h1{font-size:1.45em;margin-bottom:.2em}h2{font-size:1.15em;margin-top:1.8em;border-bottom:1px solid #ccc}\
+table{border-collapse:collapse}td,th{padding:.2em .7em;border-bottom:1px solid #ddd;text-align:right}\
+th:first-child,td:first-child{text-align:left}.big{font-size:2em;font-weight:600;margin:.2em 0}\
+.muted{color:#666}.row{display:flex;gap:2em;flex-wrap:wrap;align-items:flex-start}\
+figure{margin:0}figcaption{color:#555;font-size:.9em;max-width:560px}img{image-rendering:pixelated}\
+.verdict{border-left:8px solid #3a3;background:#f3faf3;padding:.6em 1.2em;margin:1em 0}\
+.verdict.unreliable{border-color:#d80;background:#fff7ea}.verdict .status{font-weight:600}\
+code{background:#f2f2f2;padding:0 .25em}.files{font-size:.9em;color:#555;word-break:break-all}";
 
-/// The report page.
-pub fn to_html(r: &RunResult, title: &str) -> String {
+/// What the page shows besides the run's result: where the figures came from.
+pub struct Page<'a> {
+    /// The page's title (the input and the reference's name; escaped here).
+    pub title: &'a str,
+    /// The input, as the user named it.
+    pub input: &'a str,
+    /// The reference file.
+    pub reference: &'a str,
+    /// The reference profile.
+    pub profile: &'a Profile,
+    /// The input's coordinate system, when its file states one.
+    pub srs: Option<&'a Srs>,
+}
+
+/// The report page: the verdict first, then the drawings, the published method's figures, the
+/// placement and the timings last.
+pub fn to_html(r: &RunResult, page: &Page) -> String {
     let d = &r.damage;
     let mut s = String::new();
     let _ = write!(
         s,
         "<!doctype html><html lang=en><meta charset=utf-8><title>zedi: {t}</title><style>{STYLE}</style><body>\
-<h1>zedi report: {t}</h1>\
-<p class=big>{:.2} % missing <span class=muted>[{:.2} – {:.2} %]</span></p>\
-<p>Remaining volume {:.1} m³ of the reference {:.1} m³ (missing {:.1} m³). Remaining height {:.2} m. \
-zedi {}.</p>",
-        d.damage_percent,
-        r.interval[0],
-        r.interval[1],
-        d.remaining_volume_m3,
-        d.reference_volume_m3,
-        d.damaged_volume_m3,
-        d.height_m,
+<h1>zedi report: {t}</h1><p class=files>cloud <code>{}</code> · reference <code>{}</code> · coordinates {} · zedi {}</p>",
+        escape(page.input),
+        escape(page.reference),
+        escape(&srs_name(page.srs)),
         env!("CARGO_PKG_VERSION"),
-        t = escape(title),
+        t = escape(page.title),
     );
-    if !r.warnings.is_empty() {
+    s += &verdict(r, page.profile);
+    let reasons: Vec<&str> = r
+        .verdict
+        .reasons
+        .iter()
+        .map(|x| x.message.as_str())
+        .collect();
+    let other: Vec<&String> = r
+        .warnings
+        .iter()
+        .filter(|w| !reasons.iter().any(|m| w.ends_with(m)))
+        .collect();
+    if !other.is_empty() {
         s += "<h2>Warnings</h2><ul>";
-        for w in &r.warnings {
+        for w in other {
             let _ = write!(s, "<li>{}</li>", escape(w));
         }
         s += "</ul>";
     }
-    s += "<div class=row><figure>";
-    s += &pie(d.remaining_volume_m3, d.damaged_volume_m3.max(0.0));
-    s += "<figcaption>Remaining and missing volume</figcaption></figure><figure>";
-    s += &stage_bars(r);
-    s += "<figcaption>Seconds per stage</figcaption></figure></div>";
-    s += "<h2>Cross-section area by height</h2><figure>";
-    s += &area_plot(r);
-    s += "<figcaption>Reference section (grey) and the measured section inside it (blue), per slab; \
-shaded: below the guard height, extrapolated.</figcaption></figure>";
-    s += "<h2>Where the volume is missing</h2><div class=row>";
+    s += "<h2>The monument against its reference</h2><div class=row>";
     let v = &d.views;
+    let _ = write!(
+        s,
+        "<figure><img alt='elevation view' width='420' src='data:image/png;base64,{}'>\
+<figcaption>Elevation, looking across the faces (yaw {:.1}°): share of the section missing at each height and position; grey outside the reference.</figcaption></figure>",
+        base64(&elevation_png(v)),
+        d.placement.yaw_deg
+    );
+    s += &tier_table(r);
+    s += "</div><h2>Where the volume is missing, from above</h2>";
     let _ = write!(
         s,
         "<figure><img alt='top view' width='400' src='data:image/png;base64,{}'>\
@@ -58,44 +85,18 @@ shaded: below the guard height, extrapolated.</figcaption></figure>";
         base64(&top_png(v)),
         v.top_cell_m
     );
-    let _ = write!(
-        s,
-        "<figure><img alt='elevation view' width='400' src='data:image/png;base64,{}'>\
-<figcaption>Elevation, looking across the faces (yaw {:.1}°): share of the section missing at each height and position; grey outside the reference.</figcaption></figure></div>",
-        base64(&elevation_png(v)),
-        d.placement.yaw_deg
-    );
-    s += "<h2>Per tier</h2><table><tr><th>tier</th><th>shape</th><th>from m</th><th>to m</th><th>reference m³</th><th>remaining m³</th><th>damage %</th></tr>";
-    for t in &d.tiers {
-        let _ = write!(
-            s,
-            "<tr><td>{}</td><td>{:?}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td></tr>",
-            t.tier, t.shape, t.from_m, t.to_m, t.reference_volume_m3, t.remaining_volume_m3, t.damage_percent
-        );
-    }
-    s += "</table>";
+    s += "<h2>Cross-section area by height</h2><figure>";
+    s += &area_plot(r);
+    s += "<figcaption>Reference section (grey) and the measured section inside it (blue), per slab; \
+shaded: below the guard height, extrapolated.</figcaption></figure>";
+    s += &published(r);
     let pl = &d.placement;
     let _ = write!(
         s,
-        "<h2>Method figures</h2><table><tr><th>figure</th><th>damage %</th><th>note</th></tr>\
-<tr><td>slices vs reference (zedi)</td><td>{:.2}</td><td>interval {:.2} – {:.2}</td></tr>\
-<tr><td>pixel fill (eq. 5.2)</td><td>{:.2}</td><td>{} of {} silhouette pixels empty</td></tr>\
-<tr><td>rectangle model</td><td>{:.2}</td><td>{:.2} × {:.2} × {:.2} m = {:.1} m³ vs {:.1} m³</td></tr>{}</table>\
-<h2>Placement and uncertainty</h2><p>Reference centre ({:.3}, {:.3}) {}, base z {:.3} {}, yaw {:.2}° {}; \
-fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>varied</th><th>change, pp</th></tr>",
-        d.damage_percent,
-        r.interval[0],
-        r.interval[1],
-        d.pixel_fill.damage_percent,
-        d.pixel_fill.missing_pixels,
-        d.pixel_fill.silhouette_pixels,
-        d.rectangle.damage_percent,
-        d.rectangle.length_m,
-        d.rectangle.width_m,
-        d.rectangle.height_m,
-        d.rectangle.volume_m3,
-        d.rectangle.reference_volume_m3,
-        hough_rows(r),
+        "<h2>Placement and uncertainty</h2><p>Reference centre ({:.3}, {:.3}) {}, base z {:.3} {}, yaw {:.2}° {}; \
+fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p>\
+<p>The interval is the figure ± the root sum of squares of how much it moves when each of the method's judgement calls is varied, \
+plus a floor of {:.1} points for the spread between scans of one scene:</p><table><tr><th>varied</th><th>change, points</th></tr>",
         pl.center[0],
         pl.center[1],
         pl.how.center,
@@ -105,7 +106,8 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         pl.how.yaw_deg,
         pl.fit_band_m[0],
         pl.fit_band_m[1],
-        pl.width_residual_m
+        pl.width_residual_m,
+        crate::pipeline::INTERVAL_FLOOR_PP,
     );
     for x in &r.sensitivities {
         let _ = write!(
@@ -121,7 +123,7 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         "</table><h2>Points</h2><table><tr><th>stage</th><th>points</th></tr>\
 <tr><td>input</td><td>{}</td></tr><tr><td>region of interest</td><td>{}</td></tr>\
 <tr><td>ground</td><td>{}</td></tr><tr><td>outliers</td><td>{}</td></tr><tr><td>monument</td><td>{}</td></tr></table>\
-<p class=muted>Cells {:.3} m, slabs {:.3} m, tolerance {:.3} m, guard {:.2} m.</p></body></html>",
+<p class=muted>Cells {:.3} m, slabs {:.3} m, tolerance {:.3} m, guard {:.2} m.</p>",
         c.points_in,
         c.points_roi,
         c.ground,
@@ -132,8 +134,147 @@ fitted on heights {:.2}–{:.2} m, width residual {:.3} m.</p><table><tr><th>var
         d.params.tolerance_m,
         d.params.guard_m
     );
+    let total: f64 = r.stages.iter().map(|st| st.seconds).sum();
+    let _ = write!(
+        s,
+        "<h2>Timings</h2><figure>{}<figcaption>Seconds per stage; {total:.1} s in all.</figcaption></figure></body></html>",
+        stage_bars(r)
+    );
     s.push('\n');
     s
+}
+
+/// The coordinate system in a few words.
+pub(crate) fn srs_name(srs: Option<&Srs>) -> String {
+    match srs {
+        None => "not stated by the file".into(),
+        Some(x) => match (&x.name, x.epsg) {
+            (Some(n), Some(e)) => format!("{n} (EPSG:{e})"),
+            (Some(n), None) => n.clone(),
+            (None, Some(e)) => format!("EPSG:{e}"),
+            (None, None) => "stated, unnamed".into(),
+        },
+    }
+}
+
+/// The verdict block: the figure, its interval, the run's status and reasons, in words.
+fn verdict(r: &RunResult, profile: &Profile) -> String {
+    let d = &r.damage;
+    let ok = r.verdict.status == Status::Ok;
+    let mut s = format!(
+        "<section class='verdict{}'><p class=big>{:.1} % of the monument is missing</p>\
+<p>Most likely between {:.1} % and {:.1} %: the figure moves that much when the method's judgement calls vary. \
+{:.0} m³ of the {:.0} m³ the intact monument would have are gone; {:.0} m³ remain. \
+It stands {:.1} m high where the reference is {:.1} m.</p>",
+        if ok { "" } else { " unreliable" },
+        d.damage_percent,
+        r.interval[0],
+        r.interval[1],
+        d.damaged_volume_m3.max(0.0),
+        d.reference_volume_m3,
+        d.remaining_volume_m3,
+        d.height_m,
+        profile.height()
+    );
+    let mut lost: Vec<_> = d
+        .tiers
+        .iter()
+        .filter(|t| t.damage_percent >= 1.0 && t.reference_volume_m3 > 0.0)
+        .collect();
+    lost.sort_by(|a, b| {
+        let m = |t: &&crate::damage::TierRow| t.reference_volume_m3 - t.remaining_volume_m3;
+        m(b).total_cmp(&m(a))
+    });
+    if !lost.is_empty() {
+        let parts: Vec<String> = lost
+            .iter()
+            .map(|t| {
+                let gone = t.reference_volume_m3 - t.remaining_volume_m3;
+                let share = if t.damage_percent >= 99.5 {
+                    "all of it".to_string()
+                } else {
+                    format!("{:.0} % of it", t.damage_percent)
+                };
+                format!(
+                    "tier {} ({:.1}–{:.1} m), {gone:.1} m³, {share}",
+                    t.tier, t.from_m, t.to_m
+                )
+            })
+            .collect();
+        let _ = write!(s, "<p>Missing, largest first: {}.</p>", parts.join("; "));
+    }
+    if ok {
+        s += "<p class=status>✔ Every check zedi makes on its own evidence passed: the figure can be used.</p>";
+    } else {
+        let _ = write!(
+            s,
+            "<p class=status>⚠ Unreliable: do not act on this figure without a look. {} of zedi's checks on its own evidence failed:</p><ul>",
+            r.verdict.reasons.len()
+        );
+        for x in &r.verdict.reasons {
+            let _ = write!(
+                s,
+                "<li>{} <span class=muted>({})</span></li>",
+                escape(&x.message),
+                x.code
+            );
+        }
+        s += "</ul>";
+    }
+    s + "</section>"
+}
+
+/// The per-tier table.
+fn tier_table(r: &RunResult) -> String {
+    let mut s = String::from(
+        "<table><caption>Per tier, from the base up</caption><tr><th>tier</th><th>shape</th><th>from m</th><th>to m</th>\
+<th>reference m³</th><th>remaining m³</th><th>missing %</th></tr>",
+    );
+    for t in r.damage.tiers.iter().rev() {
+        let cells = [
+            t.tier.to_string(),
+            format!("{:?}", t.shape).to_lowercase(),
+            format!("{:.2}", t.from_m),
+            format!("{:.2}", t.to_m),
+            format!("{:.1}", t.reference_volume_m3),
+            format!("{:.1}", t.remaining_volume_m3),
+            format!("{:.1}", t.damage_percent),
+        ];
+        s += "<tr>";
+        cells.iter().for_each(|c| s += &format!("<td>{c}</td>"));
+        s += "</tr>";
+    }
+    s + "</table>"
+}
+
+/// The published method's figures, what each measures and why they differ from zedi's.
+fn published(r: &RunResult) -> String {
+    let d = &r.damage;
+    format!(
+        "<h2>The published method's figures</h2>\
+<p>The study zedi follows published two simpler figures; they are here to compare with its tables, \
+not to act on. They measure shapes, not volume, so they differ from the figure above by design:</p>\
+<table><tr><th>figure</th><th>missing %</th><th>what it measures</th></tr>\
+<tr><td>zedi: slices against the reference</td><td>{:.2}</td><td style='text-align:left'>the volume: each {:.2} m slab's measured section inside the placed reference, summed (interval {:.2} – {:.2} %)</td></tr>\
+<tr><td>pixel fill (eq. 5.2)</td><td>{:.2}</td><td style='text-align:left'>the side view's area: {} of {} pixels of the reference's elevation silhouette have no point behind them. \
+A pixel counts whole or not at all whatever the depth behind it, and a tall thin part weighs by its height, not its volume.</td></tr>\
+<tr><td>rectangle model</td><td>{:.2}</td><td style='text-align:left'>the bounding box: {:.2} × {:.2} × {:.2} m = {:.1} m³ against the reference's box {:.1} m³ (widest width² × height). \
+A tapering monument fills a small part of its box, and a lost top lowers the whole box.</td></tr>{}</table>",
+        d.damage_percent,
+        r.volume.slice_m,
+        r.interval[0],
+        r.interval[1],
+        d.pixel_fill.damage_percent,
+        d.pixel_fill.missing_pixels,
+        d.pixel_fill.silhouette_pixels,
+        d.rectangle.damage_percent,
+        d.rectangle.length_m,
+        d.rectangle.width_m,
+        d.rectangle.height_m,
+        d.rectangle.volume_m3,
+        d.rectangle.reference_volume_m3,
+        hough_rows(r),
+    )
 }
 
 /// The Hough baseline's rows of the method table, and the slice method's time beside it.
@@ -150,7 +291,7 @@ fn hough_rows(r: &RunResult) -> String {
         _ => "no apex found".into(),
     };
     format!(
-        "<tr><td>3-D Hough baseline (silhouette to the apex)</td><td>{pct}</td><td>{} · {:.1} s (slices: {:.1} s)</td></tr>",
+        "<tr><td>3-D Hough baseline (silhouette to the apex)</td><td>{pct}</td><td style='text-align:left'>the height: lines fitted to the faces meet at the intact apex; {} · {:.1} s (slices: {:.1} s)</td></tr>",
         escape(&apex),
         h.seconds,
         r.slice_seconds
@@ -164,33 +305,6 @@ pub(crate) fn escape(s: &str) -> String {
         .replace('>', "&gt;")
         .replace('\'', "&#39;")
         .replace('"', "&quot;")
-}
-
-/// A two-slice pie.
-fn pie(remaining: f64, missing: f64) -> String {
-    let total = (remaining + missing).max(f64::MIN_POSITIVE);
-    let f = (missing / total).clamp(0.0, 1.0);
-    let (cx, cy, r) = (110.0, 110.0, 100.0);
-    let a = f * std::f64::consts::TAU;
-    let (x, y) = (cx + r * a.sin(), cy - r * a.cos());
-    let large = u8::from(f > 0.5);
-    let slice = if f >= 1.0 {
-        format!("<circle cx='{cx}' cy='{cy}' r='{r}' fill='#d33'/>")
-    } else if f <= 0.0 {
-        String::new()
-    } else {
-        format!(
-            "<path d='M{cx},{cy} L{cx},{} A{r},{r} 0 {large} 1 {x:.2},{y:.2} Z' fill='#d33'/>",
-            cy - r
-        )
-    };
-    format!(
-        "<svg width='440' height='230' role='img'><circle cx='{cx}' cy='{cy}' r='{r}' fill='#4a90d9'/>{slice}\
-<rect x='230' y='80' width='14' height='14' fill='#4a90d9'/><text x='250' y='92'>remaining {:.1} %</text>\
-<rect x='230' y='110' width='14' height='14' fill='#d33'/><text x='250' y='122'>missing {:.1} %</text></svg>",
-        100.0 * (1.0 - f),
-        100.0 * f
-    )
 }
 
 /// Horizontal bars of seconds per stage.

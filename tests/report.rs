@@ -1,0 +1,170 @@
+//! The pages people read: report.html and the survey's index.html, summary.csv and
+//! summary.geojson, checked through the binary on a small synthetic survey whose names and file
+//! names carry HTML and CSV's special characters.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use serde_json::Value;
+
+use crate::util::*;
+
+/// A site name and a file-name part that would break a page or a CSV row unescaped.
+const NASTY_NAME: &str = "<script>alert(\"x\")</script> & 'q', Bagan";
+const NASTY_FILE: &str = "m<script>'\"x";
+
+struct Fixture {
+    dir: PathBuf,
+    /// The survey's folder (three sites, the first named NASTY_NAME).
+    survey: PathBuf,
+    /// A `zedi run` report of a single monument in a file named with NASTY_FILE.
+    run: PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-fixture");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let mosaic = dir.join(format!("{NASTY_FILE}.ply"));
+        let r = zedi(&[
+            "synth",
+            "--quiet",
+            "--sites",
+            "3",
+            "--points",
+            "400000",
+            "--seed",
+            "3",
+            "--out",
+            mosaic.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        let catalog = dir.join(format!("{NASTY_FILE}.sites.toml"));
+        let text = std::fs::read_to_string(&catalog).unwrap();
+        let toml_name = NASTY_NAME.replace('\\', "\\\\").replace('"', "\\\"");
+        let text = text.replacen("Synthetic pagoda 1", &toml_name, 1);
+        std::fs::write(&catalog, text).unwrap();
+        let survey = dir.join("survey");
+        let r = zedi(&[
+            "survey",
+            "--quiet",
+            catalog.to_str().unwrap(),
+            mosaic.to_str().unwrap(),
+            "--out",
+            survey.to_str().unwrap(),
+        ]);
+        assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+        let scene = dir.join(format!("{NASTY_FILE}-one.ply"));
+        let r = zedi(&[
+            "synth",
+            "--quiet",
+            "--points",
+            "600000",
+            "--seed",
+            "7",
+            "--damage",
+            "spire:35%,corner:1:2:3",
+            "--out",
+            scene.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        let run = dir.join("run");
+        let reference = dir.join(format!("{NASTY_FILE}-one.profile.toml"));
+        let r = zedi(&[
+            "run",
+            "--quiet",
+            scene.to_str().unwrap(),
+            "--reference",
+            reference.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+        ]);
+        assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+        Fixture { dir, survey, run }
+    })
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(&read(p)).unwrap()
+}
+
+/// The escaped form of `s` in HTML text and attributes.
+fn escaped(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('\'', "&#39;")
+        .replace('"', "&quot;")
+}
+
+#[test]
+fn report_names_and_paths_are_escaped_in_html_and_csv() {
+    let f = fixture();
+    // A site name in the survey's pages and its own report.
+    let index = read(&f.survey.join("index.html"));
+    let site = read(&f.survey.join("site-01/report.html"));
+    for (what, page) in [("index.html", &index), ("site-01/report.html", &site)] {
+        assert!(
+            page.contains(&escaped(NASTY_NAME)),
+            "{what} lacks the escaped name"
+        );
+        assert!(!page.contains("<script>alert"), "{what} holds the raw name");
+        assert!(!page.contains(NASTY_FILE), "{what} holds the raw file name");
+        assert!(
+            page.contains(&escaped(NASTY_FILE)),
+            "{what}: the mosaic's name"
+        );
+    }
+    // A file name in a run's report.
+    let run = read(&f.run.join("report.html"));
+    assert!(!run.contains(NASTY_FILE) && !run.contains("<script>alert"));
+    assert!(run.contains(&escaped(&format!("{NASTY_FILE}-one.ply"))));
+    // summary.csv: the name quoted, its quotes doubled, one row per site.
+    let csv = read(&f.survey.join("summary.csv"));
+    let quoted = format!("\"{}\"", NASTY_NAME.replace('"', "\"\""));
+    assert!(csv.contains(&format!("site-01,{quoted},")), "{csv}");
+    assert_eq!(csv.lines().count(), 4, "{csv}");
+    let _ = &f.dir;
+}
+
+#[test]
+fn report_states_the_verdict_first_in_words() {
+    let f = fixture();
+    let html = read(&f.run.join("report.html"));
+    let r = json(&f.run.join("report.json"));
+    let d = r["damage_percent"].as_f64().unwrap();
+    let [lo, hi] = [0, 1].map(|i| r["damage_percent_interval"][i].as_f64().unwrap());
+    let verdict = html.find("class='verdict").expect("a verdict block");
+    let headline = format!("{d:.1} % of the monument is missing");
+    let at = html.find(&headline).expect("the figure in words");
+    assert!(
+        at > verdict && at < html.find("<h2>").unwrap(),
+        "the figure comes first"
+    );
+    assert!(html.contains(&format!("between {lo:.1} % and {hi:.1} %")));
+    match r["status"].as_str().unwrap() {
+        "ok" => assert!(html.contains("the figure can be used")),
+        _ => {
+            assert!(html.contains("Unreliable"));
+            for reason in r["reasons"].as_array().unwrap() {
+                assert!(html.contains(&escaped(reason["message"].as_str().unwrap())));
+            }
+        }
+    }
+    // The sections in the order a reader needs them; timings last.
+    let order = [
+        "The monument against its reference",
+        "The published method",
+        "Placement and uncertainty",
+        "Timings",
+    ];
+    let pos: Vec<usize> = order.iter().map(|h| html.find(h).expect(h)).collect();
+    assert!(pos.windows(2).all(|w| w[0] < w[1]), "{pos:?}");
+    assert!(html.contains("pixel fill") && html.contains("what it measures"));
+}
