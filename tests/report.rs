@@ -168,3 +168,37 @@ fn report_states_the_verdict_first_in_words() {
     assert!(pos.windows(2).all(|w| w[0] < w[1]), "{pos:?}");
     assert!(html.contains("pixel fill") && html.contains("what it measures"));
 }
+
+#[test]
+fn report_drawings_have_axes_scales_and_legends() {
+    let f = fixture();
+    let html = read(&f.run.join("report.html"));
+    for what in [
+        // The elevation drawing, the top view and the area plot: axis titles.
+        "height above the base, m",
+        "along the faces from the centre, m",
+        "east of the centre, m",
+        "north of the centre, m",
+        "cross-section area, m²",
+        // Colour bars, the north arrow, the direction of view, the legend.
+        "share missing in depth",
+        "missing height",
+        "font-weight='600' text-anchor='middle'>N</text>",
+        "looking toward",
+        "measured outline",
+        "outside the reference",
+    ] {
+        assert!(html.contains(what), "report.html lacks {what:?}");
+    }
+    // Tick labels along the height: 0, 5, 10, 15, 20 (the demo pagoda is 24 m).
+    for t in ["0", "5", "10", "15", "20"] {
+        assert!(
+            html.contains(&format!("text-anchor='end'>{t}</text>")),
+            "no height tick {t}"
+        );
+    }
+    // A scale bar of round metres.
+    assert!(
+        html.contains(" m</text>") && html.contains("10 m</text>") || html.contains("5 m</text>")
+    );
+}

@@ -521,6 +521,11 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     pub(crate) hough: bool,
 
+    /// Points of the monument drawn in report.html's 3-D view (a uniform sample of those kept;
+    /// 0 leaves the view out). At most 1000000; the default keeps the page under 5 MB.
+    #[arg(long, value_name = "N", default_value_t = zedi::report::sample::DEFAULT_VIEW_POINTS)]
+    pub(crate) view_points: usize,
+
     /// Height of the monument's base (absolute) [default: the ground plane under its centre].
     #[arg(long, value_name = "Z", allow_hyphen_values = true)]
     pub(crate) base_z: Option<f64>,
@@ -575,6 +580,11 @@ pub(crate) struct SurveyArgs {
     /// monument, cloud units [default: 2 × cell]; a site may set its own `tolerance`.
     #[arg(long, value_name = "M")]
     pub(crate) tolerance: Option<f64>,
+
+    /// Points of the monument drawn in report.html's 3-D view (a uniform sample of those kept;
+    /// 0 leaves the view out). At most 1000000; the default keeps the page under 5 MB.
+    #[arg(long, value_name = "N", default_value_t = zedi::report::sample::DEFAULT_VIEW_POINTS)]
+    pub(crate) view_points: usize,
 
     /// Testing: abort the process (as a kill would) after measuring N sites.
     #[arg(long, hide = true, value_name = "N")]

@@ -101,6 +101,7 @@ pub(crate) fn run_to(
             ..zedi::hough::HoughParams::default()
         });
     }
+    view_points_option(a.view_points)?;
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
     if !a.force {
@@ -142,6 +143,7 @@ pub(crate) fn run_to(
             n,
         ));
     }
+    let sample = view_sample(g, source.as_ref(), &mut result, a.view_points)?;
     let mut json = report::to_json(
         &result,
         &a.input.display().to_string(),
@@ -159,11 +161,42 @@ pub(crate) fn run_to(
         reference: &reference,
         profile: &profile,
         srs: source.meta().srs.as_ref(),
+        sample: sample.as_ref(),
     };
     write_report(&files, &result, &json, &page)?;
     created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
+}
+
+/// Checks `--view-points`.
+pub(crate) fn view_points_option(n: usize) -> Result<()> {
+    let max = zedi::report::sample::MAX_VIEW_POINTS;
+    if n > max {
+        return Err(Usage(format!("--view-points {n}: at most {max}")).into());
+    }
+    Ok(())
+}
+
+/// The report's sample of the kept points (`None` with `--view-points 0`), timed as a stage.
+pub(crate) fn view_sample(
+    g: &Global,
+    source: &dyn zedi::io::Source,
+    result: &mut RunResult,
+    n: usize,
+) -> Result<Option<zedi::report::sample::ViewSample>> {
+    if n == 0 {
+        return Ok(None);
+    }
+    let t = std::time::Instant::now();
+    let s = zedi::report::sample::monument_sample(source, &g.stream, &result.classes, n)?;
+    result.stages.push(zedi::clean::Stage::since(
+        "report sample",
+        t,
+        result.clean.points_in,
+        s.points.len() as u64,
+    ));
+    Ok(Some(s))
 }
 
 /// The Hough baseline's line of the summary.

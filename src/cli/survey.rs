@@ -101,6 +101,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     // The command line's own parameters first: a bad option is a usage error (exit 2).
     run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
+    super::run::view_points_option(a.view_points)?;
     let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
     // A run that fails before writing anything leaves no empty folder behind.
     let _created = Cleanup::create_dir_all(&a.out)
@@ -407,8 +408,9 @@ fn measure(
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
-    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
+    let mut result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
         .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
+    let sample = super::run::view_sample(g, source.as_ref(), &mut result, a.view_points)?;
     for w in &result.warnings {
         let w = w.replace(&name, "its points");
         log.event("warn", "warning", Some(&p.site.id), &w, json!({}));
@@ -434,6 +436,7 @@ fn measure(
         reference: &p.site.reference,
         profile: &p.profile,
         srs,
+        sample: sample.as_ref(),
     };
     write_report(&ReportFiles::in_dir(&dir), &result, &json, &page)?;
     let d = &result.damage;

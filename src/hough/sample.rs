@@ -7,18 +7,18 @@ use crate::rng::Rng;
 /// Seed of the sample, fixed so that a run is reproducible.
 const SEED: u64 = 0x4854_3344; // "HT3D"
 
-/// Keeps a uniform sample of at most `capacity` points of everything pushed.
+/// Keeps a uniform sample of at most `capacity` items (points, by default) of everything pushed.
 #[derive(Debug, Clone)]
-pub struct Reservoir {
+pub struct Reservoir<T = [f64; 3]> {
     capacity: usize,
     seen: u64,
     rng: Rng,
-    points: Vec<[f64; 3]>,
+    points: Vec<T>,
 }
 
-impl Reservoir {
+impl<T> Reservoir<T> {
     /// An empty reservoir for `capacity` points (at least 1).
-    pub fn new(capacity: usize) -> Reservoir {
+    pub fn new(capacity: usize) -> Reservoir<T> {
         Reservoir {
             capacity: capacity.max(1),
             seen: 0,
@@ -28,7 +28,7 @@ impl Reservoir {
     }
 
     /// Offers one point.
-    pub fn push(&mut self, p: [f64; 3]) {
+    pub fn push(&mut self, p: T) {
         if self.points.len() < self.capacity {
             self.points.push(p);
         } else {
@@ -53,7 +53,7 @@ impl Reservoir {
     }
 
     /// The sample.
-    pub fn into_points(self) -> Vec<[f64; 3]> {
+    pub fn into_points(self) -> Vec<T> {
         self.points
     }
 }

@@ -3,13 +3,14 @@
 
 use std::fmt::Write;
 
+use super::sample::ViewSample;
+use super::svg;
 use crate::damage::verdict::Status;
-use crate::damage::Views;
 use crate::io::srs::Srs;
 use crate::pipeline::RunResult;
 use crate::profile::Profile;
 
-const STYLE: &str = "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1100px;padding:0 1em;color:#222}\
+const STYLE: &str = "body{font:15px/1.45 system-ui,sans-serif;margin:2em auto;max-width:1200px;padding:0 1em;color:#222}\
 h1{font-size:1.45em;margin-bottom:.2em}h2{font-size:1.15em;margin-top:1.8em;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse}td,th{padding:.2em .7em;border-bottom:1px solid #ddd;text-align:right}\
 th:first-child,td:first-child{text-align:left}.big{font-size:2em;font-weight:600;margin:.2em 0}\
@@ -17,7 +18,7 @@ th:first-child,td:first-child{text-align:left}.big{font-size:2em;font-weight:600
 figure{margin:0}figcaption{color:#555;font-size:.9em;max-width:560px}img{image-rendering:pixelated}\
 .verdict{border-left:8px solid #3a3;background:#f3faf3;padding:.6em 1.2em;margin:1em 0}\
 .verdict.unreliable{border-color:#d80;background:#fff7ea}.verdict .status{font-weight:600}\
-code{background:#f2f2f2;padding:0 .25em}.files{font-size:.9em;color:#555;word-break:break-all}";
+table.small{font-size:.88em}code{background:#f2f2f2;padding:0 .25em}.files{font-size:.9em;color:#555;word-break:break-all}";
 
 /// What the page shows besides the run's result: where the figures came from.
 pub struct Page<'a> {
@@ -31,6 +32,8 @@ pub struct Page<'a> {
     pub profile: &'a Profile,
     /// The input's coordinate system, when its file states one.
     pub srs: Option<&'a Srs>,
+    /// The kept points, sampled (the 3-D view and the measured outline); `None`: no view.
+    pub sample: Option<&'a ViewSample>,
 }
 
 /// The report page: the verdict first, then the drawings, the published method's figures, the
@@ -67,28 +70,26 @@ pub fn to_html(r: &RunResult, page: &Page) -> String {
         }
         s += "</ul>";
     }
-    s += "<h2>The monument against its reference</h2><div class=row>";
-    let v = &d.views;
+    s += "<h2>The monument against its reference</h2><div class=row><figure>";
+    s += &svg::elevation(r, page.profile, page.sample);
     let _ = write!(
         s,
-        "<figure><img alt='elevation view' width='420' src='data:image/png;base64,{}'>\
-<figcaption>Elevation, looking across the faces (yaw {:.1}°): share of the section missing at each height and position; grey outside the reference.</figcaption></figure>",
-        base64(&elevation_png(v)),
-        d.placement.yaw_deg
+        "<figcaption>Elevation drawing, looking across the faces: inside the reference's outline (dashed), \
+the colour is the share of the section missing along each line of sight (a corner broken off shows \
+where it was, in proportion to its depth). The blue line is the outline of the kept points.</figcaption></figure>{}</div>",
+        tier_table(r)
     );
-    s += &tier_table(r);
-    s += "</div><h2>Where the volume is missing, from above</h2>";
+    s += "<h2>Where the volume is missing, and how much at each height</h2><div class=row><figure>";
+    s += &svg::top(r, page.profile);
     let _ = write!(
         s,
-        "<figure><img alt='top view' width='400' src='data:image/png;base64,{}'>\
-<figcaption>Top view: missing height per cell (white none, red = the full reference height); grey outside the footprint. North up, {:.2} m cells.</figcaption></figure>",
-        base64(&top_png(v)),
-        v.top_cell_m
+        "<figcaption>Seen from above, north up: the height missing over each {:.2} m cell, \
+the reference's base outline dashed. Centre ({:.2}, {:.2}).</figcaption></figure><figure>",
+        d.views.top_cell_m, d.placement.center[0], d.placement.center[1]
     );
-    s += "<h2>Cross-section area by height</h2><figure>";
-    s += &area_plot(r);
-    s += "<figcaption>Reference section (grey) and the measured section inside it (blue), per slab; \
-shaded: below the guard height, extrapolated.</figcaption></figure>";
+    s += &svg::area_by_height(r, page.profile);
+    s += "<figcaption>The cross-section area of each slab: where the blue line falls short of the grey, \
+volume is missing.</figcaption></figure></div>";
     s += &published(r);
     let pl = &d.placement;
     let _ = write!(
@@ -227,7 +228,7 @@ It stands {:.1} m high where the reference is {:.1} m.</p>",
 /// The per-tier table.
 fn tier_table(r: &RunResult) -> String {
     let mut s = String::from(
-        "<table><caption>Per tier, from the base up</caption><tr><th>tier</th><th>shape</th><th>from m</th><th>to m</th>\
+        "<table class=small><caption>Per tier, from the top down</caption><tr><th>tier</th><th>shape</th><th>from m</th><th>to m</th>\
 <th>reference m³</th><th>remaining m³</th><th>missing %</th></tr>",
     );
     for t in r.damage.tiers.iter().rev() {
@@ -254,7 +255,7 @@ fn published(r: &RunResult) -> String {
         "<h2>The published method's figures</h2>\
 <p>The study zedi follows published two simpler figures; they are here to compare with its tables, \
 not to act on. They measure shapes, not volume, so they differ from the figure above by design:</p>\
-<table><tr><th>figure</th><th>missing %</th><th>what it measures</th></tr>\
+<table><tr><th>figure</th><th>missing %</th><th style='text-align:left'>what it measures</th></tr>\
 <tr><td>zedi: slices against the reference</td><td>{:.2}</td><td style='text-align:left'>the volume: each {:.2} m slab's measured section inside the placed reference, summed (interval {:.2} – {:.2} %)</td></tr>\
 <tr><td>pixel fill (eq. 5.2)</td><td>{:.2}</td><td style='text-align:left'>the side view's area: {} of {} pixels of the reference's elevation silhouette have no point behind them. \
 A pixel counts whole or not at all whatever the depth behind it, and a tall thin part weighs by its height, not its volume.</td></tr>\
@@ -329,47 +330,8 @@ fn stage_bars(r: &RunResult) -> String {
     s + "</svg>"
 }
 
-/// Reference and inside areas against height.
-fn area_plot(r: &RunResult) -> String {
-    let rows = &r.damage.slabs;
-    let (w, h, m) = (900.0, 320.0, 45.0);
-    let zmax = rows.last().map_or(1.0, |x| x.to_m).max(1e-9);
-    let amax = rows
-        .iter()
-        .map(|x| x.reference_area_m2.max(x.inside_area_m2))
-        .fold(1e-9, f64::max);
-    let px = |z: f64| m + (w - 2.0 * m) * z / zmax;
-    let py = |a: f64| h - m + (2.0 * m - h) * a / amax;
-    let line = |f: &dyn Fn(&crate::damage::SlabRow) -> f64| {
-        rows.iter()
-            .map(|x| format!("{:.1},{:.1}", px((x.from_m + x.to_m) / 2.0), py(f(x))))
-            .collect::<Vec<_>>()
-            .join(" ")
-    };
-    let guard = r.damage.params.guard_m.clamp(0.0, zmax);
-    format!(
-        "<svg width='{w}' height='{h}' role='img'><rect x='{m}' y='{m}' width='{:.1}' height='{:.1}' fill='#eee'/>\
-<polyline points='{}' fill='none' stroke='#999' stroke-width='3'/><polyline points='{}' fill='none' stroke='#2a6fd6' stroke-width='1.5'/>\
-<line x1={m} y1={:.1} x2={:.1} y2={:.1} stroke='#333'/><line x1={m} y1={m} x2={m} y2={:.1} stroke='#333'/>\
-<text x='{:.1}' y='{:.1}' text-anchor='middle'>height above the base, m (0 – {zmax:.1})</text>\
-<text x='5' y='{:.1}'>{amax:.0} m²</text><text x='5' y='{:.1}'>0</text></svg>",
-        px(guard) - m,
-        h - 2.0 * m,
-        line(&|x| x.reference_area_m2),
-        line(&|x| x.inside_area_m2),
-        h - m,
-        w - m,
-        h - m,
-        h - m,
-        w / 2.0,
-        h - 10.0,
-        m + 5.0,
-        h - m
-    )
-}
-
 /// RGB PNG of a row-major grid, flipped so the first row is at the bottom.
-fn png(width: usize, height: usize, rgb: &[u8]) -> Vec<u8> {
+pub(crate) fn png(width: usize, height: usize, rgb: &[u8]) -> Vec<u8> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, width as u32, height as u32);
@@ -386,42 +348,8 @@ fn png(width: usize, height: usize, rgb: &[u8]) -> Vec<u8> {
     out
 }
 
-/// White → red by `t` in 0..1.
-fn heat(t: f32) -> [u8; 3] {
-    let t = t.clamp(0.0, 1.0);
-    [255, (255.0 * (1.0 - t)) as u8, (255.0 * (1.0 - t)) as u8]
-}
-
-fn top_png(v: &Views) -> Vec<u8> {
-    let n = v.top_nx;
-    let max = v.top_reference_m.iter().copied().fold(1e-6, f32::max);
-    let mut rgb = Vec::with_capacity(n * n * 3);
-    for (miss, reference) in v.top_missing_m.iter().zip(&v.top_reference_m) {
-        if *reference <= 0.0 {
-            rgb.extend_from_slice(&[200, 200, 200]);
-        } else {
-            rgb.extend_from_slice(&heat(miss / max));
-        }
-    }
-    png(n, n.max(1), &rgb)
-}
-
-fn elevation_png(v: &Views) -> Vec<u8> {
-    let n = v.elev_nx.max(1);
-    let rows = v.elev_missing.len() / n;
-    let mut rgb = Vec::with_capacity(n * rows * 3);
-    for (miss, inside) in v.elev_missing.iter().zip(&v.elev_reference) {
-        if *inside {
-            rgb.extend_from_slice(&heat(*miss));
-        } else {
-            rgb.extend_from_slice(&[200, 200, 200]);
-        }
-    }
-    png(n, rows.max(1), &rgb)
-}
-
 /// Standard base64 (RFC 4648) for the data URIs.
-fn base64(bytes: &[u8]) -> String {
+pub(crate) fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for c in bytes.chunks(3) {

@@ -2,6 +2,8 @@
 //! and `report.html` for people (self-contained: inline SVG charts and PNG views, no network).
 
 pub mod html;
+pub mod sample;
+mod svg;
 
 use serde_json::{json, Value};
 
