@@ -15,7 +15,7 @@ const NASTY_FILE: &str = "m<script>'\"x";
 
 struct Fixture {
     dir: PathBuf,
-    /// The survey's folder (three sites, the first named NASTY_NAME).
+    /// The survey's folder (twelve sites, the first named NASTY_NAME).
     survey: PathBuf,
     /// A `zedi run` report of a single monument in a file named with NASTY_FILE.
     run: PathBuf,
@@ -27,14 +27,15 @@ fn fixture() -> &'static Fixture {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report-fixture");
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let mosaic = dir.join(format!("{NASTY_FILE}.ply"));
+        // Twelve sites in UTM 46N (synth's LAS states EPSG:32646).
+        let mosaic = dir.join(format!("{NASTY_FILE}.las"));
         let r = zedi(&[
             "synth",
             "--quiet",
             "--sites",
-            "3",
+            "12",
             "--points",
-            "400000",
+            "300000",
             "--seed",
             "3",
             "--out",
@@ -129,7 +130,7 @@ fn report_names_and_paths_are_escaped_in_html_and_csv() {
     let csv = read(&f.survey.join("summary.csv"));
     let quoted = format!("\"{}\"", NASTY_NAME.replace('"', "\"\""));
     assert!(csv.contains(&format!("site-01,{quoted},")), "{csv}");
-    assert_eq!(csv.lines().count(), 4, "{csv}");
+    assert_eq!(csv.lines().count(), 13, "{csv}");
     let _ = &f.dir;
 }
 
@@ -201,4 +202,93 @@ fn report_drawings_have_axes_scales_and_legends() {
     assert!(
         html.contains(" m</text>") && html.contains("10 m</text>") || html.contains("5 m</text>")
     );
+}
+
+/// The catalog's sites: id → centre.
+fn catalog_centres(f: &Fixture) -> Vec<(String, [f64; 2])> {
+    let text = read(&f.dir.join(format!("{NASTY_FILE}.sites.toml")));
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    v["site"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            let c = s["center"].as_array().unwrap();
+            (
+                s["id"].as_str().unwrap().to_string(),
+                [c[0].as_float().unwrap(), c[1].as_float().unwrap()],
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn report_survey_geojson_has_each_site_at_its_place_in_its_crs() {
+    let f = fixture();
+    let g = json(&f.survey.join("summary.geojson"));
+    let summary = json(&f.survey.join("summary.json"));
+    assert_eq!(g["type"], "FeatureCollection");
+    // The CRS the mosaic's LAS states, named as GeoJSON 2008 did (RFC 7946 has no member).
+    assert_eq!(summary["srs"]["epsg"], 32646);
+    assert_eq!(g["crs"]["type"], "name");
+    assert_eq!(
+        g["crs"]["properties"]["name"],
+        "urn:ogc:def:crs:EPSG::32646"
+    );
+    let features = g["features"].as_array().unwrap();
+    let centres = catalog_centres(f);
+    assert_eq!(features.len(), 12);
+    assert_eq!(centres.len(), 12);
+    for ((id, c), (feat, site)) in centres
+        .iter()
+        .zip(features.iter().zip(summary["sites"].as_array().unwrap()))
+    {
+        assert_eq!(feat["type"], "Feature");
+        assert_eq!(feat["geometry"]["type"], "Point");
+        let p = &feat["properties"];
+        assert_eq!(p["id"], id.as_str());
+        let xy = &feat["geometry"]["coordinates"];
+        assert_eq!([xy[0].as_f64().unwrap(), xy[1].as_f64().unwrap()], *c);
+        for key in [
+            "status",
+            "damage_percent",
+            "volume_m3",
+            "reference_volume_m3",
+            "name",
+        ] {
+            assert_eq!(p[key], site[key], "{id}: {key}");
+        }
+        assert_eq!(p["damage_lo"], site["damage_percent_interval"][0]);
+        assert_eq!(p["report"], format!("{id}/report.html"));
+    }
+    assert_eq!(features[0]["properties"]["name"], NASTY_NAME);
+    // summary.csv: x and y last, as the catalog has them.
+    let csv = read(&f.survey.join("summary.csv"));
+    assert!(csv.lines().next().unwrap().ends_with(",error,x,y"));
+    for (id, c) in &centres {
+        let row = csv
+            .lines()
+            .find(|l| l.starts_with(&format!("{id},")))
+            .unwrap();
+        assert!(row.ends_with(&format!(",{:.3},{:.3}", c[0], c[1])), "{row}");
+    }
+    // index.html: a map with a scale bar, a north arrow and the CRS named.
+    let index = read(&f.survey.join("index.html"));
+    assert!(index.contains("EPSG:32646") && index.contains("North up"));
+    assert!(index.contains(">N</text>") && index.contains(" m</text>"));
+    assert_eq!(index.matches("<circle cx=").count(), 12);
+    // GDAL's own reading, where it is installed (Debian's gdal-bin).
+    if let Ok(o) = std::process::Command::new("ogrinfo")
+        .args(["-so", "-al"])
+        .arg(f.survey.join("summary.geojson"))
+        .output()
+    {
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{out}");
+        assert!(out.contains("Feature Count: 12"), "{out}");
+        assert!(
+            out.contains("Geometry: Point") && out.contains("UTM zone 46N"),
+            "{out}"
+        );
+    }
 }

@@ -9,7 +9,7 @@
 //!    left); route the points of the others into spill files in DIR/.spill (one pass);
 //! 4. measure the sites one at a time: report files, then the site's entry in state.json, each
 //!    written through a temporary file and a rename, then the spill file removed;
-//! 5. summary.json, summary.csv, index.html (atomic too), unlock.
+//! 5. summary.json, summary.csv, summary.geojson, index.html (atomic too), unlock.
 //!
 //! A kill leaves finished sites complete and recorded; the next run clears DIR/.spill and
 //! measures the rest.
@@ -261,7 +261,6 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             }
         }
     }
-    drop(srs);
     // A run that measured nothing leaves state.json as it was (byte for byte).
     if measured > 0 {
         state.save(&a.out)?;
@@ -285,6 +284,14 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             .copied()
             .collect(),
         zedi_version: env!("CARGO_PKG_VERSION").into(),
+        // The mosaics' CRS: as read for this run, else from their headers.
+        srs: srs
+            .or_else(|| {
+                a.mosaics
+                    .iter()
+                    .find_map(|m| zedi::io::open(m).ok()?.meta().srs.clone())
+            })
+            .and_then(|x| serde_json::to_value(x).ok()),
     };
     write_summary(&a.out, &summary, &a.catalog.display().to_string())?;
     finish(&log, &summary, measured, &a.out)
@@ -491,6 +498,8 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 fn write_summary(dir: &Path, summary: &Summary, title: &str) -> Result<()> {
     write_file_atomic(&dir.join("summary.csv"), summary.to_csv().as_bytes())?;
     write_file_atomic(&dir.join("index.html"), summary.to_html(title).as_bytes())?;
+    let geojson = serde_json::to_string_pretty(&summary.to_geojson())? + "\n";
+    write_file_atomic(&dir.join("summary.geojson"), geojson.as_bytes())?;
     let json = serde_json::to_string_pretty(summary)? + "\n";
     write_file_atomic(&dir.join("summary.json"), json.as_bytes())?;
     Ok(())
@@ -553,6 +562,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
     let mut from: std::collections::HashMap<String, PathBuf> = Default::default();
     let mut mosaics: Vec<[f64; 4]> = Vec::new();
     let mut seconds = 0.0;
+    let mut srs = None;
     let out_canon = std::fs::canonicalize(&a.out)?;
     for dir in &a.dirs {
         let path = dir.join("summary.json");
@@ -560,6 +570,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         let s: Summary = serde_json::from_slice(&bytes)
             .map_err(|e| zedi::Error::malformed(&path, e.to_string()))?;
         seconds += s.seconds;
+        srs = srs.or(s.srs);
         for m in s.mosaics {
             if !mosaics.contains(&m) {
                 mosaics.push(m);
@@ -591,6 +602,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         seconds,
         mosaics,
         zedi_version: env!("CARGO_PKG_VERSION").into(),
+        srs,
     };
     let title = format!("{} shards merged", a.dirs.len());
     write_summary(&a.out, &summary, &title)?;

@@ -3,7 +3,7 @@
 
 pub mod html;
 pub mod sample;
-mod svg;
+pub(crate) mod svg;
 
 use serde_json::{json, Value};
 

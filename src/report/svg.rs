@@ -75,28 +75,28 @@ fn label(v: f64, step: f64) -> String {
 /// A plot frame mapping data (x0..x1, y0..y1) into a pixel box.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Frame {
-    pub(super) x: [f64; 2],
-    pub(super) y: [f64; 2],
+    pub(crate) x: [f64; 2],
+    pub(crate) y: [f64; 2],
     /// Left, top, width, height of the box in pixels.
-    pub(super) px: [f64; 4],
+    pub(crate) px: [f64; 4],
 }
 
 impl Frame {
-    pub(super) fn fx(&self, x: f64) -> f64 {
+    pub(crate) fn fx(&self, x: f64) -> f64 {
         self.px[0] + self.px[2] * (x - self.x[0]) / (self.x[1] - self.x[0])
     }
 
-    pub(super) fn fy(&self, y: f64) -> f64 {
+    pub(crate) fn fy(&self, y: f64) -> f64 {
         self.px[1] + self.px[3] * (1.0 - (y - self.y[0]) / (self.y[1] - self.y[0]))
     }
 
     /// Pixels per data unit along x.
-    pub(super) fn sx(&self) -> f64 {
+    pub(crate) fn sx(&self) -> f64 {
         self.px[2] / (self.x[1] - self.x[0])
     }
 
     /// The reference's outline `ring` (data coordinates), dashed.
-    pub(super) fn dashed_outline(&self, ring: &[[f64; 2]]) -> String {
+    pub(crate) fn dashed_outline(&self, ring: &[[f64; 2]]) -> String {
         let pts: Vec<String> = ring
             .iter()
             .map(|p| format!("{:.1},{:.1}", self.fx(p[0]), self.fy(p[1])))
@@ -108,7 +108,7 @@ impl Frame {
     }
 
     /// The box, its ticks with labels and the two axis titles.
-    pub(super) fn axes(&self, xtitle: &str, ytitle: &str) -> String {
+    pub(crate) fn axes(&self, xtitle: &str, ytitle: &str) -> String {
         let [l, t, w, h] = self.px;
         let mut s = format!(
             "<rect x='{l:.1}' y='{t:.1}' width='{w:.1}' height='{h:.1}' fill='none' stroke='#444'/>"
@@ -204,13 +204,23 @@ fn colour_bar(x: f64, y: f64, h: f64, max: f64, unit: &str, title: &str) -> Stri
     s
 }
 
+/// The largest of 1, 2 or 5 × 10^k at most `v` (`v` itself when it is not a positive number).
+fn round_below(v: f64) -> f64 {
+    if !(v.is_finite() && v > 0.0) {
+        return v;
+    }
+    let mag = 10f64.powf(v.log10().floor());
+    [5.0, 2.0, 1.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|c| *c <= v)
+        .unwrap_or(mag)
+}
+
 /// A scale bar of a round length near a quarter of the frame's width, at its lower left.
-fn scale_bar(f: &Frame) -> String {
+pub(crate) fn scale_bar(f: &Frame) -> String {
     let want = (f.x[1] - f.x[0]) / 4.0;
-    let len = ticks(0.0, want * 2.0, 2)
-        .into_iter()
-        .rfind(|v| *v > 0.0 && *v <= want * 1.5)
-        .unwrap_or(want);
+    let len = round_below(want * 1.2);
     let (x, y) = (f.px[0] + 12.0, f.px[1] + f.px[3] - 14.0);
     let w = len * f.sx();
     format!(
@@ -232,7 +242,7 @@ fn scale_bar(f: &Frame) -> String {
 
 /// A north arrow at (x, y) pointing to grid north rotated by `bearing` degrees clockwise (0:
 /// up), labelled N.
-fn north_arrow(x: f64, y: f64, bearing: f64) -> String {
+pub(crate) fn north_arrow(x: f64, y: f64, bearing: f64) -> String {
     format!(
         "<g transform='translate({x:.1},{y:.1}) rotate({bearing:.1})'>\
 <circle r='17' fill='white' fill-opacity='0.85' stroke='#444'/>\
@@ -624,6 +634,9 @@ mod tests {
         assert_eq!(t, vec![-10.0, -5.0, 0.0, 5.0, 10.0]);
         assert_eq!(label(2.5, 0.5), "2.5");
         assert_eq!(label(-0.0, 5.0), "0");
+        assert_eq!(round_below(108.0 * 1.2), 100.0);
+        assert_eq!(round_below(7.3), 5.0);
+        assert_eq!(round_below(2.0), 2.0);
     }
 
     #[test]

@@ -44,6 +44,20 @@ impl Area {
         }
     }
 
+    /// The site's position: a circle's centre, a polygon's vertex mean.
+    pub fn center(&self) -> [f64; 2] {
+        match self {
+            Area::Circle { center, .. } => *center,
+            Area::Polygon { roi } => {
+                let n = roi.len().max(1) as f64;
+                [
+                    roi.iter().map(|p| p[0]).sum::<f64>() / n,
+                    roi.iter().map(|p| p[1]).sum::<f64>() / n,
+                ]
+            }
+        }
+    }
+
     /// True when (x, y) is inside (the boundary of a circle counts as inside).
     pub fn contains(&self, x: f64, y: f64) -> bool {
         match self {
@@ -219,7 +233,13 @@ impl Catalog {
 pub const MAX_ID_LEN: usize = 100;
 
 /// The names of a survey folder's own files, which no site id may take.
-pub const RESERVED_IDS: [&str; 4] = ["state.json", "summary.json", "summary.csv", "index.html"];
+pub const RESERVED_IDS: [&str; 5] = [
+    "state.json",
+    "summary.json",
+    "summary.csv",
+    "summary.geojson",
+    "index.html",
+];
 
 /// Checks a site id wherever one is read (a catalog, a shard's summary.json): it names a folder
 /// in the survey's output, so it must be a plain name, not a path, nor one of the folder's own

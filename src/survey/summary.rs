@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::catalog::{union, Area};
 use super::state::SiteResult;
 use crate::report::html::escape;
+use crate::report::svg::{north_arrow, scale_bar, Frame};
 
 /// One site in `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,6 +36,10 @@ pub struct Summary {
     /// zedi's version.
     #[serde(default)]
     pub zedi_version: String,
+    /// The mosaics' coordinate system as their files state it (`srs` of report.json; null when
+    /// they state none): the x, y of the sites are in it.
+    #[serde(default)]
+    pub srs: Option<serde_json::Value>,
 }
 
 impl Summary {
@@ -57,15 +62,16 @@ impl Summary {
     /// `summary.csv`.
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "id,name,status,damage_percent,damage_lo,damage_hi,volume_m3,reference_volume_m3,report,error\n",
+            "id,name,status,damage_percent,damage_lo,damage_hi,volume_m3,reference_volume_m3,report,error,x,y\n",
         );
         let num = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
         for site in &self.sites {
             let r = &site.result;
             let [lo, hi] = r.damage_percent_interval.map_or([None; 2], |i| i.map(Some));
+            let [x, y] = site.area.center();
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{x:.3},{y:.3}",
                 csv_field(&r.id),
                 csv_field(&site.name),
                 r.status,
@@ -227,9 +233,92 @@ style='background:#f7f5ef;border:1px solid #ccc'>",
                 escape(&r.id)
             );
         }
-        s += "</svg><p>Colour: green 0 % → red ≥ 50 % missing; grey dashed: failed. \
-Shaded rectangles: the mosaics' extents.</p>";
+        let frame = Frame {
+            x: [x0, x0 + w],
+            y: [y1 - h, y1],
+            px: [0.0, 0.0, w * scale, h * scale],
+        };
+        s += &scale_bar(&frame);
+        s += &north_arrow(w * scale - 28.0, 36.0, 0.0);
+        s += "</svg><p>Each site where it stands (its area), coloured by damage: ";
+        for d in [0.0, 10.0, 25.0, 50.0] {
+            let _ = write!(
+                s,
+                "<span class=sw style='background:{}'></span> {}{d:.0} % ",
+                colour(Some(d)),
+                if d >= 50.0 { "≥ " } else { "" }
+            );
+        }
+        let _ = write!(
+            s,
+            "<span class=sw style='background:#999'></span> failed (dashed: not ok). \
+Shaded rectangles: the mosaics' extents. North up; coordinates: {}. \
+<code>summary.geojson</code> beside this page opens in QGIS as a layer of the sites.</p>",
+            escape(&self.srs_name())
+        );
         s
+    }
+}
+
+impl Summary {
+    /// The coordinate system in a few words.
+    pub fn srs_name(&self) -> String {
+        let Some(v) = &self.srs else {
+            return "not stated by the mosaics' files".into();
+        };
+        match (v["name"].as_str(), v["epsg"].as_u64()) {
+            (Some(n), Some(e)) => format!("{n} (EPSG:{e})"),
+            (Some(n), None) => n.to_string(),
+            (None, Some(e)) => format!("EPSG:{e}"),
+            (None, None) => "stated, unnamed".into(),
+        }
+    }
+
+    /// `summary.geojson`: one point per site at its position with the summary's fields. The
+    /// coordinates are the mosaics' own (GeoJSON's RFC 7946 expects WGS 84 longitude and
+    /// latitude; zedi has no projection library), so when the CRS's EPSG code is known the
+    /// legacy `crs` member of GeoJSON 2008 names it, which QGIS and GDAL read.
+    pub fn to_geojson(&self) -> serde_json::Value {
+        let features: Vec<serde_json::Value> = self
+            .sites
+            .iter()
+            .map(|site| {
+                let r = &site.result;
+                let [x, y] = site.area.center();
+                let [lo, hi] = r.damage_percent_interval.map_or([None; 2], |i| i.map(Some));
+                serde_json::json!({
+                    "type": "Feature",
+                    "id": r.id,
+                    "geometry": {"type": "Point", "coordinates": [x, y]},
+                    "properties": {
+                        "id": r.id,
+                        "name": site.name,
+                        "status": r.status,
+                        "damage_percent": r.damage_percent,
+                        "damage_lo": lo,
+                        "damage_hi": hi,
+                        "volume_m3": r.volume_m3,
+                        "reference_volume_m3": r.reference_volume_m3,
+                        "report": r.report.as_ref().map(|p| p.replace("report.json", "report.html")),
+                        "error": r.error,
+                        "x": x,
+                        "y": y,
+                    },
+                })
+            })
+            .collect();
+        let mut g = serde_json::json!({
+            "type": "FeatureCollection",
+            "name": "zedi_sites",
+            "features": features,
+        });
+        if let Some(e) = self.srs.as_ref().and_then(|v| v["epsg"].as_u64()) {
+            g["crs"] = serde_json::json!({
+                "type": "name",
+                "properties": {"name": format!("urn:ogc:def:crs:EPSG::{e}")},
+            });
+        }
+        g
     }
 }
 
