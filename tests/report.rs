@@ -87,6 +87,15 @@ fn fixture() -> &'static Fixture {
     })
 }
 
+/// Nothing the page could fetch: the only URL in it is the XHTML namespace three.js names when
+/// it makes a canvas (`createElementNS`), which is not a request.
+pub fn assert_no_network(html: &str) {
+    let urls = html.matches("http://").count() + html.matches("https://").count();
+    let namespace = html.matches("http://www.w3.org/1999/xhtml").count();
+    assert_eq!(urls, namespace, "a URL in the page");
+    assert!(namespace <= 1);
+}
+
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -291,4 +300,100 @@ fn report_survey_geojson_has_each_site_at_its_place_in_its_crs() {
             "{out}"
         );
     }
+}
+
+/// The page's 3-D view as headless Chromium draws it: `drawn` when the canvas holds pixels other
+/// than its background (the page's own check, read from the DOM). `None` without chromium.
+fn chromium_view3d(page: &Path) -> Option<String> {
+    let browser = ["chromium", "chromium-browser"].into_iter().find(|b| {
+        std::process::Command::new(b)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    })?;
+    let profile = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--virtual-time-budget=8000",
+            "--window-size=1280,2000",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&o.stdout).to_string();
+    let at = dom.find("data-view3d=\"")? + "data-view3d=\"".len();
+    Some(dom[at..].split('"').next().unwrap_or("").to_string())
+}
+
+#[test]
+fn report_3d_view_is_embedded_bounded_and_draws() {
+    let f = fixture();
+    let page = f.run.join("report.html");
+    let html = read(&page);
+    // One file: three.js inside, no network, the data inline.
+    assert!(html.contains("id=view3d-three") && html.contains("Three.js Authors"));
+    assert!(html.contains("id=view3d-data") && html.contains("id=v3-reset"));
+    for layer in ["v3-points", "v3-reference", "v3-missing"] {
+        assert!(html.contains(&format!("id={layer} checked")), "{layer}");
+    }
+    assert_no_network(&html);
+    assert!(html.len() < 5 << 20, "{} bytes", html.len());
+    let at = html.find("id=view3d-data>").unwrap() + "id=view3d-data>".len();
+    let data: Value = serde_json::from_str(html[at..].split("</script>").next().unwrap()).unwrap();
+    let r = json(&f.run.join("report.json"));
+    let kept = r["points"]["structure"].as_u64().unwrap();
+    assert_eq!(data["seen"].as_u64(), Some(kept));
+    assert_eq!(
+        data["count"].as_u64(),
+        Some(kept.min(250_000)),
+        "every kept point up to the default"
+    );
+    // The damaged demo pagoda lost its spire: many missing voxels.
+    assert!(data["voxels"].as_str().unwrap().len() > 1000);
+    match chromium_view3d(&page) {
+        Some(state) => assert_eq!(state, "drawn", "the canvas is blank in headless Chromium"),
+        None => eprintln!("chromium not installed: the 3-D view's pixel check is skipped"),
+    }
+
+    // --view-points 0 leaves the view out; more than the bound is a usage error.
+    let scene = f.dir.join(format!("{NASTY_FILE}-one.ply"));
+    let reference = f.dir.join(format!("{NASTY_FILE}-one.profile.toml"));
+    let out = f.dir.join("run-no-view");
+    let r = zedi(&[
+        "run",
+        "--quiet",
+        scene.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--view-points",
+        "0",
+    ]);
+    assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+    let small = read(&out.join("report.html"));
+    assert!(!small.contains("id=view3d-data") && small.len() < 300_000);
+    let r = zedi(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--view-points",
+        "2000000",
+    ]);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("--view-points"), "{}", stderr(&r));
 }

@@ -135,10 +135,7 @@ fn the_report_has_its_files_and_keys() {
     assert_eq!(on_disk["damage_percent"], r["damage_percent"]);
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
-    assert!(
-        !html.contains("http://") && !html.contains("https://"),
-        "no network"
-    );
+    crate::report::assert_no_network(&html);
     let csv = std::fs::read_to_string(out.join("slices.csv")).unwrap();
     let mut lines = csv.lines();
     assert!(lines

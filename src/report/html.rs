@@ -18,7 +18,8 @@ th:first-child,td:first-child{text-align:left}.big{font-size:2em;font-weight:600
 figure{margin:0}figcaption{color:#555;font-size:.9em;max-width:560px}img{image-rendering:pixelated}\
 .verdict{border-left:8px solid #3a3;background:#f3faf3;padding:.6em 1.2em;margin:1em 0}\
 .verdict.unreliable{border-color:#d80;background:#fff7ea}.verdict .status{font-weight:600}\
-table.small{font-size:.88em}code{background:#f2f2f2;padding:0 .25em}.files{font-size:.9em;color:#555;word-break:break-all}";
+table.small{font-size:.88em}.view3d canvas{display:block;width:100%;border:1px solid #ccc;cursor:grab;touch-action:none}\
+.view3d-bar{display:flex;gap:1.2em;flex-wrap:wrap;align-items:center;margin:.4em 0;font-size:.92em}code{background:#f2f2f2;padding:0 .25em}.files{font-size:.9em;color:#555;word-break:break-all}";
 
 /// What the page shows besides the run's result: where the figures came from.
 pub struct Page<'a> {
@@ -69,6 +70,13 @@ pub fn to_html(r: &RunResult, page: &Page) -> String {
             let _ = write!(s, "<li>{}</li>", escape(w));
         }
         s += "</ul>";
+    }
+    if let Some(sample) = page.sample.filter(|x| !x.points.is_empty()) {
+        s += "<h2>The monument in 3-D</h2>";
+        s += &super::view3d::section(r, page.profile, sample);
+        s += "<p class=muted>The kept points in their colours, the reference as it stood (blue, translucent), \
+and in red where it is gone: the reference's volume outside the kept points' outline, layer by layer \
+(a drawing of where the loss is; the figure above comes from the slices).</p>";
     }
     s += "<h2>The monument against its reference</h2><div class=row><figure>";
     s += &svg::elevation(r, page.profile, page.sample);

@@ -4,6 +4,7 @@
 pub mod html;
 pub mod sample;
 pub(crate) mod svg;
+mod view3d;
 
 use serde_json::{json, Value};
 
