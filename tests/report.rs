@@ -72,19 +72,26 @@ fn fixture() -> &'static Fixture {
         ]);
         assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
         let run = dir.join("run");
-        let reference = dir.join(format!("{NASTY_FILE}-one.profile.toml"));
-        let r = zedi(&[
-            "run",
-            "--quiet",
-            scene.to_str().unwrap(),
-            "--reference",
-            reference.to_str().unwrap(),
-            "--out",
-            run.to_str().unwrap(),
-        ]);
+        let r = run_one(&dir, &run, &[]);
         assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
         Fixture { dir, survey, run }
     })
+}
+
+/// `zedi run` on the fixture's single monument (in `dir`) into `out`.
+fn run_one(dir: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let scene = dir.join(format!("{NASTY_FILE}-one.ply"));
+    let reference = dir.join(format!("{NASTY_FILE}-one.profile.toml"));
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    zedi(&args)
 }
 
 /// Nothing the page could fetch: the only URL in it is the XHTML namespace three.js names when
@@ -367,33 +374,12 @@ fn report_3d_view_is_embedded_bounded_and_draws() {
     }
 
     // --view-points 0 leaves the view out; more than the bound is a usage error.
-    let scene = f.dir.join(format!("{NASTY_FILE}-one.ply"));
-    let reference = f.dir.join(format!("{NASTY_FILE}-one.profile.toml"));
     let out = f.dir.join("run-no-view");
-    let r = zedi(&[
-        "run",
-        "--quiet",
-        scene.to_str().unwrap(),
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--view-points",
-        "0",
-    ]);
+    let r = run_one(&f.dir, &out, &["--quiet", "--view-points", "0"]);
     assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
     let small = read(&out.join("report.html"));
     assert!(!small.contains("id=view3d-data") && small.len() < 300_000);
-    let r = zedi(&[
-        "run",
-        scene.to_str().unwrap(),
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--view-points",
-        "2000000",
-    ]);
+    let r = run_one(&f.dir, &out, &["--force", "--view-points", "2000000"]);
     assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
     assert!(stderr(&r).contains("--view-points"), "{}", stderr(&r));
 }

@@ -320,17 +320,20 @@ pub(crate) fn escape(s: &str) -> String {
 fn stage_bars(r: &RunResult) -> String {
     let max = r.stages.iter().map(|s| s.seconds).fold(1e-9, f64::max);
     let h = 20 * r.stages.len() + 10;
-    let mut s = format!("<svg width='520' height='{h}' role='img'>");
+    // Room for the longest stage name ("structure bounds") at about 7.5 px a character.
+    let left = 8.0 + 7.5 * r.stages.iter().map(|s| s.name.len()).max().unwrap_or(8) as f64;
+    let mut s = format!("<svg width='{:.0}' height='{h}' role='img'>", left + 400.0);
     for (i, st) in r.stages.iter().enumerate() {
         let y = 5 + 20 * i;
         let w = 300.0 * st.seconds / max;
         let _ = write!(
             s,
-            "<text x='105' y='{}' text-anchor='end' font-size='13'>{}</text><rect x='110' y='{y}' width='{w:.1}' height='15' fill='#6a6'/>\
+            "<text x='{:.1}' y='{}' text-anchor='end' font-size='13'>{}</text><rect x='{left:.1}' y='{y}' width='{w:.1}' height='15' fill='#6a6'/>\
 <text x='{:.1}' y='{}' font-size='12'>{:.3} s</text>",
+            left - 5.0,
             y + 12,
             escape(st.name),
-            115.0 + w,
+            left + 5.0 + w,
             y + 12,
             st.seconds
         );

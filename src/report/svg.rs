@@ -349,7 +349,7 @@ pub(crate) fn elevation(r: &RunResult, profile: &Profile, sample: Option<&ViewSa
         px: [58.0, 14.0, uw * scale, zh * scale],
     };
     let (w, h) = (
-        f.px[0] + f.px[2] + 195.0,
+        f.px[0] + f.px[2] + 205.0,
         (f.px[1] + f.px[3] + 48.0).max(390.0),
     );
     let mut s = format!(

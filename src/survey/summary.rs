@@ -166,7 +166,7 @@ th:nth-child(-n+3),td:nth-child(-n+3){{text-align:left}}.failed{{color:#a00}}\
         let px = |x: f64| (x - x0) * scale;
         let py = |y: f64| (y1 - y) * scale;
         let mut s = format!(
-            "<h2>Top view</h2><svg xmlns='http://www.w3.org/2000/svg' width='{:.0}' height='{:.0}' \
+            "<h2>Map</h2><svg xmlns='http://www.w3.org/2000/svg' width='{:.0}' height='{:.0}' \
 style='background:#f7f5ef;border:1px solid #ccc'>",
             w * scale,
             h * scale
