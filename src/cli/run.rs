@@ -189,7 +189,10 @@ pub(crate) fn view_sample(
         return Ok(None);
     }
     let t = std::time::Instant::now();
-    let s = zedi::report::sample::monument_sample(source, &g.stream, &result.classes, n)?;
+    zedi::stream::set_stage("report: sampling the kept points for the 3-D view");
+    let s = zedi::report::sample::monument_sample(source, &g.stream, &result.classes, n);
+    zedi::stream::set_stage("");
+    let s = s?;
     result.stages.push(zedi::clean::Stage::since(
         "report sample",
         t,

@@ -24,7 +24,7 @@ use crossbeam_channel::bounded;
 use crate::cloud::{Columns, PointChunk};
 use crate::error::{Error, Result};
 use crate::io::{Access, Source};
-pub use progress::Progress;
+pub use progress::{set_stage, Progress};
 
 /// Default points per chunk: 2^18. Measured on 25 M points (docs/performance.md): 2^18 reads
 /// binary PLY at ≈240 M points/s in 21 MiB, 2^20 at ≈160 M points/s in 56 MiB, because a chunk
