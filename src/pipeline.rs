@@ -42,6 +42,8 @@ pub struct RunParams {
     pub hough: Option<HoughParams>,
     /// Also write the monument's points, with every column of the source, to this PLY file.
     pub keep_cloud: Option<std::path::PathBuf>,
+    /// Points of the monument sampled for the report's 3-D view (0: none).
+    pub view_points: usize,
 }
 
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
@@ -77,6 +79,8 @@ pub struct RunResult {
     pub sensitivities: Vec<Sensitivity>,
     /// The Hough baseline, when asked for.
     pub hough: Option<HoughResult>,
+    /// The sample of the monument for the report's 3-D view, when asked for.
+    pub view: Option<crate::report::sample::ViewSample>,
     /// Seconds of the slice method after cleaning (volume, damage, uncertainty), to set beside
     /// the Hough baseline's.
     pub slice_seconds: f64,
@@ -113,7 +117,7 @@ pub fn run(
     cp.outputs = Outputs {
         classes: false,
         kept: true,
-        attributes: p.keep_cloud.is_some(),
+        attributes: p.keep_cloud.is_some() || p.view_points > 0,
         cluster_variants: true,
     };
     let cleaned = clean(source, opts, &cp)?;
@@ -259,6 +263,15 @@ pub fn run(
     for r in &verdict.reasons {
         warnings.push(format!("{}: unreliable: {}", path.display(), r.message));
     }
+    let view = if p.view_points > 0 {
+        let t = Instant::now();
+        let has_rgb = source.meta().schema.rgb_bits.is_some();
+        let s = crate::report::sample::monument_sample(kept, has_rgb, p.view_points)?;
+        stages.push(Stage::since("report sample", t, s.seen, s.points.len() as u64));
+        Some(s)
+    } else {
+        None
+    };
     if let Some(out) = &p.keep_cloud {
         let t = Instant::now();
         let (n, w) = write_kept(source, kept, out)?;
@@ -277,6 +290,7 @@ pub fn run(
         damage,
         sensitivities,
         hough,
+        view,
         slice_seconds,
         stages,
         warnings,

@@ -101,6 +101,8 @@ pub(crate) fn run_to(
             ..zedi::hough::HoughParams::default()
         });
     }
+    view_points_option(a.view_points)?;
+    params.view_points = a.view_points;
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
     if !a.force {
@@ -130,6 +132,7 @@ pub(crate) fn run_to(
     let result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
     super::clean::tell_choices(g, &result.clean);
     result.warnings.iter().for_each(|w| g.warn(w));
+    let sample = result.view.clone();
     let mut json = report::to_json(
         &result,
         &a.input.display().to_string(),
@@ -139,10 +142,29 @@ pub(crate) fn run_to(
     // The cloud's coordinate system, as its file states it (null when it states none).
     json["srs"] = serde_json::to_value(&source.meta().srs)?;
     let title = format!("{} — {}", a.input.display(), profile.name);
-    write_report(&files, &result, &json, &title)?;
+    let input = a.input.display().to_string();
+    let reference = a.reference.display().to_string();
+    let page = report::html::Page {
+        title: &title,
+        input: &input,
+        reference: &reference,
+        profile: &profile,
+        srs: source.meta().srs.as_ref(),
+        sample: sample.as_ref(),
+    };
+    write_report(&files, &result, &json, &page)?;
     created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));
     Ok((result, json))
+}
+
+/// Checks `--view-points`.
+pub(crate) fn view_points_option(n: usize) -> Result<()> {
+    let max = zedi::report::sample::MAX_VIEW_POINTS;
+    if n > max {
+        return Err(Usage(format!("--view-points {n}: at most {max}")).into());
+    }
+    Ok(())
 }
 
 /// The Hough baseline's line of the summary.
@@ -183,6 +205,7 @@ pub(crate) fn run_params(
         tolerance_m: tolerance,
         hough: None,
         keep_cloud: None,
+        view_points: 0,
     };
     let json = json!({
         "clean": params.clean,
@@ -202,7 +225,7 @@ pub(crate) fn write_report(
     files: &ReportFiles,
     result: &RunResult,
     json: &serde_json::Value,
-    title: &str,
+    page: &report::html::Page,
 ) -> Result<()> {
     match std::fs::remove_file(&files.json) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
@@ -211,7 +234,7 @@ pub(crate) fn write_report(
         _ => {}
     }
     write_file_atomic(&files.csv, report::to_csv(result).as_bytes())?;
-    write_file_atomic(&files.html, report::html::to_html(result, title).as_bytes())?;
+    write_file_atomic(&files.html, report::html::to_html(result, page).as_bytes())?;
     write_file_atomic(
         &files.json,
         (serde_json::to_string_pretty(json)? + "\n").as_bytes(),

@@ -9,7 +9,7 @@
 //!    left); route the points of the others into spill files in DIR/.spill (one pass);
 //! 4. measure the sites one at a time: report files, then the site's entry in state.json, each
 //!    written through a temporary file and a rename, then the spill file removed;
-//! 5. summary.json, summary.csv, index.html (atomic too), unlock.
+//! 5. summary.json, summary.csv, summary.geojson, index.html (atomic too), unlock.
 //!
 //! A kill leaves finished sites complete and recorded; the next run clears DIR/.spill and
 //! measures the rest.
@@ -101,6 +101,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     // The command line's own parameters first: a bad option is a usage error (exit 2).
     run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
+    super::run::view_points_option(a.view_points)?;
     let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
     // A run that fails before writing anything leaves no empty folder behind.
     let _created = Cleanup::create_dir_all(&a.out)
@@ -171,6 +172,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         .collect();
 
     let mut measured = 0;
+    // The mosaics' coordinate system (the first that states one), for the reports and the map.
+    let mut srs: Option<zedi::io::srs::Srs> = None;
     if !todo.is_empty() {
         let t = Instant::now();
         let sources = a
@@ -184,6 +187,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 .iter()
                 .for_each(|w| log.event("warn", "warning", None, w, json!({})));
         }
+        srs = sources.iter().find_map(|s| s.meta().srs.clone());
         let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
         let routed = route(&sources, &areas, &spill_dir, &g.stream, budget as usize)?;
         drop(sources);
@@ -213,7 +217,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 None => Err(anyhow::anyhow!(
                     "no point of any mosaic falls inside its area"
                 )),
-                Some((path, _)) => measure(g, a, p, path, &log),
+                Some((path, _)) => measure(g, a, p, path, srs.as_ref(), &log),
             };
             if let Some((path, _)) = &file {
                 let _ = std::fs::remove_file(path);
@@ -280,6 +284,14 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             .copied()
             .collect(),
         zedi_version: env!("CARGO_PKG_VERSION").into(),
+        // The mosaics' CRS: as read for this run, else from their headers.
+        srs: srs
+            .or_else(|| {
+                a.mosaics
+                    .iter()
+                    .find_map(|m| zedi::io::open(m).ok()?.meta().srs.clone())
+            })
+            .and_then(|x| serde_json::to_value(x).ok()),
     };
     write_summary(&a.out, &summary, &a.catalog.display().to_string())?;
     finish(&log, &summary, measured, &a.out)
@@ -392,12 +404,24 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
 }
 
 /// Measures one site from its spill file and writes its report into DIR/<id>/.
-fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> Result<SiteResult> {
+fn measure(
+    g: &Global,
+    a: &SurveyArgs,
+    p: &Planned,
+    spill: &Path,
+    srs: Option<&zedi::io::srs::Srs>,
+    log: &Log,
+) -> Result<SiteResult> {
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
-    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
+    let params = RunParams {
+        view_points: a.view_points,
+        ..p.params.clone()
+    };
+    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &params)
         .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
+    let sample = result.view.clone();
     for w in &result.warnings {
         let w = w.replace(&name, "its points");
         log.event("warn", "warning", Some(&p.site.id), &w, json!({}));
@@ -415,8 +439,17 @@ fn measure(g: &Global, a: &SurveyArgs, p: &Planned, spill: &Path, log: &Log) -> 
     json["site"] = json!({"id": p.site.id, "name": p.site.name, "area": p.site.area});
     let dir = a.out.join(&p.site.id);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    json["srs"] = serde_json::to_value(srs)?;
     let title = format!("{} ({}) — {}", p.site.name, p.site.id, p.profile.name);
-    write_report(&ReportFiles::in_dir(&dir), &result, &json, &title)?;
+    let page = report::html::Page {
+        title: &title,
+        input: &input,
+        reference: &p.site.reference,
+        profile: &p.profile,
+        srs,
+        sample: sample.as_ref(),
+    };
+    write_report(&ReportFiles::in_dir(&dir), &result, &json, &page)?;
     let d = &result.damage;
     Ok(SiteResult {
         id: p.site.id.clone(),
@@ -469,6 +502,8 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 fn write_summary(dir: &Path, summary: &Summary, title: &str) -> Result<()> {
     write_file_atomic(&dir.join("summary.csv"), summary.to_csv().as_bytes())?;
     write_file_atomic(&dir.join("index.html"), summary.to_html(title).as_bytes())?;
+    let geojson = serde_json::to_string_pretty(&summary.to_geojson())? + "\n";
+    write_file_atomic(&dir.join("summary.geojson"), geojson.as_bytes())?;
     let json = serde_json::to_string_pretty(summary)? + "\n";
     write_file_atomic(&dir.join("summary.json"), json.as_bytes())?;
     Ok(())
@@ -531,6 +566,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
     let mut from: std::collections::HashMap<String, PathBuf> = Default::default();
     let mut mosaics: Vec<[f64; 4]> = Vec::new();
     let mut seconds = 0.0;
+    let mut srs = None;
     let out_canon = std::fs::canonicalize(&a.out)?;
     for dir in &a.dirs {
         let path = dir.join("summary.json");
@@ -538,6 +574,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         let s: Summary = serde_json::from_slice(&bytes)
             .map_err(|e| zedi::Error::malformed(&path, e.to_string()))?;
         seconds += s.seconds;
+        srs = srs.or(s.srs);
         for m in s.mosaics {
             if !mosaics.contains(&m) {
                 mosaics.push(m);
@@ -569,6 +606,7 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         seconds,
         mosaics,
         zedi_version: env!("CARGO_PKG_VERSION").into(),
+        srs,
     };
     let title = format!("{} shards merged", a.dirs.len());
     write_summary(&a.out, &summary, &title)?;

@@ -2,6 +2,9 @@
 //! and `report.html` for people (self-contained: inline SVG charts and PNG views, no network).
 
 pub mod html;
+pub mod sample;
+pub(crate) mod svg;
+mod view3d;
 
 use serde_json::{json, Value};
 
