@@ -17,6 +17,7 @@ pub mod fit;
 pub mod hough;
 pub mod index;
 pub mod io;
+pub mod limits;
 pub mod memory;
 pub mod pipeline;
 pub mod profile;

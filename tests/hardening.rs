@@ -564,3 +564,216 @@ fn duplicate_points_are_not_quadratic() {
     let status = status.unwrap_or_else(|| panic!("still running after {limit:?}"));
     assert!(status.success(), "{status:?}");
 }
+
+/// Checks a usage error: exit 2, one line naming the option, saying what is allowed.
+fn usage_refused(r: &std::process::Output, args: &[&str], what: &str) {
+    let err = stderr(r);
+    assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: one line: {err}"
+    );
+    assert!(err.starts_with("zedi: "), "{args:?}: {err}");
+    assert!(err.contains(what), "{args:?}: want '{what}' in: {err}");
+}
+
+/// The `[min, max]` corners of a cloud's bounds, from `zedi info --json`.
+fn bounds_of(cloud: &Path) -> ([f64; 3], [f64; 3]) {
+    let r = zedi(&["info", "--json", s(cloud)]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let corner =
+        |k: &str| -> [f64; 3] { std::array::from_fn(|a| v["bounds"][k][a].as_f64().unwrap()) };
+    (corner("min"), corner("max"))
+}
+
+/// Item 5: absurd per-site values are refused when the catalog is read, naming the catalog, the
+/// site and the key (exit 1, nothing written); a site that fails at run time fails alone: the
+/// others are measured, the summary written, exit 3, no .lock or .spill left.
+#[test]
+fn catalog_bounds_site_options_and_a_failing_site_fails_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "scene.ply", "20000");
+    let (lo, hi) = bounds_of(&scene);
+    let (cx, cy) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
+    let site = |id: &str, x: f64, y: f64, r: f64, extra: &str| {
+        format!("[[site]]\nid = \"{id}\"\ncenter = [{x:?}, {y:?}]\nradius_m = {r:?}\nreference = \"scene.profile.toml\"\n{extra}\n")
+    };
+    let catalog = d.path().join("sites.toml");
+    let out = d.path().join("out");
+    for (extra, what) in [
+        (
+            "tolerance = 1e12",
+            "tolerance must be a number from 0 to 1000, not 1e12",
+        ),
+        (
+            "cell = 1e308",
+            "cell must be a number from 0.001 to 100, not 1e308",
+        ),
+        (
+            "slice = 0.0",
+            "slice must be a number from 0.001 to 100, not 0",
+        ),
+        (
+            "sor_k = 100000",
+            "sor_k must be a number from 1 to 256, not 1e5",
+        ),
+        (
+            "closing = 1000",
+            "closing must be a number from 0 to 16, not 1000",
+        ),
+        (
+            "yaw = nan",
+            "yaw must be a number from -360 to 360, not NaN",
+        ),
+        (
+            "base_z = inf",
+            "base_z must be a number from -1e7 to 1e7, not inf",
+        ),
+        (
+            "plane_max_angle = 400.0",
+            "plane_max_angle must be a number from 0 to 90",
+        ),
+        ("voxel = -1.0", "voxel must be a number above 0"),
+    ] {
+        let text = site("good", cx, cy, 30.0, "") + &site("bad", cx, cy, 30.0, extra);
+        std::fs::write(&catalog, text).unwrap();
+        let r = survey(&catalog, &[&scene], &out);
+        refused(&r, "sites.toml", &format!("site 'bad' (entry 2): {what}"));
+        assert!(!out.exists(), "{extra}: nothing written");
+    }
+    // An area no mosaic could hold is refused too.
+    std::fs::write(&catalog, site("huge", cx, cy, 1e300, "")).unwrap();
+    let r = survey(&catalog, &[&scene], &out);
+    refused(
+        &r,
+        "sites.toml",
+        "site 'huge' (entry 1): `radius_m` must be",
+    );
+
+    // Measured, failing at run time (ground alone: no structure), holding no point.
+    let text = site("good", cx, cy, 30.0, "")
+        + &site("ground", lo[0] + 3.0, lo[1] + 3.0, 2.0, "")
+        + &site("away", 0.0, 0.0, 2.0, "");
+    std::fs::write(&catalog, text).unwrap();
+    let r = survey(&catalog, &[&scene], &out);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(3), "{err}");
+    assert_eq!(
+        err.lines().last().unwrap(),
+        format!(
+            "zedi: 2 of 3 sites failed (see {})",
+            out.join("summary.json").display()
+        )
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let by_id = |id: &str| {
+        summary["sites"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap_or_else(|| panic!("{id} in {summary}"))
+            .clone()
+    };
+    let good = by_id("good");
+    assert_ne!(good["status"], "failed", "{good}");
+    assert_eq!(good["report"], "good/report.json");
+    assert!(out.join("good/report.json").is_file());
+    let ground = by_id("ground");
+    assert_eq!(ground["status"], "failed");
+    assert!(
+        ground["error"]
+            .as_str()
+            .unwrap()
+            .contains("no structure stands above the ground"),
+        "{ground}"
+    );
+    assert_eq!(by_id("away")["status"], "failed");
+    assert!(!out.join(".lock").exists() && !out.join(".spill").exists());
+}
+
+/// Item 6: every numeric option has a range (NaN and infinities refused), checked before any
+/// work with one line naming the option (exit 2); `--memory` is one parser for every command;
+/// the chunks in flight and the tile tables are planned within `--memory`.
+#[test]
+fn every_numeric_option_has_a_range() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let reference = d.path().join("s.profile.toml");
+    let (sc, rf) = (s(&scene), s(&reference));
+    let out = d.path().join("o.ply");
+    let o = s(&out);
+    let dir = d.path().join("r");
+    let rd = s(&dir);
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--threads", "20000", "info", sc], "--threads must be a number from 1 to 1024, not 20000"),
+        (vec!["--threads", "0", "info", sc], "--threads must be a number from 1 to 1024, not 0"),
+        (vec!["--chunk-points", "0", "info", sc], "--chunk-points must be a number from 1 to 16777216, not 0"),
+        (vec!["info", sc, "--tiles", "--voxel", "nan"], "--voxel must be a number above 0"),
+        (vec!["clean", sc, "--out", o, "--tile", "0"], "--tile must be a number above 0 and at most 1e5, not 0"),
+        (vec!["clean", sc, "--out", o, "--sor-k", "100000"], "--sor-k must be a number from 1 to 256, not 1e5"),
+        (vec!["clean", sc, "--out", o, "--plane-max-angle", "91"], "--plane-max-angle must be a number from 0 to 90, not 91"),
+        (vec!["clean", sc, "--out", o, "--roi-margin=-1"], "--roi-margin must be a number from 0 to 1e4, not -1"),
+        (vec!["clean", sc, "--out", o, "--cluster-distance", "inf"], "--cluster-distance must be a number above 0"),
+        (vec!["clean", sc, "--out", o, "--radius-outliers", "0.1,100000"], "--radius-outliers '0.1,100000'"),
+        (vec!["clean", sc, "--out", o, "--memory", "lots"], "--memory 'lots': expected a size such as 256M or 1G"),
+        (vec!["clean", sc, "--out", o, "--memory", "0"], "--memory '0'"),
+        (vec!["clean", sc, "--out", o, "--memory", "1e30G"], "--memory '1e30G': must be from 1 MiB to 1 PiB"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--tolerance", "1e5"], "--tolerance must be a number from 0 to 1000, not 1e5"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--tolerance", "nan"], "--tolerance must be a number from 0 to 1000, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--cell", "0.0005", "--slice", "0.0005"], "--slice must be a number from 0.001 to 100, not 5e-4"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--cell", "inf"], "--cell must be a number from 0.001 to 100, not inf"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--closing", "17"], "--closing must be a number from 0 to 16, not 17"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--bridge", "nan"], "--bridge must be a number from 0 to 1e4, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--base-z", "nan"], "--base-z must be a number from -1e7 to 1e7, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--yaw", "nan"], "--yaw must be a number from -360 to 360, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--center", "1e308,1e308"], "--center '1e308,1e308': expected x,y, each a number from -1e9 to 1e9"),
+        (vec!["survey", rf, sc, "--out", rd, "--memory", "lots"], "--memory 'lots'"),
+        (vec!["survey", rf, sc, "--out", rd, "--tolerance=-1"], "--tolerance must be a number from 0 to 1000, not -1"),
+        (vec!["hough", sc, "--max-points", "1000000000"], "--max-points must be a number from 2 to 1e8, not 1e9"),
+        (vec!["hough", sc, "--pixel", "0"], "--pixel must be a number from 1e-4 to 100, not 0"),
+        (vec!["hough", sc, "--max-points", "50000000", "--memory", "256M"], "--max-points 50000000 holds a sample of 1.1 GiB, over half of --memory (256 MiB)"),
+        (vec!["synth", "--out", o, "--points", "0"], "--points must be a number from 1 to 1e9, not 0"),
+        (vec!["synth", "--out", o, "--sites", "5000"], "--sites must be a number from 1 to 1000, not 5000"),
+        (vec!["convert", sc, o, "--las-scale", "0"], "--las-scale must be a number from 1e-9 to 1000, not 0"),
+        // The chunks in flight are planned within --memory.
+        (
+            vec!["--threads", "64", "--chunk-points", "16777216", "clean", sc, "--out", o, "--memory", "64M"],
+            "--threads 64 on chunks of 16777216 points (--chunk-points) hold up to 70.1 GiB in flight, over a quarter of --memory 64 MiB",
+        ),
+    ];
+    for (args, what) in &cases {
+        let r = zedi(args);
+        usage_refused(&r, args, what);
+    }
+    assert!(!out.exists() && !dir.exists(), "nothing written");
+
+    // A tile side the ROI's tile tables cannot hold: refused by the memory plan (the old build
+    // tried to allocate 34 GB and aborted).
+    let r = zedi(&[
+        "clean", sc, "--out", o, "--tile", "1e-9", "--memory", "256M",
+    ]);
+    refused(&r, "s.ply", "--tile 1e-9 cuts the ROI");
+    assert!(
+        stderr(&r).contains("give a larger --tile"),
+        "{}",
+        stderr(&r)
+    );
+    // The default chunk size (54 MiB in flight at 2 threads) shrinks to fit a small budget
+    // instead of being refused.
+    let r = zedi(&[
+        "--threads",
+        "2",
+        "clean",
+        sc,
+        "--out",
+        o,
+        "--memory",
+        "64M",
+        "--quiet",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+}

@@ -463,7 +463,7 @@ fn survey_catalog_errors_name_the_file_and_the_site() {
         ),
         (
             site("a", "plane_distance = -1.0"),
-            "site 'a': --plane-distance must be a positive number",
+            "site 'a' (entry 1): plane_distance must be a number above 0",
         ),
         (
             "site = 3\n".to_string(),

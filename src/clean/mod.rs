@@ -449,6 +449,11 @@ fn roi_columns(grid: &VoxelGrid, roi: &Roi) -> Vec<(f64, f64, u32)> {
         .collect()
 }
 
+/// Most tiles of a given `--tile` (a spilled tile may become a file of its own).
+const MAX_TILES: u64 = 1 << 20;
+/// Bytes of the per-tile tables, a tile (counts, offsets, a spill buffer's header).
+const TILE_TABLE_BYTES: u64 = 64;
+
 /// How the neighbourhood stages will run.
 #[derive(Debug, Clone, Copy)]
 struct MemoryPlan {
@@ -493,6 +498,19 @@ fn plan_memory(
 ) -> std::result::Result<MemoryPlan, String> {
     let batch = rayon::current_num_threads().max(1);
     let budget = p.memory_bytes;
+    if let Some(side) = p.tile_m {
+        // The per-tile tables (counts, offsets, spill buffers) come before any point.
+        let tiles = TileGrid::new(extent[0], extent[1], side).tiles() as u64;
+        if tiles > MAX_TILES || tiles * TILE_TABLE_BYTES > budget / 4 {
+            return Err(format!(
+                "--tile {} cuts the ROI ({:.1} × {:.1}) into {tiles} tiles; at most {MAX_TILES}, whose tables ({TILE_TABLE_BYTES} B a tile) fit a quarter of the --memory budget of {} MiB: give a larger --tile",
+                crate::limits::num(side),
+                extent[0],
+                extent[1],
+                budget >> 20
+            ));
+        }
+    }
     let plan = |spill: bool, per: u64, min_tile: u64| -> Option<MemoryPlan> {
         let base = fixed + candidates * per + if spill { SPILL_BUFFER_BYTES as u64 } else { 0 };
         let room = budget.checked_sub(base)?;

@@ -12,7 +12,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 #[derive(Debug, Parser)]
 #[command(name = "zedi", version, propagate_version = true, max_term_width = 100)]
 pub(crate) struct Cli {
-    /// Worker threads for decoding and processing [default: all cores].
+    /// Worker threads for decoding and processing, 1–1024 [default: all cores].
     #[arg(long, global = true, value_name = "N")]
     pub(crate) threads: Option<usize>,
 
@@ -29,10 +29,11 @@ pub(crate) struct Cli {
     #[arg(long, global = true, value_enum, default_value_t = NonFiniteArg::Skip)]
     pub(crate) nonfinite: NonFiniteArg,
 
-    /// Points per chunk of the stream. Memory in flight is about
-    /// (threads + 1) × chunk × 12–21 bytes.
-    #[arg(long, global = true, value_name = "N", default_value_t = zedi::stream::DEFAULT_CHUNK_POINTS)]
-    pub(crate) chunk_points: usize,
+    /// Points per chunk of the stream, 1–16777216. Memory in flight is about
+    /// (threads + 1) × chunk × 12–69 bytes, and must fit in a quarter of --memory (1 GiB for
+    /// commands without it) [default: 262144, fewer when that does not fit].
+    #[arg(long, global = true, value_name = "N")]
+    pub(crate) chunk_points: Option<usize>,
 
     #[command(subcommand)]
     pub(crate) command: Command,

@@ -178,25 +178,22 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         ))
     })?;
     let memory = memory_option(&o.memory)?;
-    for (v, name, max) in [
-        (o.plane_distance, "--plane-distance", 1e4),
-        (o.cluster_distance, "--cluster-distance", 1e4),
-        (o.sor_std_ratio, "--sor-std-ratio", 100.0),
-        (Some(o.voxel), "--voxel", 1e6),
+    use zedi::limits::{self as l, Range};
+    let check = |r: Range, v: f64| r.check_option(v).map_err(usage);
+    for (r, v) in [
+        (l::PLANE_DISTANCE, o.plane_distance),
+        (l::CLUSTER_DISTANCE, o.cluster_distance),
+        (l::SOR_STD_RATIO, o.sor_std_ratio),
+        (l::TILE, o.tile),
+        (l::VOXEL, Some(o.voxel)),
+        (l::ROI_MARGIN, Some(o.roi_margin)),
+        (l::PLANE_MAX_ANGLE, Some(o.plane_max_angle)),
+        (l::SOR_K, Some(o.sor_k as f64)),
+        (l::MIN_CLUSTER_POINTS, Some(o.min_cluster_points as f64)),
     ] {
         if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0 && v <= max) {
-                return Err(usage(format!(
-                    "{name} must be a positive number, at most {max}, not {v}"
-                )));
-            }
+            check(r, v)?;
         }
-    }
-    if !(1..=256).contains(&o.sor_k) {
-        return Err(usage(format!(
-            "--sor-k must be between 1 and 256, not {}",
-            o.sor_k
-        )));
     }
     if o.auto_params && o.params == ParamsArg::Published {
         return Err(usage(
@@ -219,7 +216,7 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         None => None,
         Some(v) => Some(parse_radius(v).ok_or_else(|| {
             usage(format!(
-                "--radius-outliers '{v}': expected R,MIN with R > 0, e.g. 0.1,4"
+                "--radius-outliers '{v}': expected R,MIN with 0 < R ≤ 10000 and MIN ≤ 1000, e.g. 0.1,4"
             ))
         })?),
     };
@@ -255,7 +252,7 @@ fn parse_radius(s: &str) -> Option<(f64, usize)> {
     let (r, m) = s.split_once(',')?;
     let r: f64 = r.trim().parse().ok()?;
     let m: usize = m.trim().parse().ok()?;
-    (r.is_finite() && r > 0.0).then_some((r, m))
+    (zedi::limits::RADIUS.holds(r) && zedi::limits::RADIUS_MIN.holds(m as f64)).then_some((r, m))
 }
 
 pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
@@ -267,25 +264,8 @@ pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
     (v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0)).then_some(v)
 }
 
-/// The bytes of `--memory SIZE`; a usage error when SIZE is not a size.
+/// The bytes of `--memory SIZE` (every command's, parsed by [`zedi::limits::memory_bytes`]);
+/// a usage error when SIZE is not a size in range.
 pub(crate) fn memory_option(size: &str) -> Result<u64> {
-    parse_size(size).ok_or_else(|| {
-        Usage(format!(
-            "--memory '{size}': expected a size such as 256M or 1G"
-        ))
-        .into()
-    })
-}
-
-/// `256M`, `1G`, `512k`, or bytes.
-pub(crate) fn parse_size(s: &str) -> Option<u64> {
-    let s = s.trim();
-    let (num, mult) = match s.char_indices().last()? {
-        (i, 'k' | 'K') => (&s[..i], 1u64 << 10),
-        (i, 'm' | 'M') => (&s[..i], 1 << 20),
-        (i, 'g' | 'G') => (&s[..i], 1 << 30),
-        _ => (s, 1),
-    };
-    let v: f64 = num.trim().parse().ok()?;
-    (v > 0.0 && v.is_finite()).then_some((v * mult as f64) as u64)
+    zedi::limits::memory_bytes(size).map_err(|m| Usage(m).into())
 }

@@ -15,9 +15,7 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
         .into());
     };
     if let Some(s) = a.las_scale {
-        if !(s.is_finite() && s > 0.0) {
-            return Err(Usage(format!("--las-scale must be a positive number, not {s}")).into());
-        }
+        zedi::limits::LAS_SCALE.check_option(s).map_err(Usage)?;
     }
     zedi::io::guard::note_input(&a.input);
     zedi::io::guard::check_output(&a.output)?;

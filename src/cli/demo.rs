@@ -23,6 +23,9 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
     if a.points < 10_000 {
         return Err(Usage("--points: give at least 10000".into()).into());
     }
+    zedi::limits::POINTS
+        .check_option(a.points as f64)
+        .map_err(Usage)?;
     std::fs::create_dir_all(&a.out)?;
     let scene = a.out.join("scene.ply");
     let opts = SynthOptions {

@@ -33,8 +33,29 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         Some(c) => c.memory_bytes,
         None => memory_option(&a.opts.memory)?,
     };
-    if a.max_points < 2 {
-        return Err(usage("--max-points must be at least 2".into()));
+    use zedi::limits as l;
+    for (r, v) in [
+        (l::MAX_POINTS, Some(a.max_points as f64)),
+        (l::MIN_VOTES, Some(a.min_votes as f64)),
+        (l::LINES, Some(a.lines as f64)),
+        (l::DX, a.dx),
+        (l::BASE_Z, a.base_z),
+        (l::APEX_BAND, Some(a.apex_band)),
+        (l::PIXEL, Some(a.pixel)),
+    ] {
+        if let Some(v) = v {
+            r.check_option(v).map_err(usage)?;
+        }
+    }
+    // The sample is held whole (24 bytes a point) beside the transform's own memory.
+    let sample_bytes = a.max_points as u64 * 24;
+    if sample_bytes > memory / 2 {
+        return Err(usage(format!(
+            "--max-points {} holds a sample of {}, over half of --memory ({}): give fewer points or more memory",
+            a.max_points,
+            l::size(sample_bytes),
+            l::size(memory)
+        )));
     }
     let mut params = HoughParams {
         granularity: a.granularity,

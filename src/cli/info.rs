@@ -48,6 +48,10 @@ struct JsonBounds {
 }
 
 pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
+    // Before anything is read, as every usage error.
+    zedi::limits::VOXEL
+        .check_option(a.voxel)
+        .map_err(super::Usage)?;
     let started = Instant::now();
     let source = zedi::io::open(&a.file)?;
     let meta = source.meta().clone();
@@ -77,13 +81,6 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     })?;
     let seconds = started.elapsed().as_secs_f64();
     let tiles = if a.tiles && summary.points > 0 {
-        if !(a.voxel.is_finite() && a.voxel > 0.0) {
-            return Err(super::Usage(format!(
-                "--voxel must be a positive number, not {}",
-                a.voxel
-            ))
-            .into());
-        }
         let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
         for_each_chunk(source.as_ref(), &opts, |c| {
             grid.add_chunk(c);

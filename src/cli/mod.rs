@@ -92,16 +92,18 @@ pub(crate) fn main() -> ExitCode {
     quiet_panics(cli.verbose);
     // Before any thread starts: SIGINT and SIGTERM remove partial outputs, exit 130 and 143.
     zedi::io::guard::handle_stop_signals();
-    let threads = cli
-        .threads
-        .unwrap_or_else(zedi::stream::default_threads)
-        .max(1);
+    let stream = match stream_options(&cli, &matches) {
+        Ok(s) => s,
+        Err(Usage(msg)) => {
+            eprintln!("zedi: {msg}");
+            return ExitCode::from(2);
+        }
+    };
     // The LAZ decompressor runs on rayon's global pool: size it as asked.
     let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+        .num_threads(stream.threads)
         .build_global();
-    let mut stream = StreamOptions::with_threads(threads);
-    stream.chunk_points = cli.chunk_points.max(1);
+    let mut stream = stream;
     stream.nonfinite = cli.nonfinite.into();
     stream.progress = !cli.quiet;
     let global = Global {
@@ -159,6 +161,67 @@ pub(crate) fn main() -> ExitCode {
     }
 }
 
+/// The stream's threads and chunk size, checked, with the chunks in flight planned within a
+/// quarter of the command's `--memory` (of [`zedi::limits::DEFAULT_MEMORY`] for commands
+/// without it). When they do not fit, the default chunk size shrinks (the results do not depend
+/// on it), or for `synth` and `demo`, whose scene does, the default thread count; what was given
+/// and still does not fit is refused.
+/// The smallest chunk a default chunk size shrinks to.
+const MIN_CHUNK: u64 = 4096;
+
+fn stream_options(cli: &Cli, matches: &clap::ArgMatches) -> Result<StreamOptions, Usage> {
+    use zedi::limits::{self, CHUNK_POINTS, THREADS};
+    let mut threads = match cli.threads {
+        Some(n) => THREADS.check_option(n as f64).map_err(Usage)? as usize,
+        None => zedi::stream::default_threads().clamp(1, THREADS.max as usize),
+    };
+    if let Some(n) = cli.chunk_points {
+        CHUNK_POINTS.check_option(n as f64).map_err(Usage)?;
+    }
+    let (command, sub) = matches
+        .subcommand()
+        .expect("invariant: clap requires a subcommand");
+    let memory = sub
+        .try_get_one::<String>("memory")
+        .ok()
+        .flatten()
+        .map(|m| limits::memory_bytes(m).map_err(Usage))
+        .transpose()?;
+    let budget = memory.unwrap_or(limits::DEFAULT_MEMORY) / 4;
+    // The widest chunk: every column and the LAS records.
+    let widest = zedi::cloud::Columns {
+        las_records: true,
+        ..zedi::cloud::Columns::ALL
+    }
+    .bytes_per_point() as u64;
+    let in_flight = |threads: usize, chunk: usize| (threads as u64 + 1) * chunk as u64 * widest;
+    let scene_chunk = matches!(command, "synth" | "demo");
+    let mut chunk = cli
+        .chunk_points
+        .unwrap_or(zedi::stream::DEFAULT_CHUNK_POINTS);
+    if in_flight(threads, chunk) > budget && cli.chunk_points.is_none() && !scene_chunk {
+        chunk = (budget / in_flight(threads, 1)).clamp(MIN_CHUNK, chunk as u64) as usize;
+    }
+    if in_flight(threads, chunk) > budget && cli.threads.is_none() {
+        threads = (budget / in_flight(0, chunk)).saturating_sub(1).max(1) as usize;
+    }
+    // One thread on chunks of the smallest default size is always allowed.
+    let floor = threads == 1 && cli.chunk_points.is_none();
+    if in_flight(threads, chunk) > budget && !floor {
+        return Err(Usage(format!(
+            "--threads {threads} on chunks of {chunk} points (--chunk-points) hold up to {} in flight, over a quarter of {} ({}): give fewer threads or points per chunk",
+            limits::size(in_flight(threads, chunk)),
+            memory.map_or("the 1 GiB of commands without --memory".to_string(), |m| {
+                format!("--memory {}", limits::size(m))
+            }),
+            limits::size(budget),
+        )));
+    }
+    let mut stream = StreamOptions::with_threads(threads);
+    stream.chunk_points = chunk;
+    Ok(stream)
+}
+
 /// Panics inside decoders are caught by the library and become ordinary one-line errors (see
 /// `stream::guard`); the default hook would first print a multi-line message. So the hook is
 /// silent (with `-v` it prints the full message, for bug reports), and `main` turns any panic
@@ -170,7 +233,7 @@ fn quiet_panics(verbose: u8) {
 }
 
 /// The message of a panic payload.
-fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     payload
         .downcast_ref::<&str>()
         .map(|s| s.to_string())

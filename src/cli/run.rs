@@ -82,9 +82,16 @@ pub(crate) fn run_to(
         None => None,
         Some(s) => {
             let v: Option<Vec<f64>> = s.split(',').map(|t| t.trim().parse().ok()).collect();
+            let range = zedi::limits::CENTER;
             match v.as_deref() {
-                Some([x, y]) if x.is_finite() && y.is_finite() => Some([*x, *y]),
-                _ => return Err(Usage(format!("--center '{s}': expected x,y")).into()),
+                Some([x, y]) if range.holds(*x) && range.holds(*y) => Some([*x, *y]),
+                _ => {
+                    return Err(Usage(format!(
+                        "--center '{s}': expected x,y, each {}",
+                        range.allowed()
+                    ))
+                    .into())
+                }
             }
         }
     };
@@ -178,9 +185,14 @@ pub(crate) fn run_params(
     tolerance: Option<f64>,
 ) -> Result<(RunParams, serde_json::Value)> {
     let memory = memory_option(&clean.memory)?;
-    if let Some(t) = tolerance {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(Usage(format!("--tolerance must be a number ≥ 0, not {t}")).into());
+    use zedi::limits as l;
+    for (r, v) in [
+        (l::TOLERANCE, tolerance),
+        (l::BASE_Z, overrides.base_z),
+        (l::YAW, overrides.yaw_deg),
+    ] {
+        if let Some(v) = v {
+            r.check_option(v).map_err(Usage)?;
         }
     }
     let mut volume_p = volume_params(volume, memory)?;

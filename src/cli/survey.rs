@@ -100,8 +100,9 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     };
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     // The command line's own parameters first: a bad option is a usage error (exit 2).
-    run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
-    let budget = super::clean::parse_size(&a.clean.memory).unwrap_or(1 << 30) / 8;
+    let (given, _) = run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
+    // Routing holds an eighth of --memory (parsed once, with the other options).
+    let budget = given.clean.memory_bytes / 8;
     // A run that fails before writing anything leaves no empty folder behind.
     let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
@@ -213,7 +214,16 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 None => Err(anyhow::anyhow!(
                     "no point of any mosaic falls inside its area"
                 )),
-                Some((path, _)) => measure(g, a, p, path, &log),
+                // A site fails alone, even by a bug: the others are still measured.
+                Some((path, _)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    measure(g, a, p, path, &log)
+                }))
+                .unwrap_or_else(|payload| {
+                    Err(anyhow::anyhow!(
+                        "internal error (a bug, please report it): {}",
+                        super::panic_message(payload.as_ref())
+                    ))
+                }),
             };
             if let Some((path, _)) = &file {
                 let _ = std::fs::remove_file(path);

@@ -38,9 +38,9 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
             .into())
         }
     };
-    if a.points == 0 {
-        return Err(Usage("--points must be at least 1".into()).into());
-    }
+    zedi::limits::POINTS
+        .check_option(a.points as f64)
+        .map_err(Usage)?;
     let capture = capture(a)?;
     let file = a.profile.as_deref().map(Profile::load).transpose()?;
     if let Some(sites) = a.sites {
@@ -231,13 +231,11 @@ fn write_mosaic(
     file: Option<&Profile>,
     capture: &Capture,
 ) -> Result<()> {
-    if sites == 0 {
-        return Err(Usage("--sites must be at least 1".into()).into());
-    }
+    zedi::limits::SITES
+        .check_option(sites as f64)
+        .map_err(Usage)?;
     if let Some(s) = a.spacing {
-        if !(s.is_finite() && s > 0.0) {
-            return Err(Usage(format!("--spacing must be a positive number, not {s}")).into());
-        }
+        zedi::limits::SPACING.check_option(s).map_err(Usage)?;
     }
     let catalog = beside(&a.out, ".sites.toml");
     let truth_path = beside(&a.out, ".truth.json");

@@ -9,24 +9,16 @@ use zedi::volume::{self, AreaMethod, Selection, VolumeParams};
 
 /// The integrator's parameters of the command line, checked.
 pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumeParams> {
-    for (v, name) in [(o.slice, "--slice"), (o.cell, "--cell")] {
+    use zedi::limits as l;
+    for (r, v) in [
+        (l::SLICE, o.slice),
+        (l::CELL, o.cell),
+        (l::BRIDGE, o.bridge),
+        (l::CLOSING, Some(o.closing as f64)),
+    ] {
         if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Usage(format!("{name} must be a positive number, not {v}")).into());
-            }
+            r.check_option(v).map_err(Usage)?;
         }
-    }
-    if let Some(b) = o.bridge {
-        if !(b.is_finite() && (0.0..=1e4).contains(&b)) {
-            return Err(Usage(format!("--bridge must be a number in [0, 10000], not {b}")).into());
-        }
-    }
-    if o.closing > 16 {
-        return Err(Usage(format!(
-            "--closing must be at most 16 cells, not {}",
-            o.closing
-        ))
-        .into());
     }
     Ok(VolumeParams {
         cell_m: o.cell,

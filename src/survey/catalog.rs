@@ -115,6 +115,37 @@ pub struct SiteParams {
     pub yaw: Option<f64>,
 }
 
+impl SiteParams {
+    /// Checks every value against its range ([`crate::limits`], the same as the command
+    /// line's), naming the key: one absurd entry must not take down a whole survey at run time.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        use crate::limits::{self as l, Range};
+        let f = |v: Option<usize>| v.map(|v| v as f64);
+        let values: [(Range, Option<f64>); 14] = [
+            (l::PLANE_DISTANCE, self.plane_distance),
+            (l::PLANE_MAX_ANGLE, self.plane_max_angle),
+            (l::SOR_K, f(self.sor_k)),
+            (l::SOR_STD_RATIO, self.sor_std_ratio),
+            (l::CLUSTER_DISTANCE, self.cluster_distance),
+            (l::MIN_CLUSTER_POINTS, f(self.min_cluster_points)),
+            (l::ROI_MARGIN, self.roi_margin),
+            (l::VOXEL, self.voxel),
+            (l::SLICE, self.slice),
+            (l::CELL, self.cell),
+            (l::CLOSING, f(self.closing)),
+            (l::TOLERANCE, self.tolerance),
+            (l::BASE_Z, self.base_z),
+            (l::YAW, self.yaw),
+        ];
+        for (range, v) in values {
+            if let Some(v) = v {
+                range.check(range.key, v)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One monument of the catalog.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Site {
@@ -251,6 +282,18 @@ pub fn check_id(id: &str) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// Largest coordinate of a site's area (as `--center`'s).
+const MAX_COORD: f64 = crate::limits::CENTER.max;
+/// Largest radius of a circle site.
+const MAX_RADIUS: f64 = 1e5;
+/// Most vertices of a polygon site (each point of the mosaics is tested against every edge).
+const MAX_ROI_VERTICES: usize = 10_000;
+
+/// Whether both coordinates are within ±[`MAX_COORD`].
+fn finite_coords(p: &[f64; 2]) -> bool {
+    p.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORD)
+}
+
 /// Turns a raw table into a site, or says what is wrong with it.
 fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
     let id = raw.id.ok_or("missing `id`")?;
@@ -261,9 +304,18 @@ fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
             if !finite(&center) {
                 return Err("`center` must be two finite numbers".into());
             }
-            if !(radius_m.is_finite() && radius_m > 0.0) {
+            if !finite_coords(&center) {
                 return Err(format!(
-                    "`radius_m` must be a positive number, not {radius_m}"
+                    "`center` must be two numbers from {} to {}",
+                    crate::limits::num(-MAX_COORD),
+                    crate::limits::num(MAX_COORD)
+                ));
+            }
+            if !(radius_m.is_finite() && radius_m > 0.0 && radius_m <= MAX_RADIUS) {
+                return Err(format!(
+                    "`radius_m` must be a number above 0 and at most {}, not {}",
+                    crate::limits::num(MAX_RADIUS),
+                    crate::limits::num(radius_m)
                 ));
             }
             Area::Circle { center, radius_m }
@@ -271,6 +323,13 @@ fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
         (None, None, Some(roi)) => {
             if roi.len() < 3 || !roi.iter().all(|p| finite(p)) {
                 return Err("`roi` must be at least three [x, y] points of finite numbers".into());
+            }
+            if roi.len() > MAX_ROI_VERTICES || !roi.iter().all(finite_coords) {
+                return Err(format!(
+                    "`roi` must have at most {MAX_ROI_VERTICES} vertices, each coordinate from {} to {}",
+                    crate::limits::num(-MAX_COORD),
+                    crate::limits::num(MAX_COORD)
+                ));
             }
             Area::Polygon { roi }
         }
@@ -292,6 +351,7 @@ fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
     let params: SiteParams = toml::Value::Table(raw.params)
         .try_into()
         .map_err(|e: toml::de::Error| e.message().to_string())?;
+    params.check()?;
     Ok(Site {
         name: raw.name.unwrap_or_else(|| id.clone()),
         id,
