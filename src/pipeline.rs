@@ -168,6 +168,7 @@ pub fn run(
         tolerance_m: p.tolerance_m.unwrap_or(TOLERANCE_CELLS * l.cell),
         guard_m: guard,
     };
+    check_views(profile, &params, &l, p.volume.memory_bytes, &path)?;
     let damage = compare(&m, profile, &placement, &params);
     stages.push(Stage::since(
         "damage",
@@ -267,6 +268,34 @@ pub fn run(
             tolerance: p.tolerance_m.is_some(),
         },
     })
+}
+
+/// Fails when the comparison's elevation views (two flags per column of the reference's reach,
+/// per slab, at twice the tolerance for the uncertainty) would need more than a quarter of
+/// `budget`: a tolerance or a reference far wider than the monument, or in other units.
+fn check_views(
+    profile: &Profile,
+    params: &DamageParams,
+    l: &crate::volume::lattice::Lattice,
+    budget: u64,
+    path: &std::path::Path,
+) -> Result<()> {
+    let reach =
+        profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + 2.0 * params.tolerance_m + l.cell;
+    let columns = 2.0 * reach / l.cell + 1.0;
+    let bytes = 2.0 * columns * l.nz as f64;
+    if bytes.is_finite() && bytes <= (budget / 4) as f64 {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "{}: comparing with the reference (widest {} across, tolerance {}) on cells of {:.4} needs {} of views, over a quarter of the --memory budget of {}: is the reference in the cloud's units? (or narrow --tolerance)",
+        path.display(),
+        crate::limits::num(profile.max_width()),
+        crate::limits::num(params.tolerance_m),
+        l.cell,
+        crate::limits::size(bytes.min(u64::MAX as f64) as u64),
+        crate::limits::size(budget)
+    )))
 }
 
 /// Height of `plane` under the centre of `b`'s extent in x and y: the first guess of a

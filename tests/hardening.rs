@@ -777,3 +777,157 @@ fn every_numeric_option_has_a_range() {
     ]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
 }
+
+/// A 1-bit PNG of `side` × `side` pixels, white, with a black rectangle over the columns
+/// `x0..x1` and the rows `y0..y1`: a few hundred kilobytes for a billion pixels.
+fn drawing(path: &Path, side: u32, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) {
+    use std::io::Write;
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut enc = png::Encoder::new(file, side, side);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::One);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc.write_header().unwrap();
+    let mut rows = w.stream_writer().unwrap();
+    let bytes = (side as usize).div_ceil(8);
+    let white = vec![0xffu8; bytes];
+    let mut black = white.clone();
+    for x in x0..x1 {
+        black[x / 8] &= !(0x80 >> (x % 8));
+    }
+    for y in 0..side as usize {
+        rows.write_all(if (y0..y1).contains(&y) {
+            &black
+        } else {
+            &white
+        })
+        .unwrap();
+    }
+    rows.finish().unwrap();
+}
+
+/// Item 7: memory follows --memory whatever the inputs say: a 30 000 × 30 000 elevation drawing
+/// is read a row at a time (the old build held 1.76 GB under --memory 64M), a line of a text
+/// cloud longer than any record and a profile of more tiers than a run can look through are
+/// refused with one line naming the file.
+#[test]
+fn inputs_cannot_make_zedi_allocate_past_its_budget() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    drawing(
+        &d.path().join("big.png"),
+        30_000,
+        (5_000, 25_000),
+        (1_000, 29_000),
+    );
+    let profile = d.path().join("big.toml");
+    std::fs::write(
+        &profile,
+        "name = \"a drawing of a billion pixels\"\n[image]\npath = \"big.png\"\nheight_m = 24.0\nsections = [{ to_m = 24.0, shape = \"square\" }]\n",
+    )
+    .unwrap();
+    let out = d.path().join("r");
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&profile),
+        "--out",
+        s(&out),
+        "--memory",
+        "64M",
+        "--quiet",
+    ]);
+    assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    // 20 000 of 28 000 rows' pixels wide, 24 m tall: a square prism of 17.14 m.
+    let side = 20_000.0 * 24.0 / 28_000.0;
+    let want = side * side * 24.0;
+    let got = report["reference_volume_m3"].as_f64().unwrap();
+    assert!((got - want).abs() < 1e-6 * want, "{got} instead of {want}");
+    let peak = report["peak_rss_bytes"].as_u64().unwrap();
+    assert!(peak < 512 << 20, "peak {} MiB", peak >> 20);
+
+    // A text line of 2 MB (one point of 500 000 columns, to the old build).
+    let mut line = b"1 2 3".to_vec();
+    while line.len() < 2 << 20 {
+        line.extend_from_slice(b" 4.5");
+    }
+    line.extend_from_slice(b"\n7 8 9\n");
+    let long = d.path().join("long.xyz");
+    std::fs::write(&long, &line).unwrap();
+    let r = zedi(&["info", s(&long)]);
+    let what = format!(
+        "line 1 is {} bytes long; a point record is at most 64 KiB",
+        line.len() - 7
+    );
+    refused(&r, "long.xyz", &what);
+
+    // 20 001 tiers of 1 mm.
+    let mut tiers = String::from("name = \"stairs\"\n");
+    for k in 0..20_001 {
+        let z = k as f64 * 0.001;
+        tiers += &format!(
+            "[[tier]]\nshape = \"square\"\nfrom_m = {z:?}\nto_m = {:?}\nwidth_bottom_m = 10.0\nwidth_top_m = 10.0\n",
+            z + 0.001
+        );
+    }
+    let stairs = d.path().join("stairs.toml");
+    std::fs::write(&stairs, tiers).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&stairs),
+        "--out",
+        s(&d.path().join("t")),
+    ]);
+    refused(&r, "stairs.toml", "20001 tiers; at most 10000");
+}
+
+/// Item 15: a reference that cannot be this monument's (a width of 1e300, the old build's "NaN %"
+/// or a panic; one of 100 km, whose comparison on 5 cm cells would take gigabytes) is refused with one line
+/// naming the file; the other wrong answers of the item (a monument cut by the cloud's edge,
+/// --center 1 km off, a cloud in feet) are the verdict's `cut_by_edge`,
+/// `placement_off_structure` and `profile_misfit`, exit 5 (tests/trust.rs).
+#[test]
+fn references_of_absurd_size_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let text = std::fs::read_to_string(d.path().join("s.profile.toml")).unwrap();
+    let first = "width_bottom_m = 20.0";
+    assert!(text.contains(first), "{text}");
+    let out = d.path().join("r");
+    for (width, what) in [
+        ("1e300", "tier 1: 1e300 is beyond 1e6"),
+        ("-1e300", "tier 1: -1e300 is beyond 1e6"),
+    ] {
+        let p = d.path().join("wide.toml");
+        std::fs::write(
+            &p,
+            text.replacen(first, &format!("width_bottom_m = {width}"), 1),
+        )
+        .unwrap();
+        let r = zedi(&["run", s(&scene), "--reference", s(&p), "--out", s(&out)]);
+        refused(&r, "wide.toml", what);
+    }
+    let p = d.path().join("wide.toml");
+    std::fs::write(&p, text.replace("20.0", "100000.0")).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&p),
+        "--out",
+        s(&out),
+        "--memory",
+        "64M",
+        "--cell",
+        "0.05",
+        "--slice",
+        "0.05",
+    ]);
+    refused(&r, "s.ply", "is the reference in the cloud's units?");
+    assert!(!out.exists(), "no report");
+}

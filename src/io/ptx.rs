@@ -88,7 +88,7 @@ fn numbers<const N: usize>(
             ),
         )
     })?;
-    let vals: Option<Vec<f64>> = super::xyz::tokens(line).map(parse_number).collect();
+    let vals: Option<Vec<f64>> = super::xyz::tokens(line).take(N).map(parse_number).collect();
     match vals {
         Some(v) if v.len() >= N && v.iter().all(|x| x.is_finite()) => {
             Ok(std::array::from_fn(|k| v[k]))

@@ -155,6 +155,21 @@ impl IntensityScale {
     }
 }
 
+/// The longest line of a text cloud: a point with a few hundred columns fits; a line beyond is
+/// not a record (and the columns of a 100 MB one would take gigabytes to sniff).
+pub(crate) const MAX_LINE: usize = 1 << 16;
+
+/// The error of a line over [`MAX_LINE`].
+pub(crate) fn long_line(path: &Path, line: u64, len: usize) -> Error {
+    Error::malformed(
+        path,
+        format!(
+            "line {line} is {len} bytes long; a point record is at most {} KiB: not a point cloud, or its line ends are missing",
+            MAX_LINE >> 10
+        ),
+    )
+}
+
 fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
     let mut pos = 0;
     std::iter::from_fn(move || {
@@ -199,6 +214,9 @@ impl XyzSource {
                     count_start = Some((body + start, n as u64));
                 }
                 continue;
+            }
+            if line.len() > MAX_LINE {
+                return Err(long_line(&path, n as u64 + 1, line.len()));
             }
             let toks: Vec<&[u8]> = tokens(line).collect();
             let nums: Option<Vec<f64>> = toks.iter().map(|t| parse_number(t)).collect();
@@ -397,6 +415,9 @@ impl SequentialDecoder for XyzDecoder<'_> {
             self.pos += (end + 1).min(rest.len());
             self.line += 1;
             let line = &rest[..end];
+            if line.len() > MAX_LINE {
+                return Err(long_line(&self.src.meta.path, self.line, line.len()));
+            }
             let line = line.strip_suffix(b"\r").unwrap_or(line);
             if is_comment(line) {
                 continue;

@@ -67,14 +67,7 @@ pub(super) fn tiers_from_image(spec: &ImageSpec, profile: &Path, dir: &Path) -> 
             ),
         ));
     }
-    let (w, h, lum) = read_gray(&path)?;
-    let extent = |row: usize| {
-        let r = &lum[row * w..(row + 1) * w];
-        let first = r.iter().position(|&v| v < DARK)?;
-        let last = r.iter().rposition(|&v| v < DARK)?;
-        Some(last - first + 1)
-    };
-    let rows: Vec<Option<usize>> = (0..h).map(extent).collect();
+    let rows = silhouette_rows(&path)?;
     let top = rows.iter().position(Option::is_some);
     let bottom = rows.iter().rposition(Option::is_some);
     let (Some(top), Some(bottom)) = (top, bottom) else {
@@ -112,39 +105,74 @@ pub(super) fn tiers_from_image(spec: &ImageSpec, profile: &Path, dir: &Path) -> 
     Ok(tiers)
 }
 
-/// Luminance of every pixel of a PNG, row-major, with its width and height.
-fn read_gray(path: &Path) -> Result<(usize, usize, Vec<u8>)> {
+/// Largest decoded size of an interlaced drawing, bytes.
+const MAX_INTERLACED_BYTES: usize = 1 << 28;
+
+/// Largest side of an elevation drawing, pixels.
+pub(super) const MAX_SIDE: u32 = 1 << 16;
+
+/// The silhouette's extent (leftmost to rightmost dark pixel, inclusive) in every pixel row of
+/// a PNG, top to bottom. Rows are decoded one at a time: memory is a row's, not the image's
+/// (a 200 KB 1-bit PNG may hold 30 000 × 30 000 pixels).
+fn silhouette_rows(path: &Path) -> Result<Vec<Option<usize>>> {
     crate::io::guard::note_input(path);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let bad = |e: png::DecodingError| Error::malformed(path, format!("bad PNG: {e}"));
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder.read_info().map_err(bad)?;
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| Error::malformed(path, "PNG too large"))?;
-    let mut buf = vec![0; size];
-    let info = reader.next_frame(&mut buf).map_err(bad)?;
-    let (w, h) = (info.width as usize, info.height as usize);
-    let channels = info.color_type.samples();
-    let stride = info.line_size;
-    let mut lum = Vec::with_capacity(w * h);
-    for row in buf.chunks(stride).take(h) {
-        for px in row.chunks(channels).take(w) {
-            let l = match channels {
-                1 | 2 => f32::from(px[0]),
-                _ => 0.299 * f32::from(px[0]) + 0.587 * f32::from(px[1]) + 0.114 * f32::from(px[2]),
-            };
-            // Transparent pixels are background.
-            let alpha = if channels == 2 || channels == 4 {
-                px[channels - 1]
-            } else {
-                255
-            };
-            lum.push(if alpha < 128 { 255 } else { l as u8 });
+    let (w, h) = (reader.info().width, reader.info().height);
+    if w > MAX_SIDE || h > MAX_SIDE {
+        return Err(Error::malformed(
+            path,
+            format!("the drawing is {w} × {h} pixels; at most {MAX_SIDE} a side"),
+        ));
+    }
+    let (color, _) = reader.output_color_type();
+    let channels = color.samples();
+    let w = w as usize;
+    let dark = |px: &[u8]| {
+        let l = match channels {
+            1 | 2 => f32::from(px[0]),
+            _ => 0.299 * f32::from(px[0]) + 0.587 * f32::from(px[1]) + 0.114 * f32::from(px[2]),
+        };
+        // Transparent pixels are background.
+        let alpha = if channels == 2 || channels == 4 {
+            px[channels - 1]
+        } else {
+            255
+        };
+        alpha >= 128 && (l as u8) < DARK
+    };
+    let extent = |row: &[u8]| {
+        let first = row.chunks(channels).take(w).position(dark)?;
+        let last = row.chunks(channels).take(w).rposition(dark)?;
+        Some(last - first + 1)
+    };
+    let mut rows = Vec::with_capacity(h as usize);
+    if reader.info().interlaced {
+        // Interlaced rows come in passes: the whole frame is decoded, within a bound.
+        let size = reader
+            .output_buffer_size()
+            .filter(|s| *s <= MAX_INTERLACED_BYTES)
+            .ok_or_else(|| {
+                Error::malformed(
+                    path,
+                    format!(
+                        "an interlaced drawing of {w} × {h} pixels is over {} decoded; save it without interlacing",
+                        crate::limits::size(MAX_INTERLACED_BYTES as u64)
+                    ),
+                )
+            })?;
+        let mut buf = vec![0; size];
+        let info = reader.next_frame(&mut buf).map_err(bad)?;
+        rows.extend(buf.chunks(info.line_size).take(h as usize).map(extent));
+    } else {
+        while let Some(row) = reader.next_row().map_err(bad)? {
+            rows.push(extent(row.data()));
         }
     }
-    Ok((w, h, lum))
+    Ok(rows)
 }
 
 /// Draws the profile as a standardised elevation drawing: an 8-bit grey PNG, black silhouette on

@@ -129,6 +129,11 @@ pub struct Profile {
     pub tiers: Vec<Tier>,
 }
 
+/// Most tiers of a profile.
+pub const MAX_TIERS: usize = 10_000;
+/// Largest height or width of a tier (a monument of 100 m in millimetres fits).
+pub const MAX_EXTENT: f64 = 1e6;
+
 /// The TOML document, before validation: tiers, or an image.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -182,10 +187,29 @@ impl Profile {
     fn validate(&self, path: &Path, gap_ok: bool) -> Result<()> {
         let bad =
             |i: usize, msg: String| Err(Error::malformed(path, format!("tier {}: {msg}", i + 1)));
+        if self.tiers.len() > MAX_TIERS {
+            return Err(Error::malformed(
+                path,
+                format!(
+                    "{} tiers; at most {MAX_TIERS} (every slab of a run looks through them): merge tiers, or draw the elevation at a coarser scale",
+                    self.tiers.len()
+                ),
+            ));
+        }
         for (i, t) in self.tiers.iter().enumerate() {
             let nums = [t.from_m, t.to_m, t.width_bottom_m, t.width_top_m];
             if nums.iter().any(|v| !v.is_finite()) {
                 return bad(i, "heights and widths must be finite numbers".into());
+            }
+            if let Some(v) = nums.iter().find(|v| v.abs() > MAX_EXTENT) {
+                return bad(
+                    i,
+                    format!(
+                        "{} is beyond {}: heights and widths are the monument's, in the cloud's units",
+                        crate::limits::num(*v),
+                        crate::limits::num(MAX_EXTENT)
+                    ),
+                );
             }
             if t.width_bottom_m < 0.0 || t.width_top_m < 0.0 {
                 return bad(
