@@ -82,8 +82,6 @@ pub const BASE_Z: Range = closed("base_z", -1e7, 1e7);
 pub const YAW: Range = closed("yaw", -360.0, 360.0);
 /// A coordinate of a monument's centre (any projected grid in feet or metres fits).
 pub const CENTER: Range = closed("center", -1e9, 1e9);
-/// Icosahedron subdivisions of the Hough transform.
-pub const GRANULARITY: Range = closed("granularity", 0.0, 7.0);
 /// Hough anchor spacing.
 pub const DX: Range = positive("dx", 1e4);
 /// Points a Hough line needs.

@@ -931,3 +931,86 @@ fn references_of_absurd_size_are_refused() {
     refused(&r, "s.ply", "is the reference in the cloud's units?");
     assert!(!out.exists(), "no report");
 }
+
+/// A copy of the binary PLY `from` with its records in another order (a fixed permutation).
+fn shuffled_ply(from: &Path, to: &Path) {
+    let b = std::fs::read(from).unwrap();
+    let end = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let header = std::str::from_utf8(&b[..end]).unwrap();
+    let n: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let len = (b.len() - end) / n;
+    assert_eq!(end + n * len, b.len(), "one element of fixed-size records");
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    for i in (1..n).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        order.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    let mut out = b[..end].to_vec();
+    for i in order {
+        out.extend_from_slice(&b[end + i * len..end + (i + 1) * len]);
+    }
+    std::fs::write(to, out).unwrap();
+}
+
+/// Item 14: the figure depends on the points' order only within its interval. The origin, the
+/// ground fit's samples, the spacing probe and the outlier statistics see the points in file
+/// order (docs/reliability.md says why and by how much); a shuffled copy of a scene gives a
+/// figure within half a point of the original, each inside the other's interval.
+#[test]
+fn point_order_moves_the_figure_within_its_interval() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("s.ply");
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--points",
+        "300000",
+        "--damage",
+        "spire:40%",
+        "--out",
+        s(&scene),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let shuffled = d.path().join("shuffled.ply");
+    shuffled_ply(&scene, &shuffled);
+    let reference = d.path().join("s.profile.toml");
+    let figure = |input: &Path, dir: &str| {
+        let out = d.path().join(dir);
+        let r = zedi(&[
+            "run",
+            s(input),
+            "--reference",
+            s(&reference),
+            "--out",
+            s(&out),
+            "--quiet",
+        ]);
+        assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        let i = &v["damage_percent_interval"];
+        (
+            v["damage_percent"].as_f64().unwrap(),
+            [i[0].as_f64().unwrap(), i[1].as_f64().unwrap()],
+            v["points"]["input"].as_u64().unwrap(),
+        )
+    };
+    let (a, ia, na) = figure(&scene, "a");
+    let (b, ib, nb) = figure(&shuffled, "b");
+    assert_eq!(na, nb);
+    assert!((a - b).abs() <= ORDER_BOUND_PP, "{a} and {b}");
+    assert!(ia[0] <= b && b <= ia[1], "{b} outside {ia:?}");
+    assert!(ib[0] <= a && a <= ib[1], "{a} outside {ib:?}");
+}
+
+/// The largest change of the figure under a reordering of the points, percentage points
+/// (docs/reliability.md: up to 0.23 measured, against intervals of about ± 0.9).
+const ORDER_BOUND_PP: f64 = 0.5;
