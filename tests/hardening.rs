@@ -735,7 +735,6 @@ fn every_numeric_option_has_a_range() {
         (vec!["survey", rf, sc, "--out", rd, "--tolerance=-1"], "--tolerance must be a number from 0 to 1000, not -1"),
         (vec!["hough", sc, "--max-points", "1000000000"], "--max-points must be a number from 2 to 1e8, not 1e9"),
         (vec!["hough", sc, "--pixel", "0"], "--pixel must be a number from 1e-4 to 100, not 0"),
-        (vec!["hough", sc, "--max-points", "50000000", "--memory", "256M"], "--max-points 50000000 holds a sample of 1.1 GiB, over half of --memory (256 MiB)"),
         (vec!["synth", "--out", o, "--points", "0"], "--points must be a number from 1 to 1e9, not 0"),
         (vec!["synth", "--out", o, "--sites", "5000"], "--sites must be a number from 1 to 1000, not 5000"),
         (vec!["convert", sc, o, "--las-scale", "0"], "--las-scale must be a number from 1e-9 to 1000, not 0"),

@@ -275,7 +275,11 @@ fn bad_synth_usage() {
             2,
             "extension",
         ),
-        (vec!["synth", "--out", o, "--points", "0"], 2, "at least 1"),
+        (
+            vec!["synth", "--out", o, "--points", "0"],
+            2,
+            "--points must be a number from 1",
+        ),
         (
             vec!["synth", "--out", o, "--profile", "/nonexistent.toml"],
             1,

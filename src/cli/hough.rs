@@ -47,16 +47,6 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             r.check_option(v).map_err(usage)?;
         }
     }
-    // The sample is held whole (24 bytes a point) beside the transform's own memory.
-    let sample_bytes = a.max_points as u64 * 24;
-    if sample_bytes > memory / 2 {
-        return Err(usage(format!(
-            "--max-points {} holds a sample of {}, over half of --memory ({}): give fewer points or more memory",
-            a.max_points,
-            l::size(sample_bytes),
-            l::size(memory)
-        )));
-    }
     let mut params = HoughParams {
         granularity: a.granularity,
         dx: a.dx.unwrap_or(0.0),
@@ -81,6 +71,20 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let name = path.display().to_string();
     let source = zedi::io::open(path)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    // The sample is held whole (24 bytes a point, at most the cloud's) beside the transform's
+    // own memory.
+    let meta = source.meta();
+    // A text cloud declares no count: a point takes at least 6 bytes (`0 0 0\n`).
+    let most = meta.declared_points.unwrap_or(meta.file_bytes / 6);
+    let held = (a.max_points as u64).min(most);
+    if held * 24 > memory / 2 {
+        return Err(usage(format!(
+            "--max-points {} holds a sample of {} of this cloud, over half of --memory ({}): give fewer points or more memory",
+            a.max_points,
+            l::size(held * 24),
+            l::size(memory)
+        )));
+    }
     let (sample, cleaned) = match &clean_params {
         None => {
             let all = Selection::ALL;
