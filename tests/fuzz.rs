@@ -1,5 +1,8 @@
 //! Property tests: mutated and truncated files never panic a reader; they read or fail cleanly.
-//! (Coverage-guided fuzz targets that need nightly live in tools/fuzz.)
+//! (The coverage-guided AFL++ targets live in tools/fuzz, docs/reliability.md; their seeds are
+//! checked here, and any case they find that broke a reader belongs in tests/data/fuzz/.)
+
+use std::path::Path;
 
 use crate::util::*;
 use proptest::prelude::*;
@@ -67,5 +70,54 @@ proptest! {
             b[i] = val;
         }
         read_all(&b, name);
+    }
+}
+
+/// The seeds of tools/fuzz are valid inputs of their targets (a seed that stopped reading would
+/// leave the fuzzer exploring error paths only): every cloud seed reads whole, minus the byte
+/// that picks its name and chunk size; the catalog, profile and drawing seeds load.
+#[test]
+fn fuzz_seeds_are_valid_inputs() {
+    let seeds = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/fuzz/seeds");
+    let files = |t: &str| {
+        let mut v: Vec<_> = std::fs::read_dir(seeds.join(t))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        v.sort();
+        assert!(!v.is_empty(), "{t}");
+        v
+    };
+    for t in ["ply", "las", "text"] {
+        for f in files(t) {
+            let b = std::fs::read(&f).unwrap();
+            let name = format!("seed.{}", f.extension().unwrap().to_str().unwrap());
+            let (_d, path) = file(&name, &b[1..]);
+            let c = collect(&path, &StreamOptions::with_threads(1))
+                .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(c.pts.len() >= 3, "{}", f.display());
+        }
+    }
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(d.path().join("p.toml"), "").unwrap();
+    for f in files("catalog") {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let c = zedi::survey::Catalog::parse(&text, &f, d.path()).unwrap();
+        assert_eq!(c.sites.len(), 2);
+    }
+    for f in files("profile") {
+        let text = std::fs::read_to_string(&f).unwrap();
+        if text.contains("[image]") {
+            continue;
+        }
+        let p = zedi::profile::Profile::parse(&text, &f, d.path()).unwrap();
+        assert!(p.volume() > 0.0);
+    }
+    let image = std::fs::read_to_string(seeds.join("profile/image.toml")).unwrap();
+    for f in files("drawing") {
+        std::fs::copy(&f, d.path().join("d.png")).unwrap();
+        let p = zedi::profile::Profile::parse(&image, &f, d.path())
+            .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!((p.height() - 24.0).abs() < 1e-9 && p.volume() > 0.0);
     }
 }

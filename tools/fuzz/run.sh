@@ -1,0 +1,16 @@
+#!/bin/sh
+# Fuzzes one target of tools/fuzz with AFL++ until it has run EXECS cases (or for SECONDS, when
+# given), on one core at the lowest priority. Findings land in corpus/TARGET/default/crashes (and hangs); a second run
+# resumes from corpus/TARGET.
+#
+#   tools/fuzz/run.sh TARGET [EXECS [SECONDS]]   TARGET: ply las text catalog profile drawing
+set -eu
+cd "$(dirname "$0")"
+target=$1
+execs=${2:-10000000}
+limit=${3:+-V $3}
+test -x "target/release/$target" || cargo afl build --release
+mkdir -p corpus
+AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_AUTORESUME=1 \
+    nice -n 19 cargo afl fuzz -i "seeds/$target" -o "corpus/$target" -E "$execs" $limit -t 1000 \
+    "target/release/$target"
