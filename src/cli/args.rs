@@ -367,7 +367,7 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "DEG", default_value_t = 5.0)]
     pub(crate) plane_max_angle: f64,
 
-    /// Neighbours of statistical outlier removal (PCL's meanK; the point itself excluded).
+    /// Neighbours of statistical outlier removal, 1–256 (PCL's meanK; the point itself excluded).
     #[arg(long, value_name = "K", default_value_t = 8)]
     pub(crate) sor_k: usize,
 
@@ -390,12 +390,13 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M", default_value_t = 1.0)]
     pub(crate) voxel: f64,
 
-    /// Side of a tile [default: about a million candidate points per tile].
+    /// Side of a tile, > 0; its tile tables (64 B a tile, at most 2^20 tiles over the ROI) must
+    /// fit a quarter of --memory [default: about a million candidate points per tile].
     #[arg(long, value_name = "M")]
     pub(crate) tile: Option<f64>,
 
-    /// Memory budget, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a temporary
-    /// folder (TMPDIR) when the candidates do not fit in memory. `zedi hough` and
+    /// Memory budget, 1M–1P, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a
+    /// temporary folder (TMPDIR) when the candidates do not fit in memory. `zedi hough` and
     /// `zedi run --hough` also hold each Hough transform's accumulator and points to it (the
     /// transform refuses to start above it).
     #[arg(long, value_name = "SIZE", default_value = "1G")]
@@ -434,7 +435,7 @@ pub(crate) struct VolumeArgs {
     #[arg(long)]
     pub(crate) json: bool,
 
-    /// Memory budget for the lattice, e.g. 256M or 1G (the lattice is coarsened to fit).
+    /// Memory budget for the lattice, 1M–1P, e.g. 256M or 1G (the lattice is coarsened to fit).
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
 
@@ -446,11 +447,11 @@ pub(crate) struct VolumeArgs {
 #[derive(Debug, Clone, Args)]
 #[command(next_help_heading = "Volume")]
 pub(crate) struct VolumeOptions {
-    /// Slab thickness, cloud units [default: 2 × the measured point spacing].
+    /// Slab thickness, cloud units, 0.001–100 [default: 2 × the measured point spacing].
     #[arg(long, value_name = "M")]
     pub(crate) slice: Option<f64>,
 
-    /// Raster cell side, cloud units [default: 2 × the measured point spacing].
+    /// Raster cell side, cloud units, 0.001–100 [default: 2 × the measured point spacing].
     #[arg(long, value_name = "M")]
     pub(crate) cell: Option<f64>,
 
@@ -522,20 +523,21 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     pub(crate) hough: bool,
 
-    /// Height of the monument's base (absolute) [default: the ground plane under its centre].
+    /// Height of the monument's base (absolute, ±1e7) [default: the ground plane under its
+    /// centre].
     #[arg(long, value_name = "Z", allow_hyphen_values = true)]
     pub(crate) base_z: Option<f64>,
 
-    /// Centre of the monument, `x,y` (absolute) [default: fitted on the lowest tier].
+    /// Centre of the monument, `x,y` (absolute, each ±1e9) [default: fitted on the lowest tier].
     #[arg(long, value_name = "X,Y", allow_hyphen_values = true)]
     pub(crate) center: Option<String>,
 
-    /// Rotation of the monument's faces from the x axis, degrees [default: fitted].
+    /// Rotation of the monument's faces from the x axis, degrees, ±360 [default: fitted].
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     pub(crate) yaw: Option<f64>,
 
     /// Measured area within this distance outside the reference section still counts as
-    /// monument (noise and fit error), cloud units [default: 2 × cell].
+    /// monument (noise and fit error), cloud units, 0–1000 [default: 2 × cell].
     #[arg(long, value_name = "M")]
     pub(crate) tolerance: Option<f64>,
 
@@ -573,7 +575,7 @@ pub(crate) struct SurveyArgs {
     pub(crate) log_format: LogFormat,
 
     /// Measured area within this distance outside the reference section still counts as
-    /// monument, cloud units [default: 2 × cell]; a site may set its own `tolerance`.
+    /// monument, cloud units, 0–1000 [default: 2 × cell]; a site may set its own `tolerance`.
     #[arg(long, value_name = "M")]
     pub(crate) tolerance: Option<f64>,
 
