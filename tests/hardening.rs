@@ -1013,3 +1013,30 @@ fn point_order_moves_the_figure_within_its_interval() {
 /// The largest change of the figure under a reordering of the points, percentage points
 /// (docs/reliability.md: up to 0.23 measured, against intervals of about ± 0.9).
 const ORDER_BOUND_PP: f64 = 0.5;
+
+/// What the fuzzers found (tests/data/fuzz, docs/reliability.md "Fuzzing"), each a one-line
+/// error naming the file (exit 1): a LAZ whose LASzip VLR declares chunks of 16.8 M points (the
+/// decompressor held 437 MB and took 3 s for its 300 points; 4 054 449 232 asked for 98 GiB), a
+/// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
+/// guard), and a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
+/// panicked allocating them; a smaller excess would have aborted the process).
+#[test]
+fn fuzz_findings_are_one_line_errors() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
+    for (name, what) in [
+        (
+            "laz-chunk-of-16m-points.laz",
+            "LASzip chunks of 16827216 points (417.2 MiB a chunk); at most 4194304",
+        ),
+        ("laz-arithmetic-assert.laz", "decoding failed"),
+        (
+            "laz-chunk-table-overflow.laz",
+            "the LAZ chunk table's 1 chunks hold 18446744073709545059 bytes, more than the file's 3682",
+        ),
+    ] {
+        let t = std::time::Instant::now();
+        let r = zedi(&["info", s(&data.join(name))]);
+        refused(&r, name, what);
+        assert!(t.elapsed().as_secs() < 10, "{name}: {:?}", t.elapsed());
+    }
+}

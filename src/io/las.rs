@@ -146,6 +146,7 @@ impl LasSource {
         }
         let records = if fmt.is_compressed {
             check_laszip_items(header, &path)?;
+            check_chunk_entries(map.bytes(), header, &path)?;
             None
         } else {
             let raw = las::raw::Header::read_from(map.bytes())
@@ -404,8 +405,88 @@ fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()
             format!("LASzip items describe {size}-byte points but the header's point format has {record} bytes"),
         ));
     }
+    // The decompressor holds a whole chunk of its declared size, whatever the file holds (a
+    // 300-point file declaring chunks of 16.8 M points took 437 MB and 3 s; u32::MAX / 2 would
+    // ask for 56 GB). Variable-size chunking stores u32::MAX.
+    let chunk = d
+        .get(12..16)
+        .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    if chunk != u32::MAX && chunk > MAX_LAZ_CHUNK {
+        return Err(Error::malformed(
+            path,
+            format!(
+                "LASzip chunks of {chunk} points ({} a chunk); at most {MAX_LAZ_CHUNK} (writers use 50000): a damaged header",
+                crate::limits::size(u64::from(chunk) * record as u64)
+            ),
+        ));
+    }
     Ok(())
 }
+
+/// Checks the LAZ chunk table's entries, which the decompressor allocates from before it reads
+/// a chunk: chunks that together hold more bytes than the file (a damaged table asked for
+/// more than `usize` can hold, or aborted the process), or, when chunks vary in size, a chunk
+/// of more points than the file declares. A table missing or unreadable as such is left to the
+/// decompressor, which reads on or reports it; one whose decoding panics is refused.
+fn check_chunk_entries(bytes: &[u8], header: &las::Header, path: &std::path::Path) -> Result<()> {
+    let Some(vlr) = header
+        .all_vlrs()
+        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+    else {
+        return Ok(());
+    };
+    let Ok(vlr) = laz::LazVlr::from_buffer(&vlr.data) else {
+        return Ok(());
+    };
+    let Ok(raw) = las::raw::Header::read_from(bytes) else {
+        return Ok(());
+    };
+    let mut src = std::io::Cursor::new(bytes);
+    src.set_position(u64::from(raw.offset_to_point_data));
+    let read = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        laz::laszip::ChunkTable::read_from(&mut src, &vlr)
+    }));
+    let table = match read {
+        Ok(Ok(t)) => t,
+        Ok(Err(_)) => return Ok(()),
+        Err(_) => return Err(Error::malformed(path, "the LAZ chunk table is corrupt")),
+    };
+    let entries = table.as_ref();
+    let bytes_held = entries
+        .iter()
+        .fold(0u64, |a, e| a.saturating_add(e.byte_count));
+    if bytes_held > bytes.len() as u64 {
+        return Err(Error::malformed(
+            path,
+            format!(
+                "the LAZ chunk table's {} chunks hold {bytes_held} bytes, more than the file's {}: a damaged table",
+                entries.len(),
+                bytes.len()
+            ),
+        ));
+    }
+    let points = header.number_of_points();
+    if vlr.uses_variable_size_chunks() {
+        if let Some((i, e)) = entries
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.point_count > points.max(1))
+        {
+            return Err(Error::malformed(
+                path,
+                format!(
+                    "LAZ chunk {} declares {} points, more than the file's {points}: a damaged table",
+                    i + 1,
+                    e.point_count
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The largest fixed LASzip chunk, points (LAStools and PDAL write 50 000).
+const MAX_LAZ_CHUNK: u32 = 1 << 22;
 
 /// Checks the LAZ chunk table's declared number of chunks: the decompressor allocates its table
 /// from that count before reading it, so a damaged one (0xA5A5A5A5 chunks) asks for tens of GB
@@ -444,7 +525,8 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
         ));
     };
     let chunks = u64::from(u32::from_le_bytes([head[4], head[5], head[6], head[7]]));
-    if chunks > points.max(1) {
+    // A chunk holds at least one point and one byte.
+    if chunks > points.max(1) || chunks > bytes.len() as u64 {
         return Err(Error::malformed(
             path,
             format!("LAZ chunk table declares {chunks} chunks for {points} points"),

@@ -6,7 +6,12 @@ use std::path::{Path, PathBuf};
 use zedi::stream::{for_each_chunk, StreamOptions};
 
 /// A folder of this process for the current input (tmpfs when there is one: a write per case).
+///
+/// Also silences the panic hook: the targets run under `afl::fuzz_nohook!`, so a panic that
+/// zedi catches and turns into an error (its stream guard does, around decoders) is not a
+/// finding; one that escapes still aborts, and is.
 pub fn scratch() -> PathBuf {
+    std::panic::set_hook(Box::new(|_| {}));
     let base = if Path::new("/dev/shm").is_dir() {
         PathBuf::from("/dev/shm")
     } else {

@@ -6,7 +6,7 @@ fn main() {
     let dir = zedi_fuzz::scratch();
     // A reference a fuzzed catalog can name.
     zedi_fuzz::put(&dir, "p.toml", b"");
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         let Ok(text) = std::str::from_utf8(data) else {
             return;
         };

@@ -6,7 +6,7 @@ const PROFILE: &str = "[image]\npath = \"d.png\"\nheight_m = 24.0\nsections = [{
 
 fn main() {
     let dir = zedi_fuzz::scratch();
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         zedi_fuzz::put(&dir, "d.png", data);
         if let Ok(p) = zedi::profile::Profile::parse(PROFILE, Path::new("p.toml"), &dir) {
             assert!(p.volume() > 0.0 && p.height() > 0.0);

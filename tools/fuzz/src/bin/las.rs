@@ -1,7 +1,7 @@
 //! LAS and LAZ: the header, VLRs, EVLRs, the chunk table and the records, through the stream.
 fn main() {
     let dir = zedi_fuzz::scratch();
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         let Some((&pick, bytes)) = data.split_first() else {
             return;
         };

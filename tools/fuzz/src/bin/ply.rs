@@ -1,7 +1,7 @@
 //! PLY: ascii and binary headers and bodies, through detection and the whole stream.
 fn main() {
     let dir = zedi_fuzz::scratch();
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         let Some((&pick, bytes)) = data.split_first() else {
             return;
         };

@@ -4,7 +4,7 @@ use std::path::Path;
 
 fn main() {
     let dir = zedi_fuzz::scratch();
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         let Ok(text) = std::str::from_utf8(data) else {
             return;
         };

@@ -2,7 +2,7 @@
 //! content, so a misleading extension is exercised too) and the chunk size.
 fn main() {
     let dir = zedi_fuzz::scratch();
-    afl::fuzz!(|data: &[u8]| {
+    afl::fuzz_nohook!(|data: &[u8]| {
         let Some((&pick, bytes)) = data.split_first() else {
             return;
         };
