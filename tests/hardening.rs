@@ -564,3 +564,479 @@ fn duplicate_points_are_not_quadratic() {
     let status = status.unwrap_or_else(|| panic!("still running after {limit:?}"));
     assert!(status.success(), "{status:?}");
 }
+
+/// Checks a usage error: exit 2, one line naming the option, saying what is allowed.
+fn usage_refused(r: &std::process::Output, args: &[&str], what: &str) {
+    let err = stderr(r);
+    assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "{args:?}: one line: {err}"
+    );
+    assert!(err.starts_with("zedi: "), "{args:?}: {err}");
+    assert!(err.contains(what), "{args:?}: want '{what}' in: {err}");
+}
+
+/// The `[min, max]` corners of a cloud's bounds, from `zedi info --json`.
+fn bounds_of(cloud: &Path) -> ([f64; 3], [f64; 3]) {
+    let r = zedi(&["info", "--json", s(cloud)]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let corner =
+        |k: &str| -> [f64; 3] { std::array::from_fn(|a| v["bounds"][k][a].as_f64().unwrap()) };
+    (corner("min"), corner("max"))
+}
+
+/// Item 5: absurd per-site values are refused when the catalog is read, naming the catalog, the
+/// site and the key (exit 1, nothing written); a site that fails at run time fails alone: the
+/// others are measured, the summary written, exit 3, no .lock or .spill left.
+#[test]
+fn catalog_bounds_site_options_and_a_failing_site_fails_alone() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "scene.ply", "20000");
+    let (lo, hi) = bounds_of(&scene);
+    let (cx, cy) = ((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0);
+    let site = |id: &str, x: f64, y: f64, r: f64, extra: &str| {
+        format!("[[site]]\nid = \"{id}\"\ncenter = [{x:?}, {y:?}]\nradius_m = {r:?}\nreference = \"scene.profile.toml\"\n{extra}\n")
+    };
+    let catalog = d.path().join("sites.toml");
+    let out = d.path().join("out");
+    for (extra, what) in [
+        (
+            "tolerance = 1e12",
+            "tolerance must be a number from 0 to 1000, not 1e12",
+        ),
+        (
+            "cell = 1e308",
+            "cell must be a number from 0.001 to 100, not 1e308",
+        ),
+        (
+            "slice = 0.0",
+            "slice must be a number from 0.001 to 100, not 0",
+        ),
+        (
+            "sor_k = 100000",
+            "sor_k must be a number from 1 to 256, not 1e5",
+        ),
+        (
+            "closing = 1000",
+            "closing must be a number from 0 to 16, not 1000",
+        ),
+        (
+            "yaw = nan",
+            "yaw must be a number from -360 to 360, not NaN",
+        ),
+        (
+            "base_z = inf",
+            "base_z must be a number from -1e7 to 1e7, not inf",
+        ),
+        (
+            "plane_max_angle = 400.0",
+            "plane_max_angle must be a number from 0 to 90",
+        ),
+        ("voxel = -1.0", "voxel must be a number above 0"),
+    ] {
+        let text = site("good", cx, cy, 30.0, "") + &site("bad", cx, cy, 30.0, extra);
+        std::fs::write(&catalog, text).unwrap();
+        let r = survey(&catalog, &[&scene], &out);
+        refused(&r, "sites.toml", &format!("site 'bad' (entry 2): {what}"));
+        assert!(!out.exists(), "{extra}: nothing written");
+    }
+    // An area no mosaic could hold is refused too.
+    std::fs::write(&catalog, site("huge", cx, cy, 1e300, "")).unwrap();
+    let r = survey(&catalog, &[&scene], &out);
+    refused(
+        &r,
+        "sites.toml",
+        "site 'huge' (entry 1): `radius_m` must be",
+    );
+
+    // Measured, failing at run time (ground alone: no structure), holding no point.
+    let text = site("good", cx, cy, 30.0, "")
+        + &site("ground", lo[0] + 3.0, lo[1] + 3.0, 2.0, "")
+        + &site("away", 0.0, 0.0, 2.0, "");
+    std::fs::write(&catalog, text).unwrap();
+    let r = survey(&catalog, &[&scene], &out);
+    let err = stderr(&r);
+    assert_eq!(r.status.code(), Some(3), "{err}");
+    assert_eq!(
+        err.lines().last().unwrap(),
+        format!(
+            "zedi: 2 of 3 sites failed (see {})",
+            out.join("summary.json").display()
+        )
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let by_id = |id: &str| {
+        summary["sites"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap_or_else(|| panic!("{id} in {summary}"))
+            .clone()
+    };
+    let good = by_id("good");
+    assert_ne!(good["status"], "failed", "{good}");
+    assert_eq!(good["report"], "good/report.json");
+    assert!(out.join("good/report.json").is_file());
+    let ground = by_id("ground");
+    assert_eq!(ground["status"], "failed");
+    assert!(
+        ground["error"]
+            .as_str()
+            .unwrap()
+            .contains("no structure stands above the ground"),
+        "{ground}"
+    );
+    assert_eq!(by_id("away")["status"], "failed");
+    assert!(!out.join(".lock").exists() && !out.join(".spill").exists());
+}
+
+/// Item 6: every numeric option has a range (NaN and infinities refused), checked before any
+/// work with one line naming the option (exit 2); `--memory` is one parser for every command;
+/// the chunks in flight and the tile tables are planned within `--memory`.
+#[test]
+fn every_numeric_option_has_a_range() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let reference = d.path().join("s.profile.toml");
+    let (sc, rf) = (s(&scene), s(&reference));
+    let out = d.path().join("o.ply");
+    let o = s(&out);
+    let dir = d.path().join("r");
+    let rd = s(&dir);
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--threads", "20000", "info", sc], "--threads must be a number from 1 to 1024, not 20000"),
+        (vec!["--threads", "0", "info", sc], "--threads must be a number from 1 to 1024, not 0"),
+        (vec!["--chunk-points", "0", "info", sc], "--chunk-points must be a number from 1 to 16777216, not 0"),
+        (vec!["info", sc, "--tiles", "--voxel", "nan"], "--voxel must be a number above 0"),
+        (vec!["clean", sc, "--out", o, "--tile", "0"], "--tile must be a number above 0 and at most 1e5, not 0"),
+        (vec!["clean", sc, "--out", o, "--sor-k", "100000"], "--sor-k must be a number from 1 to 256, not 1e5"),
+        (vec!["clean", sc, "--out", o, "--plane-max-angle", "91"], "--plane-max-angle must be a number from 0 to 90, not 91"),
+        (vec!["clean", sc, "--out", o, "--roi-margin=-1"], "--roi-margin must be a number from 0 to 1e4, not -1"),
+        (vec!["clean", sc, "--out", o, "--cluster-distance", "inf"], "--cluster-distance must be a number above 0"),
+        (vec!["clean", sc, "--out", o, "--radius-outliers", "0.1,100000"], "--radius-outliers '0.1,100000'"),
+        (vec!["clean", sc, "--out", o, "--memory", "lots"], "--memory 'lots': expected a size such as 256M or 1G"),
+        (vec!["clean", sc, "--out", o, "--memory", "0"], "--memory '0'"),
+        (vec!["clean", sc, "--out", o, "--memory", "1e30G"], "--memory '1e30G': must be from 1 MiB to 1 PiB"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--tolerance", "1e5"], "--tolerance must be a number from 0 to 1000, not 1e5"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--tolerance", "nan"], "--tolerance must be a number from 0 to 1000, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--cell", "0.0005", "--slice", "0.0005"], "--slice must be a number from 0.001 to 100, not 5e-4"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--cell", "inf"], "--cell must be a number from 0.001 to 100, not inf"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--closing", "17"], "--closing must be a number from 0 to 16, not 17"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--bridge", "nan"], "--bridge must be a number from 0 to 1e4, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--base-z", "nan"], "--base-z must be a number from -1e7 to 1e7, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--yaw", "nan"], "--yaw must be a number from -360 to 360, not NaN"),
+        (vec!["run", sc, "--reference", rf, "--out", rd, "--center", "1e308,1e308"], "--center '1e308,1e308': expected x,y, each a number from -1e9 to 1e9"),
+        (vec!["survey", rf, sc, "--out", rd, "--memory", "lots"], "--memory 'lots'"),
+        (vec!["survey", rf, sc, "--out", rd, "--tolerance=-1"], "--tolerance must be a number from 0 to 1000, not -1"),
+        (vec!["hough", sc, "--max-points", "1000000000"], "--max-points must be a number from 2 to 1e8, not 1e9"),
+        (vec!["hough", sc, "--pixel", "0"], "--pixel must be a number from 1e-4 to 100, not 0"),
+        (vec!["synth", "--out", o, "--points", "0"], "--points must be a number from 1 to 1e9, not 0"),
+        (vec!["synth", "--out", o, "--sites", "5000"], "--sites must be a number from 1 to 1000, not 5000"),
+        (vec!["convert", sc, o, "--las-scale", "0"], "--las-scale must be a number from 1e-9 to 1000, not 0"),
+        // The chunks in flight are planned within --memory.
+        (
+            vec!["--threads", "64", "--chunk-points", "16777216", "clean", sc, "--out", o, "--memory", "64M"],
+            "--threads 64 on chunks of 16777216 points (--chunk-points) hold up to 70.1 GiB in flight, over a quarter of --memory 64 MiB",
+        ),
+    ];
+    for (args, what) in &cases {
+        let r = zedi(args);
+        usage_refused(&r, args, what);
+    }
+    assert!(!out.exists() && !dir.exists(), "nothing written");
+
+    // A tile side the ROI's tile tables cannot hold: refused by the memory plan (the old build
+    // tried to allocate 34 GB and aborted).
+    let r = zedi(&[
+        "clean", sc, "--out", o, "--tile", "1e-9", "--memory", "256M",
+    ]);
+    refused(&r, "s.ply", "--tile 1e-9 cuts the ROI");
+    assert!(
+        stderr(&r).contains("give a larger --tile"),
+        "{}",
+        stderr(&r)
+    );
+    // The default chunk size (54 MiB in flight at 2 threads) shrinks to fit a small budget
+    // instead of being refused.
+    let r = zedi(&[
+        "--threads",
+        "2",
+        "clean",
+        sc,
+        "--out",
+        o,
+        "--memory",
+        "64M",
+        "--quiet",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+}
+
+/// A 1-bit PNG of `side` × `side` pixels, white, with a black rectangle over the columns
+/// `x0..x1` and the rows `y0..y1`: a few hundred kilobytes for a billion pixels.
+fn drawing(path: &Path, side: u32, (x0, x1): (usize, usize), (y0, y1): (usize, usize)) {
+    use std::io::Write;
+    let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut enc = png::Encoder::new(file, side, side);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::One);
+    enc.set_compression(png::Compression::Fast);
+    let mut w = enc.write_header().unwrap();
+    let mut rows = w.stream_writer().unwrap();
+    let bytes = (side as usize).div_ceil(8);
+    let white = vec![0xffu8; bytes];
+    let mut black = white.clone();
+    for x in x0..x1 {
+        black[x / 8] &= !(0x80 >> (x % 8));
+    }
+    for y in 0..side as usize {
+        rows.write_all(if (y0..y1).contains(&y) {
+            &black
+        } else {
+            &white
+        })
+        .unwrap();
+    }
+    rows.finish().unwrap();
+}
+
+/// Item 7: memory follows --memory whatever the inputs say: a 30 000 × 30 000 elevation drawing
+/// is read a row at a time (the old build held 1.76 GB under --memory 64M), a line of a text
+/// cloud longer than any record and a profile of more tiers than a run can look through are
+/// refused with one line naming the file.
+#[test]
+fn inputs_cannot_make_zedi_allocate_past_its_budget() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    drawing(
+        &d.path().join("big.png"),
+        30_000,
+        (5_000, 25_000),
+        (1_000, 29_000),
+    );
+    let profile = d.path().join("big.toml");
+    std::fs::write(
+        &profile,
+        "name = \"a drawing of a billion pixels\"\n[image]\npath = \"big.png\"\nheight_m = 24.0\nsections = [{ to_m = 24.0, shape = \"square\" }]\n",
+    )
+    .unwrap();
+    let out = d.path().join("r");
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&profile),
+        "--out",
+        s(&out),
+        "--memory",
+        "64M",
+        "--quiet",
+    ]);
+    assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    // 20 000 of 28 000 rows' pixels wide, 24 m tall: a square prism of 17.14 m.
+    let side = 20_000.0 * 24.0 / 28_000.0;
+    let want = side * side * 24.0;
+    let got = report["reference_volume_m3"].as_f64().unwrap();
+    assert!((got - want).abs() < 1e-6 * want, "{got} instead of {want}");
+    let peak = report["peak_rss_bytes"].as_u64().unwrap();
+    assert!(peak < 512 << 20, "peak {} MiB", peak >> 20);
+
+    // A text line of 2 MB (one point of 500 000 columns, to the old build).
+    let mut line = b"1 2 3".to_vec();
+    while line.len() < 2 << 20 {
+        line.extend_from_slice(b" 4.5");
+    }
+    line.extend_from_slice(b"\n7 8 9\n");
+    let long = d.path().join("long.xyz");
+    std::fs::write(&long, &line).unwrap();
+    let r = zedi(&["info", s(&long)]);
+    let what = format!(
+        "line 1 is {} bytes long; a point record is at most 64 KiB",
+        line.len() - 7
+    );
+    refused(&r, "long.xyz", &what);
+
+    // 20 001 tiers of 1 mm.
+    let mut tiers = String::from("name = \"stairs\"\n");
+    for k in 0..20_001 {
+        let z = k as f64 * 0.001;
+        tiers += &format!(
+            "[[tier]]\nshape = \"square\"\nfrom_m = {z:?}\nto_m = {:?}\nwidth_bottom_m = 10.0\nwidth_top_m = 10.0\n",
+            z + 0.001
+        );
+    }
+    let stairs = d.path().join("stairs.toml");
+    std::fs::write(&stairs, tiers).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&stairs),
+        "--out",
+        s(&d.path().join("t")),
+    ]);
+    refused(&r, "stairs.toml", "20001 tiers; at most 10000");
+}
+
+/// Item 15: a reference that cannot be this monument's (a width of 1e300, the old build's "NaN %"
+/// or a panic; one of 100 km, whose comparison on 5 cm cells would take gigabytes) is refused with one line
+/// naming the file; the other wrong answers of the item (a monument cut by the cloud's edge,
+/// --center 1 km off, a cloud in feet) are the verdict's `cut_by_edge`,
+/// `placement_off_structure` and `profile_misfit`, exit 5 (tests/trust.rs).
+#[test]
+fn references_of_absurd_size_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = small_scene(d.path(), "s.ply", "20000");
+    let text = std::fs::read_to_string(d.path().join("s.profile.toml")).unwrap();
+    let first = "width_bottom_m = 20.0";
+    assert!(text.contains(first), "{text}");
+    let out = d.path().join("r");
+    for (width, what) in [
+        ("1e300", "tier 1: 1e300 is beyond 1e6"),
+        ("-1e300", "tier 1: -1e300 is beyond 1e6"),
+    ] {
+        let p = d.path().join("wide.toml");
+        std::fs::write(
+            &p,
+            text.replacen(first, &format!("width_bottom_m = {width}"), 1),
+        )
+        .unwrap();
+        let r = zedi(&["run", s(&scene), "--reference", s(&p), "--out", s(&out)]);
+        refused(&r, "wide.toml", what);
+    }
+    let p = d.path().join("wide.toml");
+    std::fs::write(&p, text.replace("20.0", "100000.0")).unwrap();
+    let r = zedi(&[
+        "run",
+        s(&scene),
+        "--reference",
+        s(&p),
+        "--out",
+        s(&out),
+        "--memory",
+        "64M",
+        "--cell",
+        "0.05",
+        "--slice",
+        "0.05",
+    ]);
+    refused(&r, "s.ply", "is the reference in the cloud's units?");
+    assert!(!out.exists(), "no report");
+}
+
+/// A copy of the binary PLY `from` with its records in another order (a fixed permutation).
+fn shuffled_ply(from: &Path, to: &Path) {
+    let b = std::fs::read(from).unwrap();
+    let end = b.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let header = std::str::from_utf8(&b[..end]).unwrap();
+    let n: usize = header
+        .lines()
+        .find_map(|l| l.strip_prefix("element vertex "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let len = (b.len() - end) / n;
+    assert_eq!(end + n * len, b.len(), "one element of fixed-size records");
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    for i in (1..n).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        order.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    let mut out = b[..end].to_vec();
+    for i in order {
+        out.extend_from_slice(&b[end + i * len..end + (i + 1) * len]);
+    }
+    std::fs::write(to, out).unwrap();
+}
+
+/// Item 14: the figure depends on the points' order only within its interval. The origin, the
+/// ground fit's samples, the spacing probe and the outlier statistics see the points in file
+/// order (docs/reliability.md says why and by how much); a shuffled copy of a scene gives a
+/// figure within half a point of the original, each inside the other's interval.
+#[test]
+fn point_order_moves_the_figure_within_its_interval() {
+    let d = tempfile::tempdir().unwrap();
+    let scene = d.path().join("s.ply");
+    let r = zedi(&[
+        "synth",
+        "--quiet",
+        "--points",
+        "300000",
+        "--damage",
+        "spire:40%",
+        "--out",
+        s(&scene),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let shuffled = d.path().join("shuffled.ply");
+    shuffled_ply(&scene, &shuffled);
+    let reference = d.path().join("s.profile.toml");
+    let figure = |input: &Path, dir: &str| {
+        let out = d.path().join(dir);
+        let r = zedi(&[
+            "run",
+            s(input),
+            "--reference",
+            s(&reference),
+            "--out",
+            s(&out),
+            "--quiet",
+        ]);
+        assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        let i = &v["damage_percent_interval"];
+        (
+            v["damage_percent"].as_f64().unwrap(),
+            [i[0].as_f64().unwrap(), i[1].as_f64().unwrap()],
+            v["points"]["input"].as_u64().unwrap(),
+        )
+    };
+    let (a, ia, na) = figure(&scene, "a");
+    let (b, ib, nb) = figure(&shuffled, "b");
+    assert_eq!(na, nb);
+    assert!((a - b).abs() <= ORDER_BOUND_PP, "{a} and {b}");
+    assert!(ia[0] <= b && b <= ia[1], "{b} outside {ia:?}");
+    assert!(ib[0] <= a && a <= ib[1], "{a} outside {ib:?}");
+}
+
+/// The largest change of the figure under a reordering of the points, percentage points
+/// (docs/reliability.md: up to 0.23 measured, against intervals of about ± 0.9).
+const ORDER_BOUND_PP: f64 = 0.5;
+
+/// What the fuzzers found (tests/data/fuzz, docs/reliability.md "Fuzzing"), each a one-line
+/// error naming the file (exit 1): a LAZ whose LASzip VLR declares chunks of 16.8 M points (the
+/// decompressor held 437 MB and took 3 s for its 300 points; 4 054 449 232 asked for 98 GiB), a
+/// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
+/// guard), and a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
+/// panicked allocating them; a smaller excess would have aborted the process).
+#[test]
+fn fuzz_findings_are_one_line_errors() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
+    for (name, what) in [
+        (
+            "laz-chunk-of-16m-points.laz",
+            "LASzip chunks of 16827216 points (417.2 MiB a chunk); at most 4194304",
+        ),
+        ("laz-arithmetic-assert.laz", "decoding failed"),
+        (
+            "laz-chunk-table-overflow.laz",
+            "the LAZ chunk table's 1 chunks hold 18446744073709545059 bytes, more than the file's 3682",
+        ),
+    ] {
+        let t = std::time::Instant::now();
+        let r = zedi(&["info", s(&data.join(name))]);
+        refused(&r, name, what);
+        assert!(t.elapsed().as_secs() < 10, "{name}: {:?}", t.elapsed());
+    }
+}

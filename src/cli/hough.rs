@@ -32,8 +32,19 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         Some(c) => c.memory_bytes,
         None => memory_option(&a.opts.memory)?,
     };
-    if a.max_points < 2 {
-        return Err(usage("--max-points must be at least 2".into()));
+    use zedi::limits as l;
+    for (r, v) in [
+        (l::MAX_POINTS, Some(a.max_points as f64)),
+        (l::MIN_VOTES, Some(a.min_votes as f64)),
+        (l::LINES, Some(a.lines as f64)),
+        (l::DX, a.dx),
+        (l::BASE_Z, a.base_z),
+        (l::APEX_BAND, Some(a.apex_band)),
+        (l::PIXEL, Some(a.pixel)),
+    ] {
+        if let Some(v) = v {
+            r.check_option(v).map_err(usage)?;
+        }
     }
     let mut params = HoughParams {
         granularity: a.granularity,
@@ -59,6 +70,20 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let name = path.display().to_string();
     let source = zedi::io::open(path)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    // The sample is held whole (24 bytes a point, at most the cloud's) beside the transform's
+    // own memory.
+    let meta = source.meta();
+    // A text cloud declares no count: a point takes at least 6 bytes (`0 0 0\n`).
+    let most = meta.declared_points.unwrap_or(meta.file_bytes / 6);
+    let held = (a.max_points as u64).min(most);
+    if held * 24 > memory / 2 {
+        return Err(usage(format!(
+            "--max-points {} holds a sample of {} of this cloud, over half of --memory ({}): give fewer points or more memory",
+            a.max_points,
+            l::size(held * 24),
+            l::size(memory)
+        )));
+    }
     let (sample, cleaned) = match &clean_params {
         None => {
             let all = zedi::stream::Streamed {
