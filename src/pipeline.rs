@@ -268,7 +268,12 @@ pub fn run(
         let t = Instant::now();
         let has_rgb = source.meta().schema.rgb_bits.is_some();
         let s = crate::report::sample::monument_sample(kept, has_rgb, p.view_points)?;
-        stages.push(Stage::since("report sample", t, s.seen, s.points.len() as u64));
+        stages.push(Stage::since(
+            "report sample",
+            t,
+            s.seen,
+            s.points.len() as u64,
+        ));
         Some(s)
     } else {
         None
