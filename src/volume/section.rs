@@ -275,17 +275,23 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
         .collect();
     // What a slab can lend: the inside of its footprint (surface and interior) if its ring is
     // closed or its surface fills the footprint (a roof, a tier's top); an open ring nothing.
-    let lends: Vec<Option<Vec<u64>>> = (0..nz)
+    let footprint_inside = |k: usize| {
+        let footprint: Vec<u64> = slab(band, k)
+            .iter()
+            .zip(slab(interior, k))
+            .map(|(b, i)| b | i)
+            .collect();
+        let inner = inside_outline(l, &footprint);
+        (footprint, inner)
+    };
+    // Only whether each slab lends is kept: the regions are rebuilt for the slabs that borrow
+    // (one plane per slab for all of them would grow with the lattice).
+    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+    let lends: Vec<bool> = (0..nz)
         .map(|k| {
-            let footprint: Vec<u64> = slab(band, k)
-                .iter()
-                .zip(slab(interior, k))
-                .map(|(b, i)| b | i)
-                .collect();
-            let inner = inside_outline(l, &footprint);
-            let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+            let (footprint, inner) = footprint_inside(k);
             let edge = count(&footprint) - count(&inner);
-            (is_closed[k] || count(&inner) >= ROOF_RATIO * edge.max(1)).then_some(inner)
+            is_closed[k] || count(&inner) >= ROOF_RATIO * edge.max(1)
         })
         .collect();
     let has_band = |k: usize| band[k * words..(k + 1) * words].iter().any(|w| *w != 0);
@@ -293,7 +299,7 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
         (1..=reach)
             .map(|d| if up { k + d } else { k.wrapping_sub(d) })
             .take_while(|&kk| kk < nz && has_band(kk))
-            .find(|&kk| lends[kk].is_some())
+            .find(|&kk| lends[kk])
     };
     let fills: Vec<(usize, Vec<u64>)> = (0..nz)
         .filter(|&k| has_band(k) && !is_closed[k])
@@ -302,7 +308,7 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
             [nearest(k, true), nearest(k, false)]
                 .into_iter()
                 .flatten()
-                .filter_map(|kk| lends[kk].clone())
+                .map(|kk| footprint_inside(kk).1)
                 .map(|from| (followed(l, &own, &from), from))
                 .filter(|(f, _)| *f >= FOLLOWED)
                 .max_by(|a, b| a.0.total_cmp(&b.0))
