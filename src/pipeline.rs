@@ -255,6 +255,7 @@ pub fn run(
         reference_width_m: profile.max_width(),
         cell_m: l.cell,
         bridged_share: m.sections.bridged_share(&m.voxels),
+        open_pp: damage.open_pp(),
         center_on_structure: (b.min[0]..=b.max[0]).contains(&c[0])
             && (b.min[1]..=b.max[1]).contains(&c[1]),
         at_cloud_edge: (0..2)
@@ -288,8 +289,9 @@ pub fn run(
         clean: cleaned.report,
         volume: vol,
         // Within [0, 100], but always holding the figure itself (noise can put it below 0).
+        // Its low end also holds the figure with the open slabs' damage taken as holes.
         interval: [
-            (d - half).clamp(0.0, 100.0).min(d),
+            (d - half.max(damage.open_pp())).clamp(0.0, 100.0).min(d),
             (d + half).clamp(0.0, 100.0).max(d),
         ],
         verdict,

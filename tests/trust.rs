@@ -35,11 +35,22 @@ fn damage(r: &serde_json::Value) -> f64 {
     r["damage_percent"].as_f64().unwrap()
 }
 
+/// The codes of report.json's reasons.
+fn codes(r: &serde_json::Value) -> Vec<&str> {
+    r["reasons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["code"].as_str().unwrap())
+        .collect()
+}
+
 /// Intact monuments of the other families at 0.2 M points, with the defaults: `ok` and within
-/// a point (measured −0.4 to −0.8; the issue asks 0.5, not met yet; the published distances
-/// read 12–53 % missing on such scenes).
+/// half a point (measured −0.23, +0.10, −0.02; −0.50, −0.69, −0.05 before sections narrower
+/// than the lattice resolves were capped at their reference; the published distances read
+/// 12–53 % missing on such scenes).
 #[test]
-fn other_families_at_0_2_m_points_within_a_point() {
+fn other_families_at_0_2_m_points_within_half_a_point() {
     let d = tempfile::tempdir().unwrap();
     for (family, seed) in [("temple", "1"), ("stupa", "1"), ("bulbous", "1")] {
         let name = format!("{family}.ply");
@@ -53,7 +64,7 @@ fn other_families_at_0_2_m_points_within_a_point() {
         let (code, r) = run(&d.path().join(&name), &reference, &out, &[]);
         assert_eq!(code, Some(0), "{family}: {}", r["reasons"]);
         assert_eq!(r["status"], "ok");
-        assert!(damage(&r).abs() <= 1.0, "{family}: {} %", damage(&r));
+        assert!(damage(&r).abs() <= 0.5, "{family}: {} %", damage(&r));
     }
 }
 
@@ -97,6 +108,17 @@ fn holes_in_the_scan_are_not_damage() {
         &["--bridge", "0"],
     );
     assert!(damage(&open) > want + 5.0, "{}", damage(&open));
+    // ... and the run says so: the open outlines are a reason, and the interval reaches down
+    // towards the figure with their damage taken as holes (not all the way: slabs closed
+    // into pockets without the bridge still read low).
+    assert_eq!(open["status"], "unreliable");
+    assert!(
+        codes(&open).contains(&"open_outlines"),
+        "{:?}",
+        codes(&open)
+    );
+    let lo = open["damage_percent_interval"][0].as_f64().unwrap();
+    assert!(lo < damage(&open) - 5.0, "interval from {lo}, truth {want}");
 }
 
 /// A temple measured against the pagoda's profile is not a figure to act on: exit 5, with the
@@ -118,13 +140,7 @@ fn another_monument_against_the_pagoda_profile_is_unreliable() {
     );
     assert_eq!(code, Some(5));
     assert_eq!(r["status"], "unreliable");
-    let codes: Vec<&str> = r["reasons"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x["code"].as_str().unwrap())
-        .collect();
-    assert!(codes.contains(&"profile_misfit"), "{codes:?}");
+    assert!(codes(&r).contains(&"profile_misfit"), "{:?}", codes(&r));
     let [lo, hi] = [0, 1].map(|i| r["damage_percent_interval"][i].as_f64().unwrap());
     assert!((0.0..=100.0).contains(&lo) && (0.0..=100.0).contains(&hi));
 }

@@ -48,6 +48,9 @@ pub struct SlabRow {
     pub remaining_volume_m3: f64,
     /// Whether the slab was extrapolated (below the guard).
     pub extrapolated: bool,
+    /// Whether the slab's outline stayed open (`Sections::is_open`): its missing share may be
+    /// a hole in the scan wider than the bridge rather than missing material.
+    pub open: bool,
 }
 
 /// Volumes of one tier.
@@ -152,6 +155,21 @@ pub struct Damage {
     pub views: Views,
 }
 
+impl Damage {
+    /// The damage, percentage points, found in slabs whose outline stayed open (measured
+    /// slabs only: the guard's are extrapolated). An open slab counts only its band, so a hole
+    /// wider than the bridge reads as missing material: this much of the figure may be holes.
+    pub fn open_pp(&self) -> f64 {
+        let missing: f64 = self
+            .slabs
+            .iter()
+            .filter(|s| s.open && !s.extrapolated)
+            .map(|s| (s.reference_volume_m3 - s.remaining_volume_m3).max(0.0))
+            .sum();
+        100.0 * missing / self.reference_volume_m3.max(f64::MIN_POSITIVE)
+    }
+}
+
 /// The widest section of `profile` between heights `a` and `b` (the slab's reference
 /// silhouette), if the monument exists there.
 fn widest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
@@ -164,6 +182,20 @@ fn widest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
             (t.shape, w)
         })
         .max_by(|x, y| (x.0.area(x.1)).total_cmp(&y.0.area(y.1)))
+}
+
+/// Reference sections narrower than this many cells are not resolved by the lattice: their
+/// cells are band, each straddling the surface, with at most a cell or two of interior, so
+/// the measured area only says that the monument is there, and over-counts (a 0.5 m spire on
+/// 0.6 m cells read 2.8 times its volume, 0.65 points of an intact stupa's figure). Measured
+/// on the 96-scene sweep: 3 and 4 cells catch the same failures, 4 brings the intact
+/// 0.2 M-point scenes of three families within 0.25 points (docs/accuracy.md).
+const UNRESOLVED_CELLS: f64 = 4.0;
+
+/// Whether the reference between heights `a` and `b` is narrower than the lattice resolves:
+/// its slab is credited at most its reference volume.
+fn unresolved(profile: &Profile, a: f64, b: f64, cell: f64) -> bool {
+    widest(profile, a, b).is_none_or(|(_, w)| w < UNRESOLVED_CELLS * cell)
 }
 
 /// Reference volume of `profile` between heights `a` and `b`, per tier.
@@ -411,6 +443,8 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
         let extrapolated = *a < guard_m;
         let remaining = if extrapolated {
             vref * low_share
+        } else if unresolved(profile, *a, *b, l.cell) {
+            (s.inside * l.slice).min(*vref)
         } else {
             s.inside * l.slice
         };
@@ -429,6 +463,7 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
             reference_volume_m3: *vref,
             remaining_volume_m3: remaining,
             extrapolated,
+            open: m.sections.is_open(*k),
         });
     }
     Tally {

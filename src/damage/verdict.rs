@@ -54,6 +54,8 @@ pub struct Evidence {
     pub cell_m: f64,
     /// Share of the measured band cells that hold no point (bridged openings).
     pub bridged_share: f64,
+    /// Damage found in slabs whose outline stayed open, percentage points.
+    pub open_pp: f64,
     /// Whether the placed centre lies inside the measured structure's footprint.
     pub center_on_structure: bool,
     /// Whether the structure reaches the cloud's edge in x or y.
@@ -71,6 +73,8 @@ pub const RESIDUAL_TOLERANCES: f64 = 2.0;
 pub const CELL_SHARE: f64 = 0.05;
 /// Bridged openings above this share of the surface: too much of it was not seen.
 pub const BRIDGED_SHARE: f64 = 0.25;
+/// More damage than this, in points, found in open slabs: the figure may count holes.
+pub const OPEN_PP: f64 = 1.0;
 /// An interval wider than ± this many points says the figure is not pinned down.
 pub const HALF_WIDTH_PP: f64 = 5.0;
 
@@ -127,6 +131,15 @@ pub fn judge(e: &Evidence) -> Verdict {
             ),
         );
     }
+    if e.open_pp > OPEN_PP {
+        fail(
+            "open_outlines",
+            format!(
+                "{:.1} points of the damage lie in sections whose outline stays open (over {OPEN_PP}): an opening wider than the bridge, a hole in the scan or a break whose fracture surface was not scanned, cannot be told apart",
+                e.open_pp
+            ),
+        );
+    }
     if !e.center_on_structure {
         fail(
             "placement_off_structure",
@@ -170,6 +183,7 @@ mod tests {
             reference_width_m: 20.0,
             cell_m: 0.1,
             bridged_share: 0.02,
+            open_pp: 0.2,
             center_on_structure: true,
             at_cloud_edge: false,
             half_width_pp: 0.5,
@@ -192,6 +206,7 @@ mod tests {
             ("profile_misfit", Box::new(|e| e.width_residual_m = 8.8)),
             ("too_sparse", Box::new(|e| e.cell_m = 1.5)),
             ("surface_gaps", Box::new(|e| e.bridged_share = 0.3)),
+            ("open_outlines", Box::new(|e| e.open_pp = 1.5)),
             (
                 "placement_off_structure",
                 Box::new(|e| e.center_on_structure = false),

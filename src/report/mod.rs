@@ -163,11 +163,11 @@ fn methods(r: &RunResult) -> Value {
 /// `slices.csv`: one row per slab of the reference's height.
 pub fn to_csv(r: &RunResult) -> String {
     let mut s = String::from(
-        "from_m,to_m,reference_area_m2,measured_area_m2,inside_area_m2,reference_volume_m3,remaining_volume_m3,extrapolated\n",
+        "from_m,to_m,reference_area_m2,measured_area_m2,inside_area_m2,reference_volume_m3,remaining_volume_m3,extrapolated,open\n",
     );
     for row in &r.damage.slabs {
         s += &format!(
-            "{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{}\n",
+            "{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{},{}\n",
             row.from_m,
             row.to_m,
             row.reference_area_m2,
@@ -175,7 +175,8 @@ pub fn to_csv(r: &RunResult) -> String {
             row.inside_area_m2,
             row.reference_volume_m3,
             row.remaining_volume_m3,
-            row.extrapolated
+            row.extrapolated,
+            row.open
         );
     }
     s

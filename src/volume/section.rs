@@ -222,6 +222,25 @@ impl Sections {
         open as f64 / occupied.max(1) as f64
     }
 
+    /// Whether slab `k` holds surface whose outline stays open after the bridging and the
+    /// borrowed footprints (its section fills under `OPEN_HULL_SHARE` of its surface's convex
+    /// hull): an opening wider than the bridge, or a break that left no scanned fracture
+    /// surface. Such a slab counts little more than its band, so it reads as mostly missing.
+    pub fn is_open(&self, k: usize) -> bool {
+        let at = k * self.words..(k + 1) * self.words;
+        let (band, interior) = (&self.band[at.clone()], &self.interior[at]);
+        let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+        if count(band) == 0 {
+            // Nothing here (above a break, or above the top): missing, not open.
+            return false;
+        }
+        // An open ring's section is its band, a small part of what its surface surrounds; so
+        // is one whose chords closed only pockets of it. A roof, or the top of a fracture face,
+        // is band too, but fills its outline.
+        let cells = (count(band) + count(interior)) as f64;
+        cells < OPEN_HULL_SHARE * hull_cells(&self.lattice, band)
+    }
+
     /// Section areas per slab (cloud units²).
     pub fn areas(&self, v: &Voxels) -> Vec<f64> {
         let cell2 = self.lattice.cell * self.lattice.cell;
@@ -230,6 +249,60 @@ impl Sections {
             .map_init(Vec::new, |buf, k| self.weights(v, k, buf) * cell2)
             .collect()
     }
+}
+
+/// A section smaller than this share of its surface's convex hull is open. Closed sections of
+/// solids fill most of their hull (a square or a circle all of it, a cross plan with porches
+/// a half and more, a wedge cut out of a tier leaves three quarters); a ring read as its band
+/// alone fills a few per cent.
+const OPEN_HULL_SHARE: f64 = 0.5;
+
+/// Cells covered by the convex hull of the set cells of `mask` (one slab of `l`): the area of
+/// the hull of their centres plus half its perimeter and one cell (the cells' own extent beyond
+/// their centres, exact for an axis-aligned rectangle of cells).
+fn hull_cells(l: &Lattice, mask: &[u64]) -> f64 {
+    let mut pts: Vec<(i64, i64)> = (0..l.plane())
+        .filter(|&c| mask[c / 64] >> (c % 64) & 1 == 1)
+        .map(|c| ((c % l.nx) as i64, (c / l.nx) as i64))
+        .collect();
+    if pts.is_empty() {
+        return 0.0;
+    }
+    pts.sort_unstable();
+    let hull = convex_hull(&pts);
+    let n = hull.len();
+    let (mut twice_area, mut perimeter) = (0i64, 0.0f64);
+    for i in 0..n {
+        let (a, b) = (hull[i], hull[(i + 1) % n]);
+        twice_area += a.0 * b.1 - b.0 * a.1;
+        perimeter += (((b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)) as f64).sqrt();
+    }
+    twice_area.abs() as f64 / 2.0 + perimeter / 2.0 + 1.0
+}
+
+/// The convex hull of sorted, distinct points (Andrew's monotone chain), counter-clockwise,
+/// without collinear points; fewer than three points come back as they are.
+fn convex_hull(pts: &[(i64, i64)]) -> Vec<(i64, i64)> {
+    if pts.len() < 3 {
+        return pts.to_vec();
+    }
+    let cross = |o: (i64, i64), a: (i64, i64), b: (i64, i64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(i64, i64)> = Vec::with_capacity(2 * pts.len());
+    for pass in [pts.iter().collect::<Vec<_>>(), pts.iter().rev().collect()] {
+        let start = hull.len();
+        for &p in pass {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// A cell that is interior in the slabs above and below it and holds no surface is interior: a
@@ -900,9 +973,30 @@ mod tests {
         assert!((area - 4.0).abs() < 0.12, "area {area}");
     }
 
+    /// The hull of a filled rectangle of cells covers exactly its cells; of one cell, one.
+    #[test]
+    fn a_hull_covers_a_rectangle_of_cells_exactly() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [2.0, 2.0, 1.0], 0.1, 1.0, 0);
+        let mask = |on: &dyn Fn(usize, usize) -> bool| {
+            let mut m = vec![0u64; l.plane().div_ceil(64)];
+            for c in (0..l.plane()).filter(|&c| on(c % l.nx, c / l.nx)) {
+                m[c / 64] |= 1 << (c % 64);
+            }
+            m
+        };
+        let rect = mask(&|i, j| (3..10).contains(&i) && (5..9).contains(&j));
+        assert!((hull_cells(&l, &rect) - 28.0).abs() < 1e-9);
+        assert!((hull_cells(&l, &mask(&|i, j| i == 4 && j == 4)) - 1.0).abs() < 1e-9);
+        // The outline of that rectangle has the same hull as the rectangle.
+        let ring = mask(&|i, j| {
+            (3..10).contains(&i) && (5..9).contains(&j) && (i == 3 || i == 9 || j == 5 || j == 8)
+        });
+        assert!((hull_cells(&l, &ring) - 28.0).abs() < 1e-9);
+    }
+
     /// The outline of a 4 × 4 square (cell 0.1) with its points removed where `hole` holds,
-    /// over three slabs: the middle slab's area with a bridge of 1.0.
-    fn square_with(hole: impl Fn(f64, f64) -> bool) -> f64 {
+    /// over three slabs, labelled with a bridge of 1.0.
+    fn square_sections(hole: impl Fn(f64, f64) -> bool) -> (Voxels, Sections) {
         let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
         let mut o = Occupancy::new(l).unwrap();
         for t in 0..=400 {
@@ -917,7 +1011,29 @@ mod tests {
             }
         }
         let v = o.finish();
-        Sections::new(&v, 1, 1.0).areas(&v)[1]
+        let s = Sections::new(&v, 1, 1.0);
+        (v, s)
+    }
+
+    /// The middle slab's area of `square_sections`.
+    fn square_with(hole: impl Fn(f64, f64) -> bool) -> f64 {
+        let (v, s) = square_sections(hole);
+        s.areas(&v)[1]
+    }
+
+    /// An opening of 2 m in every slab, twice the bridge, leaves the outline open and says so;
+    /// the whole square, one with an opening the bridge closes, and an empty slab are not
+    /// open.
+    #[test]
+    fn an_opening_wider_than_the_bridge_is_open() {
+        let (_, wide) = square_sections(|x, y| y == 0.0 && (1.0..3.0).contains(&x));
+        assert!(wide.is_open(1));
+        let (_, whole) = square_sections(|_, _| false);
+        assert!(!whole.is_open(1));
+        let (_, none) = square_sections(|_, _| true);
+        assert!(!none.is_open(1));
+        let (_, bridged) = square_sections(|x, y| y == 0.0 && (1.8..2.3).contains(&x));
+        assert!(!bridged.is_open(1));
     }
 
     /// An opening of five cells (wider than the closing bridges, narrower than the rim on
