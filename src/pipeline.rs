@@ -24,7 +24,7 @@ use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINT
 use crate::io::write::{self, OutFormat, WriteOptions};
 use crate::io::Source;
 use crate::profile::Profile;
-use crate::stream::{PointSet, StreamOptions};
+use crate::stream::{progress, PointSet, StreamOptions};
 use crate::volume::{self, Measured, VolumeParams, VolumeReport};
 
 /// Parameters of a run.
@@ -180,6 +180,7 @@ pub fn run(
         }
         (None, _) => 2.0 * l.slice,
     };
+    progress::set_stage("placement and damage");
     let placement = place(&m, profile, plane.as_ref(), &p.overrides, guard);
     let params = DamageParams {
         tolerance_m: p.tolerance_m.unwrap_or(TOLERANCE_CELLS * l.cell),
@@ -194,6 +195,7 @@ pub fn run(
         damage.slabs.len() as u64,
     ));
     let t = Instant::now();
+    progress::set_stage("uncertainty");
     let plane_distance = cleaned
         .report
         .plane
@@ -229,6 +231,7 @@ pub fn run(
         None => None,
         Some(hp) => {
             let t = Instant::now();
+            progress::set_stage("hough baseline");
             let sample = sample_points(kept, DEFAULT_MAX_POINTS)?;
             let seen = sample.seen();
             let hp = HoughParams {
@@ -266,6 +269,7 @@ pub fn run(
     }
     let view = if p.view_points > 0 {
         let t = Instant::now();
+        progress::set_stage("report sample");
         let has_rgb = source.meta().schema.rgb_bits.is_some();
         let s = crate::report::sample::monument_sample(kept, has_rgb, p.view_points)?;
         stages.push(Stage::since(
@@ -280,6 +284,7 @@ pub fn run(
     };
     if let Some(out) = &p.keep_cloud {
         let t = Instant::now();
+        progress::set_stage("writing the monument's cloud");
         let (n, w) = write_kept(source, kept, out)?;
         warnings.extend(w);
         stages.push(Stage::since("write cloud", t, kept.monument_points(), n));

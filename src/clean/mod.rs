@@ -34,7 +34,7 @@ use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
 use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFit};
 use crate::io::Source;
 use crate::rng::Rng;
-use crate::stream::{for_each_chunk, StreamOptions};
+use crate::stream::{for_each_chunk, progress, StreamOptions};
 use crate::tiles::{ColumnCounts, VoxelGrid};
 use auto::AutoReport;
 use ground::{Ground, LocalGround};
@@ -664,6 +664,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     );
     let mut rng = Rng::new(p.plane.seed, 0x5a6d);
     let mut seen = 0u64;
+    progress::reading("bounds and sample");
     let s1 = for_each_chunk(source, &o, |c| {
         bounds.add_chunk(c);
         counts.add_chunk(c);
@@ -704,6 +705,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     // (A free MSAC inside the ROI, as the published method does, can lock onto a terrace top
     // when the monument fills the ROI.)
     let t = Instant::now();
+    progress::set_stage("ground plane and ROI");
     let to_abs = |pl: Plane| Plane {
         normal: pl.normal,
         offset: pl.offset - (0..3).map(|k| pl.normal[k] * origin[k]).sum::<f64>(),
@@ -888,6 +890,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     if outputs.attributes {
         o2.columns = kept_columns;
     }
+    progress::reading("ROI, ground and candidates");
     let s2 = for_each_chunk(source, &o2, |c| {
         for i in 0..c.len() {
             let a = c.absolute(i);
@@ -944,6 +947,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
 
     // Statistical outliers.
     let t = Instant::now();
+    progress::set_stage("outliers");
     let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5), plan.batch)?;
     let mut stats = SorStats::default();
     stats.add(&d);
@@ -991,6 +995,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut radius_removed = 0u64;
     if let Some((r, min)) = p.radius_outliers {
         let t = Instant::now();
+        progress::set_stage("radius outliers");
         let counts = tiled.radius_counts(r as f32, plan.batch)?;
         for (k, &c) in keep.iter_mut().zip(&counts) {
             if *k && (c as usize) < min {
@@ -1009,6 +1014,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
 
     // Clusters; the largest is the monument.
     let t = Instant::now();
+    progress::set_stage("clusters");
     let mut sets = tiled.cluster_sets(p.cluster_distance_m as f32, &keep, plan.batch)?;
     let ranked = ranked_sets(&mut sets, &keep, p.min_cluster_points);
     let monument = ranked.first().map(|r| r.root);

@@ -16,7 +16,7 @@ use zedi::cloud::{Columns, PointChunk};
 use zedi::filter::parse_roi;
 use zedi::fit::MsacParams;
 use zedi::io::write::{self, OutFormat, WriteOptions};
-use zedi::stream::for_each_chunk;
+use zedi::stream::{for_each_chunk, progress};
 
 pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
@@ -42,6 +42,8 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     zedi::io::guard::check_output(&a.out)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    // Two passes to clean, a third to write.
+    progress::plan_passes(3);
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
     tell(g, &done);
 
@@ -133,6 +135,11 @@ pub(crate) fn write_points(
     let mut pid = 0usize;
     let mut chunk = PointChunk::default();
     let mut written = 0u64;
+    progress::reading(if keep_classes {
+        "every point written with its class"
+    } else {
+        "the monument written"
+    });
     for_each_chunk(source, &opts, |c| {
         chunk.clear();
         chunk.origin = c.origin;

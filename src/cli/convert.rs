@@ -4,7 +4,7 @@ use anyhow::{bail, Result};
 
 use super::{args::ConvertArgs, args::PlyCoordsArg, Global, Usage};
 use zedi::io::write::{self, OutFormat, PlyCoords, WriteOptions};
-use zedi::stream::for_each_chunk;
+use zedi::stream::{for_each_chunk, progress};
 
 pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
     let Some(format) = OutFormat::from_path(&a.output) else {
@@ -61,6 +61,8 @@ pub(crate) fn run(g: &Global, a: &ConvertArgs) -> Result<()> {
     let mut writer = write::create(&a.output, format, source.meta(), &opts)?;
     let mut stream = g.stream.clone();
     stream.columns.las_records = las_out;
+    progress::plan_passes(1);
+    progress::reading(&format!("converting to {}", a.output.display()));
     let summary = for_each_chunk(source.as_ref(), &stream, |c| writer.write(c))?;
     if summary.points == 0 {
         return Err(zedi::Error::NoPoints {

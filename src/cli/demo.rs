@@ -36,14 +36,12 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
         family: "pagoda".into(),
         capture: Capture::default(),
     };
-    if !g.quiet {
-        eprintln!(
-            "zedi: making {} ({} points, damage {})",
-            scene.display(),
-            a.points,
-            a.damage
-        );
-    }
+    g.note(&format!(
+        "making {} ({} points, damage {})",
+        scene.display(),
+        a.points,
+        a.damage
+    ));
     let (truth, _) = write_scene(g, &scene, OutFormat::Ply, opts, a.force)?;
     let [reference, _, _] = sidecars(&scene);
     // The run's own defaults, as `zedi run scene.ply --reference … --out DIR/report` would.
@@ -62,9 +60,7 @@ pub(crate) fn run(g: &Global, a: &DemoArgs) -> Result<()> {
         unreachable!("parsed as run");
     };
     let dir = a.out.join("report");
-    if !g.quiet {
-        eprintln!("zedi: running the pipeline on it");
-    }
+    g.note("running the pipeline on it");
     let (result, _) = run_to(g, &run, &dir)?;
     let d = &result.damage;
     print(&format!(

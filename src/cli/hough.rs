@@ -12,6 +12,7 @@ use zedi::clean::{clean, CleanReport, PlaneReport};
 use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
 use zedi::pipeline::{ground_under, sample_points};
+use zedi::stream::progress;
 
 pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
@@ -90,6 +91,8 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 source: source.as_ref(),
                 opts: &g.stream,
             };
+            progress::plan_passes(1);
+            progress::reading("sample");
             (sample_points(&all, a.max_points)?, None)
         }
         Some(cp) => {
@@ -101,6 +104,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 attributes: false,
                 cluster_variants: false,
             };
+            progress::plan_passes(2);
             let done = clean(source.as_ref(), &g.stream, &cp)?;
             tell(g, &done);
             if done.report.points_kept == 0 {
@@ -144,6 +148,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             }
         }
     };
+    progress::set_stage("hough transform: lines and apex");
     let r = hough(&points, &params).with_context(|| name.clone())?;
     r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
     if a.json {

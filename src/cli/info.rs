@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::{args::InfoArgs, print, Global};
 use zedi::cloud::{Bounds, Columns, CoordKind};
-use zedi::stream::for_each_chunk;
+use zedi::stream::{for_each_chunk, progress};
 
 /// The JSON document `zedi info --json` prints. Field names are a stable interface.
 #[derive(Debug, Serialize)]
@@ -75,6 +75,8 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         opts.memory_bound_bytes() >> 20
     ));
     let mut bounds = Bounds::default();
+    progress::plan_passes(if a.tiles { 2 } else { 1 });
+    progress::reading("bounds");
     let summary = for_each_chunk(source.as_ref(), &opts, |c| {
         bounds.add_chunk(c);
         Ok(())
@@ -82,6 +84,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let tiles = if a.tiles && summary.points > 0 {
         let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
+        progress::reading("tiles");
         for_each_chunk(source.as_ref(), &opts, |c| {
             grid.add_chunk(c);
             Ok(())

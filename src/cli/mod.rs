@@ -23,7 +23,7 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches};
 
 use args::{Cli, Command};
-use zedi::stream::StreamOptions;
+use zedi::stream::{progress, StreamOptions};
 
 /// A usage error found after parsing (an option value that cannot work): exit code 2.
 #[derive(Debug)]
@@ -64,21 +64,21 @@ impl Global {
     /// Prints a note on stderr unless `--quiet`.
     pub(crate) fn note(&self, msg: &str) {
         if !self.quiet {
-            eprintln!("zedi: {msg}");
+            progress::eprint_line(&format!("zedi: {msg}"));
         }
     }
 
     /// Prints a warning on stderr unless `--quiet`.
     pub(crate) fn warn(&self, msg: &str) {
         if !self.quiet {
-            eprintln!("zedi: warning: {msg}");
+            progress::eprint_line(&format!("zedi: warning: {msg}"));
         }
     }
 
     /// Prints a detail on stderr with `-v`.
     pub(crate) fn debug(&self, msg: &str) {
         if self.verbose > 0 {
-            eprintln!("zedi: {msg}");
+            progress::eprint_line(&format!("zedi: {msg}"));
         }
     }
 }
@@ -111,6 +111,8 @@ pub(crate) fn main() -> ExitCode {
         verbose: cli.verbose,
         stream,
     };
+    // The progress line of the whole command, cleared before the outcome is printed.
+    let activity = progress::Activity::start(!cli.quiet);
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &cli.command {
         Command::Info(a) => info::run(&global, a),
         Command::Convert(a) => convert::run(&global, a),
@@ -129,6 +131,7 @@ pub(crate) fn main() -> ExitCode {
                 .expect("invariant: the hough subcommand was parsed"),
         ),
     }));
+    drop(activity);
     let outcome = match outcome {
         Ok(o) => o,
         Err(payload) => {
@@ -262,6 +265,9 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 
 /// Writes `text` to stdout, reporting a closed pipe as an error the caller maps to exit 0.
 pub(crate) fn print(text: &str) -> anyhow::Result<()> {
+    // The results are the command's last word: the progress line would only repeat the last
+    // stage under them.
+    progress::end();
     let mut out = std::io::stdout().lock();
     out.write_all(text.as_bytes())?;
     out.flush()?;

@@ -16,6 +16,7 @@ use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams, RunResult};
 use zedi::profile::Profile;
 use zedi::report;
+use zedi::stream::progress;
 
 /// The report's files in `dir`.
 pub(crate) struct ReportFiles {
@@ -136,6 +137,8 @@ pub(crate) fn run_to(
     }
     // Spilled tiles and kept points go beside the report.
     params.clean.spill_dir = Some(dir.to_path_buf());
+    // The cleaning reads the input twice; every later stage reads what it kept.
+    progress::plan_passes(2);
     let result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
     super::clean::tell_choices(g, &result.clean);
     result.warnings.iter().for_each(|w| g.warn(w));
@@ -159,6 +162,7 @@ pub(crate) fn run_to(
         srs: source.meta().srs.as_ref(),
         sample: sample.as_ref(),
     };
+    progress::set_stage("writing the report");
     write_report(&files, &result, &json, &page)?;
     created.into_iter().for_each(Cleanup::keep);
     g.debug(&format!("wrote {}", files.json.display()));

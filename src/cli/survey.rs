@@ -29,6 +29,7 @@ use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams};
 use zedi::profile::Profile;
 use zedi::report;
+use zedi::stream::progress;
 use zedi::survey::route::route;
 use zedi::survey::state::{mosaic_identity, Entry, Lock, Locked, State};
 use zedi::survey::summary::{Summary, SummarySite};
@@ -67,17 +68,17 @@ impl Log {
             if let (Some(o), Value::Object(f)) = (o.as_object_mut(), fields) {
                 o.extend(f);
             }
-            eprintln!("{o}");
+            progress::eprint_line(&o.to_string());
         } else {
             let lvl = match level {
                 "info" => String::new(),
                 l => format!("{l}: "),
             };
             let site = site.map_or(String::new(), |s| format!("site {s}: "));
-            eprintln!(
+            progress::eprint_line(&format!(
                 "zedi survey: {:>7.1} s {lvl}{site}{msg}",
                 self.start.elapsed().as_secs_f64()
-            );
+            ));
         }
     }
 }
@@ -190,6 +191,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         }
         srs = sources.iter().find_map(|s| s.meta().srs.clone());
         let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
+        // One pass over each mosaic, then two over each site's points.
+        progress::plan_passes(sources.len() as u32);
         let routed = route(&sources, &areas, &spill_dir, &g.stream, budget as usize)?;
         drop(sources);
         for (id, b) in mosaic_ids.iter().zip(&routed.bounds) {
@@ -212,8 +215,10 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             ),
             json!({"points": routed.points_read, "seconds": t.elapsed().as_secs_f64()}),
         );
-        for (p, file) in todo.iter().zip(routed.files) {
+        for (k, (p, file)) in todo.iter().zip(routed.files).enumerate() {
             let t = Instant::now();
+            progress::set_context(&format!("site {} ({}/{})", p.site.id, k + 1, todo.len()));
+            progress::plan_passes(2);
             let outcome = match &file {
                 None => Err(anyhow::anyhow!(
                     "no point of any mosaic falls inside its area"
@@ -271,6 +276,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             }
         }
     }
+    progress::set_context("");
+    progress::set_stage("summary");
     // A run that measured nothing leaves state.json as it was (byte for byte).
     if measured > 0 {
         state.save(&a.out)?;

@@ -1,6 +1,5 @@
 //! `zedi synth`: a synthetic survey cloud with its exact ground truth.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -104,16 +103,12 @@ pub(crate) fn write_scene(
     let truth = synth.truth(chunk_points);
 
     let mut writer = write::create(out, format, &synth.meta(), &utm_46n())?;
-    let bar =
-        (!g.quiet && std::io::stderr().is_terminal()).then(|| indicatif::ProgressBar::new(points));
+    zedi::stream::set_stage(&format!("writing {}", out.display()));
+    let bar = zedi::stream::Progress::new(!g.quiet, Some(points));
     let n = synth.write(writer.as_mut(), chunk_points, g.stream.threads, &|done| {
-        if let Some(b) = &bar {
-            b.set_position(done);
-        }
+        bar.set_done(done)
     })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
     writer.finish()?;
     let [profile_path, png_path, truth_path] = &outputs;
     write_file_atomic(profile_path, synth.profile().to_toml().as_bytes())?;

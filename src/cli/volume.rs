@@ -44,6 +44,9 @@ pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
         source: source.as_ref(),
         opts: &g.stream,
     };
+    // Bounds, spacing (unless both --cell and --slice are given) and occupancy.
+    let spacing_pass = params.cell_m.is_none() || params.slice_m.is_none();
+    zedi::stream::progress::plan_passes(2 + u32::from(spacing_pass));
     let m = volume::measure(&points, &params, None)?;
     m.warnings.iter().for_each(|w| g.warn(w));
     let r = volume::report(&m, params.area);

@@ -14,7 +14,7 @@
 //! claimed range has a buffer and the chunk the consumer waits for is always being decoded: no
 //! deadlock, and the reorder window never exceeds `buffers`.
 
-mod progress;
+pub mod progress;
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

@@ -1,63 +1,258 @@
-//! A progress bar on stderr, drawn only when stderr is a terminal (never in cron or CI logs).
+//! What a person at a terminal sees while zedi works: one line on stderr, drawn only when stderr
+//! is a terminal (never in cron or CI logs).
+//!
+//! ```text
+//! ⠙ [00:00:04] site a (2/12) · reading 1/2: bounds and sample ━━━━━━╸──── 9.1M/25M · 12.3 M points/s · eta 1s
+//! ⠹ [00:00:01] site a (2/12) · outliers
+//! ```
+//!
+//! A command holds an [`Activity`]: a spinner naming the stage ([`set_stage`]), ticking five
+//! times a second, so the line never stays still for more than a second even in stages that
+//! have nothing to count. A pass over the input ([`Progress`], from the stream) turns the same
+//! line into a bar with a count and a rate, and back into the spinner when the pass ends.
+//! Messages printed while the line is shown go through [`eprint_line`], which lifts the line
+//! out of the way first.
 
 use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::time::Duration;
 
-/// What the process is doing, shown before the bar ("reading 2/3: ground and candidates");
-/// empty: nothing named.
-static STAGE: Mutex<String> = Mutex::new(String::new());
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 
-/// Names the work the next bars measure, until named again (`""` to clear). A stage that
-/// streams its input more than once says which pass it is in.
-pub fn set_stage(name: &str) {
-    if let Ok(mut s) = STAGE.lock() {
-        name.clone_into(&mut s);
+/// The names the line shows: a context (the site of a survey), the stage, and the passes over
+/// the input counted against those the command plans.
+struct Names {
+    context: String,
+    stage: String,
+    passes_done: u32,
+    passes_planned: u32,
+}
+
+static NAMES: Mutex<Names> = Mutex::new(Names {
+    context: String::new(),
+    stage: String::new(),
+    passes_done: 0,
+    passes_planned: 0,
+});
+
+/// The line of the [`Activity`] being shown, if any: stages rename it, passes borrow it.
+static LIVE: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// How often the line is redrawn whatever happens, so it never looks stuck.
+const TICK: Duration = Duration::from_millis(200);
+
+/// `"reading 1/2: bounds and sample"`; without a plan (`of` 0) or past it, `"reading 3: …"`.
+pub fn reading_label(pass: u32, of: u32, what: &str) -> String {
+    if pass <= of {
+        format!("reading {pass}/{of}: {what}")
+    } else {
+        format!("reading {pass}: {what}")
     }
 }
 
-fn stage() -> String {
-    STAGE.lock().map(|s| s.clone()).unwrap_or_default()
+/// `"site a (2/12) · outliers"`: the stage within its context, or the stage alone.
+pub fn labelled(context: &str, stage: &str) -> String {
+    match (context.is_empty(), stage.is_empty()) {
+        (true, _) => stage.to_string(),
+        (false, true) => context.to_string(),
+        (false, false) => format!("{context} · {stage}"),
+    }
+}
+
+/// A rate a person reads at a glance: `"12.3 M points/s"`, `"850 k points/s"`, `"40 points/s"`;
+/// empty before there is a rate to show.
+pub fn human_rate(points_per_sec: f64) -> String {
+    let r = points_per_sec;
+    if !(r.is_finite() && r > 0.0) {
+        String::new()
+    } else if r >= 1e7 {
+        format!("{:.0} M points/s", r / 1e6)
+    } else if r >= 1e6 {
+        format!("{:.1} M points/s", r / 1e6)
+    } else if r >= 1e3 {
+        format!("{:.0} k points/s", r / 1e3)
+    } else {
+        format!("{r:.0} points/s")
+    }
+}
+
+/// The line's words now.
+fn current_label() -> String {
+    NAMES
+        .lock()
+        .map(|n| labelled(&n.context, &n.stage))
+        .unwrap_or_default()
+}
+
+/// The bar being shown, if any (a clone: a handle on the same line).
+fn live() -> Option<ProgressBar> {
+    LIVE.lock().ok().and_then(|l| l.clone())
+}
+
+/// Names the work under way until named again (`""` to clear), and shows it on the line with
+/// the stage's own elapsed time.
+pub fn set_stage(name: &str) {
+    let changed = match NAMES.lock() {
+        Ok(mut n) if n.stage != name => {
+            name.clone_into(&mut n.stage);
+            true
+        }
+        _ => false,
+    };
+    if let (true, Some(bar)) = (changed, live()) {
+        bar.set_message(current_label());
+        bar.reset_elapsed();
+    }
+}
+
+/// Names what the next stages belong to (`"site a (2/12)"`; `""` for none).
+pub fn set_context(context: &str) {
+    if let Ok(mut n) = NAMES.lock() {
+        context.clone_into(&mut n.context);
+    }
+    if let Some(bar) = live() {
+        bar.set_message(current_label());
+    }
+}
+
+/// Says how many passes over its input the command (or the site) is about to make, so that each
+/// pass is shown as "reading k/n"; the count starts again at 1.
+pub fn plan_passes(n: u32) {
+    if let Ok(mut names) = NAMES.lock() {
+        names.passes_done = 0;
+        names.passes_planned = n;
+    }
+}
+
+/// Names the next pass over the input (`"bounds and sample"` → "reading 1/2: bounds and
+/// sample").
+pub fn reading(what: &str) {
+    let label = match NAMES.lock() {
+        Ok(mut n) => {
+            n.passes_done += 1;
+            reading_label(n.passes_done, n.passes_planned, what)
+        }
+        Err(_) => return,
+    };
+    set_stage(&label);
+}
+
+/// A pass named as [`reading`] when it decodes the input, else a stage named `what` (a later
+/// stage reading what an earlier one kept).
+pub fn pass(decodes_input: bool, what: &str) {
+    if decodes_input {
+        reading(what);
+    } else {
+        set_stage(what);
+    }
+}
+
+/// Prints one line on stderr, lifting the progress line out of its way.
+pub fn eprint_line(line: &str) {
+    match live() {
+        Some(bar) => bar.suspend(|| eprintln!("{line}")),
+        None => eprintln!("{line}"),
+    }
+}
+
+/// Removes the progress line for the rest of the command (its results are being printed).
+pub fn end() {
+    let bar = LIVE.lock().ok().and_then(|mut l| l.take());
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+}
+
+/// The spinner of a whole command: shown while this lives (when wanted and stderr is a
+/// terminal), cleared when it is dropped.
+#[derive(Debug)]
+pub struct Activity {
+    bar: Option<ProgressBar>,
+}
+
+impl Activity {
+    /// Starts the line, or nothing when `wanted` is false (`--quiet`) or stderr is not a
+    /// terminal.
+    pub fn start(wanted: bool) -> Activity {
+        if !wanted || !std::io::stderr().is_terminal() {
+            return Activity { bar: None };
+        }
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(spinner_style());
+        bar.set_message(current_label());
+        bar.enable_steady_tick(TICK);
+        if let Ok(mut l) = LIVE.lock() {
+            *l = Some(bar.clone());
+        }
+        Activity { bar: Some(bar) }
+    }
+}
+
+impl Drop for Activity {
+    fn drop(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            end();
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// `⠹ [00:00:01] outliers`.
+fn spinner_style() -> ProgressStyle {
+    ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+        .unwrap_or_else(|_| ProgressStyle::default_spinner())
+}
+
+/// A pass's bar, with its rate; a count without a bar when the total is unknown (text clouds).
+fn pass_style(total_known: bool) -> ProgressStyle {
+    let template = if total_known {
+        "{spinner} [{elapsed_precise}] {msg} {wide_bar} {human_pos}/{human_len} · {rate} · eta {eta}"
+    } else {
+        "{spinner} [{elapsed_precise}] {msg} {human_pos} points · {rate}"
+    };
+    ProgressStyle::with_template(template)
+        .map(|st| {
+            st.with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&human_rate(s.per_sec()));
+            })
+        })
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
 }
 
 /// Progress of a stream, in records.
 #[derive(Debug)]
 pub struct Progress {
-    bar: Option<indicatif::ProgressBar>,
+    bar: Option<ProgressBar>,
+    /// Whether the bar is the [`Activity`]'s line, handed back as a spinner when done.
+    borrowed: bool,
 }
 
 impl Progress {
-    /// A bar for `total` records (a spinner when unknown), or nothing when `wanted` is false or
-    /// stderr is not a terminal.
+    /// A bar for `total` records (a count when unknown), or nothing when `wanted` is false or
+    /// stderr is not a terminal. It is the command's line when one is shown.
     pub fn new(wanted: bool, total: Option<u64>) -> Progress {
         if !wanted || !std::io::stderr().is_terminal() {
-            return Progress { bar: None };
+            return Progress {
+                bar: None,
+                borrowed: false,
+            };
         }
-        let bar = match total {
-            Some(n) => indicatif::ProgressBar::new(n),
-            None => indicatif::ProgressBar::new_spinner(),
+        let (bar, borrowed) = match live() {
+            Some(bar) => (bar, true),
+            None => (ProgressBar::no_length(), false),
         };
-        // The rate in millions of points a second, which a person reads at a glance.
-        let style = indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {msg}{wide_bar} {human_pos}/{human_len} points ({mrate}, {eta})",
-        )
-        .map(|st| {
-            st.with_key(
-                "mrate",
-                |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                    let _ = write!(w, "{:.2} M points/s", s.per_sec() / 1e6);
-                },
-            )
-        })
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
-        bar.set_style(style);
-        let name = stage();
-        if !name.is_empty() {
-            bar.set_message(format!("{name} "));
+        bar.reset();
+        match total {
+            Some(n) => bar.set_length(n),
+            None => bar.unset_length(),
         }
-        // Redrawn five times a second even while a chunk is worked on: never blank for long.
-        bar.enable_steady_tick(Duration::from_millis(200));
-        Progress { bar: Some(bar) }
+        bar.set_style(pass_style(total.is_some()));
+        bar.set_message(current_label());
+        bar.enable_steady_tick(TICK);
+        Progress {
+            bar: Some(bar),
+            borrowed,
+        }
     }
 
     /// Records `n` more records done.
@@ -67,10 +262,63 @@ impl Progress {
         }
     }
 
-    /// Removes the bar.
-    pub fn finish(&self) {
+    /// Records `done` records done in all (for writers that count their own).
+    pub fn set_done(&self, done: u64) {
         if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
+            bar.set_position(done);
         }
+    }
+
+    /// Ends the pass: the command's line becomes its spinner again; a bar of its own is removed.
+    pub fn finish(&self) {
+        match (&self.bar, self.borrowed) {
+            (Some(bar), true) => {
+                bar.set_style(spinner_style());
+                bar.reset();
+            }
+            (Some(bar), false) => bar.finish_and_clear(),
+            (None, _) => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pass_is_named_against_the_plan() {
+        assert_eq!(
+            reading_label(1, 2, "bounds and sample"),
+            "reading 1/2: bounds and sample"
+        );
+        assert_eq!(
+            reading_label(2, 2, "ROI, ground and candidates"),
+            "reading 2/2: ROI, ground and candidates"
+        );
+        // Unplanned, or a pass more than planned: no denominator that would lie.
+        assert_eq!(reading_label(1, 0, "tiles"), "reading 1: tiles");
+        assert_eq!(reading_label(3, 2, "tiles"), "reading 3: tiles");
+    }
+
+    #[test]
+    fn a_stage_is_named_within_its_context() {
+        assert_eq!(labelled("", "outliers"), "outliers");
+        assert_eq!(
+            labelled("site a (2/12)", "reading 1/2: bounds and sample"),
+            "site a (2/12) · reading 1/2: bounds and sample"
+        );
+        assert_eq!(labelled("site a (2/12)", ""), "site a (2/12)");
+    }
+
+    #[test]
+    fn rates_read_at_a_glance() {
+        assert_eq!(human_rate(123_456_789.0), "123 M points/s");
+        assert_eq!(human_rate(2_345_678.0), "2.3 M points/s");
+        assert_eq!(human_rate(850_400.0), "850 k points/s");
+        assert_eq!(human_rate(40.2), "40 points/s");
+        // Before the first chunk there is no rate to show (indicatif gives 0 or NaN).
+        assert_eq!(human_rate(0.0), "");
+        assert_eq!(human_rate(f64::NAN), "");
     }
 }

@@ -22,7 +22,7 @@ use crate::cloud::{Columns, CoordKind, PointChunk};
 use crate::error::{Error, Result};
 use crate::io::write::{PlyCoords, PlyLayout};
 use crate::io::Source;
-use crate::stream::{for_each_chunk, StreamOptions};
+use crate::stream::{for_each_chunk, progress, StreamOptions};
 
 /// Most cells of the site grid along one axis: bounds its memory for catalogs spread wide.
 const MAX_GRID_SIDE: f64 = 1024.0;
@@ -144,6 +144,8 @@ pub fn route(
     let mut bounds = Vec::with_capacity(mosaics.len());
     let mut points_read = 0;
     for m in mosaics {
+        let name = m.meta().path.file_name().map(|f| f.to_string_lossy());
+        progress::reading(&format!("routing {}", name.unwrap_or_default()));
         let mut b = [
             f64::INFINITY,
             f64::INFINITY,

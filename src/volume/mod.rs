@@ -27,7 +27,7 @@ use crate::clean::Stage;
 use crate::cloud::Bounds;
 use crate::error::{Error, Result};
 use crate::rng::Rng;
-use crate::stream::PointSet;
+use crate::stream::{progress, PointSet};
 use lattice::{Lattice, Occupancy, Voxels};
 use section::Sections;
 use spacing::SpacingProbe;
@@ -147,7 +147,8 @@ pub fn measure(
         })
     };
     // Points of the input decoded by a pass.
-    let decoded = |n: u64| if points.decodes_input() { n } else { 0 };
+    let reads_input = points.decodes_input();
+    let decoded = |n: u64| if reads_input { n } else { 0 };
 
     // Pass A: bounds and seeds (Algorithm R).
     let t = Instant::now();
@@ -156,6 +157,7 @@ pub fn measure(
     let mut seeds: Vec<[f64; 3]> = Vec::new();
     const SEEDS: usize = 32;
     let mut seen = 0u64;
+    progress::pass(reads_input, "structure bounds");
     let points = each(&mut |q| {
         bounds.add_point(q);
         seen += 1;
@@ -189,6 +191,7 @@ pub fn measure(
     let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
         None
     } else {
+        progress::pass(reads_input, "point spacing");
         let mut probe = SpacingProbe::new(seeds, 10.0 * guess, 20_000);
         spacing_read = each(&mut |q| probe.add(q))?;
         probe.finish()
@@ -232,6 +235,7 @@ pub fn measure(
 
     // Pass C: occupancy.
     let t = Instant::now();
+    progress::pass(reads_input, "occupancy");
     // The lattice's error names the cloud it was made for.
     let mut occ = Occupancy::new(lattice).map_err(|e| match e {
         Error::Invalid(msg) => {
@@ -246,6 +250,7 @@ pub fn measure(
     );
 
     let t = Instant::now();
+    progress::set_stage("sections");
     let bridge = bridge(p.bridge_m, &bounds);
     let mut voxels = voxels;
     let mut sections = Sections::new(&voxels, p.closing, bridge.0);
