@@ -2,8 +2,8 @@
 //! is a terminal (never in cron or CI logs).
 //!
 //! ```text
-//! ⠙ [00:00:04] site a (2/12) · reading 1/2: bounds and sample ━━━━━━╸──── 9.1M/25M · 12.3 M points/s · eta 1s
-//! ⠹ [00:00:01] site a (2/12) · outliers
+//! ⠙  4s site a (2/12) · reading 1/2: bounds and sample ██████░░░░  61% of 25 M · 12 M points/s
+//! ⠹  1s site a (2/12) · outliers
 //! ```
 //!
 //! A command holds an [`Activity`]: a spinner naming the stage ([`set_stage`]), ticking five
@@ -59,20 +59,32 @@ pub fn labelled(context: &str, stage: &str) -> String {
     }
 }
 
-/// A rate a person reads at a glance: `"12.3 M points/s"`, `"850 k points/s"`, `"40 points/s"`;
-/// empty before there is a rate to show.
+/// A rate a person reads at a glance: `"12 M points/s"`, `"2.3 M points/s"`, `"850 k
+/// points/s"`; empty before there is a rate to show.
 pub fn human_rate(points_per_sec: f64) -> String {
     let r = points_per_sec;
-    if !(r.is_finite() && r > 0.0) {
-        String::new()
-    } else if r >= 1e7 {
-        format!("{:.0} M points/s", r / 1e6)
-    } else if r >= 1e6 {
-        format!("{:.1} M points/s", r / 1e6)
-    } else if r >= 1e3 {
-        format!("{:.0} k points/s", r / 1e3)
+    if r.is_finite() && r > 0.0 {
+        format!("{} points/s", human(r))
     } else {
-        format!("{r:.0} points/s")
+        String::new()
+    }
+}
+
+/// A count a person reads at a glance: `"25 M"`, `"3.0 M"`, `"850 k"`, `"999"`.
+pub fn human_count(n: u64) -> String {
+    human(n as f64)
+}
+
+/// Two or three digits and a unit: millions, thousands, or the number itself.
+fn human(v: f64) -> String {
+    if v >= 1e7 {
+        format!("{:.0} M", v / 1e6)
+    } else if v >= 1e6 {
+        format!("{:.1} M", v / 1e6)
+    } else if v >= 1e3 {
+        format!("{:.0} k", v / 1e3)
+    } else {
+        format!("{v:.0}")
     }
 }
 
@@ -197,23 +209,35 @@ impl Drop for Activity {
     }
 }
 
-/// `⠹ [00:00:01] outliers`.
+/// `⠹ 1s outliers`. The stage's words take the width the line has (`wide_msg`), cut at the
+/// terminal's edge rather than wrapped onto a second line.
 fn spinner_style() -> ProgressStyle {
-    ProgressStyle::with_template("{spinner} [{elapsed_precise}] {msg}")
+    ProgressStyle::with_template("{spinner} {elapsed:>3} {wide_msg}")
         .unwrap_or_else(|_| ProgressStyle::default_spinner())
 }
 
 /// A pass's bar, with its rate; a count without a bar when the total is unknown (text clouds).
+/// The right side is short (≈ 40 columns) so that on an 80-column terminal half is left for the
+/// stage's words.
 fn pass_style(total_known: bool) -> ProgressStyle {
     let template = if total_known {
-        "{spinner} [{elapsed_precise}] {msg} {wide_bar} {human_pos}/{human_len} · {rate} · eta {eta}"
+        "{spinner} {elapsed:>3} {wide_msg} {bar:10} {percent:>3}% of {total}{rate}"
     } else {
-        "{spinner} [{elapsed_precise}] {msg} {human_pos} points · {rate}"
+        "{spinner} {elapsed:>3} {wide_msg} {count} points{rate}"
     };
     ProgressStyle::with_template(template)
         .map(|st| {
             st.with_key("rate", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
-                let _ = w.write_str(&human_rate(s.per_sec()));
+                let rate = human_rate(s.per_sec());
+                if !rate.is_empty() {
+                    let _ = write!(w, " · {rate}");
+                }
+            })
+            .with_key("total", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&human_count(s.len().unwrap_or(0)));
+            })
+            .with_key("count", |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&human_count(s.pos()));
             })
         })
         .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -309,6 +333,14 @@ mod tests {
             "site a (2/12) · reading 1/2: bounds and sample"
         );
         assert_eq!(labelled("site a (2/12)", ""), "site a (2/12)");
+    }
+
+    #[test]
+    fn counts_read_at_a_glance() {
+        assert_eq!(human_count(25_165_824), "25 M");
+        assert_eq!(human_count(3_000_000), "3.0 M");
+        assert_eq!(human_count(850_400), "850 k");
+        assert_eq!(human_count(999), "999");
     }
 
     #[test]
