@@ -46,6 +46,7 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     progress::plan_passes(3);
     let mut done = clean(source.as_ref(), &g.stream, &params)?;
     tell(g, &done);
+    g.explain(&super::explain::clean_lines(&done.report));
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();

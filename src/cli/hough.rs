@@ -107,6 +107,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             progress::plan_passes(2);
             let done = clean(source.as_ref(), &g.stream, &cp)?;
             tell(g, &done);
+            g.explain(&super::explain::clean_lines(&done.report));
             if done.report.points_kept == 0 {
                 anyhow::bail!("{name}: no monument left after cleaning");
             }
@@ -151,6 +152,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     progress::set_stage("hough transform: lines and apex");
     let r = hough(&points, &params).with_context(|| name.clone())?;
     r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
+    g.debug(&super::explain::hough_line(&r));
     if a.json {
         let mut json = serde_json::to_value(&r)?;
         json["input_points"] = serde_json::json!(seen);

@@ -10,6 +10,7 @@ mod args;
 mod clean;
 mod convert;
 mod demo;
+mod explain;
 mod hough;
 mod info;
 mod run;
@@ -73,6 +74,11 @@ impl Global {
         if !self.quiet {
             progress::eprint_line(&format!("zedi: warning: {msg}"));
         }
+    }
+
+    /// Prints each of `lines` (what stages decided) on stderr with `-v`.
+    pub(crate) fn explain(&self, lines: &[String]) {
+        lines.iter().for_each(|l| self.debug(l));
     }
 
     /// Prints a detail on stderr with `-v`.

@@ -141,6 +141,7 @@ pub(crate) fn run_to(
     progress::plan_passes(2);
     let result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
     super::clean::tell_choices(g, &result.clean);
+    g.explain(&super::explain::run_lines(&result));
     result.warnings.iter().for_each(|w| g.warn(w));
     let sample = result.view.clone();
     let mut json = report::to_json(

@@ -48,7 +48,8 @@ struct Log {
 }
 
 impl Log {
-    /// `level` is `info`, `warn` or `error`; with --quiet only errors are printed.
+    /// `level` is `debug` (`-v`), `info`, `warn` or `error`; with --quiet only errors are
+    /// printed.
     fn event(&self, level: &str, event: &str, site: Option<&str>, msg: &str, fields: Value) {
         if self.quiet && level != "error" {
             return;
@@ -439,6 +440,12 @@ fn measure(
     let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &params)
         .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
     let sample = result.view.clone();
+    if g.verbose > 0 {
+        for line in super::explain::run_lines(&result) {
+            let line = line.replace(&name, "its points");
+            log.event("debug", "decided", Some(&p.site.id), &line, json!({}));
+        }
+    }
     for w in &result.warnings {
         let w = w.replace(&name, "its points");
         log.event("warn", "warning", Some(&p.site.id), &w, json!({}));

@@ -50,6 +50,7 @@ pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
     let m = volume::measure(&points, &params, None)?;
     m.warnings.iter().for_each(|w| g.warn(w));
     let r = volume::report(&m, params.area);
+    g.debug(&super::explain::lattice_line(&r));
     if a.json {
         let mut json = serde_json::to_value(&r)?;
         json["stages"] = serde_json::to_value(&m.stages)?;

@@ -83,7 +83,7 @@ fn used_params(r: &RunResult, mut params: Value) -> Value {
 }
 
 /// Every data-dependent value the run used, with where it came from.
-fn parameters_used(r: &RunResult) -> Value {
+pub fn parameters_used(r: &RunResult) -> Value {
     let mut v: Vec<Value> = r.clean.choices.iter().map(|c| json!(c)).collect();
     let lattice = |given: bool, what: f64| {
         if given {
