@@ -16,11 +16,16 @@ pub(crate) struct Cli {
     #[arg(long, global = true, value_name = "N")]
     pub(crate) threads: Option<usize>,
 
-    /// Print nothing on stderr but errors (no progress bar, no warnings).
+    /// Print nothing on stderr but errors (no progress line, no warnings). The progress line is
+    /// drawn only when stderr is a terminal: it names the stage and the pass over the input
+    /// ("reading 1/2: bounds and sample") and the points read a second.
     #[arg(short, long, global = true)]
     pub(crate) quiet: bool,
 
-    /// Print details of what is done on stderr (repeat for more).
+    /// Print on stderr what each stage decided, one line each: the ROI, the ground plane and its
+    /// inliers, the parameters measured from the data, outliers, clusters, the lattice, the
+    /// placement, the figure and its status (docs/report.md); and an internal error's full
+    /// message, for bug reports.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     pub(crate) verbose: u8,
 
