@@ -255,6 +255,8 @@ pub fn handle_stop_signals() {
                 let mut sig: libc::c_int = 0;
                 if libc::sigwait(&set, &mut sig) == 0 {
                     remove_leftovers();
+                    // The last words go on a line of their own, not after the progress line.
+                    crate::stream::progress::end();
                     let addr = BUS_ADDR.load(Ordering::SeqCst);
                     if addr != 0 {
                         let file = mapped_file(addr)
