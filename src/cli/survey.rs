@@ -473,6 +473,7 @@ fn measure(
         srs,
         sample: sample.as_ref(),
     };
+    progress::set_stage("writing the report");
     write_report(&ReportFiles::in_dir(&dir), &result, &json, &page)?;
     let d = &result.damage;
     Ok(SiteResult {

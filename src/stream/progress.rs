@@ -117,13 +117,16 @@ pub fn set_stage(name: &str) {
     }
 }
 
-/// Names what the next stages belong to (`"site a (2/12)"`; `""` for none).
+/// Names what the next stages belong to (`"site a (2/12)"`; `""` for none). The stage of the
+/// previous context is over: none is named until the next [`set_stage`].
 pub fn set_context(context: &str) {
     if let Ok(mut n) = NAMES.lock() {
         context.clone_into(&mut n.context);
+        n.stage.clear();
     }
     if let Some(bar) = live() {
         bar.set_message(current_label());
+        bar.reset_elapsed();
     }
 }
 
