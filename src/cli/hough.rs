@@ -12,6 +12,7 @@ use zedi::clean::{clean, CleanReport, PlaneReport};
 use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
 use zedi::pipeline::{ground_under, sample_points};
+use zedi::stream::progress;
 
 pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
@@ -90,6 +91,8 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 source: source.as_ref(),
                 opts: &g.stream,
             };
+            progress::plan_passes(1);
+            progress::reading("sample");
             (sample_points(&all, a.max_points)?, None)
         }
         Some(cp) => {
@@ -101,8 +104,10 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 attributes: false,
                 cluster_variants: false,
             };
+            progress::plan_passes(2);
             let done = clean(source.as_ref(), &g.stream, &cp)?;
             tell(g, &done);
+            g.explain(&super::explain::clean_lines(&done.report));
             if done.report.points_kept == 0 {
                 anyhow::bail!("{name}: no monument left after cleaning");
             }
@@ -144,8 +149,10 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             }
         }
     };
+    progress::set_stage("hough transform: lines and apex");
     let r = hough(&points, &params).with_context(|| name.clone())?;
     r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
+    g.debug(&super::explain::hough_line(&r));
     if a.json {
         let mut json = serde_json::to_value(&r)?;
         json["input_points"] = serde_json::json!(seen);
