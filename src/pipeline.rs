@@ -46,6 +46,32 @@ pub struct RunParams {
     pub view_points: usize,
 }
 
+/// The run parameters (as JSON pointers into the report's `parameters`) that bound how the
+/// work is done, not what it finds: the memory budget, the tile side and spilling give the same
+/// figures (the tiles' halos make the cleaning exact; tests/survey.rs checks it). The one
+/// exception, the lattice coarsened to fit `--memory`, is flagged by
+/// [`VolumeReport::fitted_to_memory`].
+pub const RESOURCE_PARAMETERS: [&str; 4] = [
+    "/clean/memory_bytes",
+    "/clean/tile_m",
+    "/clean/force_spill",
+    "/volume/memory_bytes",
+];
+
+/// `parameters` without [`RESOURCE_PARAMETERS`]: what the figures depend on.
+pub fn figure_parameters(parameters: &serde_json::Value) -> serde_json::Value {
+    let mut v = parameters.clone();
+    for pointer in RESOURCE_PARAMETERS {
+        let (parent, key) = pointer
+            .rsplit_once('/')
+            .expect("invariant: a pointer has a parent");
+        if let Some(serde_json::Value::Object(o)) = v.pointer_mut(parent) {
+            o.remove(key);
+        }
+    }
+    v
+}
+
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
 /// outer half must count.
 pub const TOLERANCE_CELLS: f64 = 2.0;
@@ -473,4 +499,37 @@ fn sensitivities(
             change_pp: cluster,
         },
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each resource parameter names a field that exists (a renamed field would otherwise stay
+    /// in the survey's key, and every change of --memory would measure every site again).
+    #[test]
+    fn figure_parameters_drop_exactly_the_resource_fields() {
+        let full = serde_json::json!({
+            "clean": CleanParams::default(),
+            "volume": VolumeParams::default(),
+            "tolerance_m": null,
+        });
+        let kept = figure_parameters(&full);
+        for pointer in RESOURCE_PARAMETERS {
+            assert!(full.pointer(pointer).is_some(), "{pointer}");
+            assert!(kept.pointer(pointer).is_none(), "{pointer}");
+        }
+        let fields = |v: &serde_json::Value| {
+            ["/clean", "/volume"]
+                .map(|p| {
+                    v.pointer(p)
+                        .and_then(|o| o.as_object())
+                        .map_or(0, |o| o.len())
+                })
+                .iter()
+                .sum::<usize>()
+        };
+        assert_eq!(fields(&kept) + RESOURCE_PARAMETERS.len(), fields(&full));
+        assert_eq!(kept["clean"]["plane"], full["clean"]["plane"]);
+    }
 }

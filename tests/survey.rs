@@ -61,19 +61,19 @@ fn fixture() -> &'static Fixture {
 }
 
 /// Runs zedi and checks it succeeded.
-fn zedi_ok(args: &[&str]) -> Output {
+pub(crate) fn zedi_ok(args: &[&str]) -> Output {
     let r = zedi(args);
     assert_eq!(r.status.code(), Some(0), "{args:?}: {}", stderr(&r));
     r
 }
 
-fn read_json(path: &Path) -> Value {
+pub(crate) fn read_json(path: &Path) -> Value {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_slice(&bytes).unwrap()
 }
 
-fn survey_cmd(catalog: &Path, mosaic: &Path, out: &Path, extra: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_zedi"));
+pub(crate) fn survey_cmd(catalog: &Path, mosaic: &Path, out: &Path, extra: &[&str]) -> Command {
+    let mut c = Command::new(zedi_bin());
     c.args(["survey", "--log-format", "json"])
         .arg(catalog)
         .arg(mosaic)
@@ -83,14 +83,14 @@ fn survey_cmd(catalog: &Path, mosaic: &Path, out: &Path, extra: &[&str]) -> Comm
     c
 }
 
-fn survey(catalog: &Path, mosaic: &Path, out: &Path, extra: &[&str]) -> Output {
+pub(crate) fn survey(catalog: &Path, mosaic: &Path, out: &Path, extra: &[&str]) -> Output {
     survey_cmd(catalog, mosaic, out, extra)
         .output()
         .expect("zedi runs")
 }
 
 /// The log's events, parsed.
-fn events(o: &Output) -> Vec<Value> {
+pub(crate) fn events(o: &Output) -> Vec<Value> {
     stderr(o)
         .lines()
         .filter(|l| l.starts_with('{'))
@@ -98,7 +98,7 @@ fn events(o: &Output) -> Vec<Value> {
         .collect()
 }
 
-fn sites_with(ev: &[Value], event: &str) -> Vec<String> {
+pub(crate) fn sites_with(ev: &[Value], event: &str) -> Vec<String> {
     ev.iter()
         .filter(|e| e["event"] == event)
         .map(|e| e["site"].as_str().unwrap_or("").to_string())
@@ -247,7 +247,7 @@ fn survey_rerun_skips_up_to_date_sites_without_reading_the_mosaic() {
     assert_eq!(sites_with(&ev, "routed").len(), 1);
 }
 
-fn copy_dir(from: &Path, to: &Path) {
+pub(crate) fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();

@@ -9,6 +9,7 @@ mod fuzz;
 mod geodata;
 mod hardening;
 mod hough;
+mod params;
 mod readers;
 mod report;
 mod roundtrip;

@@ -8,8 +8,8 @@
 //! | SOR std ratio | the robust rule median + 3 × 1.4826 × MAD of d̄, written as mean + ratio × sd, within [0.5, 3] | d̄ of every candidate (a strided sample of at most 10⁶) |
 //! | SOR k | kept (8): the threshold adapts to the spacing through d̄ | – |
 //!
-//! The spacing (median distance to the nearest other candidate, over up to 20 000 points of the
-//! fullest tile) is measured and reported, but the cluster distance is not built on it: in a
+//! The spacing (median distance to the nearest other candidate, over about 20 000 candidates,
+//! capped at 2 m) is measured and reported, but the cluster distance is not built on it: in a
 //! photogrammetric cloud the nearest neighbour is often a near-duplicate (1.8 cm on the synthetic
 //! scenes where d̄ is 3.5 cm). 2.5 σ keeps 98.8 % of a normal ground's residuals; 5 × d̄ bridges
 //! the sampling gaps of a surface. On the synthetic scenes both land near the published values
@@ -20,7 +20,6 @@ use serde::Serialize;
 use super::tiled::Tiled;
 use crate::error::Result;
 use crate::fit::Plane;
-use crate::index::KnnGrid;
 
 /// What `--auto-params` measured and chose, with the reasons (the JSON's `auto_params`).
 #[derive(Debug, Clone, Default, Serialize)]
@@ -67,25 +66,18 @@ pub(crate) fn plane_noise(sample: &[[f64; 3]], plane: &Plane) -> Option<f64> {
     (e.len() >= 100).then(|| robust(&mut e).1)
 }
 
-/// Median distance from a point to its nearest other candidate, over up to 20 000 points of the
-/// fullest tile (the monument's, where spacing matters).
-pub(crate) fn spacing(tiled: &Tiled) -> Result<Option<f64>> {
-    let Some(t) = (0..tiled.tiles()).max_by_key(|&t| tiled.tile_len(t)) else {
-        return Ok(None);
-    };
-    let pts: Vec<[f32; 3]> = tiled.tile(t)?.iter().map(|c| c.p).collect();
-    let Some(grid) = KnnGrid::new(&pts, 2) else {
-        return Ok(None);
-    };
-    let step = (pts.len() / 20_000).max(1);
-    let mut nn = Vec::new();
-    let mut d: Vec<f64> = Vec::new();
-    for p in pts.iter().step_by(step) {
-        grid.nearest_d2(p, 2, &mut nn);
-        if let Some(&d2) = nn.get(1) {
-            d.push(f64::from(d2).sqrt());
-        }
-    }
+/// Candidates sampled for the spacing: about this many.
+const SPACING_SAMPLE: usize = 20_000;
+/// Nearest distances are capped at this (cloud units): a spacing that wide means no surface,
+/// and the cap is the halo that makes each capped distance exact across tiles.
+const SPACING_CAP_M: f64 = 2.0;
+
+/// Median distance from a candidate to its nearest other one, over about 20 000 candidates
+/// chosen by their input id: the same whatever the tiling (which follows --memory, --tile and
+/// the threads; the fullest tile's points, measured before, changed with them).
+pub(crate) fn spacing(tiled: &Tiled, batch: usize) -> Result<Option<f64>> {
+    let step = (tiled.len() / SPACING_SAMPLE).max(1) as u32;
+    let mut d = tiled.nearest_capped(|id| id.is_multiple_of(step), SPACING_CAP_M, batch)?;
     Ok((d.len() >= 10).then(|| median(&mut d)))
 }
 

@@ -935,7 +935,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     stages.push(Stage::since("roi+ground", t, n, candidates as u64).decoded(s2.points));
 
     if let Some(a) = auto.as_mut() {
-        a.spacing_m = auto::spacing(&tiled)?;
+        a.spacing_m = auto::spacing(&tiled, plan.batch)?;
         a.why.push(format!(
             "SOR k {}: kept; the threshold adapts to the spacing through the mean distances",
             p.sor_k

@@ -532,6 +532,62 @@ impl Tiled {
         Ok(out)
     }
 
+    /// Distance from each candidate whose input id `pick` chooses to its nearest other
+    /// candidate, capped at `cap`: `min(nearest, cap)`, in no particular order. The same values
+    /// whatever the tiling: with a halo of `cap`, a nearest distance found within the point's
+    /// distance to its core's edge + `cap` is exact, and one beyond it proves the true one is at
+    /// least `cap`.
+    pub fn nearest_capped(
+        &self,
+        pick: impl Fn(u32) -> bool + Sync,
+        cap: f64,
+        batch: usize,
+    ) -> Result<Vec<f64>> {
+        let mut out = Vec::new();
+        let everything = self.len();
+        self.batched(
+            batch,
+            |t| {
+                let picked: Vec<usize> = self
+                    .tile(t)?
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| pick(c.id))
+                    .map(|(i, _)| i)
+                    .collect();
+                if picked.is_empty() {
+                    return Ok(Vec::new());
+                }
+                let g = self.gather(t, cap, None)?;
+                let grid = KnnGrid::new(&g.pts, 2).expect("invariant: the tile is not empty");
+                let b = self.grid.core_box(t);
+                let mut nn = Vec::new();
+                Ok(picked
+                    .into_iter()
+                    .map(|i| {
+                        let p = g.pts[i];
+                        grid.nearest_d2(&p, 2, &mut nn);
+                        let d = nn.get(1).map_or(f64::INFINITY, |&d2| f64::from(d2).sqrt());
+                        let edge = (f64::from(p[0]) - b[0])
+                            .min(b[1] - f64::from(p[0]))
+                            .min(f64::from(p[1]) - b[2])
+                            .min(b[3] - f64::from(p[1]));
+                        if g.pts.len() == everything || d <= edge + cap {
+                            d.min(cap)
+                        } else {
+                            cap
+                        }
+                    })
+                    .collect())
+            },
+            |_, d| {
+                out.extend(d);
+                Ok(())
+            },
+        )?;
+        Ok(out)
+    }
+
     /// Joins in one set every two points where `keep` is true at most `distance` apart: the
     /// whole cloud's connected components, over positions in tile order.
     pub fn cluster_sets(&self, distance: f32, keep: &[bool], batch: usize) -> Result<UnionFind> {
@@ -668,6 +724,46 @@ mod tests {
         let t = w.finish().unwrap();
         assert!(t.spilled());
         t
+    }
+
+    /// The capped nearest distances are a brute-force oracle's, whatever the tiling, in memory
+    /// or spilled (the spacing reported must not follow --memory or the threads).
+    #[test]
+    fn nearest_capped_is_exact_whatever_the_tiles() {
+        let pts = cloud(7);
+        let cap = 0.8;
+        let pick = |id: u32| id.is_multiple_of(3);
+        let mut oracle: Vec<f64> = (0..pts.len())
+            .filter(|&i| pick(i as u32))
+            .map(|i| {
+                let d2 = pts
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, q)| {
+                        (0..3)
+                            .map(|a| (f64::from(q[a]) - f64::from(pts[i][a])).powi(2))
+                            .sum::<f64>()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                d2.sqrt().min(cap)
+            })
+            .collect();
+        oracle.sort_by(f64::total_cmp);
+        let ids: Vec<u32> = (0..pts.len() as u32).collect();
+        for size in [1e6, 3.0, 1.0, 0.4] {
+            for t in [
+                Tiled::new(pts.clone(), ids.clone(), size),
+                spilled(&pts, size),
+            ] {
+                let mut d = t.nearest_capped(pick, cap, 2).unwrap();
+                d.sort_by(f64::total_cmp);
+                assert_eq!(d.len(), oracle.len(), "tile {size}");
+                for (a, b) in d.iter().zip(&oracle) {
+                    assert!((a - b).abs() < 1e-5, "tile {size}: {a} vs {b}");
+                }
+            }
+        }
     }
 
     #[test]

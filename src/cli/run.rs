@@ -110,6 +110,7 @@ pub(crate) fn run_to(
     }
     view_points_option(a.view_points)?;
     params.view_points = a.view_points;
+    parameters["view_points"] = json!(a.view_points);
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
     if !a.force {

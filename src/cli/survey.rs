@@ -155,8 +155,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         .iter()
         .filter(|p| {
             let current = state.sites.get(&p.site.id).is_some_and(|e| {
-                e.key == p.key
-                    && e.result.status != "failed"
+                e.is_current(&p.key, p.params.volume.memory_bytes)
                     && ReportFiles::in_dir(&a.out.join(&p.site.id)).json.is_file()
             });
             if current && !a.force {
@@ -233,8 +232,10 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 let _ = std::fs::remove_file(path);
             }
             let seconds = t.elapsed().as_secs_f64();
+            let mut memory_bound = None;
             let result = match outcome {
-                Ok(mut r) => {
+                Ok((mut r, bound)) => {
+                    memory_bound = bound;
                     r.seconds = seconds;
                     log.event(
                         "info",
@@ -261,6 +262,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 Entry {
                     key: p.key.clone(),
                     result,
+                    memory_bound,
                 },
             );
             state.save(&a.out)?;
@@ -392,8 +394,12 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
         center: None,
         yaw_deg: p.yaw,
     };
-    let (params, parameters) = run_params(&clean, &volume, overrides, p.tolerance.or(a.tolerance))
-        .map_err(|e| anyhow::anyhow!("{}", super::one_line(&e)))?;
+    let (mut params, mut parameters) =
+        run_params(&clean, &volume, overrides, p.tolerance.or(a.tolerance))
+            .map_err(|e| anyhow::anyhow!("{}", super::one_line(&e)))?;
+    // The 3-D view's sample is part of the site's report.
+    params.view_points = a.view_points;
+    parameters["view_points"] = json!(a.view_points);
     let reference = std::fs::read(&site.reference_path)
         .with_context(|| format!("{}", site.reference_path.display()))?;
     let profile = Profile::load(&site.reference_path)?;
@@ -402,7 +408,7 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
         site,
         &reference,
         &profile.to_toml(),
-        &parameters.to_string(),
+        &pipeline::figure_parameters(&parameters).to_string(),
     );
     Ok(Planned {
         site: site.clone(),
@@ -413,7 +419,8 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
     })
 }
 
-/// Measures one site from its spill file and writes its report into DIR/<id>/.
+/// Measures one site from its spill file and writes its report into DIR/<id>/; with the result,
+/// the memory budget it depends on (see [`Entry::memory_bound`]).
 fn measure(
     g: &Global,
     a: &SurveyArgs,
@@ -421,15 +428,11 @@ fn measure(
     spill: &Path,
     srs: Option<&zedi::io::srs::Srs>,
     log: &Log,
-) -> Result<SiteResult> {
+) -> Result<(SiteResult, Option<u64>)> {
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
-    let params = RunParams {
-        view_points: a.view_points,
-        ..p.params.clone()
-    };
-    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &params)
+    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
         .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
     let sample = result.view.clone();
     for w in &result.warnings {
@@ -461,7 +464,11 @@ fn measure(
     };
     write_report(&ReportFiles::in_dir(&dir), &result, &json, &page)?;
     let d = &result.damage;
-    Ok(SiteResult {
+    let memory_bound = result
+        .volume
+        .fitted_to_memory
+        .then_some(p.params.volume.memory_bytes);
+    let site = SiteResult {
         id: p.site.id.clone(),
         status: serde_json::to_value(result.verdict.status)?
             .as_str()
@@ -474,7 +481,8 @@ fn measure(
         report: Some(format!("{}/report.json", p.site.id)),
         error: None,
         seconds: 0.0,
-    })
+    };
+    Ok((site, memory_bound))
 }
 
 fn failed(id: &str, error: String, seconds: f64) -> SiteResult {

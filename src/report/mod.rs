@@ -65,6 +65,7 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
             "tolerance_m": d.params.tolerance_m,
             "guard_m": d.params.guard_m,
             "bridge_m": r.volume.bridge_m,
+            "fitted_to_memory": r.volume.fitted_to_memory,
         },
         "stages": r.stages,
         "peak_rss_bytes": crate::memory::peak_rss_bytes(),

@@ -6,7 +6,10 @@
 //! mosaic's canonical path, size and modification time (its identity: hashing the bytes of
 //! gigabytes of mosaic every night would cost a pass); the site's catalog entry (as canonical
 //! JSON); the reference file's bytes and the profile parsed from it (which covers an elevation
-//! image the file names); and the run parameters as used (canonical JSON). FNV-1a is not
+//! image the file names); and the run parameters that the figures depend on (canonical JSON,
+//! [`crate::pipeline::figure_parameters`]: not the memory budget, tiles or threads, which
+//! change how the work is done, not its result; an entry records the budget when its lattice
+//! had to be coarsened to fit it, [`Entry::memory_bound`]). FNV-1a is not
 //! cryptographic: it detects change, it does not resist forgery, which a catalog does not need.
 
 use std::collections::BTreeMap;
@@ -97,6 +100,20 @@ pub struct Entry {
     pub key: String,
     /// The result.
     pub result: SiteResult,
+    /// The memory budget, bytes, that the result's lattice was coarsened to fit (the one case
+    /// where `--memory`, left out of the key, changes the figures): a run with another budget
+    /// measures the site again. `None`: the figures do not depend on the budget.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub memory_bound: Option<u64>,
+}
+
+impl Entry {
+    /// Whether this entry is the result of a run with `key` under the budget `memory_bytes`.
+    pub fn is_current(&self, key: &str, memory_bytes: u64) -> bool {
+        self.key == key
+            && self.result.status != "failed"
+            && self.memory_bound.is_none_or(|m| m == memory_bytes)
+    }
 }
 
 /// `state.json`.

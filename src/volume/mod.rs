@@ -118,6 +118,8 @@ pub struct Measured {
     pub bounds: Bounds,
     /// Points measured.
     pub points: u64,
+    /// The lattice was coarsened to fit the memory budget: the figures depend on `--memory`.
+    pub fitted_to_memory: bool,
     /// Stages run.
     pub stages: Vec<Stage>,
     /// Warnings for the user.
@@ -219,6 +221,7 @@ pub fn measure(
         hi[2] = hi[2].max(b);
     }
     let mut lattice = Lattice::covering(lo, hi, cell, slice, 4);
+    let fitted_to_memory = lattice.voxels() / 4 > p.memory_bytes / 4;
     while lattice.voxels() / 4 > p.memory_bytes / 4 {
         cell *= 1.25;
         slice *= 1.25;
@@ -278,6 +281,7 @@ pub fn measure(
         bridge,
         bounds,
         points,
+        fitted_to_memory,
         stages,
         warnings,
     })
@@ -340,6 +344,7 @@ impl Measured {
             bridge: self.bridge.clone(),
             bounds: self.bounds,
             points: self.points,
+            fitted_to_memory: self.fitted_to_memory,
             stages: Vec::new(),
             warnings: Vec::new(),
         }
@@ -378,6 +383,8 @@ pub struct VolumeReport {
     pub bridge_why: String,
     /// Points measured.
     pub points: u64,
+    /// The lattice was coarsened to fit the memory budget.
+    pub fitted_to_memory: bool,
     /// Bounds of the points.
     pub min: [f64; 3],
     /// Bounds of the points.
@@ -431,6 +438,7 @@ pub fn report(m: &Measured, method: AreaMethod) -> VolumeReport {
         bridge_m: m.bridge.0,
         bridge_why: m.bridge.1.clone(),
         points: m.points,
+        fitted_to_memory: m.fitted_to_memory,
         min: m.bounds.min,
         max: m.bounds.max,
         slabs,
