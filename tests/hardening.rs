@@ -696,7 +696,8 @@ fn catalog_bounds_site_options_and_a_failing_site_fails_alone() {
 }
 
 /// Item 6: every numeric option has a range (NaN and infinities refused), checked before any
-/// work with one line naming the option (exit 2); `--memory` is one parser for every command;
+/// work with one line naming the option (exit 2), and so is every option's value that does not
+/// parse (issue 14); `--memory` is one parser for every command;
 /// the chunks in flight and the tile tables are planned within `--memory`.
 #[test]
 fn every_numeric_option_has_a_range() {
@@ -748,6 +749,21 @@ fn every_numeric_option_has_a_range() {
         let r = zedi(args);
         usage_refused(&r, args, what);
     }
+    // And every option of every command, whatever its type (clap's own parse errors, which
+    // were three lines, included).
+    let commands: Vec<(&str, Vec<&str>)> = vec![
+        ("info", vec![sc]),
+        ("convert", vec![sc, o]),
+        ("synth", vec!["--out", o]),
+        ("clean", vec![sc, "--out", o]),
+        ("volume", vec![sc]),
+        ("run", vec![sc, "--reference", rf, "--out", rd]),
+        ("survey", vec![rf, sc, "--out", rd]),
+        ("survey-merge", vec![rd, "--out", rd]),
+        ("demo", vec!["--out", rd]),
+        ("hough", vec![sc]),
+    ];
+    assert!(every_option_value_is_checked(&commands) > 200);
     assert!(!out.exists() && !dir.exists(), "nothing written");
 
     // A tile side the ROI's tile tables cannot hold: refused by the memory plan (the old build
@@ -1039,4 +1055,44 @@ fn fuzz_findings_are_one_line_errors() {
         refused(&r, name, what);
         assert!(t.elapsed().as_secs() < 10, "{name}: {:?}", t.elapsed());
     }
+}
+
+/// Issue 14: every option that takes a value, of each command of `commands` (its name and the
+/// arguments it requires), refuses a value that is not one (NaN, a word, 1e300) with one line
+/// naming the option, exit 2. The options are read from the command's --help, so that a new
+/// option is checked too. Returns the cases checked.
+fn every_option_value_is_checked(commands: &[(&str, Vec<&str>)]) -> usize {
+    // Paths take any text.
+    let paths = ["<FILE>", "<DIR>", "<P.toml>"];
+    let mut checked = 0;
+    for (command, required) in commands {
+        let help = zedi(&[command, "--help"]);
+        let help = String::from_utf8_lossy(&help.stdout).into_owned();
+        let options: Vec<&str> = help
+            .lines()
+            .filter_map(|l| {
+                let l = l
+                    .trim_start()
+                    .trim_start_matches("-v, ")
+                    .trim_start_matches("-q, ");
+                let (name, value) = l.strip_prefix("--")?.split_once(' ')?;
+                let value = value.split_whitespace().next()?;
+                (value.starts_with('<') && !paths.contains(&value)).then_some(name)
+            })
+            .collect();
+        assert!(options.len() >= 3, "{command}: {options:?}");
+        for option in options {
+            let flag = format!("--{option}");
+            for bad in ["nan", "word", "1e300"] {
+                let mut args = vec![*command];
+                args.extend_from_slice(required);
+                let given = format!("{flag}={bad}");
+                args.push(&given);
+                let r = zedi(&args);
+                usage_refused(&r, &args, &flag);
+                checked += 1;
+            }
+        }
+    }
+    checked
 }

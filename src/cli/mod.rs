@@ -83,12 +83,31 @@ impl Global {
     }
 }
 
+/// Exits on a command line clap refuses. A value that does not parse (`--tile abc`, `--sor-k
+/// nan`) is one line naming the option, as zedi's own range checks print; help, the version
+/// and the other errors (a missing argument, with the usage) are clap's own.
+fn parse_error(e: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::InvalidValue | ErrorKind::ValueValidation
+    ) {
+        let text = e.to_string();
+        let line = text.lines().next().unwrap_or_default();
+        eprintln!("zedi: {}", line.strip_prefix("error: ").unwrap_or(line));
+        std::process::exit(2);
+    }
+    e.exit()
+}
+
 pub(crate) fn main() -> ExitCode {
     // As `Cli::parse()` does (same errors, same exit codes), keeping the matches: `zedi hough`
     // asks which options were given on the command line.
-    let matches = Cli::command().get_matches();
-    let cli =
-        Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.format(&mut Cli::command()).exit());
+    let matches = Cli::command()
+        .try_get_matches()
+        .unwrap_or_else(|e| parse_error(e));
+    let cli = Cli::from_arg_matches(&matches)
+        .unwrap_or_else(|e| parse_error(e.format(&mut Cli::command())));
     quiet_panics(cli.verbose);
     // Before any thread starts: SIGINT and SIGTERM remove partial outputs, exit 130 and 143.
     zedi::io::guard::handle_stop_signals();

@@ -41,6 +41,10 @@ pub(crate) fn run(g: &Global, a: &SynthArgs) -> Result<()> {
     zedi::limits::POINTS
         .check_option(a.points as f64)
         .map_err(Usage)?;
+    // Checked without --sites too, where it does nothing: a NaN is a mistake either way.
+    if let Some(s) = a.spacing {
+        zedi::limits::SPACING.check_option(s).map_err(Usage)?;
+    }
     let capture = capture(a)?;
     let file = a.profile.as_deref().map(Profile::load).transpose()?;
     if let Some(sites) = a.sites {
@@ -234,9 +238,6 @@ fn write_mosaic(
     zedi::limits::SITES
         .check_option(sites as f64)
         .map_err(Usage)?;
-    if let Some(s) = a.spacing {
-        zedi::limits::SPACING.check_option(s).map_err(Usage)?;
-    }
     let catalog = beside(&a.out, ".sites.toml");
     let truth_path = beside(&a.out, ".truth.json");
     let refs = beside(&a.out, ".sites");

@@ -143,17 +143,17 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
     let num = |i: usize, what: &str| -> Result<f64, String> {
         let s = parts
             .get(i)
-            .ok_or_else(|| format!("damage '{spec}': missing {what}"))?;
+            .ok_or_else(|| format!("--damage '{spec}': missing {what}"))?;
         s.parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("damage '{spec}': {what} '{s}' is not a number"))
+            .ok_or_else(|| format!("--damage '{spec}': {what} '{s}' is not a number"))
     };
     let tier = |i: usize| -> Result<usize, String> {
         let t = num(i, "tier number")?;
         let n = profile.tiers.len();
         if t.fract() != 0.0 || t < 1.0 || t > n as f64 {
-            return Err(format!("damage '{spec}': tier must be 1..{n}, not {t}"));
+            return Err(format!("--damage '{spec}': tier must be 1..{n}, not {t}"));
         }
         Ok(t as usize - 1)
     };
@@ -161,19 +161,19 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
         "spire" => {
             let s = parts
                 .get(1)
-                .ok_or_else(|| format!("damage '{spec}': missing height"))?;
+                .ok_or_else(|| format!("--damage '{spec}': missing height"))?;
             let at_m = match s.strip_suffix('%') {
                 Some(p) => {
                     let p: f64 = p
                         .parse()
-                        .map_err(|_| format!("damage '{spec}': bad percentage"))?;
+                        .map_err(|_| format!("--damage '{spec}': bad percentage"))?;
                     profile.height() * p / 100.0
                 }
                 None => num(1, "height")?,
             };
             if !(at_m > 0.0 && at_m < profile.height()) {
                 return Err(format!(
-                    "damage '{spec}': the break must be between 0 and the top ({} m)",
+                    "--damage '{spec}': the break must be between 0 and the top ({} m)",
                     profile.height()
                 ));
             }
@@ -183,7 +183,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
             let t = tier(1)?;
             if profile.tiers[t].shape != Shape::Square {
                 return Err(format!(
-                    "damage '{spec}': corners are for square tiers; tier {} is not",
+                    "--damage '{spec}': corners are for square tiers; tier {} is not",
                     t + 1
                 ));
             }
@@ -194,7 +194,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
                 1.0
             };
             if !(1.0..=4.0).contains(&q) || q.fract() != 0.0 {
-                return Err(format!("damage '{spec}': quadrant must be 1, 2, 3 or 4"));
+                return Err(format!("--damage '{spec}': quadrant must be 1, 2, 3 or 4"));
             }
             Damage::Corner {
                 tier: t + 1,
@@ -207,14 +207,14 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
             let tr = &profile.tiers[t];
             if tr.shape != Shape::Circle {
                 return Err(format!(
-                    "damage '{spec}': wedges are for circle tiers; tier {} is not",
+                    "--damage '{spec}': wedges are for circle tiers; tier {} is not",
                     t + 1
                 ));
             }
             let degrees = num(2, "angle")?;
             if !(degrees > 0.0 && degrees < 360.0) {
                 return Err(format!(
-                    "damage '{spec}': the angle must be between 0 and 360 degrees"
+                    "--damage '{spec}': the angle must be between 0 and 360 degrees"
                 ));
             }
             let azimuth_deg = if parts.len() > 3 {
@@ -229,7 +229,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
             };
             if !(from_m >= tr.from_m && from_m < tr.to_m) {
                 return Err(format!(
-                    "damage '{spec}': the start height must lie in tier {} ({} to {} m)",
+                    "--damage '{spec}': the start height must lie in tier {} ({} to {} m)",
                     t + 1,
                     tr.from_m,
                     tr.to_m
@@ -244,7 +244,7 @@ pub fn parse(spec: &str, profile: &Profile) -> Result<Damage, String> {
         }
         other => {
             return Err(format!(
-                "damage '{spec}': unknown kind '{other}' (spire, corner or wedge)"
+                "--damage '{spec}': unknown kind '{other}' (spire, corner or wedge)"
             ))
         }
     };
