@@ -22,6 +22,7 @@ pub mod memory;
 pub mod pipeline;
 pub mod profile;
 pub mod report;
+pub mod reservoir;
 pub(crate) mod rng;
 pub mod stream;
 pub mod survey;

@@ -20,7 +20,6 @@ mod apex;
 mod axis;
 mod directions;
 mod fit;
-mod sample;
 mod silhouette;
 mod transform;
 
@@ -28,9 +27,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+pub use crate::reservoir::Reservoir;
 pub use apex::{closest_point_lines, closest_point_two_lines};
 pub use directions::{count as direction_count, directions, MAX_GRANULARITY};
-pub use sample::Reservoir;
 
 use crate::error::{Error, Result};
 use axis::Axis;

@@ -26,6 +26,7 @@ use serde::Serialize;
 use crate::clean::Stage;
 use crate::cloud::Bounds;
 use crate::error::{Error, Result};
+use crate::reservoir::Reservoir;
 use crate::rng::Rng;
 use crate::stream::PointSet;
 use lattice::{Lattice, Occupancy, Voxels};
@@ -154,22 +155,13 @@ pub fn measure(
     // Pass A: bounds and seeds (Algorithm R).
     let t = Instant::now();
     let mut bounds = Bounds::default();
-    let mut rng = Rng::new(p.seed, 0x5eed);
-    let mut seeds: Vec<[f64; 3]> = Vec::new();
     const SEEDS: usize = 32;
-    let mut seen = 0u64;
+    let mut seeds = Reservoir::seeded(SEEDS, Rng::new(p.seed, 0x5eed));
     let points = each(&mut |q| {
         bounds.add_point(q);
-        seen += 1;
-        if seeds.len() < SEEDS {
-            seeds.push(q);
-        } else {
-            let r = rng.next_u64() % seen;
-            if (r as usize) < SEEDS {
-                seeds[r as usize] = q;
-            }
-        }
+        seeds.push(q);
     })?;
+    let seeds = seeds.into_points();
     if points == 0 {
         return Err(Error::NoPoints { path });
     }

@@ -1,10 +1,11 @@
-//! A bounded, deterministic uniform sample of a point stream (reservoir sampling, Vitter's
-//! Algorithm R): after n points every point has been kept with probability k/n, in memory for k
-//! points, and the same stream gives the same sample.
+//! The one bounded, deterministic uniform sample of a stream (reservoir sampling, Vitter's
+//! Algorithm R): after n items every item has been kept with probability k/n, in memory for k
+//! items, and the same stream gives the same sample. The Hough baseline's points, the report's
+//! 3-D view and the volume's spacing seeds are drawn with it.
 
 use crate::rng::Rng;
 
-/// Seed of the sample, fixed so that a run is reproducible.
+/// Seed of the samples that take no seed of their own, fixed so that a run is reproducible.
 const SEED: u64 = 0x4854_3344; // "HT3D"
 
 /// Keeps a uniform sample of at most `capacity` items (points, by default) of everything pushed.
@@ -17,12 +18,17 @@ pub struct Reservoir<T = [f64; 3]> {
 }
 
 impl<T> Reservoir<T> {
-    /// An empty reservoir for `capacity` points (at least 1).
+    /// An empty reservoir for `capacity` points (at least 1), with the fixed seed.
     pub fn new(capacity: usize) -> Reservoir<T> {
+        Reservoir::seeded(capacity, Rng::new(SEED, 0))
+    }
+
+    /// An empty reservoir for `capacity` points (at least 1) drawing from `rng`.
+    pub(crate) fn seeded(capacity: usize, rng: Rng) -> Reservoir<T> {
         Reservoir {
             capacity: capacity.max(1),
             seen: 0,
-            rng: Rng::new(SEED, 0),
+            rng,
             points: Vec::new(),
         }
     }
@@ -32,9 +38,8 @@ impl<T> Reservoir<T> {
         if self.points.len() < self.capacity {
             self.points.push(p);
         } else {
-            // Uniform in 0..=seen by the high half of a 128-bit product (no modulo bias worth
-            // mentioning at these counts).
-            let j = ((u128::from(self.rng.next_u64()) * u128::from(self.seen + 1)) >> 64) as u64;
+            // Uniform in 0..=seen (the modulo's bias is below 2⁻⁴⁰ at any count a cloud has).
+            let j = self.rng.next_u64() % (self.seen + 1);
             if (j as usize) < self.capacity {
                 self.points[j as usize] = p;
             }
