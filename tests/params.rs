@@ -365,11 +365,13 @@ fn differences(a: &Value, b: &Value, at: &str) -> Vec<String> {
 
 /// The same report (figures, interval, status, reasons, parameters and the reasons behind
 /// them) on 1, 2 and 4 threads: with the defaults, and under a budget small enough that the
-/// tiles follow the number of threads.
+/// tiles follow the number of threads. And the options the survey's key leaves out (the
+/// budget, the tile side, spilling) change nothing in the report but their own values.
 #[test]
 fn a_run_gives_the_same_report_on_1_2_and_4_threads() {
     let d = tempfile::tempdir().unwrap();
     synth_scene(d.path(), "s.ply", &["--seed", "3", "--points", "200000"]);
+    let mut first = Vec::new();
     for memory in ["1G", "64M"] {
         let reports: Vec<Value> = ["1", "2", "4"]
             .iter()
@@ -383,5 +385,24 @@ fn a_run_gives_the_same_report_on_1_2_and_4_threads() {
             let diff = differences(&reports[0], r, "");
             assert!(diff.is_empty(), "{n} threads, --memory {memory}: {diff:#?}");
         }
+        first.push(reports[0].clone());
+    }
+    let (tile, _) = run(d.path(), "tile", &["--tile", "5"]);
+    let (spill, _) = run(d.path(), "spill", &["--spill"]);
+    for (r, what) in [
+        (&first[1], "--memory 64M"),
+        (&tile, "--tile 5"),
+        (&spill, "--spill"),
+    ] {
+        let diff: Vec<String> = differences(&first[0], &comparable(r.clone()), "")
+            .into_iter()
+            .filter(|d| {
+                let at = d.split(':').next().unwrap_or_default();
+                !["/memory_bytes", "/tile_m", "/force_spill"]
+                    .iter()
+                    .any(|f| at.ends_with(f))
+            })
+            .collect();
+        assert!(diff.is_empty(), "{what}: {diff:#?}");
     }
 }
