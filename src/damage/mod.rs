@@ -471,73 +471,17 @@ pub fn figures(
         .collect()
 }
 
-/// Compares `m` with `profile` placed at `pl`.
+/// Compares `m` with `profile` placed at `pl`: the figure and the tiers from the slabs' sums,
+/// the published figures, and the report's views filled as the sums come.
 pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
-    let l = m.voxels.lattice;
-    let cell2 = l.cell * l.cell;
-    let to_frame = frame_of(pl);
     let frame = Frame {
         placement: *pl,
         tolerance_m: p.tolerance_m,
     };
-    let g = ViewGeometry::of(m, profile, &frame);
-    let (elev_cell, elev_nx, elev_u0, reach) = (g.elev_cell, g.elev_nx, g.elev_u0, g.reach);
-
-    // Pixel fill and the views, slab by slab as the sums come.
-    let (mut sil, mut miss) = (0u64, 0u64);
-    let mut elev_missing = vec![0f32; elev_nx * l.nz];
-    let mut elev_reference = vec![false; elev_nx * l.nz];
-    let top_cell = (2.0 * reach / 200.0).max(l.cell);
-    let top_nx = (2.0 * reach / top_cell).ceil() as usize;
-    let top_origin = [pl.center[0] - reach, pl.center[1] - reach];
-    let mut top_missing = vec![0f32; top_nx * top_nx];
-    let mut top_reference = vec![0f32; top_nx * top_nx];
-    let top_of = |c: u32| {
-        let [x, y] = l.centre(c as usize);
-        let ti = ((x - top_origin[0]) / top_cell).floor();
-        let tj = ((y - top_origin[1]) / top_cell).floor();
-        (ti >= 0.0 && tj >= 0.0 && (ti as usize) < top_nx && (tj as usize) < top_nx)
-            .then(|| tj as usize * top_nx + ti as usize)
-    };
-    let area_scale = (cell2 / (top_cell * top_cell)) as f32;
-    let mut add_views = |k: usize, s: SlabViews| {
-        let a = l.bottom(k) - pl.base_z;
-        for col in 0..elev_nx {
-            if !s.silhouette[col] {
-                continue;
-            }
-            elev_reference[k * elev_nx + col] = true;
-            if a >= p.guard_m {
-                sil += 1;
-                miss += u64::from(!s.present[col]);
-            }
-        }
-        if a < p.guard_m {
-            return;
-        }
-        let mut col_ref = vec![0f32; elev_nx];
-        let mut col_miss = vec![0f32; elev_nx];
-        for (c, share) in &s.cells {
-            let gone = (1.0 - share.min(1.0)) * l.slice as f32;
-            if let Some(t) = top_of(*c) {
-                top_missing[t] += gone * area_scale;
-                top_reference[t] += l.slice as f32 * area_scale;
-            }
-            let [x, y] = l.centre(*c as usize);
-            let (u, _) = to_frame(x, y);
-            let col = ((u - elev_u0) / elev_cell).floor();
-            if col >= 0.0 && (col as usize) < elev_nx {
-                col_ref[col as usize] += 1.0;
-                col_miss[col as usize] += 1.0 - share.min(1.0);
-            }
-        }
-        for col in 0..elev_nx {
-            if col_ref[col] > 0.0 {
-                elev_missing[k * elev_nx + col] = col_miss[col] / col_ref[col];
-            }
-        }
-    };
+    let mut fill = ViewFill::new(m, &ViewGeometry::of(m, profile, &frame), pl, p.guard_m);
+    let mut add_views = |k: usize, s: SlabViews| fill.add(k, s);
     let sums = slab_sums(m, profile, &[frame], Some(&mut add_views));
+    let (views, pixel_fill) = fill.finish();
     let Tally {
         slabs,
         tier_ref,
@@ -545,35 +489,11 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
     } = tally(m, profile, pl.base_z, p.guard_m, &sums[0]);
     let reference: f64 = tier_ref.iter().sum();
     let remaining: f64 = tier_rem.iter().sum();
-    let tiers = profile
-        .tiers
-        .iter()
-        .enumerate()
-        .map(|(i, t)| TierRow {
-            tier: i + 1,
-            shape: t.shape,
-            from_m: t.from_m,
-            to_m: t.to_m,
-            reference_volume_m3: tier_ref[i],
-            remaining_volume_m3: tier_rem[i],
-            damage_percent: percent(tier_ref[i], tier_rem[i]),
-        })
-        .collect();
-    let pixel_fill = PixelFill {
-        silhouette_pixels: sil,
-        missing_pixels: miss,
-        damage_percent: if sil > 0 {
-            100.0 * miss as f64 / sil as f64
-        } else {
-            0.0
-        },
-    };
     let top = slabs
         .iter()
         .filter(|r| r.measured_area_m2 > 0.0)
         .map(|r| r.to_m)
         .fold(0.0, f64::max);
-    let rectangle = rectangle(m, pl, &to_frame, profile);
     Damage {
         placement: *pl,
         params: *p,
@@ -582,22 +502,139 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
         damaged_volume_m3: reference - remaining,
         damage_percent: percent(reference, remaining),
         height_m: top,
-        tiers,
+        tiers: tier_rows(profile, &tier_ref, &tier_rem),
         slabs,
         pixel_fill,
-        rectangle,
-        views: Views {
-            top_cell_m: top_cell,
-            top_origin,
-            top_nx,
-            top_missing_m: top_missing,
-            top_reference_m: top_reference,
-            elev_cell_m: elev_cell,
-            elev_u0,
-            elev_nx,
-            elev_missing,
-            elev_reference,
-        },
+        rectangle: rectangle(m, pl, &frame_of(pl), profile),
+        views,
+    }
+}
+
+/// One row per tier of `profile`, from its reference and remaining volumes.
+fn tier_rows(profile: &Profile, reference: &[f64], remaining: &[f64]) -> Vec<TierRow> {
+    profile
+        .tiers
+        .iter()
+        .enumerate()
+        .map(|(i, t)| TierRow {
+            tier: i + 1,
+            shape: t.shape,
+            from_m: t.from_m,
+            to_m: t.to_m,
+            reference_volume_m3: reference[i],
+            remaining_volume_m3: remaining[i],
+            damage_percent: percent(reference[i], remaining[i]),
+        })
+        .collect()
+}
+
+/// The report's views and the pixel-fill count, filled slab by slab: the elevation drawing
+/// (columns along the placement's yaw, a row per slab) and the top view (about 200 cells
+/// across the reference's reach), each cell's missing share of the reference.
+struct ViewFill {
+    lattice: crate::volume::lattice::Lattice,
+    placement: Placement,
+    guard_m: f64,
+    /// Top-view cells per lattice cell, by area.
+    area_scale: f32,
+    views: Views,
+    /// Silhouette pixels above the guard, and those with no point (eq. 5.2).
+    silhouette: u64,
+    missing: u64,
+}
+
+impl ViewFill {
+    fn new(m: &Measured, g: &ViewGeometry, pl: &Placement, guard_m: f64) -> ViewFill {
+        let l = m.voxels.lattice;
+        let top_cell = (2.0 * g.reach / 200.0).max(l.cell);
+        let top_nx = (2.0 * g.reach / top_cell).ceil() as usize;
+        ViewFill {
+            lattice: l,
+            placement: *pl,
+            guard_m,
+            area_scale: (l.cell * l.cell / (top_cell * top_cell)) as f32,
+            views: Views {
+                top_cell_m: top_cell,
+                top_origin: [pl.center[0] - g.reach, pl.center[1] - g.reach],
+                top_nx,
+                top_missing_m: vec![0.0; top_nx * top_nx],
+                top_reference_m: vec![0.0; top_nx * top_nx],
+                elev_cell_m: g.elev_cell,
+                elev_u0: g.elev_u0,
+                elev_nx: g.elev_nx,
+                elev_missing: vec![0.0; g.elev_nx * l.nz],
+                elev_reference: vec![false; g.elev_nx * l.nz],
+            },
+            silhouette: 0,
+            missing: 0,
+        }
+    }
+
+    /// The top-view cell of lattice cell `c`, if inside the view.
+    fn top_of(&self, c: u32) -> Option<usize> {
+        let v = &self.views;
+        let [x, y] = self.lattice.centre(c as usize);
+        let ti = ((x - v.top_origin[0]) / v.top_cell_m).floor();
+        let tj = ((y - v.top_origin[1]) / v.top_cell_m).floor();
+        (ti >= 0.0 && tj >= 0.0 && (ti as usize) < v.top_nx && (tj as usize) < v.top_nx)
+            .then(|| tj as usize * v.top_nx + ti as usize)
+    }
+
+    /// Adds slab `k`'s silhouette and cells.
+    fn add(&mut self, k: usize, s: SlabViews) {
+        let l = self.lattice;
+        let nx = self.views.elev_nx;
+        let above = l.bottom(k) - self.placement.base_z >= self.guard_m;
+        for col in 0..nx {
+            if !s.silhouette[col] {
+                continue;
+            }
+            self.views.elev_reference[k * nx + col] = true;
+            if above {
+                self.silhouette += 1;
+                self.missing += u64::from(!s.present[col]);
+            }
+        }
+        if !above {
+            return;
+        }
+        let to_frame = frame_of(&self.placement);
+        let mut col_ref = vec![0f32; nx];
+        let mut col_miss = vec![0f32; nx];
+        for (c, share) in &s.cells {
+            let gone = (1.0 - share.min(1.0)) * l.slice as f32;
+            if let Some(t) = self.top_of(*c) {
+                self.views.top_missing_m[t] += gone * self.area_scale;
+                self.views.top_reference_m[t] += l.slice as f32 * self.area_scale;
+            }
+            let [x, y] = l.centre(*c as usize);
+            let (u, _) = to_frame(x, y);
+            let col = ((u - self.views.elev_u0) / self.views.elev_cell_m).floor();
+            if col >= 0.0 && (col as usize) < nx {
+                col_ref[col as usize] += 1.0;
+                col_miss[col as usize] += 1.0 - share.min(1.0);
+            }
+        }
+        for col in 0..nx {
+            if col_ref[col] > 0.0 {
+                self.views.elev_missing[k * nx + col] = col_miss[col] / col_ref[col];
+            }
+        }
+    }
+
+    /// The views, and the pixel-fill figure.
+    fn finish(self) -> (Views, PixelFill) {
+        let (sil, miss) = (self.silhouette, self.missing);
+        let pixel_fill = PixelFill {
+            silhouette_pixels: sil,
+            missing_pixels: miss,
+            damage_percent: if sil > 0 {
+                100.0 * miss as f64 / sil as f64
+            } else {
+                0.0
+            },
+        };
+        (self.views, pixel_fill)
     }
 }
 
