@@ -9,6 +9,7 @@ mod fuzz;
 mod geodata;
 mod hardening;
 mod hough;
+mod params;
 mod progress;
 mod readers;
 mod report;

@@ -26,6 +26,7 @@ use serde::Serialize;
 use crate::clean::Stage;
 use crate::cloud::Bounds;
 use crate::error::{Error, Result};
+use crate::reservoir::Reservoir;
 use crate::rng::Rng;
 use crate::stream::{progress, PointSet};
 use lattice::{Lattice, Occupancy, Voxels};
@@ -118,6 +119,8 @@ pub struct Measured {
     pub bounds: Bounds,
     /// Points measured.
     pub points: u64,
+    /// The lattice was coarsened to fit the memory budget: the figures depend on `--memory`.
+    pub fitted_to_memory: bool,
     /// Stages run.
     pub stages: Vec<Stage>,
     /// Warnings for the user.
@@ -153,23 +156,14 @@ pub fn measure(
     // Pass A: bounds and seeds (Algorithm R).
     let t = Instant::now();
     let mut bounds = Bounds::default();
-    let mut rng = Rng::new(p.seed, 0x5eed);
-    let mut seeds: Vec<[f64; 3]> = Vec::new();
     const SEEDS: usize = 32;
-    let mut seen = 0u64;
     progress::pass(reads_input, "structure bounds");
+    let mut seeds = Reservoir::seeded(SEEDS, Rng::new(p.seed, 0x5eed));
     let points = each(&mut |q| {
         bounds.add_point(q);
-        seen += 1;
-        if seeds.len() < SEEDS {
-            seeds.push(q);
-        } else {
-            let r = rng.next_u64() % seen;
-            if (r as usize) < SEEDS {
-                seeds[r as usize] = q;
-            }
-        }
+        seeds.push(q);
     })?;
+    let seeds = seeds.into_points();
     if points == 0 {
         return Err(Error::NoPoints { path });
     }
@@ -222,6 +216,7 @@ pub fn measure(
         hi[2] = hi[2].max(b);
     }
     let mut lattice = Lattice::covering(lo, hi, cell, slice, 4);
+    let fitted_to_memory = lattice.voxels() / 4 > p.memory_bytes / 4;
     while lattice.voxels() / 4 > p.memory_bytes / 4 {
         cell *= 1.25;
         slice *= 1.25;
@@ -283,6 +278,7 @@ pub fn measure(
         bridge,
         bounds,
         points,
+        fitted_to_memory,
         stages,
         warnings,
     })
@@ -345,6 +341,7 @@ impl Measured {
             bridge: self.bridge.clone(),
             bounds: self.bounds,
             points: self.points,
+            fitted_to_memory: self.fitted_to_memory,
             stages: Vec::new(),
             warnings: Vec::new(),
         }
@@ -383,6 +380,8 @@ pub struct VolumeReport {
     pub bridge_why: String,
     /// Points measured.
     pub points: u64,
+    /// The lattice was coarsened to fit the memory budget.
+    pub fitted_to_memory: bool,
     /// Bounds of the points.
     pub min: [f64; 3],
     /// Bounds of the points.
@@ -436,6 +435,7 @@ pub fn report(m: &Measured, method: AreaMethod) -> VolumeReport {
         bridge_m: m.bridge.0,
         bridge_why: m.bridge.1.clone(),
         points: m.points,
+        fitted_to_memory: m.fitted_to_memory,
         min: m.bounds.min,
         max: m.bounds.max,
         slabs,
