@@ -4,6 +4,7 @@ mod util;
 
 mod clean;
 mod cli;
+mod copc;
 mod errors;
 mod fuzz;
 mod geodata;

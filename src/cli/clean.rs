@@ -42,24 +42,28 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     zedi::io::guard::check_output(&a.out)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let mut done = clean(source.as_ref(), &g.stream, &params)?;
+    let copc = within_roi(g, source.as_ref(), &params)?;
+    let source: &dyn zedi::io::Source = match &copc {
+        Some(b) => b,
+        None => source.as_ref(),
+    };
+    let mut done = clean(source, &g.stream, &params)?;
     tell(g, &done);
 
     // Pass 4: the kept points (or all, classified), in input order.
     let t = Instant::now();
-    let written = write_points(
-        g,
-        source.as_ref(),
-        &done.classes,
-        a.keep_classes,
-        &a.out,
-        format,
-    )?;
+    let written = write_points(g, source, &done.classes, a.keep_classes, &a.out, format)?;
     let r = &mut done.report;
     r.stages
         .push(Stage::since("write", t, r.points_in, written));
     let mut json = serde_json::to_value(&*r)?;
     json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
+    if let Some((sel, decoded)) = copc.as_ref().map(|c| (c.selection(), c.decoded_points())) {
+        json["copc_read"] = serde_json::json!({
+            "nodes": sel.nodes, "of_nodes": sel.of_nodes,
+            "points_decoded": decoded, "of_points": sel.of_points,
+        });
+    }
     json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
     if a.json {
         print(&(serde_json::to_string_pretty(&json)? + "\n"))
@@ -73,6 +77,42 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         }
         print(&s)
     }
+}
+
+/// A COPC input with an absolute `--roi` box is read within the box grown to twice its size in
+/// x and y, every z (where the cleaning fits the box's ground): only the nodes meeting that
+/// region are decoded, and only its points are cleaned. Other inputs and ROIs: `None`, the full
+/// read.
+fn within_roi(
+    g: &Global,
+    source: &dyn zedi::io::Source,
+    p: &CleanParams,
+) -> Result<Option<zedi::io::copc::CopcSource>> {
+    use zedi::io::copc::{within, Region};
+    let zedi::filter::RoiSpec::Box {
+        x,
+        y,
+        relative: false,
+        ..
+    } = p.roi
+    else {
+        return Ok(None);
+    };
+    let (hx, hy) = (x[1] - x[0], y[1] - y[0]);
+    let (cx, cy) = ((x[0] + x[1]) / 2.0, (y[0] + y[1]) / 2.0);
+    let region = Region::xy([cx - hx, cy - hy, cx + hx, cy + hy]);
+    let bounded = within(source, region)?;
+    if let Some(s) = bounded.as_ref().map(|b| b.selection()) {
+        g.note(&format!(
+            "{}: COPC: reading the {} of {} nodes ({} of {} points) that meet the --roi box grown to twice its size",
+            source.meta().path.display(),
+            s.nodes,
+            s.of_nodes,
+            s.points,
+            s.of_points
+        ));
+    }
+    Ok(bounded)
 }
 
 /// Prints the cleaning's warnings, and what was chosen and why.

@@ -39,6 +39,10 @@ struct Report {
     srs: Option<zedi::io::srs::Srs>,
     #[serde(skip_serializing_if = "Option::is_none")]
     tiles: Option<zedi::tiles::GridSummary>,
+    /// Whether the file is COPC (a LAZ 1.4 octree), and its hierarchy's facts when it is.
+    copc: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    copc_hierarchy: Option<zedi::io::copc::Facts>,
 }
 
 #[derive(Debug, Serialize)]
@@ -162,6 +166,13 @@ fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
 /// The report's fields that come from the metadata; the counts, bounds and rates are zero.
 fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
     let (coordinates, scale, offset) = coordinates(meta);
+    // Checked when the file was opened: an error here cannot happen.
+    let copc = meta.las_header.as_ref().and_then(|h| {
+        zedi::io::copc::Hierarchy::of(h, meta.file_bytes, &meta.path)
+            .ok()
+            .flatten()
+            .map(|h| h.facts())
+    });
     Report {
         path: meta.path.display().to_string(),
         format: meta.format.name(),
@@ -186,6 +197,8 @@ fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
         zedi_version: env!("CARGO_PKG_VERSION"),
         srs: meta.srs.clone(),
         tiles: None,
+        copc: copc.is_some(),
+        copc_hierarchy: copc,
     }
 }
 
@@ -231,6 +244,12 @@ fn text(r: &Report) -> String {
     }
     if let Some(srs) = &r.srs {
         s += &format!("crs         {}{}\n", srs.label(), units_text(srs));
+    }
+    if let Some(c) = &r.copc_hierarchy {
+        s += &format!(
+            "copc        {} nodes on {} levels (root side {:.2}, spacing {:.3}, at most {} points a node)\n",
+            c.nodes, c.levels, c.root_side, c.spacing, c.max_node_points
+        );
     }
     s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
     if let Some(t) = &r.tiles {

@@ -210,7 +210,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 todo.len(),
                 t.elapsed().as_secs_f64()
             ),
-            json!({"points": routed.points_read, "seconds": t.elapsed().as_secs_f64()}),
+            json!({"points": routed.points_read, "points_decoded": routed.points_decoded, "seconds": t.elapsed().as_secs_f64()}),
         );
         for (p, file) in todo.iter().zip(routed.files) {
             let t = Instant::now();

@@ -111,12 +111,18 @@ impl PointChunk {
                 removed += 1;
             }
         }
-        retain(&mut self.x, &keep);
-        retain(&mut self.y, &keep);
-        retain(&mut self.z, &keep);
-        retain(&mut self.rgb, &keep);
-        retain(&mut self.intensity, &keep);
-        retain(&mut self.classification, &keep);
+        self.retain(&keep);
+        Some((first, removed))
+    }
+
+    /// Keeps point `i` where `keep[i]` (one flag per point), in order, in every column held.
+    pub fn retain(&mut self, keep: &[bool]) {
+        retain(&mut self.x, keep);
+        retain(&mut self.y, keep);
+        retain(&mut self.z, keep);
+        retain(&mut self.rgb, keep);
+        retain(&mut self.intensity, keep);
+        retain(&mut self.classification, keep);
         if self.las_record_len > 0 && !self.las.is_empty() {
             let len = self.las_record_len;
             let mut k = 0;
@@ -128,7 +134,6 @@ impl PointChunk {
             }
             self.las.truncate(k * len);
         }
-        Some((first, removed))
     }
 }
 

@@ -31,16 +31,17 @@ use crate::error::{Error, Result};
 
 /// Record layout of uncompressed point data.
 #[derive(Debug, Clone, Copy)]
-struct Records {
+pub(super) struct Records {
     start: usize,
-    len: usize,
+    /// Bytes per record.
+    pub(super) len: usize,
     rgb_at: Option<usize>,
     class_at: usize,
 }
 
 impl Records {
     /// The layout of point format `fmt` in records of `len` bytes starting at `start`.
-    fn for_format(fmt: &las::point::Format, start: usize, len: usize) -> Records {
+    pub(super) fn for_format(fmt: &las::point::Format, start: usize, len: usize) -> Records {
         // Colour follows the 20-byte legacy core (plus 8 bytes of GPS time), or the 30-byte
         // core of the 1.4 formats.
         let base = if fmt.is_extended {
@@ -147,6 +148,8 @@ impl LasSource {
         let records = if fmt.is_compressed {
             check_laszip_items(header, &path)?;
             check_chunk_entries(map.bytes(), header, &path)?;
+            // A COPC file whose hierarchy lies is refused here, before any read trusts it.
+            super::copc::Hierarchy::of(header, map.bytes().len() as u64, &path)?;
             None
         } else {
             let raw = las::raw::Header::read_from(map.bytes())
@@ -214,6 +217,20 @@ impl LasSource {
 }
 
 impl LasSource {
+    /// The same source with its points relative to `origin` (a second opening of a file takes
+    /// the first's, so both decode to the same coordinates).
+    pub(super) fn with_origin(mut self, origin: [f64; 3]) -> LasSource {
+        self.meta.origin = origin;
+        self
+    }
+
+    /// Stored coordinate `v` of axis `a` as the stream carries it: relative to `origin`, f32,
+    /// by the arithmetic of `decode_records` (a bounded COPC read tests its region on it).
+    #[inline]
+    pub(super) fn coord(&self, v: i32, a: usize, origin: f64) -> f32 {
+        (f64::from(v) * self.scale[a] + (self.offset[a] - origin)) as f32
+    }
+
     /// A typical point of a sample of the records (decoded with origin 0: only its rounded
     /// position matters).
     fn typical_point(&self) -> Option<[f64; 3]> {
@@ -275,7 +292,13 @@ impl RangeDecoder for LasSource {
 impl LasSource {
     /// Appends the points of whole point records (`recs`, laid out as `r` says) to `chunk`.
     /// Shared by the map decoder and the LAZ decoder, whose records are the same bytes.
-    fn decode_records(&self, recs: &[u8], r: &Records, columns: Columns, chunk: &mut PointChunk) {
+    pub(super) fn decode_records(
+        &self,
+        recs: &[u8],
+        r: &Records,
+        columns: Columns,
+        chunk: &mut PointChunk,
+    ) {
         // `value = X * scale + offset`, relative to the origin: fold the origin into the offset.
         let rel = [0, 1, 2].map(|a| self.offset[a] - chunk.origin[a]);
         let s = self.scale;
@@ -374,7 +397,7 @@ impl SequentialDecoder for LazDecoder<'_> {
 }
 
 /// True when the `las` crate failed because the bytes ended early.
-fn ends_early(e: &las::Error) -> bool {
+pub(super) fn ends_early(e: &las::Error) -> bool {
     matches!(e, las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof)
         // The LAZ decompressor's own I/O error, whose type the crate does not re-export.
         || e.to_string().contains("failed to fill whole buffer")

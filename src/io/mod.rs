@@ -6,6 +6,7 @@
 //! the others (text, LAZ) decode front to back. Either way, the stream in [`crate::stream`] owns
 //! the buffers and the threads; a source only fills the chunk it is handed.
 
+pub mod copc;
 pub mod guard;
 pub mod las;
 pub mod mmap;

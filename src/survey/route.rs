@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use super::catalog::{union, Area};
 use crate::cloud::{Columns, CoordKind, PointChunk};
 use crate::error::{Error, Result};
+use crate::io::copc::{self, Region};
 use crate::io::write::{PlyCoords, PlyLayout};
 use crate::io::Source;
 use crate::stream::{for_each_chunk, StreamOptions};
@@ -113,6 +114,10 @@ pub struct Routed {
     pub bounds: Vec<Option<[f64; 4]>>,
     /// Points read, over all mosaics.
     pub points_read: u64,
+    /// Points decoded, over all mosaics: more than read when a COPC mosaic's nodes that meet
+    /// the sites also hold points beyond them, fewer than the mosaics hold when its other nodes
+    /// were skipped.
+    pub points_decoded: u64,
 }
 
 /// Streams each of `mosaics` once and writes, for each of `areas`, the points inside it to a
@@ -143,14 +148,25 @@ pub fn route(
     opts.columns = Columns::ALL;
     let mut bounds = Vec::with_capacity(mosaics.len());
     let mut points_read = 0;
+    let mut points_decoded = 0;
+    // A COPC mosaic is read within the sites' bounding box: only the nodes meeting it.
+    let region = (!areas.is_empty()).then(|| Region::xy(union(areas.iter().map(Area::bbox))));
     for m in mosaics {
+        let bounded = match region {
+            Some(r) => copc::within(m.as_ref(), r)?,
+            None => None,
+        };
+        let src: &dyn Source = match &bounded {
+            Some(b) => b,
+            None => m.as_ref(),
+        };
         let mut b = [
             f64::INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::NEG_INFINITY,
         ];
-        let summary = for_each_chunk(m.as_ref(), &opts, |c| {
+        let summary = for_each_chunk(src, &opts, |c| {
             extend_bounds(&mut b, c);
             let mut failed = Ok(());
             for i in 0..c.len() {
@@ -165,12 +181,21 @@ pub fn route(
             failed
         })?;
         points_read += summary.points;
+        points_decoded += bounded
+            .as_ref()
+            .map_or(summary.records, |b| b.decoded_points());
+        // A bounded read saw the sites' part only: the mosaic's extent is its header's.
+        if let (Some(_), Some(h)) = (&bounded, &m.meta().las_header) {
+            let hb = h.bounds();
+            b = [hb.min.x, hb.min.y, hb.max.x, hb.max.y];
+        }
         bounds.push((b[0] <= b[2]).then_some(b));
     }
     Ok(Routed {
         files: spill.finish()?,
         bounds,
         points_read,
+        points_decoded,
     })
 }
 
