@@ -377,3 +377,56 @@ fn a_lying_hierarchy_or_a_truncated_copc_is_refused_in_one_line() {
         }
     }
 }
+
+/// Reads `bytes` as a file in full and, when it opens as COPC, within a box: any outcome but a
+/// panic is acceptable (the stream turns a decoder's panic into an error).
+fn read_both(bytes: &[u8]) {
+    let (_d, path) = file("f.copc.laz", bytes);
+    let Ok(src) = zedi::io::open(&path) else {
+        return;
+    };
+    let mut o = StreamOptions::with_threads(2);
+    o.chunk_points = 500;
+    let _ = for_each_chunk(src.as_ref(), &o, |_| Ok(()));
+    let region = Region::xy([691_100.0, 2_340_100.0, 691_160.0, 2_340_170.0]);
+    if let Ok(Some(b)) = within(src.as_ref(), region) {
+        let _ = for_each_chunk(&b, &o, |c| {
+            assert!((0..c.len()).all(|i| region.contains(c.absolute(i))));
+            Ok(())
+        });
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(32),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(
+            std::env::var("PROPTEST_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(1),
+        ),
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Edits in the header, the info VLR and the hierarchy page, or a cut anywhere: no panic.
+    #[test]
+    fn mutated_or_truncated_copc_does_not_panic(
+        cut in 0.0f64..1.0,
+        edits in proptest::collection::vec((0.0f64..1.0, 0u8..3, proptest::prelude::any::<u8>()), 1..12),
+    ) {
+        static GOOD: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+        let good = GOOD.get_or_init(|| copc_of(&survey_records(8_000), 500));
+        let page = page_at(good);
+        let mut b = good.clone();
+        for (pos, part, val) in edits {
+            let (lo, hi) = match part {
+                0 => (0, 375),
+                1 => (375, 375 + 54 + 160),
+                _ => (page, b.len()),
+            };
+            let i = lo + ((pos * (hi - lo) as f64) as usize).min(hi - lo - 1);
+            b[i] = val;
+        }
+        read_both(&b);
+        read_both(&good[..(good.len() as f64 * cut) as usize]);
+    }
+}

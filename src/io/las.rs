@@ -75,6 +75,7 @@ impl LasSource {
     pub fn open(map: Arc<Map>) -> Result<LasSource> {
         let path = map.path().to_path_buf();
         check_chunk_table(map.bytes(), &path)?;
+        check_evlrs(map.bytes(), &path)?;
         let reader = Reader::new(MapCursor::new(map.clone())).map_err(|e| {
             let msg = if ends_early(&e) {
                 format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
@@ -554,6 +555,40 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
             path,
             format!("LAZ chunk table declares {chunks} chunks for {points} points"),
         ));
+    }
+    Ok(())
+}
+
+/// Checks that the EVLRs the header declares (LAS 1.4) lie within the file. The `las` crate
+/// allocates each one's declared length before reading it: a damaged length (5·10^18 bytes, found
+/// by `tests/copc.rs`'s mutations of a COPC header) aborted the process.
+fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let Some(e) = las::raw::Header::read_from(bytes).ok().and_then(|h| h.evlr) else {
+        return Ok(());
+    };
+    let len = bytes.len() as u64;
+    let mut at = e.start_of_first_evlr;
+    for i in 1..=e.number_of_evlrs {
+        // reserved u16, user id [u8; 16], record id u16, length u64, description [u8; 32].
+        let record = at
+            .checked_add(60)
+            .filter(|&end| end <= len)
+            .and_then(|end| {
+                let l = bytes.get(at as usize + 20..at as usize + 28)?;
+                end.checked_add(u64::from_le_bytes(l.try_into().ok()?))
+            });
+        match record {
+            Some(end) if end <= len => at = end,
+            _ => {
+                return Err(Error::malformed(
+                    path,
+                    format!(
+                        "truncated or damaged: EVLR {i} of {} (at offset {at}) runs beyond the end of the file ({len} bytes)",
+                        e.number_of_evlrs
+                    ),
+                ))
+            }
+        }
     }
     Ok(())
 }

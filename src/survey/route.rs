@@ -149,11 +149,16 @@ pub fn route(
     let mut bounds = Vec::with_capacity(mosaics.len());
     let mut points_read = 0;
     let mut points_decoded = 0;
-    // A COPC mosaic is read within the sites' bounding box: only the nodes meeting it.
+    // A COPC mosaic is read within the sites' bounding box: only the nodes meeting it. When
+    // they hold most of its points, the full read is faster (it decompresses on every thread,
+    // the nodes are decompressed one after the other) and routes the same points.
     let region = (!areas.is_empty()).then(|| Region::xy(union(areas.iter().map(Area::bbox))));
     for m in mosaics {
         let bounded = match region {
-            Some(r) => copc::within(m.as_ref(), r)?,
+            Some(r) => copc::within(m.as_ref(), r)?.filter(|b| {
+                let s = b.selection();
+                s.points < s.of_points / 4 * 3
+            }),
             None => None,
         };
         let src: &dyn Source = match &bounded {
