@@ -62,3 +62,28 @@ pub fn read_all(path: &Path, chunk: usize) {
         assert!(seen <= n, "{seen} points delivered, {n} declared");
     }
 }
+
+/// When `path` is COPC, streams it within the middle quarter of its header's extent (x, y): the
+/// bounded reader's node selection, node decoding and region test. Errors are fine.
+pub fn read_copc_within(path: &Path, chunk: usize) {
+    use zedi::io::copc::{within, Region};
+    let Ok(source) = zedi::io::open(path) else {
+        return;
+    };
+    let Some(b) = source.meta().las_header.as_ref().map(|h| h.bounds()) else {
+        return;
+    };
+    let (hx, hy) = ((b.max.x - b.min.x) / 4.0, (b.max.y - b.min.y) / 4.0);
+    let (cx, cy) = ((b.min.x + b.max.x) / 2.0, (b.min.y + b.max.y) / 2.0);
+    let region = Region::xy([cx - hx, cy - hy, cx + hx, cy + hy]);
+    let Ok(Some(bounded)) = within(source.as_ref(), region) else {
+        return;
+    };
+    let mut opts = StreamOptions::with_threads(1);
+    opts.chunk_points = chunk.max(1);
+    let _ = for_each_chunk(&bounded, &opts, |c| {
+        assert!(c.len() <= opts.chunk_points);
+        assert!((0..c.len()).all(|i| region.contains(c.absolute(i))));
+        Ok(())
+    });
+}
