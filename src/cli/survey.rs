@@ -213,7 +213,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 todo.len(),
                 t.elapsed().as_secs_f64()
             ),
-            json!({"points": routed.points_read, "seconds": t.elapsed().as_secs_f64()}),
+            json!({"points": routed.points_read, "points_decoded": routed.points_decoded, "seconds": t.elapsed().as_secs_f64()}),
         );
         for (k, (p, file)) in todo.iter().zip(routed.files).enumerate() {
             let t = Instant::now();

@@ -31,16 +31,17 @@ use crate::error::{Error, Result};
 
 /// Record layout of uncompressed point data.
 #[derive(Debug, Clone, Copy)]
-struct Records {
+pub(super) struct Records {
     start: usize,
-    len: usize,
+    /// Bytes per record.
+    pub(super) len: usize,
     rgb_at: Option<usize>,
     class_at: usize,
 }
 
 impl Records {
     /// The layout of point format `fmt` in records of `len` bytes starting at `start`.
-    fn for_format(fmt: &las::point::Format, start: usize, len: usize) -> Records {
+    pub(super) fn for_format(fmt: &las::point::Format, start: usize, len: usize) -> Records {
         // Colour follows the 20-byte legacy core (plus 8 bytes of GPS time), or the 30-byte
         // core of the 1.4 formats.
         let base = if fmt.is_extended {
@@ -74,6 +75,7 @@ impl LasSource {
     pub fn open(map: Arc<Map>) -> Result<LasSource> {
         let path = map.path().to_path_buf();
         check_chunk_table(map.bytes(), &path)?;
+        check_evlrs(map.bytes(), &path)?;
         let reader = Reader::new(MapCursor::new(map.clone())).map_err(|e| {
             let msg = if ends_early(&e) {
                 format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
@@ -147,6 +149,8 @@ impl LasSource {
         let records = if fmt.is_compressed {
             check_laszip_items(header, &path)?;
             check_chunk_entries(map.bytes(), header, &path)?;
+            // A COPC file whose hierarchy lies is refused here, before any read trusts it.
+            super::copc::Hierarchy::of(header, map.bytes().len() as u64, &path)?;
             None
         } else {
             let raw = las::raw::Header::read_from(map.bytes())
@@ -214,6 +218,20 @@ impl LasSource {
 }
 
 impl LasSource {
+    /// The same source with its points relative to `origin` (a second opening of a file takes
+    /// the first's, so both decode to the same coordinates).
+    pub(super) fn with_origin(mut self, origin: [f64; 3]) -> LasSource {
+        self.meta.origin = origin;
+        self
+    }
+
+    /// Stored coordinate `v` of axis `a` as the stream carries it: relative to `origin`, f32,
+    /// by the arithmetic of `decode_records` (a bounded COPC read tests its region on it).
+    #[inline]
+    pub(super) fn coord(&self, v: i32, a: usize, origin: f64) -> f32 {
+        (f64::from(v) * self.scale[a] + (self.offset[a] - origin)) as f32
+    }
+
     /// A typical point of a sample of the records (decoded with origin 0: only its rounded
     /// position matters).
     fn typical_point(&self) -> Option<[f64; 3]> {
@@ -275,7 +293,13 @@ impl RangeDecoder for LasSource {
 impl LasSource {
     /// Appends the points of whole point records (`recs`, laid out as `r` says) to `chunk`.
     /// Shared by the map decoder and the LAZ decoder, whose records are the same bytes.
-    fn decode_records(&self, recs: &[u8], r: &Records, columns: Columns, chunk: &mut PointChunk) {
+    pub(super) fn decode_records(
+        &self,
+        recs: &[u8],
+        r: &Records,
+        columns: Columns,
+        chunk: &mut PointChunk,
+    ) {
         // `value = X * scale + offset`, relative to the origin: fold the origin into the offset.
         let rel = [0, 1, 2].map(|a| self.offset[a] - chunk.origin[a]);
         let s = self.scale;
@@ -374,7 +398,7 @@ impl SequentialDecoder for LazDecoder<'_> {
 }
 
 /// True when the `las` crate failed because the bytes ended early.
-fn ends_early(e: &las::Error) -> bool {
+pub(super) fn ends_early(e: &las::Error) -> bool {
     matches!(e, las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof)
         // The LAZ decompressor's own I/O error, whose type the crate does not re-export.
         || e.to_string().contains("failed to fill whole buffer")
@@ -531,6 +555,40 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
             path,
             format!("LAZ chunk table declares {chunks} chunks for {points} points"),
         ));
+    }
+    Ok(())
+}
+
+/// Checks that the EVLRs the header declares (LAS 1.4) lie within the file. The `las` crate
+/// allocates each one's declared length before reading it: a damaged length (5·10^18 bytes, found
+/// by `tests/copc.rs`'s mutations of a COPC header) aborted the process.
+fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let Some(e) = las::raw::Header::read_from(bytes).ok().and_then(|h| h.evlr) else {
+        return Ok(());
+    };
+    let len = bytes.len() as u64;
+    let mut at = e.start_of_first_evlr;
+    for i in 1..=e.number_of_evlrs {
+        // reserved u16, user id [u8; 16], record id u16, length u64, description [u8; 32].
+        let record = at
+            .checked_add(60)
+            .filter(|&end| end <= len)
+            .and_then(|end| {
+                let l = bytes.get(at as usize + 20..at as usize + 28)?;
+                end.checked_add(u64::from_le_bytes(l.try_into().ok()?))
+            });
+        match record {
+            Some(end) if end <= len => at = end,
+            _ => {
+                return Err(Error::malformed(
+                    path,
+                    format!(
+                        "truncated or damaged: EVLR {i} of {} (at offset {at}) runs beyond the end of the file ({len} bytes)",
+                        e.number_of_evlrs
+                    ),
+                ))
+            }
+        }
     }
     Ok(())
 }
