@@ -37,6 +37,7 @@ fn seeds() -> Vec<(&'static str, Vec<u8>)> {
         ("p.xyz", xyz_bytes(&c)),
         ("p.pts", pts_bytes(&c)),
         ("p.ptx", ptx_bytes(&c, [690_000.0, 2_340_000.0, 0.0])),
+        ("p.e57", e57_bytes(&e57_two_scans(200))),
     ]
 }
 
@@ -53,14 +54,14 @@ proptest! {
     })]
 
     #[test]
-    fn truncated_files_do_not_panic(which in 0usize..8, cut in 0.0f64..1.0) {
+    fn truncated_files_do_not_panic(which in 0usize..9, cut in 0.0f64..1.0) {
         let (name, bytes) = &seeds()[which];
         let n = (bytes.len() as f64 * cut) as usize;
         read_all(&bytes[..n], name);
     }
 
     #[test]
-    fn mutated_files_do_not_panic(which in 0usize..8, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
+    fn mutated_files_do_not_panic(which in 0usize..9, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
         let (name, bytes) = &seeds()[which];
         let mut b = bytes.clone();
         // Most edits land in the header, where a reader's checks live.
@@ -68,6 +69,10 @@ proptest! {
             let span = if pos < 0.5 { b.len().min(400) } else { b.len() };
             let i = ((pos * span as f64) as usize).min(b.len() - 1);
             b[i] = val;
+        }
+        if name.ends_with(".e57") {
+            // Past the page checksums, so the edits reach the XML and the point parsers.
+            zedi::io::e57::seal_pages(&mut b);
         }
         read_all(&b, name);
     }
@@ -88,7 +93,7 @@ fn fuzz_seeds_are_valid_inputs() {
         assert!(!v.is_empty(), "{t}");
         v
     };
-    for t in ["ply", "las", "text"] {
+    for t in ["ply", "las", "text", "e57"] {
         for f in files(t) {
             let b = std::fs::read(&f).unwrap();
             let name = format!("seed.{}", f.extension().unwrap().to_str().unwrap());

@@ -326,6 +326,12 @@ fn pts_and_ptx_with_lying_counts_fail_in_one_line() {
             "whole number",
         ),
     ];
+    fails_in_one_line(cases);
+}
+
+/// `zedi info` on each `(name, bytes, what)` exits 1 with one line naming the file and saying
+/// `what`, and no panic.
+fn fails_in_one_line(cases: Vec<(&str, Vec<u8>, &str)>) {
     for (name, bytes, want) in cases {
         let (_d, path) = file(name, &bytes);
         let out = zedi(&["info", path.to_str().unwrap()]);
@@ -333,6 +339,7 @@ fn pts_and_ptx_with_lying_counts_fail_in_one_line() {
         assert_eq!(out.status.code(), Some(1), "{name}: {err}");
         assert!(err.contains(want) && err.contains(name), "{name}: {err}");
         assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
     }
 }
 
@@ -388,4 +395,146 @@ fn meshes_are_refused_by_name() {
         );
         assert!(!err.contains("line 2"), "{err}");
     }
+}
+
+/// Every point of a read, absolute, with its colour and intensity columns.
+fn columns(path: &std::path::Path, o: &StreamOptions) -> (Vec<[f64; 3]>, Vec<[u16; 3]>, Vec<u16>) {
+    let src = zedi::io::open(path).unwrap();
+    let (mut pts, mut rgb, mut int) = (Vec::new(), Vec::new(), Vec::new());
+    zedi::stream::for_each_chunk(src.as_ref(), o, |ch| {
+        pts.extend((0..ch.len()).map(|i| ch.absolute(i)));
+        rgb.extend_from_slice(&ch.rgb);
+        int.extend_from_slice(&ch.intensity);
+        Ok(())
+    })
+    .unwrap();
+    (pts, rgb, int)
+}
+
+/// Asserts `got` equals `want` point for point, within `tol` on every axis.
+fn assert_points(got: &[[f64; 3]], want: &[[f64; 3]], tol: f64, what: &str) {
+    assert_eq!(got.len(), want.len(), "{what}");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert!(
+            (0..3).all(|k| (g[k] - w[k]).abs() < tol),
+            "{what}: point {i}: {g:?} vs {w:?}"
+        );
+    }
+}
+
+/// E57: both scans, each moved by its own pose (one stored spherical), in scan order; invalid
+/// points skipped and counted; colour and intensity kept where a scan has them, 0 where not;
+/// the same stream for any chunking and thread count.
+#[test]
+fn e57_scans_read_posed_in_one_stream() {
+    let scans = e57_two_scans(1000);
+    let (_d, path) = file("site.e57", &e57_bytes(&scans));
+    let (a, b) = (scans[0].expected(), scans[1].expected());
+    let want: Vec<[f64; 3]> = a.iter().chain(&b).copied().collect();
+    let valid: Vec<usize> = (0..1000).filter(|&i| scans[0].invalid[i] == 0).collect();
+    assert_eq!(valid.len(), a.len());
+    // f32 relative to a 1024 m origin, up to ~1100 m from it: half an ulp is 61 µm.
+    let (pts, rgb, int) = columns(&path, &opts(2, 333));
+    assert_points(&pts, &want, 1e-4, "stream");
+    let c = scans[0].rgb.as_ref().unwrap();
+    let want_rgb: Vec<[u16; 3]> = valid
+        .iter()
+        .map(|&i| c[i].map(|v| u16::from(v) * 257))
+        .chain(std::iter::repeat_n([0; 3], b.len()))
+        .collect();
+    assert_eq!(rgb, want_rgb);
+    let n = scans[0].intensity.as_ref().unwrap();
+    let want_int: Vec<u16> = valid
+        .iter()
+        .map(|&i| n[i])
+        .chain(std::iter::repeat_n(0, b.len()))
+        .collect();
+    assert_eq!(int, want_int);
+    for (threads, chunk) in [(1, 1), (1, 1 << 20), (4, 7), (2, 1024)] {
+        let (p, r, i) = columns(&path, &opts(threads, chunk));
+        assert!(
+            p == pts && r == rgb && i == int,
+            "{threads} threads, chunk {chunk}"
+        );
+    }
+
+    let info_json = |extra: &[&str]| {
+        let mut args = vec!["info", "--json"];
+        args.extend_from_slice(extra);
+        args.push(path.to_str().unwrap());
+        let out = zedi(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let info = info_json(&[]);
+    assert_eq!(info["format"], "e57");
+    assert_eq!(info["declared_points"], 1500);
+    assert_eq!(info["points"], want.len() as u64);
+    assert_eq!(info["invalid_skipped"], 1000 - a.len() as u64);
+    let js = info["scans"].as_array().unwrap();
+    assert_eq!(js.len(), 2);
+    assert_eq!(js[0]["records"], 1000);
+    assert_eq!(js[1]["records"], 500);
+    assert_eq!(js[0]["coordinates"], "cartesian");
+    assert_eq!(js[1]["coordinates"], "spherical");
+    assert_eq!(
+        (js[0]["color"].clone(), js[0]["intensity"].clone()),
+        (true.into(), true.into())
+    );
+    assert_eq!(
+        (js[1]["color"].clone(), js[1]["intensity"].clone()),
+        (false.into(), false.into())
+    );
+    assert_eq!(js[0]["pose"]["translation"][0], 690_000.0);
+    assert_eq!(js[1]["pose"]["translation"][1], 2_340_010.25);
+    assert_eq!(
+        info["properties"],
+        serde_json::json!(["x", "y", "z", "intensity", "red", "green", "blue"])
+    );
+    // The header alone answers --summary: the declared count and the scans, no point read.
+    let s = info_json(&["--summary"]);
+    assert_eq!(
+        (s["points"].clone(), s["summary"].clone()),
+        (1500.into(), true.into())
+    );
+    assert_eq!(s["scans"], info["scans"]);
+
+    // Converted, the points are the posed ones (double PLY; XYZ at 6 decimals), colours and
+    // intensity kept.
+    let d = tempfile::tempdir().unwrap();
+    for (out, tol) in [("out.ply", 1e-4), ("out.xyz", 1e-4)] {
+        let o = d.path().join(out);
+        let r = zedi(&[
+            "convert",
+            "--quiet",
+            path.to_str().unwrap(),
+            o.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{out}: {}", stderr(&r));
+        let (p, r, i) = columns(&o, &opts(2, 1000));
+        assert_points(&p, &want, tol, out);
+        assert_eq!(r, rgb, "{out}");
+        if out.ends_with(".ply") {
+            assert_eq!(i, int, "{out}");
+        }
+    }
+}
+
+/// A cut, a rewritten length, a cut header and a broken XML: one line naming the file,
+/// exit 1, no panic.
+#[test]
+fn bad_e57_files_fail_in_one_line() {
+    let bytes = e57_bytes(&e57_two_scans(300));
+    let mut lying = bytes.clone();
+    lying[16..24].copy_from_slice(&(bytes.len() as u64 * 4).to_le_bytes());
+    let mut xml = bytes.clone();
+    let at = xml.windows(5).rposition(|w| w == b"<?xml").unwrap();
+    xml[at + 1] = b'!';
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("cut.e57", bytes[..bytes.len() / 2].to_vec(), "truncated"),
+        ("len.e57", lying, "truncated"),
+        ("head.e57", bytes[..40].to_vec(), "truncated"),
+        ("xml.e57", xml, "E57"),
+    ];
+    fails_in_one_line(cases);
 }

@@ -265,3 +265,175 @@ pub fn shared_data() -> Option<PathBuf> {
         None
     }
 }
+
+/// One scan of a test E57 file, in the scanner's own frame.
+#[derive(Debug, Clone, Default)]
+pub struct E57Scan {
+    /// Local cartesian positions.
+    pub local: Vec<[f64; 3]>,
+    /// The pose (`[w, x, y, z]` unit quaternion, translation), or none (identity).
+    pub pose: Option<([f64; 4], [f64; 3])>,
+    /// Store range, azimuth and elevation instead of x, y, z.
+    pub spherical: bool,
+    /// 8-bit colour per point.
+    pub rgb: Option<Vec<[u8; 3]>>,
+    /// 16-bit intensity per point.
+    pub intensity: Option<Vec<u16>>,
+    /// cartesianInvalidState (or sphericalInvalidState) per point; empty: no such record.
+    pub invalid: Vec<i64>,
+}
+
+impl E57Scan {
+    /// The positions a reader must deliver: the valid points, posed (quaternion rotation by
+    /// v' = v + 2w (u × v) + 2 u × (u × v), independent of the matrix form readers use).
+    pub fn expected(&self) -> Vec<[f64; 3]> {
+        let cross = |a: [f64; 3], b: [f64; 3]| {
+            [
+                a[1] * b[2] - a[2] * b[1],
+                a[2] * b[0] - a[0] * b[2],
+                a[0] * b[1] - a[1] * b[0],
+            ]
+        };
+        self.local
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| self.invalid.get(*i).is_none_or(|&s| s == 0))
+            .map(|(_, &v)| match self.pose {
+                None => v,
+                Some((q, t)) => {
+                    let u = [q[1], q[2], q[3]];
+                    let a = cross(u, v);
+                    let b = cross(u, a);
+                    [0, 1, 2].map(|k| v[k] + 2.0 * q[0] * a[k] + 2.0 * b[k] + t[k])
+                }
+            })
+            .collect()
+    }
+}
+
+/// An E57 file holding `scans`, written with the `e57` crate's writer.
+pub fn e57_bytes(scans: &[E57Scan]) -> Vec<u8> {
+    use e57::{E57Writer, Quaternion, Record, RecordValue, Transform, Translation};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.e57");
+    let mut w = E57Writer::from_file(&path, "zedi-test-file").unwrap();
+    for (k, s) in scans.iter().enumerate() {
+        let mut proto = if s.spherical {
+            vec![
+                Record::SPHERICAL_RANGE_F64,
+                Record::SPHERICAL_AZIMUTH_F64,
+                Record::SPHERICAL_ELEVATION_F64,
+            ]
+        } else {
+            vec![
+                Record::CARTESIAN_X_F64,
+                Record::CARTESIAN_Y_F64,
+                Record::CARTESIAN_Z_F64,
+            ]
+        };
+        if !s.invalid.is_empty() {
+            proto.push(if s.spherical {
+                Record::SPHERICAL_INVALID_STATE
+            } else {
+                Record::CARTESIAN_INVALID_STATE
+            });
+        }
+        if s.rgb.is_some() {
+            proto.extend([
+                Record::COLOR_RED_U8,
+                Record::COLOR_GREEN_U8,
+                Record::COLOR_BLUE_U8,
+            ]);
+        }
+        if s.intensity.is_some() {
+            proto.push(Record::INTENSITY_U16);
+        }
+        let mut pc = w
+            .add_pointcloud(&format!("zedi-test-scan-{k}"), proto)
+            .unwrap();
+        pc.set_name(Some(format!("scan {k}")));
+        if let Some((q, t)) = s.pose {
+            pc.set_transform(Some(Transform {
+                rotation: Quaternion {
+                    w: q[0],
+                    x: q[1],
+                    y: q[2],
+                    z: q[3],
+                },
+                translation: Translation {
+                    x: t[0],
+                    y: t[1],
+                    z: t[2],
+                },
+            }));
+        }
+        for (i, p) in s.local.iter().enumerate() {
+            let mut v = if s.spherical {
+                let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                vec![
+                    RecordValue::Double(r),
+                    RecordValue::Double(p[1].atan2(p[0])),
+                    RecordValue::Double((p[2] / r).asin()),
+                ]
+            } else {
+                p.iter().map(|&c| RecordValue::Double(c)).collect()
+            };
+            if let Some(&st) = s.invalid.get(i) {
+                v.push(RecordValue::Integer(st));
+            }
+            if let Some(c) = &s.rgb {
+                v.extend(c[i].map(|b| RecordValue::Integer(i64::from(b))));
+            }
+            if let Some(n) = &s.intensity {
+                v.push(RecordValue::Integer(i64::from(n[i])));
+            }
+            pc.add_point(v).unwrap();
+        }
+        pc.finalize().unwrap();
+    }
+    w.finalize().unwrap();
+    drop(w);
+    std::fs::read(&path).unwrap()
+}
+
+/// Two scans with different poses: a cartesian one with colour, intensity and invalid points,
+/// and a spherical one without either, at UTM magnitudes.
+pub fn e57_two_scans(n: usize) -> Vec<E57Scan> {
+    let c = cloud(n, 0.0, 0.0);
+    let local: Vec<[f64; 3]> = c
+        .pts
+        .iter()
+        .map(|p| [p[0] - 50.0, p[1] - 50.0, p[2] + 1.0])
+        .collect();
+    let half = |a: f64| (a / 2.0).to_radians();
+    let a = E57Scan {
+        local: local.clone(),
+        // 30° about z, then to Bagan.
+        pose: Some((
+            [half(30.0).cos(), 0.0, 0.0, half(30.0).sin()],
+            [690_000.0, 2_340_000.0, 12.0],
+        )),
+        rgb: c.rgb.clone(),
+        intensity: Some((0..n).map(|i| (i * 613 % 65536) as u16).collect()),
+        invalid: (0..n)
+            .map(|i| [0, 0, 0, 0, 0, 0, 1, 2][i % 8] * i64::from(i % 16 < 8))
+            .collect(),
+        ..E57Scan::default()
+    };
+    // 100° about an oblique axis (1, 2, 2)/3, a different station.
+    let (s, k) = (half(100.0).sin(), half(100.0).cos());
+    let b = E57Scan {
+        local: local
+            .iter()
+            .take(n / 2)
+            .map(|p| [p[1], p[0], p[2] * 0.5])
+            .collect(),
+        pose: Some((
+            [k, s / 3.0, 2.0 * s / 3.0, 2.0 * s / 3.0],
+            [690_040.5, 2_340_010.25, 9.0],
+        )),
+        spherical: true,
+        ..E57Scan::default()
+    };
+    vec![a, b]
+}

@@ -39,6 +39,14 @@ struct Report {
     srs: Option<zedi::io::srs::Srs>,
     #[serde(skip_serializing_if = "Option::is_none")]
     tiles: Option<zedi::tiles::GridSummary>,
+    /// E57: the scans in stream order, each with its record count and pose (absent for
+    /// single-cloud formats).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    scans: Vec<zedi::io::ScanInfo>,
+    /// E57, full read: records skipped for having no position (cartesianInvalidState 1 or 2, or a
+    /// spherical point without range): the declared records minus those read.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    invalid_skipped: Option<u64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -57,7 +65,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let meta = source.meta().clone();
     meta.warnings.iter().for_each(|w| g.warn(w));
     if a.summary {
-        let r = header_report(&meta, started.elapsed().as_secs_f64())?;
+        let r = header_report(&meta, source.scans(), started.elapsed().as_secs_f64())?;
         return if a.json {
             print(&(serde_json::to_string_pretty(&r)? + "\n"))
         } else {
@@ -103,8 +111,20 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             summary.nonfinite
         ));
     }
+    let invalid_skipped = (meta.format == zedi::io::Format::E57).then(|| {
+        meta.declared_points
+            .unwrap_or(0)
+            .saturating_sub(summary.records)
+    });
+    if let Some(n) = invalid_skipped.filter(|&n| n > 0) {
+        g.warn(&format!(
+            "{}: skipped {n} E57 records without a position (invalid or direction only)",
+            a.file.display()
+        ));
+    }
     let r = Report {
         points: summary.points,
+        invalid_skipped,
         nonfinite_skipped: summary.nonfinite,
         bounds: Some(JsonBounds {
             min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
@@ -114,7 +134,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         points_per_second: summary.records as f64 / seconds.max(1e-9),
         bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
         tiles,
-        ..header_fields(&meta, seconds)
+        ..header_fields(&meta, source.scans(), seconds)
     };
     if a.json {
         print(&(serde_json::to_string_pretty(&r)? + "\n"))
@@ -134,7 +154,11 @@ fn coordinates(meta: &zedi::io::Meta) -> (&'static str, Option<[f64; 3]>, Option
 }
 
 /// The report of `--summary`: what the header says, no point decoded.
-fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
+fn header_report(
+    meta: &zedi::io::Meta,
+    scans: &[zedi::io::ScanInfo],
+    seconds: f64,
+) -> Result<Report> {
     let Some(points) = meta.declared_points else {
         return Err(super::Usage(format!(
             "{}: --summary needs a header that declares the point count; {} has none (drop --summary to count the points)",
@@ -155,12 +179,12 @@ fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
         declared_points: Some(points),
         bounds,
         summary: true,
-        ..header_fields(meta, seconds)
+        ..header_fields(meta, scans, seconds)
     })
 }
 
 /// The report's fields that come from the metadata; the counts, bounds and rates are zero.
-fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
+fn header_fields(meta: &zedi::io::Meta, scans: &[zedi::io::ScanInfo], seconds: f64) -> Report {
     let (coordinates, scale, offset) = coordinates(meta);
     Report {
         path: meta.path.display().to_string(),
@@ -186,6 +210,8 @@ fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
         zedi_version: env!("CARGO_PKG_VERSION"),
         srs: meta.srs.clone(),
         tiles: None,
+        scans: scans.to_vec(),
+        invalid_skipped: None,
     }
 }
 
@@ -210,7 +236,44 @@ fn text(r: &Report) -> String {
             r.nonfinite_skipped
         );
     }
+    if let Some(n) = r.invalid_skipped.filter(|&n| n > 0) {
+        s += &format!("skipped     {n} records without a position (E57 invalid state)\n");
+    }
     s += &format!("properties  {}\n", r.properties.join(" "));
+    if !r.scans.is_empty() {
+        s += &format!("scans       {}\n", r.scans.len());
+    }
+    for (i, sc) in r.scans.iter().enumerate() {
+        let name = sc
+            .name
+            .as_deref()
+            .map_or(String::new(), |n| format!(" '{n}'"));
+        let mut with = vec![sc.coordinates];
+        if sc.color {
+            with.push("colour");
+        }
+        if sc.intensity {
+            with.push("intensity");
+        }
+        let pose = match &sc.pose {
+            Some(p) => format!(
+                "pose q = ({} {} {} {}), t = ({} {} {})",
+                p.rotation[0],
+                p.rotation[1],
+                p.rotation[2],
+                p.rotation[3],
+                p.translation[0],
+                p.translation[1],
+                p.translation[2]
+            ),
+            None => "no pose".into(),
+        };
+        s += &format!(
+            "  scan {i}{name}: {} records, {}; {pose}\n",
+            sc.records,
+            with.join(", ")
+        );
+    }
     s += &format!("coordinates {}", r.coordinates);
     if let (Some(sc), Some(of)) = (r.scale, r.offset) {
         s += &format!(

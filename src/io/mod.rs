@@ -6,6 +6,7 @@
 //! the others (text, LAZ) decode front to back. Either way, the stream in [`crate::stream`] owns
 //! the buffers and the threads; a source only fills the chunk it is handed.
 
+pub mod e57;
 pub mod guard;
 pub mod las;
 pub mod mmap;
@@ -41,6 +42,8 @@ pub enum Format {
     Pts,
     /// Leica PTX: per scan a header (grid size, scanner pose, transform), then its points.
     Ptx,
+    /// ASTM E57: scans with poses, in a paged binary file described by XML.
+    E57,
 }
 
 impl Format {
@@ -55,6 +58,7 @@ impl Format {
             Format::Xyz => "xyz",
             Format::Pts => "pts",
             Format::Ptx => "ptx",
+            Format::E57 => "e57",
         }
     }
 }
@@ -121,10 +125,42 @@ pub enum Access<'a> {
 pub type OpenSequential<'a> =
     Box<dyn FnOnce() -> Result<Box<dyn SequentialDecoder + 'a>> + Send + 'a>;
 
+/// One scan of a multi-scan file (E57), as its header describes it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScanInfo {
+    /// The scan's name, if it has one.
+    pub name: Option<String>,
+    /// The scan's GUID, if it has one.
+    pub guid: Option<String>,
+    /// Records the scan declares (invalid ones included).
+    pub records: u64,
+    /// How its positions are stored: "cartesian" or "spherical".
+    pub coordinates: &'static str,
+    /// It has colour.
+    pub color: bool,
+    /// It has intensity.
+    pub intensity: bool,
+    /// Its pose in the file's frame, when it has one (else the identity).
+    pub pose: Option<Pose>,
+}
+
+/// A rigid pose: a rotation then a translation, p' = R(q) p + t.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Pose {
+    /// Unit quaternion, `[w, x, y, z]`.
+    pub rotation: [f64; 4],
+    /// Translation `[x, y, z]`.
+    pub translation: [f64; 3],
+}
+
 /// An opened point-cloud file.
 pub trait Source: Send + Sync {
     /// What the header says.
     fn meta(&self) -> &Meta;
+    /// The scans of a multi-scan file, in stream order (empty for single-cloud formats).
+    fn scans(&self) -> &[ScanInfo] {
+        &[]
+    }
     /// Starts a read of the given columns.
     fn access(&self, columns: Columns) -> Result<Access<'_>>;
 }
@@ -147,15 +183,12 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
         Err(Error::malformed(
             path,
             format!(
-                "{kind} is a mesh format; zedi reads point clouds (PLY, LAS/LAZ, XYZ, PTS, PTX): \
+                "{kind} is a mesh format; zedi reads point clouds (PLY, LAS/LAZ, E57, XYZ, PTS, PTX): \
                  export the mesh's vertices as PLY or XYZ, or sample its surface"
             ),
         ))
     } else if head.starts_with(b"ASTM-E57") {
-        Err(Error::malformed(
-            path,
-            "E57 is not read yet; convert it to LAS or PLY first (pdal translate, CloudCompare)",
-        ))
+        Ok(Box::new(e57::E57Source::open(map)?))
     } else if xyz::looks_like_text(head) {
         match text_kind(head) {
             TextKind::Ptx => Ok(Box::new(ptx::PtxSource::open(map)?)),

@@ -127,6 +127,20 @@ impl Srs {
         Ok(Some(srs))
     }
 
+    /// The CRS a WKT text describes (E57's `coordinateMetadata`); `None` when it is empty or not
+    /// WKT.
+    pub fn from_wkt(text: &str) -> Option<Srs> {
+        let w = text.trim_end_matches('\0').trim();
+        let root = wkt::parse(w)?;
+        let mut srs = wkt::describe(&root);
+        if srs.units.horizontal.is_none() {
+            srs.units.horizontal = srs.epsg.and_then(known_unit);
+        }
+        srs.wkt = Some(w.to_string());
+        srs.from = "wkt".into();
+        Some(srs)
+    }
+
     /// A warning when the horizontal units are not metres (zedi's defaults are metres), naming
     /// the units; `None` for metres or unknown units.
     pub fn units_warning(&self, extent_x: Option<f64>) -> Option<String> {

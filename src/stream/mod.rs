@@ -236,7 +236,7 @@ where
 /// Runs a decoder step, turning a panic inside it (a bug here, or an assertion in a decoding
 /// crate reached by a malformed file) into an error naming the file, so that one bad file can
 /// never bring down a long run with a panic.
-fn guard<T>(path: &std::path::Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
+pub(crate) fn guard<T>(path: &std::path::Path, f: impl FnOnce() -> Result<T>) -> Result<T> {
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(payload) => {
