@@ -360,6 +360,15 @@ fn info_summary_reads_no_point() {
     let v = info_with(&path, &["--summary"]);
     assert_eq!(v["summary"], true);
     assert_eq!(v["points"], 5000);
+    // Not even the origin's sample was decoded; the pristine file says the same.
+    assert_eq!(v["decoded_points"], 0);
+    let (_d1, good) = file("good.laz", &las_bytes(&c, true));
+    let g = info_with(&good, &["--summary"]);
+    for k in ["points", "bounds", "properties", "srs", "returns", "origin"] {
+        assert_eq!(v[k], g[k], "{k}");
+    }
+    // The full read decodes the sample (1024) and every record.
+    assert_eq!(info(&good)["decoded_points"], 1024 + 5000);
     let min_x = c.pts.iter().map(|p| p[0]).fold(f64::INFINITY, f64::min);
     // The header's (written by the las crate from unrounded coordinates: within a scale step).
     assert!(
@@ -431,6 +440,104 @@ fn header_bounds_are_the_data_bounds() {
         {
             let (hlo, hhi) = [(b.min.x, b.max.x), (b.min.y, b.max.y), (b.min.z, b.max.z)][k];
             assert_eq!((hlo, hhi), (lo, hi), "axis {k}");
+        }
+    }
+}
+
+/// The full read counts classes and returns from the records (checked against the las crate's
+/// own decoding), for the 1.4 layout (4 + 4 bits) and the legacy one (3 + 3 bits); --summary
+/// gives the header's points by return. (Extra-byte names: las14_formats_6_7_8_survive….)
+#[test]
+fn info_counts_classes_and_returns() {
+    let d = tempfile::tempdir().unwrap();
+    let p14 = d.path().join("f7.las");
+    las14(&p14, 7, 3000);
+    let legacy = d.path().join("f1.laz");
+    let mut b = las::Builder::from((1, 2));
+    b.point_format = las::point::Format::new(1).unwrap();
+    b.point_format.is_compressed = true;
+    let mut w = las::Writer::from_path(&legacy, b.into_header().unwrap()).unwrap();
+    for i in 0..700u32 {
+        // The las crate writes at most 5 returns into a LAS 1.2 file.
+        let n = 1 + (i % 5) as u8;
+        w.write_point(las::Point {
+            x: f64::from(i),
+            y: 1.0,
+            z: 2.0,
+            return_number: 1 + (i / 5 % 5) as u8 % n,
+            number_of_returns: n,
+            classification: las::point::Classification::new([1, 2, 9, 31][i as usize % 4]).unwrap(),
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+    for (path, max) in [(&p14, 15), (&legacy, 7)] {
+        let (h, data) = read_all(path);
+        let mut classes = std::collections::BTreeMap::<String, u64>::new();
+        let (mut by_r, mut by_n) = (vec![0u64; max], vec![0u64; max]);
+        for p in data.points() {
+            let p = p.unwrap();
+            *classes
+                .entry(u8::from(p.classification).to_string())
+                .or_default() += 1;
+            by_r[usize::from(p.return_number) - 1] += 1;
+            by_n[usize::from(p.number_of_returns) - 1] += 1;
+        }
+        let v = info(path);
+        let name = path.display();
+        assert_eq!(
+            v["classification_counts"],
+            serde_json::json!(classes),
+            "{name}"
+        );
+        assert_eq!(v["returns"]["by_return"], serde_json::json!(by_r), "{name}");
+        assert_eq!(
+            v["returns"]["by_number_of_returns"],
+            serde_json::json!(by_n),
+            "{name}"
+        );
+        assert_eq!(v["returns"]["return_number_zero"], 0, "{name}");
+        let s = info_with(path, &["--summary"]);
+        let header: Vec<u64> = (1..=if max == 15 { 15 } else { 5 })
+            .map(|r| h.number_of_points_by_return(r).unwrap_or(0))
+            .collect();
+        assert_eq!(
+            s["returns"]["by_return"],
+            serde_json::json!(header),
+            "{name}"
+        );
+        assert!(s["classification_counts"].is_null(), "{name}");
+    }
+}
+
+/// The shared LAS/LAZ files: the classes, the share of multi-return pulses and the extra-byte
+/// names `zedi info` reports are those of the data's manifest (computed with laspy).
+#[test]
+fn info_counts_of_the_shared_files_match_their_manifest() {
+    let Some(dir) = shared_data() else { return };
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+    for entry in manifest.as_array().unwrap() {
+        if entry["kind"] != "las" {
+            continue;
+        }
+        let name = entry["file"].as_str().unwrap();
+        let v = info(&dir.join(name));
+        assert_eq!(v["classification_counts"], entry["classes"], "{name}");
+        let by_n: Vec<u64> = v["returns"]["by_number_of_returns"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_u64().unwrap())
+            .collect();
+        let multi = by_n[1..].iter().sum::<u64>() as f64 / v["points"].as_f64().unwrap();
+        let want = entry["multi_return_fraction"].as_f64().unwrap();
+        assert!((multi - want).abs() <= 5e-4, "{name}: {multi} vs {want}");
+        for dim in entry["extra_dims"].as_array().unwrap() {
+            let props = v["properties"].as_array().unwrap();
+            assert!(props.contains(dim), "{name}: {dim} not in {props:?}");
         }
     }
 }

@@ -47,6 +47,86 @@ struct Report {
     /// spherical point without range): the declared records minus those read.
     #[serde(skip_serializing_if = "Option::is_none")]
     invalid_skipped: Option<u64>,
+    /// Records this run decoded: the origin's sample (up to 1024) and the full read; 0 with
+    /// --summary, which answers from the header alone.
+    decoded_points: u64,
+    /// Points per classification value, full read of a source with classes (null otherwise).
+    classification_counts: Option<std::collections::BTreeMap<u8, u64>>,
+    /// LAS/LAZ: points per return number and per number of returns; with --summary the
+    /// header's points by return.
+    returns: Option<Returns>,
+}
+
+/// Return counts of a LAS/LAZ cloud.
+#[derive(Debug, Serialize)]
+struct Returns {
+    /// Index i: points whose return number is i + 1: 7 entries for formats 0–5 (3 bits), 15 for
+    /// 6–10 (4 bits); with --summary the header's 5 (LAS ≤ 1.3) or 15 (1.4).
+    by_return: Vec<u64>,
+    /// Index i: points whose pulse had i + 1 returns (null with --summary: the header lacks it).
+    by_number_of_returns: Option<Vec<u64>>,
+    /// Points with return number 0, which the LAS standard does not allow (null with --summary).
+    return_number_zero: Option<u64>,
+}
+
+/// Class and return histograms folded over a stream.
+#[derive(Debug)]
+struct Counts {
+    classes: [u64; 256],
+    by_return: [u64; 16],
+    by_number: [u64; 16],
+}
+
+impl Default for Counts {
+    fn default() -> Self {
+        Counts {
+            classes: [0; 256],
+            by_return: [0; 16],
+            by_number: [0; 16],
+        }
+    }
+}
+
+impl Counts {
+    fn add(&mut self, c: &zedi::cloud::PointChunk, las_format: Option<u8>) {
+        for &k in &c.classification {
+            self.classes[usize::from(k)] += 1;
+        }
+        let (Some(f), len) = (las_format, c.las_record_len) else {
+            return;
+        };
+        if len < 15 {
+            return;
+        }
+        // Byte 14: return number and number of returns, 3 + 3 bits (formats 0–5) or 4 + 4 bits
+        // (6–10).
+        for rec in c.las.chunks_exact(len) {
+            let b = rec[14];
+            let (r, n) = if f >= 6 {
+                (b & 0x0F, b >> 4)
+            } else {
+                (b & 0x07, (b >> 3) & 0x07)
+            };
+            self.by_return[usize::from(r)] += 1;
+            self.by_number[usize::from(n)] += 1;
+        }
+    }
+
+    fn classes(&self) -> std::collections::BTreeMap<u8, u64> {
+        (0..=255u8)
+            .zip(self.classes)
+            .filter(|&(_, n)| n > 0)
+            .collect()
+    }
+
+    fn returns(&self, las_format: u8) -> Returns {
+        let max = if las_format >= 6 { 15 } else { 7 };
+        Returns {
+            by_return: self.by_return[1..=max].to_vec(),
+            by_number_of_returns: Some(self.by_number[1..=max].to_vec()),
+            return_number_zero: Some(self.by_return[0]),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -61,7 +141,12 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         .check_option(a.voxel)
         .map_err(super::Usage)?;
     let started = Instant::now();
-    let source = zedi::io::open(&a.file)?;
+    // --summary decodes no point, not even the sample that chooses the origin.
+    let source = if a.summary {
+        zedi::io::open_header(&a.file)?
+    } else {
+        zedi::io::open(&a.file)?
+    };
     let meta = source.meta().clone();
     meta.warnings.iter().for_each(|w| g.warn(w));
     if a.summary {
@@ -72,9 +157,15 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             print(&text(&r))
         };
     }
-    // Info needs coordinates only: skipping the other columns makes the scan faster and lighter.
+    // Coordinates, classes and (LAS) the records' return bytes: no colour or intensity, which
+    // makes the scan faster and lighter.
+    let las_format = meta.las_point_format;
     let mut opts = g.stream.clone();
-    opts.columns = Columns::XYZ;
+    opts.columns = Columns {
+        classification: true,
+        las_records: las_format.is_some(),
+        ..Columns::XYZ
+    };
     g.debug(&format!(
         "{}: {} threads, {} points per chunk, at most {} MiB of chunks in flight",
         a.file.display(),
@@ -83,10 +174,13 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         opts.memory_bound_bytes() >> 20
     ));
     let mut bounds = Bounds::default();
+    let mut counts = Counts::default();
     let summary = for_each_chunk(source.as_ref(), &opts, |c| {
         bounds.add_chunk(c);
+        counts.add(c, las_format);
         Ok(())
     })?;
+    opts.columns = Columns::XYZ;
     let seconds = started.elapsed().as_secs_f64();
     let tiles = if a.tiles && summary.points > 0 {
         let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
@@ -125,6 +219,9 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let r = Report {
         points: summary.points,
         invalid_skipped,
+        decoded_points: zedi::io::sampled_records() + summary.records,
+        classification_counts: meta.schema.classification.then(|| counts.classes()),
+        returns: las_format.map(|f| counts.returns(f)),
         nonfinite_skipped: summary.nonfinite,
         bounds: Some(JsonBounds {
             min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
@@ -174,11 +271,23 @@ fn header_report(
             max: [b.max.x, b.max.y, b.max.z],
         }
     });
+    let returns = meta.las_header.as_ref().map(|h| {
+        let max = if h.version().minor >= 4 { 15 } else { 5 };
+        Returns {
+            by_return: (1..=max)
+                .map(|r| h.number_of_points_by_return(r).unwrap_or(0))
+                .collect(),
+            by_number_of_returns: None,
+            return_number_zero: None,
+        }
+    });
     Ok(Report {
         points,
         declared_points: Some(points),
         bounds,
         summary: true,
+        decoded_points: zedi::io::sampled_records(),
+        returns,
         ..header_fields(meta, scans, seconds)
     })
 }
@@ -212,6 +321,9 @@ fn header_fields(meta: &zedi::io::Meta, scans: &[zedi::io::ScanInfo], seconds: f
         tiles: None,
         scans: scans.to_vec(),
         invalid_skipped: None,
+        decoded_points: 0,
+        classification_counts: None,
+        returns: None,
     }
 }
 
@@ -294,6 +406,24 @@ fn text(r: &Report) -> String {
     }
     if let Some(srs) = &r.srs {
         s += &format!("crs         {}{}\n", srs.label(), units_text(srs));
+    }
+    if let Some(c) = &r.classification_counts {
+        let list: Vec<String> = c.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+        s += &format!("classes     {}\n", list.join(", "));
+    }
+    if let Some(ret) = &r.returns {
+        let list: Vec<String> = ret
+            .by_return
+            .iter()
+            .enumerate()
+            .filter(|&(_, &n)| n > 0)
+            .map(|(i, n)| format!("{}: {n}", i + 1))
+            .collect();
+        s += &format!(
+            "returns     {}{}\n",
+            list.join(", "),
+            if r.summary { " (header)" } else { "" }
+        );
     }
     s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
     if let Some(t) = &r.tiles {

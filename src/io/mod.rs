@@ -165,6 +165,36 @@ pub trait Source: Send + Sync {
     fn access(&self, columns: Columns) -> Result<Access<'_>>;
 }
 
+thread_local! {
+    /// Set by [`open_header`] while it opens: [`sample_point`] then decodes nothing.
+    static HEADER_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Records decoded by [`sample_point`] in this process (to choose origins), for reports that
+/// say how much of a file was decoded.
+static SAMPLED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Records this process has decoded to choose origins ([`sample_point`]); the stream's records
+/// come on top (`StreamSummary::records`).
+pub fn sampled_records() -> u64 {
+    SAMPLED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Opens `path` reading its header only: no point is decoded, so the origin comes from the
+/// header (a LAS file's minimum) or is 0. For answers the header alone gives (`zedi info
+/// --summary`); a source opened so reads correctly, only its f32 coordinates may be coarser.
+pub fn open_header(path: &Path) -> Result<Box<dyn Source>> {
+    struct Reset;
+    impl Drop for Reset {
+        fn drop(&mut self) {
+            HEADER_ONLY.set(false);
+        }
+    }
+    HEADER_ONLY.set(true);
+    let _reset = Reset;
+    open(path)
+}
+
 /// Opens `path`, recognising its format from its first bytes (not its extension).
 pub fn open(path: &Path) -> Result<Box<dyn Source>> {
     guard::note_input(path);
@@ -267,7 +297,7 @@ const SAMPLE_RECORDS: u64 = 1024;
 /// an absolute f32 at UTM magnitudes is off by centimetres.
 pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
     let n = records.min(SAMPLE_RECORDS) as usize;
-    if n == 0 {
+    if n == 0 || HEADER_ONLY.get() {
         return None;
     }
     // A decoder may panic on corrupt data (the laz crate asserts); here that only means "no
@@ -285,6 +315,7 @@ pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]
         Some(chunk)
     };
     let chunk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
+    SAMPLED.fetch_add(chunk.records, std::sync::atomic::Ordering::Relaxed);
     median_point((0..chunk.len()).map(|i| chunk.absolute(i)))
 }
 
