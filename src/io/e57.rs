@@ -399,7 +399,8 @@ pub fn seal_pages(bytes: &mut [u8]) {
     }
 }
 
-/// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), bit by bit: only tests use it.
+/// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), bit by bit: only [`seal_pages`] uses
+/// it (the crate checks pages with its own, hardware CRC).
 fn crc32c(data: &[u8]) -> u32 {
     let mut crc = !0u32;
     for &b in data {
