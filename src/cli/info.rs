@@ -43,6 +43,94 @@ struct Report {
     copc: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     copc_hierarchy: Option<zedi::io::copc::Facts>,
+    /// E57: the scans in stream order, each with its record count and pose (absent for
+    /// single-cloud formats).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    scans: Vec<zedi::io::ScanInfo>,
+    /// E57, full read: records skipped for having no position (cartesianInvalidState 1 or 2, or a
+    /// spherical point without range): the declared records minus those read.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    invalid_skipped: Option<u64>,
+    /// Records this run decoded: the origin's sample (up to 1024) and the full read; 0 with
+    /// --summary, which answers from the header alone.
+    decoded_points: u64,
+    /// Points per classification value, full read of a source with classes (null otherwise).
+    classification_counts: Option<std::collections::BTreeMap<u8, u64>>,
+    /// LAS/LAZ: points per return number and per number of returns; with --summary the
+    /// header's points by return.
+    returns: Option<Returns>,
+}
+
+/// Return counts of a LAS/LAZ cloud.
+#[derive(Debug, Serialize)]
+struct Returns {
+    /// Index i: points whose return number is i + 1: 7 entries for formats 0–5 (3 bits), 15 for
+    /// 6–10 (4 bits); with --summary the header's 5 (LAS ≤ 1.3) or 15 (1.4).
+    by_return: Vec<u64>,
+    /// Index i: points whose pulse had i + 1 returns (null with --summary: the header lacks it).
+    by_number_of_returns: Option<Vec<u64>>,
+    /// Points with return number 0, which the LAS standard does not allow (null with --summary).
+    return_number_zero: Option<u64>,
+}
+
+/// Class and return histograms folded over a stream.
+#[derive(Debug)]
+struct Counts {
+    classes: [u64; 256],
+    by_return: [u64; 16],
+    by_number: [u64; 16],
+}
+
+impl Default for Counts {
+    fn default() -> Self {
+        Counts {
+            classes: [0; 256],
+            by_return: [0; 16],
+            by_number: [0; 16],
+        }
+    }
+}
+
+impl Counts {
+    fn add(&mut self, c: &zedi::cloud::PointChunk, las_format: Option<u8>) {
+        for &k in &c.classification {
+            self.classes[usize::from(k)] += 1;
+        }
+        let (Some(f), len) = (las_format, c.las_record_len) else {
+            return;
+        };
+        if len < 15 {
+            return;
+        }
+        // Byte 14: return number and number of returns, 3 + 3 bits (formats 0–5) or 4 + 4 bits
+        // (6–10).
+        for rec in c.las.chunks_exact(len) {
+            let b = rec[14];
+            let (r, n) = if f >= 6 {
+                (b & 0x0F, b >> 4)
+            } else {
+                (b & 0x07, (b >> 3) & 0x07)
+            };
+            self.by_return[usize::from(r)] += 1;
+            self.by_number[usize::from(n)] += 1;
+        }
+    }
+
+    fn classes(&self) -> std::collections::BTreeMap<u8, u64> {
+        (0..=255u8)
+            .zip(self.classes)
+            .filter(|&(_, n)| n > 0)
+            .collect()
+    }
+
+    fn returns(&self, las_format: u8) -> Returns {
+        let max = if las_format >= 6 { 15 } else { 7 };
+        Returns {
+            by_return: self.by_return[1..=max].to_vec(),
+            by_number_of_returns: Some(self.by_number[1..=max].to_vec()),
+            return_number_zero: Some(self.by_return[0]),
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -57,20 +145,31 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         .check_option(a.voxel)
         .map_err(super::Usage)?;
     let started = Instant::now();
-    let source = zedi::io::open(&a.file)?;
+    // --summary decodes no point, not even the sample that chooses the origin.
+    let source = if a.summary {
+        zedi::io::open_header(&a.file)?
+    } else {
+        zedi::io::open(&a.file)?
+    };
     let meta = source.meta().clone();
     meta.warnings.iter().for_each(|w| g.warn(w));
     if a.summary {
-        let r = header_report(&meta, started.elapsed().as_secs_f64())?;
+        let r = header_report(&meta, source.scans(), started.elapsed().as_secs_f64())?;
         return if a.json {
             print(&(serde_json::to_string_pretty(&r)? + "\n"))
         } else {
             print(&text(&r))
         };
     }
-    // Info needs coordinates only: skipping the other columns makes the scan faster and lighter.
+    // Coordinates, classes and (LAS) the records' return bytes: no colour or intensity, which
+    // makes the scan faster and lighter.
+    let las_format = meta.las_point_format;
     let mut opts = g.stream.clone();
-    opts.columns = Columns::XYZ;
+    opts.columns = Columns {
+        classification: true,
+        las_records: las_format.is_some(),
+        ..Columns::XYZ
+    };
     g.debug(&format!(
         "{}: {} threads, {} points per chunk, at most {} MiB of chunks in flight",
         a.file.display(),
@@ -81,10 +180,13 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     let mut bounds = Bounds::default();
     progress::plan_passes(if a.tiles { 2 } else { 1 });
     progress::reading("bounds");
+    let mut counts = Counts::default();
     let summary = for_each_chunk(source.as_ref(), &opts, |c| {
         bounds.add_chunk(c);
+        counts.add(c, las_format);
         Ok(())
     })?;
+    opts.columns = Columns::XYZ;
     let seconds = started.elapsed().as_secs_f64();
     let tiles = if a.tiles && summary.points > 0 {
         let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
@@ -110,8 +212,23 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             summary.nonfinite
         ));
     }
+    let invalid_skipped = (meta.format == zedi::io::Format::E57).then(|| {
+        meta.declared_points
+            .unwrap_or(0)
+            .saturating_sub(summary.records)
+    });
+    if let Some(n) = invalid_skipped.filter(|&n| n > 0) {
+        g.warn(&format!(
+            "{}: skipped {n} E57 records without a position (invalid or direction only)",
+            a.file.display()
+        ));
+    }
     let r = Report {
         points: summary.points,
+        invalid_skipped,
+        decoded_points: zedi::io::sampled_records() + summary.records,
+        classification_counts: meta.schema.classification.then(|| counts.classes()),
+        returns: las_format.map(|f| counts.returns(f)),
         nonfinite_skipped: summary.nonfinite,
         bounds: Some(JsonBounds {
             min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
@@ -121,7 +238,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         points_per_second: summary.records as f64 / seconds.max(1e-9),
         bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
         tiles,
-        ..header_fields(&meta, seconds)
+        ..header_fields(&meta, source.scans(), seconds)
     };
     if a.json {
         print(&(serde_json::to_string_pretty(&r)? + "\n"))
@@ -141,7 +258,11 @@ fn coordinates(meta: &zedi::io::Meta) -> (&'static str, Option<[f64; 3]>, Option
 }
 
 /// The report of `--summary`: what the header says, no point decoded.
-fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
+fn header_report(
+    meta: &zedi::io::Meta,
+    scans: &[zedi::io::ScanInfo],
+    seconds: f64,
+) -> Result<Report> {
     let Some(points) = meta.declared_points else {
         return Err(super::Usage(format!(
             "{}: --summary needs a header that declares the point count; {} has none (drop --summary to count the points)",
@@ -157,17 +278,29 @@ fn header_report(meta: &zedi::io::Meta, seconds: f64) -> Result<Report> {
             max: [b.max.x, b.max.y, b.max.z],
         }
     });
+    let returns = meta.las_header.as_ref().map(|h| {
+        let max = if h.version().minor >= 4 { 15 } else { 5 };
+        Returns {
+            by_return: (1..=max)
+                .map(|r| h.number_of_points_by_return(r).unwrap_or(0))
+                .collect(),
+            by_number_of_returns: None,
+            return_number_zero: None,
+        }
+    });
     Ok(Report {
         points,
         declared_points: Some(points),
         bounds,
         summary: true,
-        ..header_fields(meta, seconds)
+        decoded_points: zedi::io::sampled_records(),
+        returns,
+        ..header_fields(meta, scans, seconds)
     })
 }
 
 /// The report's fields that come from the metadata; the counts, bounds and rates are zero.
-fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
+fn header_fields(meta: &zedi::io::Meta, scans: &[zedi::io::ScanInfo], seconds: f64) -> Report {
     let (coordinates, scale, offset) = coordinates(meta);
     // Checked when the file was opened: an error here cannot happen.
     let copc = meta.las_header.as_ref().and_then(|h| {
@@ -202,6 +335,11 @@ fn header_fields(meta: &zedi::io::Meta, seconds: f64) -> Report {
         tiles: None,
         copc: copc.is_some(),
         copc_hierarchy: copc,
+        scans: scans.to_vec(),
+        invalid_skipped: None,
+        decoded_points: 0,
+        classification_counts: None,
+        returns: None,
     }
 }
 
@@ -226,7 +364,44 @@ fn text(r: &Report) -> String {
             r.nonfinite_skipped
         );
     }
+    if let Some(n) = r.invalid_skipped.filter(|&n| n > 0) {
+        s += &format!("skipped     {n} records without a position (E57 invalid state)\n");
+    }
     s += &format!("properties  {}\n", r.properties.join(" "));
+    if !r.scans.is_empty() {
+        s += &format!("scans       {}\n", r.scans.len());
+    }
+    for (i, sc) in r.scans.iter().enumerate() {
+        let name = sc
+            .name
+            .as_deref()
+            .map_or(String::new(), |n| format!(" '{n}'"));
+        let mut with = vec![sc.coordinates];
+        if sc.color {
+            with.push("colour");
+        }
+        if sc.intensity {
+            with.push("intensity");
+        }
+        let pose = match &sc.pose {
+            Some(p) => format!(
+                "pose q = ({} {} {} {}), t = ({} {} {})",
+                p.rotation[0],
+                p.rotation[1],
+                p.rotation[2],
+                p.rotation[3],
+                p.translation[0],
+                p.translation[1],
+                p.translation[2]
+            ),
+            None => "no pose".into(),
+        };
+        s += &format!(
+            "  scan {i}{name}: {} records, {}; {pose}\n",
+            sc.records,
+            with.join(", ")
+        );
+    }
     s += &format!("coordinates {}", r.coordinates);
     if let (Some(sc), Some(of)) = (r.scale, r.offset) {
         s += &format!(
@@ -252,6 +427,24 @@ fn text(r: &Report) -> String {
         s += &format!(
             "copc        {} nodes on {} levels (root side {:.2}, spacing {:.3}, at most {} points a node)\n",
             c.nodes, c.levels, c.root_side, c.spacing, c.max_node_points
+        );
+    }
+    if let Some(c) = &r.classification_counts {
+        let list: Vec<String> = c.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+        s += &format!("classes     {}\n", list.join(", "));
+    }
+    if let Some(ret) = &r.returns {
+        let list: Vec<String> = ret
+            .by_return
+            .iter()
+            .enumerate()
+            .filter(|&(_, &n)| n > 0)
+            .map(|(i, n)| format!("{}: {n}", i + 1))
+            .collect();
+        s += &format!(
+            "returns     {}{}\n",
+            list.join(", "),
+            if r.summary { " (header)" } else { "" }
         );
     }
     s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);

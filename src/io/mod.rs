@@ -7,6 +7,7 @@
 //! the buffers and the threads; a source only fills the chunk it is handed.
 
 pub mod copc;
+pub mod e57;
 pub mod guard;
 pub mod las;
 pub mod mmap;
@@ -42,6 +43,8 @@ pub enum Format {
     Pts,
     /// Leica PTX: per scan a header (grid size, scanner pose, transform), then its points.
     Ptx,
+    /// ASTM E57: scans with poses, in a paged binary file described by XML.
+    E57,
 }
 
 impl Format {
@@ -56,6 +59,7 @@ impl Format {
             Format::Xyz => "xyz",
             Format::Pts => "pts",
             Format::Ptx => "ptx",
+            Format::E57 => "e57",
         }
     }
 }
@@ -122,12 +126,74 @@ pub enum Access<'a> {
 pub type OpenSequential<'a> =
     Box<dyn FnOnce() -> Result<Box<dyn SequentialDecoder + 'a>> + Send + 'a>;
 
+/// One scan of a multi-scan file (E57), as its header describes it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ScanInfo {
+    /// The scan's name, if it has one.
+    pub name: Option<String>,
+    /// The scan's GUID, if it has one.
+    pub guid: Option<String>,
+    /// Records the scan declares (invalid ones included).
+    pub records: u64,
+    /// How its positions are stored: "cartesian" or "spherical".
+    pub coordinates: &'static str,
+    /// It has colour.
+    pub color: bool,
+    /// It has intensity.
+    pub intensity: bool,
+    /// Its pose in the file's frame, when it has one (else the identity).
+    pub pose: Option<Pose>,
+}
+
+/// A rigid pose: a rotation then a translation, p' = R(q) p + t.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Pose {
+    /// Unit quaternion, `[w, x, y, z]`.
+    pub rotation: [f64; 4],
+    /// Translation `[x, y, z]`.
+    pub translation: [f64; 3],
+}
+
 /// An opened point-cloud file.
 pub trait Source: Send + Sync {
     /// What the header says.
     fn meta(&self) -> &Meta;
+    /// The scans of a multi-scan file, in stream order (empty for single-cloud formats).
+    fn scans(&self) -> &[ScanInfo] {
+        &[]
+    }
     /// Starts a read of the given columns.
     fn access(&self, columns: Columns) -> Result<Access<'_>>;
+}
+
+thread_local! {
+    /// Set by [`open_header`] while it opens: [`sample_point`] then decodes nothing.
+    static HEADER_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Records decoded by [`sample_point`] in this process (to choose origins), for reports that
+/// say how much of a file was decoded.
+static SAMPLED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Records this process has decoded to choose origins ([`sample_point`]); the stream's records
+/// come on top (`StreamSummary::records`).
+pub fn sampled_records() -> u64 {
+    SAMPLED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Opens `path` reading its header only: no point is decoded, so the origin comes from the
+/// header (a LAS file's minimum) or is 0. For answers the header alone gives (`zedi info
+/// --summary`); a source opened so reads correctly, only its f32 coordinates may be coarser.
+pub fn open_header(path: &Path) -> Result<Box<dyn Source>> {
+    struct Reset;
+    impl Drop for Reset {
+        fn drop(&mut self) {
+            HEADER_ONLY.set(false);
+        }
+    }
+    HEADER_ONLY.set(true);
+    let _reset = Reset;
+    open(path)
 }
 
 /// Opens `path`, recognising its format from its first bytes (not its extension).
@@ -148,15 +214,12 @@ pub fn open(path: &Path) -> Result<Box<dyn Source>> {
         Err(Error::malformed(
             path,
             format!(
-                "{kind} is a mesh format; zedi reads point clouds (PLY, LAS/LAZ, XYZ, PTS, PTX): \
+                "{kind} is a mesh format; zedi reads point clouds (PLY, LAS/LAZ, E57, XYZ, PTS, PTX): \
                  export the mesh's vertices as PLY or XYZ, or sample its surface"
             ),
         ))
     } else if head.starts_with(b"ASTM-E57") {
-        Err(Error::malformed(
-            path,
-            "E57 is not read yet; convert it to LAS or PLY first (pdal translate, CloudCompare)",
-        ))
+        Ok(Box::new(e57::E57Source::open(map)?))
     } else if xyz::looks_like_text(head) {
         match text_kind(head) {
             TextKind::Ptx => Ok(Box::new(ptx::PtxSource::open(map)?)),
@@ -235,7 +298,7 @@ const SAMPLE_RECORDS: u64 = 1024;
 /// an absolute f32 at UTM magnitudes is off by centimetres.
 pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]> {
     let n = records.min(SAMPLE_RECORDS) as usize;
-    if n == 0 {
+    if n == 0 || HEADER_ONLY.get() {
         return None;
     }
     // A decoder may panic on corrupt data (the laz crate asserts); here that only means "no
@@ -253,6 +316,7 @@ pub(crate) fn sample_point(source: &dyn Source, records: u64) -> Option<[f64; 3]
         Some(chunk)
     };
     let chunk = std::panic::catch_unwind(std::panic::AssertUnwindSafe(decode)).ok()??;
+    SAMPLED.fetch_add(chunk.records, std::sync::atomic::Ordering::Relaxed);
     median_point((0..chunk.len()).map(|i| chunk.absolute(i)))
 }
 
