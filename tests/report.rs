@@ -82,16 +82,7 @@ fn fixture() -> &'static Fixture {
 fn run_one(dir: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let scene = dir.join(format!("{NASTY_FILE}-one.ply"));
     let reference = dir.join(format!("{NASTY_FILE}-one.profile.toml"));
-    let mut args = vec![
-        "run",
-        scene.to_str().unwrap(),
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    zedi(&args)
+    zedi_run(&scene, &reference, out, extra)
 }
 
 /// Nothing the page could fetch: the only URL in it is the XHTML namespace three.js names when

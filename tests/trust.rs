@@ -13,18 +13,9 @@ fn run(
     out: &Path,
     extra: &[&str],
 ) -> (Option<i32>, serde_json::Value) {
-    let mut args = vec![
-        "run",
-        "--quiet",
-        "--force",
-        scene.to_str().unwrap(),
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
+    let mut args = vec!["--quiet", "--force"];
     args.extend_from_slice(extra);
-    let r = zedi(&args);
+    let r = zedi_run(scene, reference, out, &args);
     let json = std::fs::read(out.join("report.json"))
         .map(|b| serde_json::from_slice(&b).unwrap())
         .unwrap_or_else(|_| panic!("no report: {}", stderr(&r)));

@@ -242,6 +242,20 @@ pub fn zedi(args: &[&str]) -> Output {
         .expect("zedi runs")
 }
 
+/// Runs `zedi run SCENE --reference REFERENCE --out OUT EXTRA…`.
+pub fn zedi_run(scene: &Path, reference: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        scene.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    zedi(&args)
+}
+
 /// Runs `zedi SUBCOMMAND --quiet --json --force ARGS…`, requires success, and parses stdout.
 pub fn zedi_json(subcommand: &str, args: &[&str]) -> serde_json::Value {
     let mut all = vec![subcommand, "--quiet", "--json", "--force"];

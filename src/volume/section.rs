@@ -33,6 +33,9 @@ pub struct Sections {
     words: usize,
     band: Vec<u64>,
     interior: Vec<u64>,
+    /// Per slab, whether its outline stayed open (`is_open`): fixed once labelled, and asked
+    /// for by every variant of the damage figure.
+    open: Vec<bool>,
 }
 
 impl Sections {
@@ -79,12 +82,20 @@ impl Sections {
             fill_open_runs(&l, &band, &mut interior, words, reach);
         }
         demote_unsupported(&mut band, &mut interior, words);
+        let open = (0..l.nz)
+            .into_par_iter()
+            .map(|k| {
+                let at = k * words..(k + 1) * words;
+                slab_open(&l, &band[at.clone()], &interior[at])
+            })
+            .collect();
         Sections {
             lattice: l,
             chord_cells,
             words,
             band,
             interior,
+            open,
         }
     }
 
@@ -227,18 +238,7 @@ impl Sections {
     /// hull): an opening wider than the bridge, or a break that left no scanned fracture
     /// surface. Such a slab counts little more than its band, so it reads as mostly missing.
     pub fn is_open(&self, k: usize) -> bool {
-        let at = k * self.words..(k + 1) * self.words;
-        let (band, interior) = (&self.band[at.clone()], &self.interior[at]);
-        let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
-        if count(band) == 0 {
-            // Nothing here (above a break, or above the top): missing, not open.
-            return false;
-        }
-        // An open ring's section is its band, a small part of what its surface surrounds; so
-        // is one whose chords closed only pockets of it. A roof, or the top of a fracture face,
-        // is band too, but fills its outline.
-        let cells = (count(band) + count(interior)) as f64;
-        cells < OPEN_HULL_SHARE * hull_cells(&self.lattice, band)
+        self.open[k]
     }
 
     /// Section areas per slab (cloud units²).
@@ -249,6 +249,21 @@ impl Sections {
             .map_init(Vec::new, |buf, k| self.weights(v, k, buf) * cell2)
             .collect()
     }
+}
+
+/// Whether a slab (its `band` and `interior` bit masks) holds surface whose section fills under
+/// `OPEN_HULL_SHARE` of that surface's convex hull.
+fn slab_open(l: &Lattice, band: &[u64], interior: &[u64]) -> bool {
+    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
+    if count(band) == 0 {
+        // Nothing here (above a break, or above the top): missing, not open.
+        return false;
+    }
+    // An open ring's section is its band, a small part of what its surface surrounds; so is
+    // one whose chords closed only pockets of it. A roof, or the top of a fracture face, is
+    // band too, but fills its outline.
+    let cells = (count(band) + count(interior)) as f64;
+    cells < OPEN_HULL_SHARE * hull_cells(l, band)
 }
 
 /// A section smaller than this share of its surface's convex hull is open. Closed sections of
