@@ -16,7 +16,7 @@ use crate::clean::{clean, CleanParams, CleanReport, Kept, Outputs, PlaneReport, 
 use crate::cloud::Bounds;
 use crate::damage::verdict::{judge, Evidence, Verdict};
 use crate::damage::{
-    compare, figures, place, plane_height, Damage, DamageParams, Overrides, Placement,
+    close_along, compare, figures, place, plane_height, Damage, DamageParams, Overrides, Placement,
 };
 use crate::error::{Error, Result};
 use crate::fit::Plane;
@@ -213,7 +213,10 @@ pub fn run(
         guard_m: guard,
     };
     check_views(profile, &params, &l, p.volume.memory_bytes, &path)?;
-    let damage = compare(&m, profile, &placement, &params);
+    let mut m = m;
+    let along_m3 = close_along(&mut m, profile, &placement);
+    let mut damage = compare(&m, profile, &placement, &params);
+    damage.along_m3 = along_m3;
     stages.push(Stage::since(
         "damage",
         t,
@@ -420,7 +423,8 @@ fn sensitivities(
     d: f64,
 ) -> Result<Vec<Sensitivity>> {
     let cell = m.voxels.lattice.cell;
-    let coarse = m.coarsened(2, vp.closing);
+    let mut coarse = m.coarsened(2, vp.closing);
+    close_along(&mut coarse, profile, pl);
     let coarse_d = figures(&coarse, profile, &[(*pl, *params)])[0];
     let grid = (coarse_d - d).abs();
     drop(coarse);
@@ -432,7 +436,8 @@ fn sensitivities(
         if same {
             continue;
         }
-        let mv = m.other_points_coarsened(&points, 2, vp.closing)?;
+        let mut mv = m.other_points_coarsened(&points, 2, vp.closing)?;
+        close_along(&mut mv, profile, pl);
         cluster = cluster.max((figures(&mv, profile, &[(*pl, *params)])[0] - coarse_d).abs());
     }
     let mut variants: Vec<(Placement, DamageParams)> = Vec::new();

@@ -474,7 +474,9 @@ pub(crate) struct VolumeOptions {
     /// Longest opening in a section's ring closed by a straight chord between the ring's two
     /// ends: a hole in the scan (removed masonry leaves a scanned fracture surface, not ends).
     /// Rings open over at most this height take the interior of the closed sections around
-    /// them. 0 turns both off [default: 3 m, at most ¼ of the structure's narrower width].
+    /// them, and sections still open are closed along the placed reference where no fracture
+    /// face shows. 0 turns all three off [default: 3 m, at most ¼ of the structure's narrower
+    /// width].
     #[arg(long, value_name = "M")]
     pub(crate) bridge: Option<f64>,
 }

@@ -148,11 +148,12 @@ pub(crate) fn run_lines(r: &RunResult) -> Vec<String> {
         pl.fit_band_m[1]
     ));
     v.push(format!(
-        "damage: {:.2} % missing: remaining {:.1} of {:.1} m³ (missing {:.1} m³), tolerance {:.3}, guard {:.3}",
+        "damage: {:.2} % missing: remaining {:.1} of {:.1} m³ (missing {:.1} m³; {:.1} m³ unseen, closed along the reference), tolerance {:.3}, guard {:.3}",
         d.damage_percent,
         d.remaining_volume_m3,
         d.reference_volume_m3,
         d.damaged_volume_m3,
+        d.along_m3,
         d.params.tolerance_m,
         d.params.guard_m
     ));

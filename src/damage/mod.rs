@@ -17,7 +17,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::profile::{Profile, Shape};
-use crate::volume::Measured;
+use crate::volume::lattice::Lattice;
+use crate::volume::{self, Measured};
 pub use place::{place, plane_height, Overrides, Placement};
 
 /// Parameters of the comparison.
@@ -146,6 +147,9 @@ pub struct Damage {
     pub tiers: Vec<TierRow>,
     /// Per slab.
     pub slabs: Vec<SlabRow>,
+    /// Volume taken as present where the scan saw no surface and the reference's outline closed
+    /// a section (`close_along`): a break without a scanned fracture would hide here.
+    pub along_m3: f64,
     /// Eq. 5.2.
     pub pixel_fill: PixelFill,
     /// L × W × H.
@@ -170,17 +174,92 @@ impl Damage {
     }
 }
 
-/// The widest section of `profile` between heights `a` and `b` (the slab's reference
-/// silhouette), if the monument exists there.
-fn widest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
+/// Closes the sections of `m` along the reference placed at `pl` (`volume::along`): unseen
+/// surface is taken where the reference puts it; scanned surface more than a cell and the
+/// placement's width residual inside the reference's outline is a fracture face, and keeps its
+/// notch open. Returns the volume this added.
+pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement) -> f64 {
+    // `--bridge 0` turns the bridging off, this step with it (the published method).
+    if m.bridge.0 <= 0.0 {
+        return 0.0;
+    }
+    let l = m.voxels.lattice;
+    let residual = pl.width_residual_m.max(0.0);
+    let near = 1 + (residual / l.cell).ceil().min(l.nx.max(l.ny) as f64) as usize;
+    let reference = |k: usize| {
+        let a = l.bottom(k) - pl.base_z;
+        let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
+        let wide = widest(profile, a, b)?;
+        let narrow = narrowest(profile, a, b).unwrap_or(wide);
+        Some([wide, narrow].map(|s| section_mask(&l, pl, s)))
+    };
+    let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
+    added.iter().sum::<u64>() as f64 * l.cell * l.cell * l.slice
+}
+
+/// The lattice columns and rows (first and last, inclusive) of the bounding box of a section
+/// `width` wide placed at `pl`, a cell beyond its reach in every direction.
+fn footprint_box(l: &Lattice, pl: &Placement, width: f64) -> ((usize, usize), (usize, usize)) {
+    let r = width * std::f64::consts::FRAC_1_SQRT_2 + l.cell;
+    let index =
+        |x: f64, n: usize, o: f64| (((x - o) / l.cell).floor().max(0.0) as usize).min(n - 1);
+    let span = |c: f64, n: usize, o: f64| (index(c - r, n, o), index(c + r, n, o));
+    (
+        span(pl.center[0], l.nx, l.origin[0]),
+        span(pl.center[1], l.ny, l.origin[1]),
+    )
+}
+
+/// The cells of a slab of `l` whose centres lie inside `section` placed at `pl`, as a bit mask
+/// of the plane.
+fn section_mask(l: &Lattice, pl: &Placement, (shape, width): (Shape, f64)) -> Vec<u64> {
+    let to_frame = frame_of(pl);
+    let ((i0, i1), (j0, j1)) = footprint_box(l, pl, width);
+    let mut mask = vec![0u64; l.plane().div_ceil(64)];
+    for j in j0..=j1 {
+        let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
+        for i in i0..=i1 {
+            let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
+            let (u, v) = to_frame(x, y);
+            if shape.contains(width, u, v) {
+                let c = j * l.nx + i;
+                mask[c / 64] |= 1 << (c % 64);
+            }
+        }
+    }
+    mask
+}
+
+/// The sections of `profile`'s tiers between heights `a` and `b`: each tier's shape with its
+/// narrower and its wider width over that span.
+fn sections_between(
+    profile: &Profile,
+    a: f64,
+    b: f64,
+) -> impl Iterator<Item = (Shape, f64, f64)> + '_ {
     profile
         .tiers
         .iter()
-        .filter(|t| t.to_m > a && t.from_m < b)
-        .map(|t| {
-            let w = t.width_at(a.max(t.from_m)).max(t.width_at(b.min(t.to_m)));
-            (t.shape, w)
+        .filter(move |t| t.to_m > a && t.from_m < b)
+        .map(move |t| {
+            let (lo, hi) = (t.width_at(a.max(t.from_m)), t.width_at(b.min(t.to_m)));
+            (t.shape, lo.min(hi), lo.max(hi))
         })
+}
+
+/// The narrowest section of `profile` between heights `a` and `b`, if the monument exists
+/// there (across a tier's step: the upper tier's).
+fn narrowest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
+    sections_between(profile, a, b)
+        .map(|(shape, lo, _)| (shape, lo))
+        .min_by(|x, y| (x.0.area(x.1)).total_cmp(&y.0.area(y.1)))
+}
+
+/// The widest section of `profile` between heights `a` and `b` (the slab's reference
+/// silhouette), if the monument exists there.
+fn widest(profile: &Profile, a: f64, b: f64) -> Option<(Shape, f64)> {
+    sections_between(profile, a, b)
+        .map(|(shape, _, hi)| (shape, hi))
         .max_by(|x, y| (x.0.area(x.1)).total_cmp(&y.0.area(y.1)))
 }
 
@@ -327,18 +406,7 @@ fn slab_sums(
                         }
                         // Only cells near the footprint: its bounding box in absolute
                         // coordinates.
-                        let r = grown * std::f64::consts::FRAC_1_SQRT_2 + l.cell;
-                        let ci = |x: f64, n: usize, o: f64| {
-                            (((x - o) / l.cell).floor().max(0.0) as usize).min(n - 1)
-                        };
-                        let (i0, i1) = (
-                            ci(pl.center[0] - r, l.nx, l.origin[0]),
-                            ci(pl.center[0] + r, l.nx, l.origin[0]),
-                        );
-                        let (j0, j1) = (
-                            ci(pl.center[1] - r, l.ny, l.origin[1]),
-                            ci(pl.center[1] + r, l.ny, l.origin[1]),
-                        );
+                        let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
                         for j in j0..=j1 {
                             // As `l.centre(c)` gives it, without a division per cell.
                             let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
@@ -539,6 +607,7 @@ pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams
         height_m: top,
         tiers: tier_rows(profile, &tier_ref, &tier_rem),
         slabs,
+        along_m3: 0.0,
         pixel_fill,
         rectangle: rectangle(m, pl, &frame_of(pl), profile),
         views,

@@ -25,6 +25,7 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
         "volume_m3": d.remaining_volume_m3,
         "reference_volume_m3": d.reference_volume_m3,
         "damaged_volume_m3": d.damaged_volume_m3,
+        "closed_along_reference_m3": d.along_m3,
         "height_m": d.height_m,
         "measured_volume_m3": r.volume.volume_m3,
         "points": {

@@ -12,6 +12,7 @@
 //! (`zedi run`). Memory is the sparse voxels (≈ 24 B per occupied voxel) and 2 bits per lattice
 //! cell; the points themselves are never held here.
 
+pub mod along;
 pub mod alpha;
 pub mod hull;
 pub mod lattice;

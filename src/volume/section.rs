@@ -241,6 +241,32 @@ impl Sections {
         self.open[k]
     }
 
+    /// Runs `f` on every slab (its index, band and interior masks, which `f` may change) and
+    /// finds again whether each changed slab's outline is open; returns what `f` returned.
+    pub(super) fn update_slabs(
+        &mut self,
+        f: impl Fn(usize, &mut [u64], &mut [u64]) -> u64 + Sync,
+    ) -> Vec<u64> {
+        let l = self.lattice;
+        let words = self.words;
+        let out: Vec<(u64, Option<bool>)> = self
+            .band
+            .par_chunks_mut(words)
+            .zip(self.interior.par_chunks_mut(words))
+            .enumerate()
+            .map(|(k, (b, inn))| {
+                let added = f(k, b, inn);
+                (added, (added > 0).then(|| slab_open(&l, b, inn)))
+            })
+            .collect();
+        for (k, (_, open)) in out.iter().enumerate() {
+            if let Some(o) = open {
+                self.open[k] = *o;
+            }
+        }
+        out.into_iter().map(|(a, _)| a).collect()
+    }
+
     /// Section areas per slab (cloud units²).
     pub fn areas(&self, v: &Voxels) -> Vec<f64> {
         let cell2 = self.lattice.cell * self.lattice.cell;
@@ -910,7 +936,7 @@ fn raster_line(a: (isize, isize), b: (isize, isize), out: &mut Vec<(isize, isize
 
 /// `dst` = `src` (a 0/1 mask) dilated by a square of radius `r` (separable: rows, then
 /// columns, through `dst` and back).
-fn dilate(src: &[u8], dst: &mut [u8], nx: usize, ny: usize, r: usize) {
+pub(super) fn dilate(src: &[u8], dst: &mut [u8], nx: usize, ny: usize, r: usize) {
     if r == 0 {
         dst.copy_from_slice(src);
         return;

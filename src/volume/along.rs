@@ -1,0 +1,331 @@
+//! Sections closed along the placed reference. A hole in the scan leaves a slab's ring open (or
+//! closed only round part of its inside, by a chord between the wrong ends); removed masonry
+//! leaves a scanned fracture face inside the reference's outline. So where a slab falls short
+//! of its reference, the reference's outline is drawn into it as a wall where the scan shows
+//! none, and each region that wall newly encloses is taken as interior when its own surface
+//! lies on the reference's outline (a ring with a gap), and left out when its surface lies
+//! deep inside it (the fracture faces of a notch, a wedge, a corner).
+//!
+//! What it assumes: unseen surface is where the reference puts it; a break shows its fracture.
+//! A break whose fracture surface was not scanned is read as intact here, which is why the
+//! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
+
+use super::lattice::{Lattice, Voxels};
+use super::section::{dilate, Sections};
+
+/// Slabs whose section holds at least this share of their reference's cells are left alone:
+/// a closed ring a little inside its reference only leaves slivers to fill.
+const SHORT_SHARE: f64 = 0.95;
+
+/// Least share of the reference's outline within reach of scanned cells for a slab to be closed
+/// along it: holes leave most of a ring, a break leaves none of it (the occluded side of a base
+/// takes a quarter, 30 patches on a small monument up to a third).
+const FOLLOWED: f64 = 0.5;
+
+/// A region is filled when under this share of the scanned cells around it lie deep inside the
+/// reference's outline (a ring with gaps: almost none; a notch's fracture faces: almost all; a
+/// ring open on one side of a wedge: the wedge's two faces against the rest of the ring, a
+/// third).
+const DEEP_SHARE: f64 = 0.5;
+
+/// Closes the slabs of `s` along the reference: `reference(k)` gives slab `k`'s widest and
+/// narrowest reference sections, each as a bit mask of the lattice's plane (the cells whose
+/// centres it holds), `None` where the slab has no reference. (A slab across a tier's step
+/// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within `near` cells of the reference's
+/// outline lie on it; regions no thicker than that are slivers between wall and outline and
+/// stay as they are. Returns the cells added per slab.
+pub fn close_along(
+    s: &mut Sections,
+    v: &Voxels,
+    near: usize,
+    reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
+) -> Vec<u64> {
+    let l = v.lattice;
+    s.update_slabs(|k, band, interior| match reference(k) {
+        Some(sections) => close_slab(&l, v, k, (band, interior), &sections, near),
+        None => 0,
+    })
+}
+
+/// One slab of [`close_along`]; returns the cells it added to `interior`.
+fn close_slab(
+    l: &Lattice,
+    v: &Voxels,
+    k: usize,
+    (band, interior): (&mut [u64], &mut [u64]),
+    [inside, narrowest]: &[Vec<u64>; 2],
+    near: usize,
+) -> u64 {
+    let (nx, ny, plane) = (l.nx, l.ny, l.plane());
+    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
+    let count = |m: &[u64]| m.iter().map(|w| w.count_ones() as u64).sum::<u64>();
+    let mut points = vec![0u8; plane];
+    for vox in v.slab(k) {
+        points[(vox.key % plane as u64) as usize] = 1;
+    }
+    // What the slab holds for certain: its scanned cells and its interior. Band without points
+    // (chords, and interior demoted for the open slabs above or below it) is what is in doubt.
+    let seen = points.iter().filter(|p| **p == 1).count() as u64;
+    let reference = count(inside);
+    let solid = (seen + count(interior)) as f64;
+    if reference == 0 || seen == 0 || solid >= SHORT_SHARE * reference as f64 {
+        return 0;
+    }
+    let outline = outline_of(l, inside);
+    // Evidence that the ring is there: a slab above a break holds a few stray points, and
+    // nothing of the outline.
+    let mut near_points = vec![0u8; plane];
+    dilate(&points, &mut near_points, nx, ny, near);
+    let on = (0..plane)
+        .filter(|&c| outline[c] == 1 && near_points[c] == 1)
+        .count();
+    let length = outline.iter().filter(|o| **o == 1).count();
+    if (on as f64) < FOLLOWED * length as f64 {
+        return 0;
+    }
+    // The slab's own interior stays out of the regions: a notch's fracture faces close it, so
+    // the notch is a region of its own even where the faces were scanned with gaps.
+    let mut fresh = enclosed(l, &points, &outline);
+    for (c, f) in fresh.iter_mut().enumerate() {
+        *f &= u8::from(!bit(interior, c));
+    }
+    // Cells of `fresh` more than `near` cells from anything else: a region holding one is
+    // more than a sliver.
+    let rest: Vec<u8> = fresh.iter().map(|f| 1 - f).collect();
+    let mut thick = vec![0u8; plane];
+    dilate(&rest, &mut thick, nx, ny, near);
+    let both: Vec<u8> = outline
+        .iter()
+        .zip(outline_of(l, narrowest))
+        .map(|(a, b)| a | b)
+        .collect();
+    let mut on_outline = vec![0u8; plane];
+    dilate(&both, &mut on_outline, nx, ny, near);
+    let mut visited = vec![false; plane];
+    let mut stack = Vec::new();
+    let mut region = Vec::new();
+    let mut added = 0;
+    for start in 0..plane {
+        if fresh[start] == 0 || visited[start] {
+            continue;
+        }
+        region.clear();
+        stack.push(start);
+        visited[start] = true;
+        while let Some(c) = stack.pop() {
+            region.push(c);
+            for d in neighbours4(c, nx, ny).into_iter().flatten() {
+                if fresh[d] == 1 && !visited[d] {
+                    visited[d] = true;
+                    stack.push(d);
+                }
+            }
+        }
+        let wide = region.iter().any(|&c| thick[c] == 0);
+        if wide && deep_share(l, &region, &points, narrowest, &on_outline) < DEEP_SHARE {
+            // Inside the narrowest section the slab is solid; between it and the widest lies
+            // a tier's roof, solid for part of the slab's height: band without points, which
+            // takes the share of the scanned roof around it.
+            for &c in region.iter().filter(|&&c| bit(inside, c)) {
+                let (w, b) = (c / 64, 1u64 << (c % 64));
+                if bit(narrowest, c) {
+                    interior[w] |= b;
+                    band[w] &= !b;
+                    added += 1;
+                } else {
+                    band[w] |= b;
+                }
+            }
+        }
+    }
+    added
+}
+
+/// Cells without points that the exterior does not reach when the scanned cells and the
+/// reference's `outline` are walls (the flood goes round both grown by a cell, and is grown
+/// back by one, as the sections' own flood does).
+fn enclosed(l: &Lattice, points: &[u8], outline: &[u8]) -> Vec<u8> {
+    let (nx, ny, plane) = (l.nx, l.ny, l.plane());
+    let wall: Vec<u8> = points.iter().zip(outline).map(|(p, o)| p | o).collect();
+    let mut grown = vec![0u8; plane];
+    dilate(&wall, &mut grown, nx, ny, 1);
+    let mut stack: Vec<usize> = (0..nx).flat_map(|i| [i, (ny - 1) * nx + i]).collect();
+    stack.extend((0..ny).flat_map(|j| [j * nx, j * nx + nx - 1]));
+    while let Some(c) = stack.pop() {
+        if grown[c] != 0 {
+            continue;
+        }
+        grown[c] = 2;
+        stack.extend(neighbours4(c, nx, ny).into_iter().flatten());
+    }
+    let reached: Vec<u8> = grown.iter().map(|g| u8::from(*g == 2)).collect();
+    let mut outside = vec![0u8; plane];
+    dilate(&reached, &mut outside, nx, ny, 1);
+    (0..plane)
+        .map(|c| u8::from(points[c] == 0 && outside[c] == 0))
+        .collect()
+}
+
+/// Share of the scanned cells around `region` (8-neighbours holding points) that lie inside
+/// the slab's narrowest reference section and away from its outlines (`on_outline` 0).
+fn deep_share(
+    l: &Lattice,
+    region: &[usize],
+    points: &[u8],
+    inside: &[u64],
+    on_outline: &[u8],
+) -> f64 {
+    let (nx, ny) = (l.nx as isize, l.ny as isize);
+    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
+    let mut around: Vec<usize> = Vec::new();
+    for &c in region {
+        let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
+        for dj in -1..=1 {
+            for di in -1..=1 {
+                let (a, b) = (i + di, j + dj);
+                if a >= 0 && b >= 0 && a < nx && b < ny {
+                    let d = (b * nx + a) as usize;
+                    if points[d] == 1 {
+                        around.push(d);
+                    }
+                }
+            }
+        }
+    }
+    around.sort_unstable();
+    around.dedup();
+    let deep = around
+        .iter()
+        .filter(|&&d| bit(inside, d) && on_outline[d] == 0)
+        .count();
+    deep as f64 / around.len().max(1) as f64
+}
+
+/// The cells of `inside` (a bit mask of `l`'s plane) with a 4-neighbour outside it, as 0/1.
+fn outline_of(l: &Lattice, inside: &[u64]) -> Vec<u8> {
+    let (nx, ny) = (l.nx, l.ny);
+    let bit = |c: usize| inside[c / 64] >> (c % 64) & 1 == 1;
+    (0..l.plane())
+        .map(|c| {
+            let (i, j) = (c % nx, c / nx);
+            let edge = i == 0
+                || j == 0
+                || i + 1 == nx
+                || j + 1 == ny
+                || [c - 1, c + 1, c - nx, c + nx].iter().any(|&d| !bit(d));
+            u8::from(bit(c) && edge)
+        })
+        .collect()
+}
+
+/// The 4-neighbours of cell `c` on an `nx` × `ny` plane.
+fn neighbours4(c: usize, nx: usize, ny: usize) -> [Option<usize>; 4] {
+    let (i, j) = (c % nx, c / nx);
+    [
+        (i > 0).then(|| c - 1),
+        (i + 1 < nx).then(|| c + 1),
+        (j > 0).then(|| c - nx),
+        (j + 1 < ny).then(|| c + nx),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::lattice::Occupancy;
+
+    /// Three slabs (1 m) of a 4 × 4 m square's walls on cells of 0.1, with the points removed
+    /// where `hole` holds and the walls of `extra` added (fracture faces), labelled with a
+    /// bridge of 1 m, then closed along the square itself; the middle slab's area before and
+    /// after, and whether it stayed open.
+    fn closed_square(
+        hole: impl Fn(f64, f64) -> bool,
+        extra: &[([f64; 2], [f64; 2])],
+    ) -> (f64, f64, bool) {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        let mut wall = |a: [f64; 2], b: [f64; 2]| {
+            for t in 0..=400 {
+                let f = t as f64 / 400.0;
+                let p = [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])];
+                if !hole(p[0], p[1]) {
+                    for z in [0.5, 1.5, 2.5] {
+                        o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                    }
+                }
+            }
+        };
+        for (a, b) in [([0.0, 0.0], [4.0, 0.0]), ([4.0, 0.0], [4.0, 4.0])] {
+            wall(a, b);
+        }
+        for (a, b) in [([4.0, 4.0], [0.0, 4.0]), ([0.0, 4.0], [0.0, 0.0])] {
+            wall(a, b);
+        }
+        for &(a, b) in extra {
+            wall(a, b);
+        }
+        let v = o.finish();
+        let mut s = Sections::new(&v, 1, 1.0);
+        let before = s.areas(&v)[1];
+        let mut square = vec![0u64; l.plane().div_ceil(64)];
+        for c in 0..l.plane() {
+            let [x, y] = l.centre(c);
+            if (0.0..=4.1).contains(&x) && (0.0..=4.1).contains(&y) {
+                square[c / 64] |= 1 << (c % 64);
+            }
+        }
+        let reference = |_k: usize| Some([square.clone(), square.clone()]);
+        close_along(&mut s, &v, 2, &reference);
+        (before, s.areas(&v)[1], s.is_open(1))
+    }
+
+    /// The area of the walls' square with a 1.5 m corner cut off (16 − 2.25 m²), with the
+    /// points of the corner removed.
+    fn notched(x: f64, y: f64) -> bool {
+        x > 2.5 && y > 2.5
+    }
+
+    /// The two fracture faces of `notched`.
+    const FACES: [([f64; 2], [f64; 2]); 2] = [([2.5, 4.0], [2.5, 2.5]), ([2.5, 2.5], [4.0, 2.5])];
+
+    /// An opening twice the bridge leaves the ring open; closed along the reference it reads
+    /// as the whole square.
+    #[test]
+    fn an_opening_wider_than_the_bridge_is_closed_along_the_reference() {
+        let (before, after, open) = closed_square(|x, y| y == 0.0 && (1.0..3.0).contains(&x), &[]);
+        assert!(before < 4.0, "open ring read {before}");
+        assert!(
+            (after - 16.0).abs() < 0.4,
+            "closed along the reference: {after}"
+        );
+        assert!(!open);
+    }
+
+    /// A corner cut off, its fracture faces scanned, stays cut off: the faces lie deep inside
+    /// the reference's outline.
+    #[test]
+    fn a_scanned_fracture_keeps_its_notch() {
+        let (before, after, _) = closed_square(notched, &FACES);
+        assert!((before - 13.75).abs() < 0.4, "notched square read {before}");
+        assert!((after - before).abs() < 0.02, "{before} became {after}");
+    }
+
+    /// The notch and an opening wider than the bridge on another wall: the opening is closed,
+    /// the notch kept.
+    #[test]
+    fn an_opening_beside_a_notch_is_closed_and_the_notch_kept() {
+        let hole = |x: f64, y: f64| notched(x, y) || (y == 0.0 && (1.0..3.0).contains(&x));
+        let (before, after, _) = closed_square(hole, &FACES);
+        assert!(before < 4.0, "open ring read {before}");
+        assert!((after - 13.75).abs() < 0.5, "closed: {after}");
+    }
+
+    /// A slab holding a stray stretch of wall (a break's rubble, the edge of a hole) has no ring
+    /// to close: it is left as it is.
+    #[test]
+    fn a_stray_stretch_of_wall_is_not_closed() {
+        let (before, after, _) = closed_square(|x, y| !(y == 0.0 && x < 1.0), &[]);
+        assert!(before < 0.5, "a stretch read {before}");
+        assert!((after - before).abs() < 1e-9, "{before} became {after}");
+    }
+}
