@@ -28,7 +28,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::cloud::{Bounds, Columns};
-use crate::cluster::{ranked_sets, RankedSet};
+use crate::cluster::ranked_sets;
 use crate::error::{Error, Result};
 use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
 use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFit};
@@ -596,39 +596,34 @@ fn plan_memory(
         })
 }
 
-/// The ranks of the monument's points when the candidates are clustered at `distance`. At a
-/// shorter distance than the monument's (`in_monument`) the clusters split it, so only its
-/// points are clustered, unless its largest piece is no larger than `second`, the next cluster
-/// found at the cleaning's distance (then another cluster may be the largest, and all are).
+/// The ranks of the monument's points when the candidates are clustered at `distance`, whose
+/// components are `sets` (over all kept points). At a shorter distance than the monument's the
+/// clusters split it, so only its points (`in_monument`) count, unless its largest piece is no
+/// larger than `second`, the next cluster found at the cleaning's distance (then another
+/// cluster may be the largest, and all count). The pieces of the monument are sets of `sets`
+/// as they stand: no path shorter than the cleaning's distance leaves it.
 fn variant_monument(
     tiled: &tiled::Tiled,
-    distance: f64,
+    (distance, sets): (f64, &mut crate::cluster::UnionFind),
     keep: &[bool],
     in_monument: &[bool],
     second: u32,
     p: &CleanParams,
-    batch: usize,
 ) -> Result<Vec<u32>> {
-    let largest = |mask: &[bool]| -> Result<(crate::cluster::UnionFind, Option<RankedSet>)> {
-        let mut sets = tiled.cluster_sets(distance as f32, mask, batch)?;
-        let first = ranked_sets(&mut sets, mask, p.min_cluster_points)
+    let mut largest = |mask: &[bool]| {
+        ranked_sets(sets, mask, p.min_cluster_points)
             .first()
-            .copied();
-        Ok((sets, first))
+            .copied()
     };
-    let (mut sets, mut first, mut mask) = (None, None, keep);
+    let mut pick = None;
     if distance < p.cluster_distance_m {
-        let (s, f) = largest(in_monument)?;
-        if f.is_some_and(|f| f.size > second) {
-            (sets, first, mask) = (Some(s), f, in_monument);
-        }
+        pick = largest(in_monument)
+            .filter(|f| f.size > second)
+            .map(|f| (f, in_monument));
     }
-    let (mut sets, first) = match sets {
-        Some(s) => (s, first),
-        None => largest(keep)?,
-    };
+    let pick = pick.or_else(|| largest(keep).map(|f| (f, keep)));
     let mut marks = Vec::new();
-    if let Some(m) = first {
+    if let Some((m, mask)) = pick {
         tiled.for_each_id(|i, rank| {
             if mask[i] && sets.find(i as u32) == m.root {
                 marks.push(rank);
@@ -1012,10 +1007,27 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         ));
     }
 
-    // Clusters; the largest is the monument.
+    // Clusters; the largest is the monument. With the variants (d/2 and 2d, for the
+    // uncertainty), the components at d/2 come first: those at d are unions of them, and those
+    // at 2d unions of those at d, each found without searching again between points of a set.
     let t = Instant::now();
     progress::set_stage("clusters");
-    let mut sets = tiled.cluster_sets(p.cluster_distance_m as f32, &keep, plan.batch)?;
+    let d = p.cluster_distance_m;
+    let variants = kept.is_some() && outputs.cluster_variants;
+    let (half_d, wide_d) = (d * 0.5, d * 2.0);
+    let finer = if variants {
+        Some(
+            tiled
+                .cluster_sets(half_d as f32, &keep, plan.batch)?
+                .roots(),
+        )
+    } else {
+        None
+    };
+    let mut sets = match &finer {
+        Some(f) => tiled.coarsen_sets(d as f32, &keep, plan.batch, f)?,
+        None => tiled.cluster_sets(d as f32, &keep, plan.batch)?,
+    };
     let ranked = ranked_sets(&mut sets, &keep, p.min_cluster_points);
     let monument = ranked.first().map(|r| r.root);
     let mut points_kept = 0u64;
@@ -1039,18 +1051,28 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     drop(cand_ids);
     if let Some(k) = kept.as_mut() {
         k.set_monument(|mark| marks.iter().for_each(|&r| mark(u64::from(r))))?;
-        if outputs.cluster_variants {
+        if let Some(finer) = finer {
             let in_monument: Vec<bool> = (0..keep.len() as u32)
                 .map(|i| keep[i as usize] && monument.is_some_and(|m| sets.find(i) == m))
                 .collect();
+            let at_d = sets.roots();
             drop(sets);
             let second = ranked.get(1).map_or(0, |r| r.size);
-            for f in [0.5, 2.0] {
-                let d = p.cluster_distance_m * f;
-                let marks =
-                    variant_monument(&tiled, d, &keep, &in_monument, second, p, plan.batch)?;
-                k.add_variant(d, |mark| marks.iter().for_each(|&r| mark(u64::from(r))));
-            }
+            let mut half = crate::cluster::UnionFind::from_roots(&finer);
+            drop(finer);
+            let marks =
+                variant_monument(&tiled, (half_d, &mut half), &keep, &in_monument, second, p)?;
+            drop(half);
+            k.add_variant(half_d, |mark| {
+                marks.iter().for_each(|&r| mark(u64::from(r)))
+            });
+            let mut wide = tiled.coarsen_sets(wide_d as f32, &keep, plan.batch, &at_d)?;
+            drop(at_d);
+            let marks =
+                variant_monument(&tiled, (wide_d, &mut wide), &keep, &in_monument, second, p)?;
+            k.add_variant(wide_d, |mark| {
+                marks.iter().for_each(|&r| mark(u64::from(r)))
+            });
         }
     }
     drop(marks);

@@ -591,7 +591,34 @@ impl Tiled {
     /// Joins in one set every two points where `keep` is true at most `distance` apart: the
     /// whole cloud's connected components, over positions in tile order.
     pub fn cluster_sets(&self, distance: f32, keep: &[bool], batch: usize) -> Result<UnionFind> {
-        let mut sets = UnionFind::new(self.len());
+        self.join_sets(distance, keep, batch, None)
+    }
+
+    /// The components at `distance` from those of a partition at a shorter one (`finer[p]`,
+    /// each position's representative, as [`UnionFind::roots`] gives them): the same sets as
+    /// [`Tiled::cluster_sets`], for less work, since a pair of cells already in one set of the
+    /// finer partition is never searched for a pair of points (at twice the cleaning's distance
+    /// nearly every pair of cells is).
+    pub fn coarsen_sets(
+        &self,
+        distance: f32,
+        keep: &[bool],
+        batch: usize,
+        finer: &[u32],
+    ) -> Result<UnionFind> {
+        self.join_sets(distance, keep, batch, Some(finer))
+    }
+
+    fn join_sets(
+        &self,
+        distance: f32,
+        keep: &[bool],
+        batch: usize,
+        finer: Option<&[u32]>,
+    ) -> Result<UnionFind> {
+        let mut sets = finer.map_or_else(|| UnionFind::new(self.len()), UnionFind::from_roots);
+        // Two positions in one set of the finer partition (always apart without one).
+        let together = |a: u32, b: u32| finer.is_some_and(|f| f[a as usize] == f[b as usize]);
         self.batched(
             batch,
             |t| {
@@ -601,11 +628,21 @@ impl Tiled {
                 // Every pair within the distance among core and halo: halo-halo pairs are true
                 // edges too, so joining them is still exact.
                 let mut uf = UnionFind::new(g.pts.len());
+                if let Some(f) = finer {
+                    // The finer partition's sets are joined at this distance too: joined first,
+                    // they spare `connect` the search between their cells.
+                    let mut first: crate::index::IntMap<u32, u32> = Default::default();
+                    for (i, &p) in g.pos.iter().enumerate() {
+                        let at = *first.entry(f[p as usize]).or_insert(i as u32);
+                        uf.union(at, i as u32);
+                    }
+                }
                 crate::cluster::connect(&g.pts, distance, &mut uf);
                 Ok((0..g.pts.len() as u32)
                     .filter_map(|i| {
                         let r = uf.find(i);
-                        (r != i).then(|| (g.pos[i as usize], g.pos[r as usize]))
+                        let (a, b) = (g.pos[i as usize], g.pos[r as usize]);
+                        (r != i && !together(a, b)).then_some((a, b))
                     })
                     .collect::<Vec<_>>())
             },

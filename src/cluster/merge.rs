@@ -17,6 +17,26 @@ impl UnionFind {
         }
     }
 
+    /// The sets of a partition given as each element's representative (`roots[r] == r` for a
+    /// representative, as [`UnionFind::roots`] gives them).
+    pub fn from_roots(roots: &[u32]) -> UnionFind {
+        let mut size = vec![0; roots.len()];
+        for &r in roots {
+            size[r as usize] += 1;
+        }
+        UnionFind {
+            parent: roots.to_vec(),
+            size,
+        }
+    }
+
+    /// Every element's representative: the partition in 4 bytes an element.
+    pub fn roots(&mut self) -> Vec<u32> {
+        (0..self.parent.len() as u32)
+            .map(|i| self.find(i))
+            .collect()
+    }
+
     /// The representative of `i`'s set.
     pub fn find(&mut self, mut i: u32) -> u32 {
         while self.parent[i as usize] != i {
