@@ -801,43 +801,64 @@ const MIN_FACING: f64 = 0.5;
 const MIN_CORNER_SIN: f64 = 0.42;
 
 /// The band cells of a square window (radius `r` around a cell) 8-connected to its centre
-/// within the window.
+/// within the window, as one bit row per row of the window (column `r + di` for offset `di`).
 struct Window {
     r: isize,
     side: isize,
-    seen: Vec<bool>,
-    stack: Vec<(isize, isize)>,
+    /// The band in the window, then the reached cells.
+    band: Vec<u128>,
+    seen: Vec<u128>,
 }
 
 impl Window {
+    /// Windows up to 127 cells wide (`r` ≤ 63; `limits::CLOSING` keeps the chords' rim, 3 + 2 ×
+    /// the closing, at 35 or less).
     fn new(r: isize) -> Window {
         let side = 2 * r + 1;
+        assert!(
+            side <= 127,
+            "a window of radius {r} is wider than its bit rows"
+        );
         Window {
             r,
             side,
-            seen: vec![false; (side * side) as usize],
-            stack: Vec::new(),
+            band: vec![0; side as usize],
+            seen: vec![0; side as usize],
         }
     }
 
     /// Marks the cells (offsets from the centre) for which `band` holds and that connect to
-    /// the centre through such cells inside the window.
+    /// the centre through such cells inside the window: the centre, grown by one cell in the
+    /// eight directions and cut to the band, row sweeps down and up until nothing grows (the
+    /// connected set whatever the order the cells are reached in).
     fn reach(&mut self, band: impl Fn(isize, isize) -> bool) {
-        self.seen.fill(false);
-        self.stack.clear();
-        self.stack.push((0, 0));
-        while let Some((i, j)) = self.stack.pop() {
-            let slot = ((j + self.r) * self.side + i + self.r) as usize;
-            if self.seen[slot] || !band(i, j) {
-                continue;
-            }
-            self.seen[slot] = true;
-            for dj in -1..=1 {
-                for di in -1..=1 {
-                    let (a, b) = (i + di, j + dj);
-                    if a.abs() <= self.r && b.abs() <= self.r && (di, dj) != (0, 0) {
-                        self.stack.push((a, b));
-                    }
+        let (r, side) = (self.r, self.side as usize);
+        for (row, dj) in self.band.iter_mut().zip(-r..=r) {
+            *row = (-r..=r)
+                .enumerate()
+                .filter(|&(_, di)| band(di, dj))
+                .fold(0, |m, (c, _)| m | 1 << c);
+        }
+        self.seen.fill(0);
+        let centre = 1u128 << r;
+        self.seen[r as usize] = self.band[r as usize] & centre;
+        let spread = |m: u128| m | m << 1 | m >> 1;
+        let mut changed = self.seen[r as usize] != 0;
+        while changed {
+            changed = false;
+            let rows = (0..side).chain((0..side).rev());
+            for t in rows {
+                let mut near = spread(self.seen[t]);
+                if t > 0 {
+                    near |= spread(self.seen[t - 1]);
+                }
+                if t + 1 < side {
+                    near |= spread(self.seen[t + 1]);
+                }
+                let grown = near & self.band[t];
+                if grown != self.seen[t] {
+                    self.seen[t] = grown;
+                    changed = true;
                 }
             }
         }
@@ -873,7 +894,7 @@ impl Window {
 
     /// Cells reached.
     fn count(&self) -> f64 {
-        self.seen.iter().filter(|s| **s).count() as f64
+        self.seen.iter().map(|m| m.count_ones()).sum::<u32>() as f64
     }
 
     /// Cells in the window.
@@ -882,7 +903,7 @@ impl Window {
     }
 
     fn reached(&self, i: isize, j: isize) -> bool {
-        self.seen[((j + self.r) * self.side + i + self.r) as usize]
+        self.seen[(j + self.r) as usize] >> (i + self.r) & 1 == 1
     }
 }
 
@@ -909,24 +930,50 @@ fn raster_line(a: (isize, isize), b: (isize, isize), out: &mut Vec<(isize, isize
 }
 
 /// `dst` = `src` (a 0/1 mask) dilated by a square of radius `r` (separable: rows, then
-/// columns, through `dst` and back).
+/// columns). Each pass slides a count of the ones within `r` along its axis, so a cell costs
+/// the same whatever `r`, and both passes read the grid row by row (the columns' counts are a
+/// row of counters, moved down one row at a time).
 fn dilate(src: &[u8], dst: &mut [u8], nx: usize, ny: usize, r: usize) {
     if r == 0 {
         dst.copy_from_slice(src);
         return;
     }
+    let one = |v: u8| u32::from(v == 1);
     let mut rows = vec![0u8; src.len()];
-    for j in 0..ny {
-        let line = &src[j * nx..(j + 1) * nx];
+    for (line, out) in src.chunks_exact(nx).zip(rows.chunks_exact_mut(nx)) {
+        // n: the ones of line[i - r ..= i + r] (within the row).
+        let mut n: u32 = line[..r.min(nx)].iter().map(|&v| one(v)).sum();
         for i in 0..nx {
-            let (lo, hi) = (i.saturating_sub(r), (i + r).min(nx - 1));
-            rows[j * nx + i] = u8::from(line[lo..=hi].contains(&1));
+            if i + r < nx {
+                n += one(line[i + r]);
+            }
+            out[i] = u8::from(n > 0);
+            if i >= r {
+                n -= one(line[i - r]);
+            }
         }
     }
-    for i in 0..nx {
-        for j in 0..ny {
-            let (lo, hi) = (j.saturating_sub(r), (j + r).min(ny - 1));
-            dst[j * nx + i] = u8::from((lo..=hi).any(|t| rows[t * nx + i] == 1));
+    // count[i]: the ones of column i in rows j - r ..= j + r.
+    let mut count = vec![0u32; nx];
+    let row = |t: usize| &rows[t * nx..(t + 1) * nx];
+    for t in 0..r.min(ny) {
+        for (c, &v) in count.iter_mut().zip(row(t)) {
+            *c += u32::from(v);
+        }
+    }
+    for j in 0..ny {
+        if j + r < ny {
+            for (c, &v) in count.iter_mut().zip(row(j + r)) {
+                *c += u32::from(v);
+            }
+        }
+        for (d, &c) in dst[j * nx..(j + 1) * nx].iter_mut().zip(&count) {
+            *d = u8::from(c > 0);
+        }
+        if j >= r {
+            for (c, &v) in count.iter_mut().zip(row(j - r)) {
+                *c -= u32::from(v);
+            }
         }
     }
 }
@@ -989,6 +1036,74 @@ mod tests {
     }
 
     /// The hull of a filled rectangle of cells covers exactly its cells; of one cell, one.
+    /// The window's bit-row flood against a depth-first one, on random bands of every density.
+    #[test]
+    fn window_reach_is_the_connected_band() {
+        let mut rng = crate::rng::Rng::new(3, 4);
+        for r in [1isize, 2, 5, 35] {
+            let side = 2 * r + 1;
+            let mut w = Window::new(r);
+            for case in 0..60 {
+                let density = [0.2, 0.45, 0.6, 0.9][case % 4];
+                let band: Vec<bool> = (0..side * side)
+                    .map(|_| rng.range(0.0, 1.0) < density)
+                    .collect();
+                let at = |i: isize, j: isize| band[((j + r) * side + i + r) as usize];
+                let mut seen = vec![false; band.len()];
+                let mut stack = vec![(0isize, 0isize)];
+                while let Some((i, j)) = stack.pop() {
+                    let slot = ((j + r) * side + i + r) as usize;
+                    if i.abs() > r || j.abs() > r || seen[slot] || !at(i, j) {
+                        continue;
+                    }
+                    seen[slot] = true;
+                    for dj in -1..=1 {
+                        for di in -1..=1 {
+                            stack.push((i + di, j + dj));
+                        }
+                    }
+                }
+                w.reach(at);
+                for j in -r..=r {
+                    for i in -r..=r {
+                        let want = seen[((j + r) * side + i + r) as usize];
+                        assert_eq!(w.reached(i, j), want, "r {r} case {case} at ({i}, {j})");
+                    }
+                }
+                assert_eq!(w.count(), seen.iter().filter(|s| **s).count() as f64);
+            }
+        }
+    }
+
+    /// The sliding-count dilation against the square window's definition, on random masks of
+    /// every small shape and radius (a radius wider than the grid too).
+    #[test]
+    fn dilation_matches_the_window_definition() {
+        let mut rng = crate::rng::Rng::new(5, 2);
+        for (nx, ny) in [(1, 1), (1, 7), (9, 1), (13, 11), (40, 3)] {
+            for r in 0..5 {
+                let src: Vec<u8> = (0..nx * ny)
+                    .map(|_| u8::from(rng.range(0.0, 1.0) < 0.08))
+                    .collect();
+                let mut dst = vec![7u8; nx * ny];
+                dilate(&src, &mut dst, nx, ny, r);
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let near = (j.saturating_sub(r)..=(j + r).min(ny - 1)).any(|jj| {
+                            (i.saturating_sub(r)..=(i + r).min(nx - 1))
+                                .any(|ii| src[jj * nx + ii] == 1)
+                        });
+                        assert_eq!(
+                            dst[j * nx + i],
+                            u8::from(near),
+                            "{nx}×{ny} r {r} at ({i}, {j})"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn a_hull_covers_a_rectangle_of_cells_exactly() {
         let l = Lattice::covering([0.0, 0.0, 0.0], [2.0, 2.0, 1.0], 0.1, 1.0, 0);
