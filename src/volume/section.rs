@@ -536,32 +536,7 @@ fn label_slab(
     }
     // tmp: 1 = the grown band, 0 = free; the flood marks the exterior 2.
     dilate(grid, tmp, nx, ny, closing);
-    stack.clear();
-    for i in 0..nx {
-        stack.extend([i, (ny - 1) * nx + i]);
-    }
-    for j in 0..ny {
-        stack.extend([j * nx, j * nx + nx - 1]);
-    }
-    while let Some(c) = stack.pop() {
-        if tmp[c] != 0 {
-            continue;
-        }
-        tmp[c] = 2;
-        let (i, j) = (c % nx, c / nx);
-        if i > 0 {
-            stack.push(c - 1);
-        }
-        if i + 1 < nx {
-            stack.push(c + 1);
-        }
-        if j > 0 {
-            stack.push(c - nx);
-        }
-        if j + 1 < ny {
-            stack.push(c + nx);
-        }
-    }
+    flood_from_border(tmp, nx, ny, stack);
     for c in tmp.iter_mut() {
         *c = u8::from(*c == 2);
     }
@@ -602,6 +577,45 @@ fn label_slab(
         }
     }
     added
+}
+
+/// Marks 2 every free (0) cell of `grid` 4-connected to the border through free cells: a span
+/// fill, each free run of a row marked at once and the runs touching it above and below queued
+/// by their first cell (a cell stack pushed every cell four times, each pop a division).
+fn flood_from_border(grid: &mut [u8], nx: usize, ny: usize, stack: &mut Vec<usize>) {
+    stack.clear();
+    for i in 0..nx {
+        stack.extend([i, (ny - 1) * nx + i]);
+    }
+    for j in 0..ny {
+        stack.extend([j * nx, j * nx + nx - 1]);
+    }
+    while let Some(c) = stack.pop() {
+        if grid[c] != 0 {
+            continue;
+        }
+        let row = c / nx * nx;
+        let (mut a, mut b) = (c, c);
+        while a > row && grid[a - 1] == 0 {
+            a -= 1;
+        }
+        while b + 1 < row + nx && grid[b + 1] == 0 {
+            b += 1;
+        }
+        grid[a..=b].fill(2);
+        let above = row.checked_sub(nx);
+        let below = Some(row + nx).filter(|&r| r < nx * ny);
+        for other in [above, below].into_iter().flatten() {
+            let mut run = false;
+            for x in a - row..=b - row {
+                let free = grid[other + x] == 0;
+                if free && !run {
+                    stack.push(other + x);
+                }
+                run = free;
+            }
+        }
+    }
 }
 
 /// Radius, in cells, of the square ring around a band cell on which `chords` counts the runs of
@@ -651,13 +665,15 @@ fn chords(
         v
     };
     let mut window = Window::new(rim);
+    let rows = BitRows::new(grid, nx, ny);
+    let span = (2 * rim + 1) as usize;
     // Each end with the direction the ring runs out of it (from the centroid of the band
     // behind it); a piece has none.
     let ends: Vec<End> = (0..h)
         .flat_map(|j| (0..w).map(move |i| (i, j)))
         .filter(|&(i, j)| at(i, j))
         .filter_map(|(i, j)| {
-            window.reach(|di, dj| at(i + di, j + dj));
+            window.reach(|dj| rows.bits(j + dj, i - rim, span));
             let on: Vec<bool> = ring
                 .iter()
                 .map(|&(di, dj)| window.reached(di, dj))
@@ -800,6 +816,51 @@ const MIN_FACING: f64 = 0.5;
 /// about 25° they are one wall (or one gently curved ring) and the straight chord is closer.
 const MIN_CORNER_SIN: f64 = 0.42;
 
+/// A slab's 0/1 grid packed as bit rows, 64 cells a word, for reading windows of it a row at a
+/// time.
+struct BitRows {
+    words: usize,
+    nx: isize,
+    ny: isize,
+    bits: Vec<u64>,
+}
+
+impl BitRows {
+    fn new(grid: &[u8], nx: usize, ny: usize) -> BitRows {
+        let words = nx.div_ceil(64);
+        let mut bits = vec![0u64; words * ny];
+        for (c, _) in grid.iter().enumerate().filter(|(_, v)| **v == 1) {
+            let (i, j) = (c % nx, c / nx);
+            bits[j * words + i / 64] |= 1 << (i % 64);
+        }
+        BitRows {
+            words,
+            nx: nx as isize,
+            ny: ny as isize,
+            bits,
+        }
+    }
+
+    /// Cells `i0 .. i0 + len` of row `j` (up to 128), cell `i0 + t` at bit t; cells off the
+    /// grid are 0.
+    fn bits(&self, j: isize, i0: isize, len: usize) -> u128 {
+        if j < 0 || j >= self.ny {
+            return 0;
+        }
+        let row = &self.bits[j as usize * self.words..(j as usize + 1) * self.words];
+        let (mut x, end) = (i0.max(0), (i0 + len as isize).min(self.nx));
+        let mut out = 0u128;
+        while x < end {
+            let (w, b) = ((x / 64) as usize, (x % 64) as u32);
+            let take = (64 - b as isize).min(end - x);
+            let chunk = (row[w] >> b) & (u64::MAX >> (64 - take));
+            out |= u128::from(chunk) << (x - i0);
+            x += take;
+        }
+        out
+    }
+}
+
 /// The band cells of a square window (radius `r` around a cell) 8-connected to its centre
 /// within the window, as one bit row per row of the window (column `r + di` for offset `di`).
 struct Window {
@@ -831,13 +892,11 @@ impl Window {
     /// the centre through such cells inside the window: the centre, grown by one cell in the
     /// eight directions and cut to the band, row sweeps down and up until nothing grows (the
     /// connected set whatever the order the cells are reached in).
-    fn reach(&mut self, band: impl Fn(isize, isize) -> bool) {
+    /// `band(dj)` is the window's row at offset `dj`, bit `r + di` for offset `di`.
+    fn reach(&mut self, band: impl Fn(isize) -> u128) {
         let (r, side) = (self.r, self.side as usize);
         for (row, dj) in self.band.iter_mut().zip(-r..=r) {
-            *row = (-r..=r)
-                .enumerate()
-                .filter(|&(_, di)| band(di, dj))
-                .fold(0, |m, (c, _)| m | 1 << c);
+            *row = band(dj);
         }
         self.seen.fill(0);
         let centre = 1u128 << r;
@@ -1049,6 +1108,12 @@ mod tests {
                     .map(|_| rng.range(0.0, 1.0) < density)
                     .collect();
                 let at = |i: isize, j: isize| band[((j + r) * side + i + r) as usize];
+                let row = |j: isize| {
+                    (-r..=r)
+                        .enumerate()
+                        .filter(|&(_, i)| j.abs() <= r && at(i, j))
+                        .fold(0u128, |m, (c, _)| m | 1 << c)
+                };
                 let mut seen = vec![false; band.len()];
                 let mut stack = vec![(0isize, 0isize)];
                 while let Some((i, j)) = stack.pop() {
@@ -1063,7 +1128,7 @@ mod tests {
                         }
                     }
                 }
-                w.reach(at);
+                w.reach(row);
                 for j in -r..=r {
                     for i in -r..=r {
                         let want = seen[((j + r) * side + i + r) as usize];
@@ -1071,6 +1136,78 @@ mod tests {
                     }
                 }
                 assert_eq!(w.count(), seen.iter().filter(|s| **s).count() as f64);
+            }
+        }
+    }
+
+    /// Windows read from the packed rows are the grid's cells, off the grid 0, across words.
+    #[test]
+    fn bit_rows_read_the_grid() {
+        let mut rng = crate::rng::Rng::new(2, 6);
+        for (nx, ny) in [(1, 1), (63, 2), (64, 3), (65, 2), (200, 4)] {
+            let grid: Vec<u8> = (0..nx * ny)
+                .map(|_| u8::from(rng.range(0.0, 1.0) < 0.5))
+                .collect();
+            let rows = BitRows::new(&grid, nx, ny);
+            for j in -1..=ny as isize {
+                for i0 in [-80isize, -3, 0, 1, 60, 63, 64, 100, 190] {
+                    for len in [1usize, 11, 71, 127] {
+                        let got = rows.bits(j, i0, len);
+                        for t in 0..len {
+                            let (i, jj) = (i0 + t as isize, j);
+                            let on = i >= 0
+                                && jj >= 0
+                                && (i as usize) < nx
+                                && (jj as usize) < ny
+                                && grid[jj as usize * nx + i as usize] == 1;
+                            assert_eq!(
+                                got >> t & 1 == 1,
+                                on,
+                                "{nx}×{ny} row {j} from {i0} bit {t}"
+                            );
+                        }
+                        assert_eq!(got >> len, 0);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The span fill marks what a cell-by-cell flood from the border marks.
+    #[test]
+    fn the_border_flood_is_the_connected_free_space() {
+        let mut rng = crate::rng::Rng::new(8, 1);
+        for (nx, ny) in [(1, 1), (1, 9), (8, 1), (17, 13), (40, 31)] {
+            for density in [0.1, 0.4, 0.6] {
+                let grid: Vec<u8> = (0..nx * ny)
+                    .map(|_| u8::from(rng.range(0.0, 1.0) < density))
+                    .collect();
+                let mut want = grid.clone();
+                let mut stack: Vec<usize> = (0..nx * ny)
+                    .filter(|c| c % nx == 0 || c % nx == nx - 1 || c / nx == 0 || c / nx == ny - 1)
+                    .collect();
+                while let Some(c) = stack.pop() {
+                    if want[c] != 0 {
+                        continue;
+                    }
+                    want[c] = 2;
+                    let (i, j) = (c % nx, c / nx);
+                    if i > 0 {
+                        stack.push(c - 1);
+                    }
+                    if i + 1 < nx {
+                        stack.push(c + 1);
+                    }
+                    if j > 0 {
+                        stack.push(c - nx);
+                    }
+                    if j + 1 < ny {
+                        stack.push(c + nx);
+                    }
+                }
+                let mut got = grid.clone();
+                flood_from_border(&mut got, nx, ny, &mut Vec::new());
+                assert_eq!(got, want, "{nx}×{ny} density {density}");
             }
         }
     }
