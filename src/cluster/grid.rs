@@ -17,7 +17,7 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
     }
     let d = f64::from(distance);
     let side = d / 3f64.sqrt();
-    let key = |p: &[f32; 3]| p.map(|v| (f64::from(v) / side).floor() as i64);
+    let key = |p: &[f32; 3]| p.map(|v| floor_i64(f64::from(v) / side));
     let cells3: Vec<[i64; 3]> = points.iter().map(key).collect();
     // Cells offset from the lowest by at most 2^20 along every axis (all but absurd inputs)
     // are packed into one word, 21 bits per axis in x, y, z order: one multiply to hash, one
@@ -42,6 +42,14 @@ pub(crate) fn connect(points: &[[f32; 3]], distance: f32, sets: &mut UnionFind) 
     } else {
         join_cells(points, distance, sets, &cells3, |o| o);
     }
+}
+
+/// `v.floor() as i64`, without the call to libm's `floor` that the baseline x86-64 target
+/// makes (it has no rounding instruction): the truncation, less one below a negative
+/// non-integer. The same value for every f64, NaN and the saturated ends included.
+fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub(i64::from(t as f64 > v))
 }
 
 /// A cell key: added to an offset's own form, it names the neighbour cell (within the padding
@@ -134,6 +142,48 @@ fn join_cells<K: CellKey>(
                     }
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i64;
+
+    #[test]
+    fn floor_i64_is_floor() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.5,
+            -2.5,
+            1e-300,
+            -1e-300,
+            4e15 + 0.5,
+        ];
+        v.extend([
+            -4e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::NAN,
+            f64::INFINITY,
+        ]);
+        v.extend([
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            0.999_999_999_999,
+            -0.999_999_999_999,
+        ]);
+        v.extend((0..2000).map(|i| (i as f64 - 1000.0) * 0.0137));
+        for x in v {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
         }
     }
 }
