@@ -155,6 +155,7 @@ impl E57Source {
             warnings,
             srs,
             las_header: None,
+            scale: None,
         };
         let mut src = E57Source {
             map,

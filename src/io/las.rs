@@ -203,6 +203,7 @@ impl LasSource {
             warnings,
             srs,
             las_header: Some(Box::new(header.clone())),
+            scale: None,
         };
         let mut src = LasSource {
             map,

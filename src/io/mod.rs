@@ -14,6 +14,7 @@ pub mod mmap;
 pub mod ply;
 pub mod ptx;
 pub mod srs;
+pub mod units;
 pub mod write;
 pub mod xyz;
 
@@ -92,6 +93,10 @@ pub struct Meta {
     /// The LAS header of a LAS/LAZ source (VLRs and EVLRs included), which the LAS writer starts
     /// from so that what it writes keeps the source's version, format, fields and CRS.
     pub las_header: Option<Box<::las::Header>>,
+    /// Set when the source is streamed in other units than the file's ([`units::InMetres`]):
+    /// chunks are decoded relative to its `decode_origin` and then scaled; `origin` above is
+    /// then the scaled one, which every chunk carries.
+    pub scale: Option<units::Scale>,
 }
 
 /// Decodes any run of records on its own: the stream calls it from several threads at once.

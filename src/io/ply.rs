@@ -191,6 +191,7 @@ impl PlySource {
                 warnings: Vec::new(),
                 srs: None,
                 las_header: None,
+                scale: None,
             },
             layout,
             big_endian,

@@ -203,6 +203,7 @@ impl PtxSource {
             warnings: Vec::new(),
             srs: None,
             las_header: None,
+            scale: None,
         };
         Ok(PtxSource { map, meta, columns })
     }

@@ -325,6 +325,7 @@ impl XyzSource {
             warnings: Vec::new(),
             srs: None,
             las_header: None,
+            scale: None,
         };
         Ok(XyzSource {
             map,

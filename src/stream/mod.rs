@@ -130,10 +130,13 @@ where
     let quit = AtomicBool::new(false);
     let next_range = AtomicU64::new(0);
 
+    // A source in other units is decoded in the file's, then scaled (`io::units`).
+    let scale = meta.scale;
+    let decode_origin = scale.map_or(meta.origin, |s| s.decode_origin);
     let (pool_tx, pool_rx) = bounded::<PointChunk>(buffers);
     for _ in 0..buffers {
         let empty = PointChunk {
-            origin: meta.origin,
+            origin: decode_origin,
             ..PointChunk::default()
         };
         pool_tx
@@ -143,6 +146,7 @@ where
     let (res_tx, res_rx) = bounded::<(u64, Result<PointChunk>)>(buffers);
     let nonfinite = opts.nonfinite;
     let path = meta.path.as_path();
+    let origin = meta.origin;
 
     // Checks a decoded chunk's coordinates where it was decoded, so the check runs in parallel.
     let finish = |mut chunk: PointChunk| -> Result<PointChunk> {
@@ -153,6 +157,9 @@ where
                     index: chunk.first_record + first as u64,
                 });
             }
+        }
+        if let Some(s) = &scale {
+            s.apply(&mut chunk, origin);
         }
         Ok(chunk)
     };
@@ -176,6 +183,7 @@ where
                                 break;
                             }
                             buf.clear();
+                            buf.origin = decode_origin;
                             buf.seq = i;
                             let start = i * chunk_points as u64;
                             let n = (records - start).min(chunk_points as u64) as usize;
@@ -207,6 +215,7 @@ where
                             break;
                         }
                         buf.clear();
+                        buf.origin = decode_origin;
                         buf.seq = seq;
                         let r = match guard(path, || decoder.next_chunk(chunk_points, &mut buf)) {
                             Ok(true) => finish(buf),

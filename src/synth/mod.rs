@@ -210,6 +210,7 @@ impl Synth {
             warnings: Vec::new(),
             srs: None,
             las_header: None,
+            scale: None,
         }
     }
 
