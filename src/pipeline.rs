@@ -21,15 +21,19 @@ use crate::damage::{
 use crate::error::{Error, Result};
 use crate::fit::Plane;
 use crate::hough::{hough, HoughParams, HoughResult, Reservoir, DEFAULT_MAX_POINTS};
+use crate::io::units::{in_metres, CloudUnits};
 use crate::io::write::{self, OutFormat, WriteOptions};
 use crate::io::Source;
 use crate::profile::Profile;
 use crate::stream::{progress, PointSet, StreamOptions};
 use crate::volume::{self, Measured, VolumeParams, VolumeReport};
 
-/// Parameters of a run.
+/// Parameters of a run. Every length and coordinate is in metres; `units` turns the cloud's
+/// coordinates into metres as they are read (`io::units`).
 #[derive(Debug, Clone)]
 pub struct RunParams {
+    /// The units of the cloud's coordinates.
+    pub units: CloudUnits,
     /// Cleaning.
     pub clean: CleanParams,
     /// Slice integrator.
@@ -116,6 +120,8 @@ pub struct RunResult {
     pub warnings: Vec<String>,
     /// Which lattice and damage values were given rather than measured.
     pub given: Given,
+    /// The units of the cloud's coordinates (every figure above is in metres).
+    pub units: CloudUnits,
 }
 
 /// Which of the run's data-dependent values an option gave.
@@ -136,6 +142,8 @@ pub fn run(
     profile: &Profile,
     p: &RunParams,
 ) -> Result<RunResult> {
+    let metric = in_metres(source, &p.units);
+    let source = metric.as_ref();
     let path = source.meta().path.clone();
     // The cleaning keeps the candidates and the monument among them: the later stages read
     // them, never the input again (two decodes of the input in all).
@@ -338,12 +346,14 @@ pub fn run(
             slice: p.volume.slice_m.is_some(),
             tolerance: p.tolerance_m.is_some(),
         },
+        units: p.units.clone(),
     })
 }
 
 /// Fails when the comparison's elevation views (two flags per column of the reference's reach,
 /// per slab, at twice the tolerance for the uncertainty) would need more than a quarter of
-/// `budget`: a tolerance or a reference far wider than the monument, or in other units.
+/// `budget`: a tolerance or a reference far wider than the monument, or a cloud whose units
+/// were taken wrongly.
 fn check_views(
     profile: &Profile,
     params: &DamageParams,
@@ -359,7 +369,7 @@ fn check_views(
         return Ok(());
     }
     Err(Error::Invalid(format!(
-        "{}: comparing with the reference (widest {} across, tolerance {}) on cells of {:.4} needs {} of views, over a quarter of the --memory budget of {}: is the reference in the cloud's units? (or narrow --tolerance)",
+        "{}: comparing with the reference (widest {} across, tolerance {}) on cells of {:.4} needs {} of views, over a quarter of the --memory budget of {}: are the reference's sizes metres and the cloud's --units right? (or narrow --tolerance)",
         path.display(),
         crate::limits::num(profile.max_width()),
         crate::limits::num(params.tolerance_m),
@@ -390,14 +400,28 @@ pub fn sample_points(points: &dyn PointSet, capacity: usize) -> Result<Reservoir
 }
 
 /// Writes the monument's kept points (every column of `source` the cleaning kept) to the PLY
-/// file `out`, in input order: the points written and the writer's warnings.
+/// file `out`, in input order and in the file's own units: the points written and the
+/// writer's warnings.
 fn write_kept(
     source: &dyn Source,
     kept: &Kept,
     out: &std::path::Path,
 ) -> Result<(u64, Vec<String>)> {
-    let mut w = write::create(out, OutFormat::Ply, source.meta(), &WriteOptions::default())?;
-    kept.for_each(&mut |c| w.write(c))?;
+    let mut meta = source.meta().clone();
+    let scale = meta.scale.take();
+    if let Some(s) = &scale {
+        meta.origin = s.decode_origin;
+    }
+    let mut w = write::create(out, OutFormat::Ply, &meta, &WriteOptions::default())?;
+    let mut own = crate::cloud::PointChunk::default();
+    kept.for_each(&mut |c| match &scale {
+        None => w.write(c),
+        Some(s) => {
+            own.clone_from(c);
+            s.undo(&mut own);
+            w.write(&own)
+        }
+    })?;
     let warnings = w.warnings();
     let n = w.finish()?;
     Ok((n, warnings))

@@ -274,18 +274,21 @@ fn info_reports_the_crs_of_the_shared_files() {
     assert_eq!(with_crs, 6);
 }
 
+/// `zedi info` names the units a cloud in feet is measured in (tests/units.rs: how it is
+/// measured), without the warning the measuring commands give.
 #[test]
-fn a_cloud_in_feet_is_warned_about() {
+fn info_names_the_units_of_a_cloud_in_feet() {
     let Some(dir) = shared_data() else { return };
     let out = zedi(&["info", dir.join("autzen_trim.laz").to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(0));
     let w = stderr(&out);
-    assert!(
-        w.contains("coordinates are in foot") && w.contains("not metres"),
-        "{w}"
-    );
+    assert!(!w.contains("coordinates"), "{w}");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("crs ") && text.contains("foot"), "{text}");
+    assert!(
+        text.contains("units       foot, 0.3048 m each, from the CRS: measured in metres"),
+        "{text}"
+    );
 }
 
 /// Converts the shared file `name` to LAS in a temporary directory: (the directory, the source,

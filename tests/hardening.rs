@@ -943,7 +943,11 @@ fn references_of_absurd_size_are_refused() {
         "--slice",
         "0.05",
     ]);
-    refused(&r, "s.ply", "is the reference in the cloud's units?");
+    refused(
+        &r,
+        "s.ply",
+        "are the reference's sizes metres and the cloud's --units right?",
+    );
     assert!(!out.exists(), "no report");
 }
 

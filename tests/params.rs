@@ -120,6 +120,8 @@ fn survey_remeasures_a_site_for_every_option_on_the_command_line() {
         ("bridge", &["--bridge", "1"]),
         ("tolerance", &["--tolerance", "0.5"]),
         ("view-points", &["--view-points", "100"]),
+        // The same figures (the mosaic states no units), but another option.
+        ("units", &["--units", "m"]),
     ];
     for (name, args) in remeasure {
         check(&t, &t.catalog, name, args, true);
@@ -158,6 +160,7 @@ fn survey_remeasures_a_site_for_every_parameter_of_its_catalog_entry() {
         ("tolerance", "0.5"),
         ("base_z", "48.0"),
         ("yaw", "5.0"),
+        ("units", "\"m\""),
     ];
     for (key, value) in cases {
         let catalog = t.catalog.with_file_name(format!("{key}.sites.toml"));

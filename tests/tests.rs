@@ -20,4 +20,5 @@ mod shared;
 mod survey;
 mod synth;
 mod trust;
+mod units;
 mod volume;

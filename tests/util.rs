@@ -209,6 +209,26 @@ pub fn collect(path: &Path, opts: &StreamOptions) -> zedi::Result<Collected> {
     Ok(out)
 }
 
+/// Writes every point of the cloud `from` to the XYZ text file `to` (`x y z r g b`, 8-bit
+/// colour) with its coordinates divided by `metres_per_unit`: the same cloud in other units
+/// (`1.0` writes it as it is, in the same format).
+pub fn write_in_units(from: &Path, to: &Path, metres_per_unit: f64) {
+    use std::io::Write;
+    let c = collect(from, &StreamOptions::with_threads(2)).unwrap();
+    let mut w = std::io::BufWriter::new(std::fs::File::create(to).unwrap());
+    for (i, p) in c.pts.iter().enumerate() {
+        let rgb = c.rgb.get(i).map_or([0; 3], |v| v.map(|x| x / 257));
+        let q = p.map(|v| v / metres_per_unit);
+        writeln!(
+            w,
+            "{:.7} {:.7} {:.7} {} {} {}",
+            q[0], q[1], q[2], rgb[0], rgb[1], rgb[2]
+        )
+        .unwrap();
+    }
+    w.flush().unwrap();
+}
+
 /// A temporary directory holding `name` with `bytes`.
 pub fn file(name: &str, bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
     let dir = tempfile::tempdir().unwrap();

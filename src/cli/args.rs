@@ -327,6 +327,14 @@ pub(crate) struct CleanArgs {
 #[derive(Debug, Clone, Args)]
 #[command(next_help_heading = "Cleaning")]
 pub(crate) struct CleanOptions {
+    /// Units of the cloud's coordinates: `auto` (the file's CRS; metres when it states none or
+    /// is geographic), `m`, `ft`, `us-ft`, or the metres in one unit (0.001–1000). A cloud not in
+    /// metres is measured in metres: the defaults and the reference profile stay metres, the
+    /// options that are lengths or coordinates are read in the cloud's units, and what is
+    /// reported is in metres and m³ (report.json's `units` says which units and from where).
+    #[arg(long, value_name = "UNITS", default_value = "auto")]
+    pub(crate) units: String,
+
     /// Region of interest: `auto` (the tallest compact structure near the scene centre, from the
     /// voxel heights above the ground), `thesis` (the published rule: ±20, ±35 or ±50 around the
     /// centre by the x extent) or `xmin,xmax,ymin,ymax[,zmin,zmax]`.
@@ -342,9 +350,9 @@ pub(crate) struct CleanOptions {
     #[arg(long)]
     pub(crate) roi_relative: bool,
 
-    /// Margin added around an automatic ROI, cloud units.
-    #[arg(long, value_name = "M", default_value_t = 2.0)]
-    pub(crate) roi_margin: f64,
+    /// Margin added around an automatic ROI, cloud units [default: 2 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) roi_margin: Option<f64>,
 
     /// Where the distances not given come from: `auto` (measured on this cloud: its noise and
     /// point spacing; report.json says what was measured and the rule) or `published` (the
@@ -391,9 +399,9 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub(crate) min_cluster_points: usize,
 
-    /// Side of a voxel column of the statistics grid, cloud units.
-    #[arg(long, value_name = "M", default_value_t = 1.0)]
-    pub(crate) voxel: f64,
+    /// Side of a voxel column of the statistics grid, cloud units [default: 1 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) voxel: Option<f64>,
 
     /// Side of a tile, > 0; its tile tables (64 B a tile, at most 2^20 tiles over the ROI) must
     /// fit a quarter of --memory [default: about a million candidate points per tile].
@@ -443,6 +451,14 @@ pub(crate) struct VolumeArgs {
     /// Memory budget for the lattice, 1M–1P, e.g. 256M or 1G (the lattice is coarsened to fit).
     #[arg(long, value_name = "SIZE", default_value = "1G")]
     pub(crate) memory: String,
+
+    /// Units of the cloud's coordinates: `auto` (the file's CRS; metres when it states none or
+    /// is geographic), `m`, `ft`, `us-ft`, or the metres in one unit (0.001–1000). A cloud not in
+    /// metres is measured in metres: the defaults and the reference profile stay metres, the
+    /// options that are lengths or coordinates are read in the cloud's units, and what is
+    /// reported is in metres and m³ (report.json's `units` says which units and from where).
+    #[arg(long, value_name = "UNITS", default_value = "auto")]
+    pub(crate) units: String,
 
     #[command(flatten)]
     pub(crate) opts: VolumeOptions,
@@ -692,9 +708,10 @@ pub(crate) struct HoughArgs {
     #[arg(long, value_name = "F", default_value_t = 0.10)]
     pub(crate) apex_band: f64,
 
-    /// Pixel side of the elevation silhouette used for the damage figure, cloud units.
-    #[arg(long, value_name = "M", default_value_t = 0.05)]
-    pub(crate) pixel: f64,
+    /// Pixel side of the elevation silhouette used for the damage figure, cloud units
+    /// [default: 0.05 m].
+    #[arg(long, value_name = "M")]
+    pub(crate) pixel: Option<f64>,
 
     /// IN is a raw survey cloud: clean it first as `zedi clean` does, with the cleaning
     /// options below, and run on the monument's points.
@@ -702,7 +719,7 @@ pub(crate) struct HoughArgs {
     pub(crate) clean: bool,
 
     /// The cleaning options: only with --clean, but for --memory, which is also the
-    /// transforms' budget and applies either way.
+    /// transforms' budget, and --units, which apply either way.
     #[command(flatten)]
     pub(crate) opts: CleanOptions,
 }

@@ -13,8 +13,9 @@ use zedi::clean::{
     CLASS_MONUMENT,
 };
 use zedi::cloud::{Columns, PointChunk};
-use zedi::filter::parse_roi;
+use zedi::filter::{parse_roi, RoiSpec};
 use zedi::fit::MsacParams;
+use zedi::io::units::{in_metres, CloudUnits, UnitsOption};
 use zedi::io::write::{self, OutFormat, WriteOptions};
 use zedi::stream::{for_each_chunk, progress};
 
@@ -37,19 +38,23 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
             a.out.display()
         );
     }
-    let params = clean_params(&a.opts)?;
+    // The options as given, in the cloud's units (and checked before anything is read).
+    let asked = clean_params(&a.opts, &CloudUnits::metres())?;
     zedi::io::guard::note_input(&a.input);
     zedi::io::guard::check_output(&a.out)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.opts.units, source.meta().srs.as_ref())?;
+    let params = clean_params(&a.opts, &units)?;
     // Two passes to clean, a third to write.
     progress::plan_passes(3);
-    let copc = within_roi(g, source.as_ref(), &params)?;
+    let copc = within_roi(g, source.as_ref(), &asked)?;
     let source: &dyn zedi::io::Source = match &copc {
         Some(b) => b,
         None => source.as_ref(),
     };
-    let mut done = clean(source, &g.stream, &params)?;
+    // Cleaned in metres; the points are written in the cloud's units, from the file.
+    let mut done = clean(in_metres(source, &units).as_ref(), &g.stream, &params)?;
     tell(g, &done);
     g.explain(&super::explain::clean_lines(&done.report));
 
@@ -67,6 +72,7 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
             "points_decoded": decoded, "of_points": sel.of_points,
         });
     }
+    json["units"] = serde_json::to_value(&units)?;
     json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
     if a.json {
         print(&(serde_json::to_string_pretty(&json)? + "\n"))
@@ -116,6 +122,23 @@ fn within_roi(
         ));
     }
     Ok(bounded)
+}
+
+/// The units of a source whose CRS is `srs` under `--units OPTION`, told once on stderr when
+/// they are not metres (and when the option contradicts the CRS).
+pub(crate) fn cloud_units(
+    g: &Global,
+    option: &str,
+    srs: Option<&zedi::io::srs::Srs>,
+) -> Result<CloudUnits> {
+    let units = CloudUnits::resolve(&units_option(option)?, srs);
+    for w in [units.contradiction(srs), units.note(srs)]
+        .into_iter()
+        .flatten()
+    {
+        g.warn(&w);
+    }
+    Ok(units)
 }
 
 /// Prints the cleaning's warnings, and what was chosen and why.
@@ -216,8 +239,14 @@ pub(crate) fn write_points(
     Ok(written)
 }
 
-/// The cleaning parameters of the command line, checked.
-pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
+/// `--units`, checked.
+pub(crate) fn units_option(s: &str) -> Result<UnitsOption> {
+    UnitsOption::parse(s).map_err(|m| Usage(m).into())
+}
+
+/// The cleaning parameters of the command line, checked, in metres: the lengths and coordinates
+/// given are in the cloud's `units` (the defaults are metres).
+pub(crate) fn clean_params(o: &CleanOptions, u: &CloudUnits) -> Result<CleanParams> {
     let usage = |m: String| anyhow::Error::from(Usage(m));
     let reference = parse_vector(&o.plane_reference).ok_or_else(|| {
         usage(format!(
@@ -233,8 +262,8 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         (l::CLUSTER_DISTANCE, o.cluster_distance),
         (l::SOR_STD_RATIO, o.sor_std_ratio),
         (l::TILE, o.tile),
-        (l::VOXEL, Some(o.voxel)),
-        (l::ROI_MARGIN, Some(o.roi_margin)),
+        (l::VOXEL, o.voxel),
+        (l::ROI_MARGIN, o.roi_margin),
         (l::PLANE_MAX_ANGLE, Some(o.plane_max_angle)),
         (l::SOR_K, Some(o.sor_k as f64)),
         (l::MIN_CLUSTER_POINTS, Some(o.min_cluster_points as f64)),
@@ -268,11 +297,16 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
             ))
         })?),
     };
+    units_option(&o.units)?;
+    let h = |v: Option<f64>| v.map(|v| u.h(v));
     Ok(CleanParams {
-        roi: parse_roi(&o.roi, o.roi_relative).map_err(usage)?,
-        roi_margin_m: o.roi_margin,
+        roi: roi_in_metres(parse_roi(&o.roi, o.roi_relative).map_err(usage)?, u),
+        roi_margin_m: h(o.roi_margin).unwrap_or(published.roi_margin_m),
         plane: MsacParams {
-            max_distance: o.plane_distance.unwrap_or(published.plane.max_distance),
+            max_distance: o
+                .plane_distance
+                .map(|v| u.v(v))
+                .unwrap_or(published.plane.max_distance),
             reference: Some(reference),
             max_angle_deg: o.plane_max_angle,
             seed: o.seed,
@@ -280,12 +314,12 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         },
         sor_k: o.sor_k,
         sor_std_ratio: o.sor_std_ratio.unwrap_or(published.sor_std_ratio),
-        cluster_distance_m: o.cluster_distance.unwrap_or(published.cluster_distance_m),
+        cluster_distance_m: h(o.cluster_distance).unwrap_or(published.cluster_distance_m),
         min_cluster_points: o.min_cluster_points,
-        voxel_m: o.voxel,
-        tile_m: o.tile,
+        voxel_m: h(o.voxel).unwrap_or(published.voxel_m),
+        tile_m: h(o.tile),
         memory_bytes: memory,
-        radius_outliers: radius,
+        radius_outliers: radius.map(|(r, n)| (u.h(r), n)),
         force_spill: o.spill,
         derive,
         ground_model: match o.ground {
@@ -294,6 +328,19 @@ pub(crate) fn clean_params(o: &CleanOptions) -> Result<CleanParams> {
         },
         ..CleanParams::default()
     })
+}
+
+/// An explicit ROI box in the cloud's units, in metres.
+fn roi_in_metres(roi: RoiSpec, u: &CloudUnits) -> RoiSpec {
+    match roi {
+        RoiSpec::Box { x, y, z, relative } => RoiSpec::Box {
+            x: x.map(|v| u.h(v)),
+            y: y.map(|v| u.h(v)),
+            z: z.map(|z| z.map(|v| u.v(v))),
+            relative,
+        },
+        other => other,
+    }
 }
 
 fn parse_radius(s: &str) -> Option<(f64, usize)> {

@@ -6,11 +6,12 @@ use anyhow::{Context, Result};
 use clap::{parser::ValueSource, ArgMatches, Args};
 
 use super::args::{CleanOptions, HoughArgs};
-use super::clean::{clean_params, memory_option, summary, tell};
+use super::clean::{clean_params, cloud_units, memory_option, summary, tell, units_option};
 use super::{print, Global, Usage};
 use zedi::clean::{clean, CleanReport, PlaneReport};
 use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
+use zedi::io::units::{in_metres, CloudUnits};
 use zedi::pipeline::{ground_under, sample_points};
 use zedi::stream::progress;
 
@@ -27,9 +28,14 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             given.join(", ")
         )));
     }
-    // Checked before anything is read, as every usage error.
-    let clean_params = a.clean.then(|| clean_params(&a.opts)).transpose()?;
-    let memory = match &clean_params {
+    // Checked before anything is read, as every usage error; made again in metres once the
+    // units are known.
+    let asked = a
+        .clean
+        .then(|| clean_params(&a.opts, &CloudUnits::metres()))
+        .transpose()?;
+    units_option(&a.opts.units)?;
+    let memory = match &asked {
         Some(c) => c.memory_bytes,
         None => memory_option(&a.opts.memory)?,
     };
@@ -41,7 +47,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         (l::DX, a.dx),
         (l::BASE_Z, a.base_z),
         (l::APEX_BAND, Some(a.apex_band)),
-        (l::PIXEL, Some(a.pixel)),
+        (l::PIXEL, a.pixel),
     ] {
         if let Some(v) = v {
             r.check_option(v).map_err(usage)?;
@@ -55,9 +61,11 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         base_z: a.base_z,
         memory_bytes: memory,
         apex_band: a.apex_band,
-        pixel_m: a.pixel,
         ..HoughParams::default()
     };
+    if let Some(p) = a.pixel {
+        params.pixel_m = p;
+    }
     // Settings the library would refuse are usage errors (exit 2): check before reading.
     params
         .validate()
@@ -69,8 +77,17 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     }
     let path = &a.input;
     let name = path.display().to_string();
-    let source = zedi::io::open(path)?;
-    source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let file = zedi::io::open(path)?;
+    file.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.opts.units, file.meta().srs.as_ref())?;
+    let clean_params = a.clean.then(|| clean_params(&a.opts, &units)).transpose()?;
+    // The lengths given are in the cloud's units; the transform runs in metres.
+    params.dx = units.h(params.dx);
+    params.base_z = params.base_z.map(|z| units.v(z));
+    if let Some(p) = a.pixel {
+        params.pixel_m = units.h(p);
+    }
+    let source = in_metres(file.as_ref(), &units);
     // The sample is held whole (24 bytes a point, at most the cloud's) beside the transform's
     // own memory.
     let meta = source.meta();
@@ -160,6 +177,7 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         if let Some(c) = &cleaned {
             json["clean"] = serde_json::to_value(c)?;
         }
+        json["units"] = serde_json::to_value(&units)?;
         json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
         json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
         print(&(serde_json::to_string_pretty(&json)? + "\n"))
@@ -168,14 +186,14 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     }
 }
 
-/// The long names of the cleaning options given on the command line, `--memory` aside (it is
-/// also the transforms' budget, so it applies without `--clean`).
+/// The long names of the cleaning options given on the command line, `--memory` and `--units`
+/// aside (the transforms' budget and the cloud's units apply without `--clean` too).
 fn cleaning_options_given(m: &ArgMatches) -> Vec<String> {
     CleanOptions::augment_args(clap::Command::new("cleaning"))
         .get_arguments()
         .filter(|arg| {
             let id = arg.get_id().as_str();
-            id != "memory" && m.value_source(id) == Some(ValueSource::CommandLine)
+            id != "memory" && id != "units" && m.value_source(id) == Some(ValueSource::CommandLine)
         })
         .map(|arg| format!("--{}", arg.get_long().unwrap_or(arg.get_id().as_str())))
         .collect()

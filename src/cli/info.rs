@@ -37,6 +37,8 @@ struct Report {
     zedi_version: &'static str,
     /// The coordinate reference system the file declares (null when none).
     srs: Option<zedi::io::srs::Srs>,
+    /// The units the measuring commands take the coordinates in by default (`--units auto`).
+    units: zedi::io::units::CloudUnits,
     #[serde(skip_serializing_if = "Option::is_none")]
     tiles: Option<zedi::tiles::GridSummary>,
     /// Whether the file is COPC (a LAZ 1.4 octree), and its hierarchy's facts when it is.
@@ -332,6 +334,10 @@ fn header_fields(meta: &zedi::io::Meta, scans: &[zedi::io::ScanInfo], seconds: f
         peak_rss_bytes: zedi::memory::peak_rss_bytes(),
         zedi_version: env!("CARGO_PKG_VERSION"),
         srs: meta.srs.clone(),
+        units: zedi::io::units::CloudUnits::resolve(
+            &zedi::io::units::UnitsOption::Auto,
+            meta.srs.as_ref(),
+        ),
         tiles: None,
         copc: copc.is_some(),
         copc_hierarchy: copc,
@@ -422,6 +428,12 @@ fn text(r: &Report) -> String {
     }
     if let Some(srs) = &r.srs {
         s += &format!("crs         {}{}\n", srs.label(), units_text(srs));
+    }
+    if !r.units.is_metres() {
+        s += &format!(
+            "units       {}, from the CRS: measured in metres (--units)\n",
+            r.units.describe()
+        );
     }
     if let Some(c) = &r.copc_hierarchy {
         s += &format!(

@@ -6,12 +6,13 @@ use anyhow::{Context, Result};
 use serde_json::json;
 
 use super::args::{CleanOptions, ParamsArg, RunArgs, VolumeOptions};
-use super::clean::{clean_params, memory_option};
+use super::clean::{clean_params, cloud_units, memory_option, units_option};
 use super::volume::volume_params;
 use super::{print, Exit, Global, Usage};
 use zedi::damage::verdict::Status;
 use zedi::damage::Overrides;
 use zedi::io::guard::Cleanup;
+use zedi::io::units::CloudUnits;
 use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams, RunResult};
 use zedi::profile::Profile;
@@ -101,17 +102,15 @@ pub(crate) fn run_to(
         center,
         yaw_deg: a.yaw,
     };
-    let (mut params, mut parameters) = run_params(&a.clean, &a.volume, overrides, a.tolerance)?;
-    parameters["hough"] = json!(a.hough);
-    if a.hough {
-        params.hough = Some(zedi::hough::HoughParams {
-            memory_bytes: params.clean.memory_bytes,
-            ..zedi::hough::HoughParams::default()
-        });
-    }
+    // Checked before anything is read; made again in metres once the units are known.
+    run_params(
+        &a.clean,
+        &a.volume,
+        overrides,
+        a.tolerance,
+        &CloudUnits::metres(),
+    )?;
     view_points_option(a.view_points)?;
-    params.view_points = a.view_points;
-    parameters["view_points"] = json!(a.view_points);
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
     if !a.force {
@@ -133,6 +132,18 @@ pub(crate) fn run_to(
         .with_context(|| format!("{}: cannot create", dir.display()))?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.clean.units, source.meta().srs.as_ref())?;
+    let (mut params, mut parameters) =
+        run_params(&a.clean, &a.volume, overrides, a.tolerance, &units)?;
+    parameters["hough"] = json!(a.hough);
+    if a.hough {
+        params.hough = Some(zedi::hough::HoughParams {
+            memory_bytes: params.clean.memory_bytes,
+            ..zedi::hough::HoughParams::default()
+        });
+    }
+    params.view_points = a.view_points;
+    parameters["view_points"] = json!(a.view_points);
     if a.keep_cloud {
         params.keep_cloud = Some(files.cloud.clone());
     }
@@ -193,12 +204,14 @@ fn result_hough(r: &RunResult) -> Option<String> {
 }
 
 /// The run's parameters from the command-line options, checked, and their JSON as the report
-/// records them.
+/// records them: in metres, the lengths and coordinates given being in the cloud's `units`
+/// (which `CloudUnits::metres()` takes as they are, to check them, or to record them as given).
 pub(crate) fn run_params(
     clean: &CleanOptions,
     volume: &VolumeOptions,
     overrides: Overrides,
     tolerance: Option<f64>,
+    units: &CloudUnits,
 ) -> Result<(RunParams, serde_json::Value)> {
     let memory = memory_option(&clean.memory)?;
     use zedi::limits as l;
@@ -211,13 +224,20 @@ pub(crate) fn run_params(
             r.check_option(v).map_err(Usage)?;
         }
     }
-    let mut volume_p = volume_params(volume, memory)?;
+    let mut volume_p = volume_params(volume, memory, units)?;
     // The published method bridges nothing: its runs are reproduced exactly.
     if clean.params == ParamsArg::Published && volume_p.bridge_m.is_none() {
         volume_p.bridge_m = Some(0.0);
     }
+    let overrides = Overrides {
+        base_z: overrides.base_z.map(|z| units.v(z)),
+        center: overrides.center.map(|c| c.map(|v| units.h(v))),
+        yaw_deg: overrides.yaw_deg,
+    };
+    let tolerance = tolerance.map(|t| units.h(t));
     let params = RunParams {
-        clean: clean_params(clean)?,
+        units: units.clone(),
+        clean: clean_params(clean, units)?,
         volume: volume_p,
         overrides,
         tolerance_m: tolerance,
@@ -232,6 +252,7 @@ pub(crate) fn run_params(
         "center": overrides.center,
         "yaw_deg": overrides.yaw_deg,
         "tolerance_m": tolerance,
+        "units": units_option(&clean.units)?.spec(),
     });
     Ok((params, json))
 }

@@ -20,11 +20,12 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use serde_json::{json, Value};
 
-use super::args::{LogFormat, SurveyArgs, SurveyMergeArgs};
+use super::args::{CleanOptions, LogFormat, SurveyArgs, SurveyMergeArgs, VolumeOptions};
 use super::run::{run_params, write_report, ReportFiles};
 use super::{Exit, Global, Usage};
 use zedi::damage::Overrides;
 use zedi::io::guard::{Cleanup, FileId};
+use zedi::io::units::CloudUnits;
 use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams};
 use zedi::profile::Profile;
@@ -87,10 +88,38 @@ impl Log {
 /// A site ready to measure: its catalog entry, parameters, reference and content key.
 struct Planned {
     site: Site,
+    /// The parameters as given (lengths in the cloud's units), which the key holds.
     params: RunParams,
-    parameters: Value,
+    /// The options they come from, to make them again in metres once the units are known.
+    options: SiteOptions,
     profile: Profile,
     key: String,
+}
+
+/// A site's options: the command line's, with the catalog entry's own values.
+struct SiteOptions {
+    clean: CleanOptions,
+    volume: VolumeOptions,
+    overrides: Overrides,
+    tolerance: Option<f64>,
+}
+
+impl SiteOptions {
+    /// The run's parameters and their JSON in metres, under `units`.
+    fn params(&self, units: &CloudUnits, view_points: usize) -> Result<(RunParams, Value)> {
+        let (mut params, mut parameters) = run_params(
+            &self.clean,
+            &self.volume,
+            self.overrides,
+            self.tolerance,
+            units,
+        )
+        .map_err(|e| anyhow::anyhow!("{}", super::one_line(&e)))?;
+        // The 3-D view's sample is part of the site's report.
+        params.view_points = view_points;
+        parameters["view_points"] = json!(view_points);
+        Ok((params, parameters))
+    }
 }
 
 pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
@@ -102,7 +131,13 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     };
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     // The command line's own parameters first: a bad option is a usage error (exit 2).
-    let (given, _) = run_params(&a.clean, &a.volume, Overrides::default(), a.tolerance)?;
+    let (given, _) = run_params(
+        &a.clean,
+        &a.volume,
+        Overrides::default(),
+        a.tolerance,
+        &CloudUnits::metres(),
+    )?;
     super::run::view_points_option(a.view_points)?;
     // Routing holds an eighth of --memory (parsed once, with the other options).
     let budget = given.clean.memory_bytes / 8;
@@ -176,6 +211,8 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     let mut measured = 0;
     // The mosaics' coordinate system (the first that states one), for the reports and the map.
     let mut srs: Option<zedi::io::srs::Srs> = None;
+    // The units notes told so far (each once per run).
+    let mut told: Vec<String> = Vec::new();
     if !todo.is_empty() {
         let t = Instant::now();
         let sources = a
@@ -189,7 +226,10 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 .iter()
                 .for_each(|w| log.event("warn", "warning", None, w, json!({})));
         }
-        srs = sources.iter().find_map(|s| s.meta().srs.clone());
+        // Each mosaic's, for the units under `--units auto`.
+        let mosaic_srs: Vec<Option<zedi::io::srs::Srs>> =
+            sources.iter().map(|s| s.meta().srs.clone()).collect();
+        srs = mosaic_srs.iter().flatten().next().cloned();
         let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
         // One pass over each mosaic, then two over each site's points.
         progress::plan_passes(sources.len() as u32);
@@ -225,7 +265,12 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                 )),
                 // A site fails alone, even by a bug: the others are still measured.
                 Some((path, _)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    measure(g, a, p, path, srs.as_ref(), &log)
+                    let here = Here {
+                        srs: srs.as_ref(),
+                        mosaic_srs: &mosaic_srs,
+                        told: &mut told,
+                    };
+                    measure(g, a, p, path, here, &log)
                 }))
                 .unwrap_or_else(|payload| {
                     Err(anyhow::anyhow!(
@@ -390,11 +435,14 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
         plane_max_angle => clean.plane_max_angle,
         sor_k => clean.sor_k,
         min_cluster_points => clean.min_cluster_points,
-        roi_margin => clean.roi_margin,
-        voxel => clean.voxel,
         seed => clean.seed,
         closing => volume.closing,
     );
+    clean.roi_margin = p.roi_margin.or(clean.roi_margin);
+    clean.voxel = p.voxel.or(clean.voxel);
+    if let Some(u) = &p.units {
+        clean.units = u.clone();
+    }
     volume.slice = p.slice.or(volume.slice);
     volume.cell = p.cell.or(volume.cell);
     let overrides = Overrides {
@@ -402,12 +450,15 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
         center: None,
         yaw_deg: p.yaw,
     };
-    let (mut params, mut parameters) =
-        run_params(&clean, &volume, overrides, p.tolerance.or(a.tolerance))
-            .map_err(|e| anyhow::anyhow!("{}", super::one_line(&e)))?;
-    // The 3-D view's sample is part of the site's report.
-    params.view_points = a.view_points;
-    parameters["view_points"] = json!(a.view_points);
+    let options = SiteOptions {
+        clean,
+        volume,
+        overrides,
+        tolerance: p.tolerance.or(a.tolerance),
+    };
+    // As given: the key does not depend on what the mosaics' CRS says (their identity is in
+    // it already).
+    let (params, parameters) = options.params(&CloudUnits::metres(), a.view_points)?;
     let reference = std::fs::read(&site.reference_path)
         .with_context(|| format!("{}", site.reference_path.display()))?;
     let profile = Profile::load(&site.reference_path)?;
@@ -421,10 +472,20 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
     Ok(Planned {
         site: site.clone(),
         params,
-        parameters,
+        options,
         profile,
         key,
     })
+}
+
+/// What the mosaics say about the sites' coordinates.
+struct Here<'a> {
+    /// The mosaics' CRS (the first that states one).
+    srs: Option<&'a zedi::io::srs::Srs>,
+    /// Each mosaic's.
+    mosaic_srs: &'a [Option<zedi::io::srs::Srs>],
+    /// The units notes told so far.
+    told: &'a mut Vec<String>,
 }
 
 /// Measures one site from its spill file and writes its report into DIR/<id>/; with the result,
@@ -434,13 +495,28 @@ fn measure(
     a: &SurveyArgs,
     p: &Planned,
     spill: &Path,
-    srs: Option<&zedi::io::srs::Srs>,
+    here: Here,
     log: &Log,
 ) -> Result<(SiteResult, Option<u64>)> {
+    let srs = here.srs;
+    let option = super::clean::units_option(&p.options.clean.units)?;
+    let units = CloudUnits::resolve_all(&option, here.mosaic_srs).map_err(anyhow::Error::msg)?;
+    let notes = here.mosaic_srs.iter().flat_map(|s| {
+        [units.contradiction(s.as_ref()), units.note(s.as_ref())]
+            .into_iter()
+            .flatten()
+    });
+    for w in notes.collect::<Vec<_>>() {
+        if !here.told.contains(&w) {
+            log.event("warn", "units", None, &w, json!({"units": units}));
+            here.told.push(w);
+        }
+    }
+    let (params, parameters) = p.options.params(&units, a.view_points)?;
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
-    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &p.params)
+    let result = pipeline::run(source.as_ref(), &g.stream, &p.profile, &params)
         .map_err(|e| anyhow::anyhow!(e.to_string().replace(&name, "its points")))?;
     let sample = result.view.clone();
     if g.verbose > 0 {
@@ -462,7 +538,7 @@ fn measure(
             .join(", "),
         p.site.id
     );
-    let mut json = report::to_json(&result, &input, &p.site.reference, p.parameters.clone());
+    let mut json = report::to_json(&result, &input, &p.site.reference, parameters);
     json["site"] = json!({"id": p.site.id, "name": p.site.name, "area": p.site.area});
     let dir = a.out.join(&p.site.id);
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -482,7 +558,7 @@ fn measure(
     let memory_bound = result
         .volume
         .fitted_to_memory
-        .then_some(p.params.volume.memory_bytes);
+        .then_some(params.volume.memory_bytes);
     let site = SiteResult {
         id: p.site.id.clone(),
         status: serde_json::to_value(result.verdict.status)?

@@ -3,12 +3,18 @@
 use anyhow::Result;
 
 use super::args::{AreaArg, VolumeArgs, VolumeOptions};
-use super::clean::memory_option;
+use super::clean::{cloud_units, memory_option, units_option};
 use super::{print, Global, Usage};
+use zedi::io::units::{in_metres, CloudUnits};
 use zedi::volume::{self, AreaMethod, VolumeParams};
 
-/// The integrator's parameters of the command line, checked.
-pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumeParams> {
+/// The integrator's parameters of the command line, checked, in metres: the lengths given are
+/// in the cloud's `units`.
+pub(crate) fn volume_params(
+    o: &VolumeOptions,
+    memory: u64,
+    u: &CloudUnits,
+) -> Result<VolumeParams> {
     use zedi::limits as l;
     for (r, v) in [
         (l::SLICE, o.slice),
@@ -21,15 +27,15 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
         }
     }
     Ok(VolumeParams {
-        cell_m: o.cell,
-        slice_m: o.slice,
+        cell_m: o.cell.map(|v| u.h(v)),
+        slice_m: o.slice.map(|v| u.v(v)),
         area: match o.area {
             AreaArg::Raster => AreaMethod::Raster,
             AreaArg::Convex => AreaMethod::Convex,
             AreaArg::Alpha => AreaMethod::Alpha,
         },
         closing: o.closing,
-        bridge_m: o.bridge,
+        bridge_m: o.bridge.map(|v| u.h(v)),
         memory_bytes: memory,
         ..VolumeParams::default()
     })
@@ -37,11 +43,15 @@ pub(crate) fn volume_params(o: &VolumeOptions, memory: u64) -> Result<VolumePara
 
 pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
     let memory = memory_option(&a.memory)?;
-    let params = volume_params(&a.opts, memory)?;
+    volume_params(&a.opts, memory, &CloudUnits::metres())?;
+    units_option(&a.units)?;
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.units, source.meta().srs.as_ref())?;
+    let params = volume_params(&a.opts, memory, &units)?;
+    let metric = in_metres(source.as_ref(), &units);
     let points = zedi::stream::Streamed {
-        source: source.as_ref(),
+        source: metric.as_ref(),
         opts: &g.stream,
     };
     // Bounds, spacing (unless both --cell and --slice are given) and occupancy.
@@ -53,6 +63,7 @@ pub(crate) fn run(g: &Global, a: &VolumeArgs) -> Result<()> {
     g.debug(&super::explain::lattice_line(&r));
     if a.json {
         let mut json = serde_json::to_value(&r)?;
+        json["units"] = serde_json::to_value(&units)?;
         json["stages"] = serde_json::to_value(&m.stages)?;
         json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
         json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));

@@ -141,19 +141,14 @@ impl Srs {
         Some(srs)
     }
 
-    /// A warning when the horizontal units are not metres (zedi's defaults are metres), naming
-    /// the units; `None` for metres or unknown units.
+    /// A warning when the coordinates are geographic (angles: zedi measures lengths), naming
+    /// the units; `None` for length units, which the measuring commands convert to metres
+    /// (`io::units`), or unknown ones.
     pub fn units_warning(&self, extent_x: Option<f64>) -> Option<String> {
         let u = self.units.horizontal.as_ref()?;
         let crs = self.label();
         match u.metres {
-            Some(_) if u.is_metre() => None,
-            Some(m) => Some(format!(
-                "coordinates are in {} ({m} m each, CRS {crs}), not metres: zedi's distances and \
-                 defaults (ROI, plane and cluster distances, voxel sizes) are in the cloud's own \
-                 units, so give them in {} or convert the cloud to a metric CRS first",
-                u.name, u.name
-            )),
+            Some(_) => None,
             None => {
                 let odd = extent_x.is_some_and(|x| x.abs() > 360.0);
                 Some(format!(
@@ -553,7 +548,7 @@ mod tests {
         assert_eq!(s.epsg, Some(2994));
         assert_eq!(s.vertical_epsg, Some(6360));
         assert_eq!(s.units.horizontal.as_ref().unwrap().metres, Some(0.3048));
-        assert!(s.units_warning(None).unwrap().contains("foot"));
+        assert!(s.units_warning(None).is_none());
     }
 
     #[test]

@@ -45,10 +45,11 @@ pub fn to_html(r: &RunResult, page: &Page) -> String {
     let _ = write!(
         s,
         "<!doctype html><html lang=en><meta charset=utf-8><title>zedi: {t}</title><style>{STYLE}</style><body>\
-<h1>zedi report: {t}</h1><p class=files>cloud <code>{}</code> · reference <code>{}</code> · coordinates {} · zedi {}</p>",
+<h1>zedi report: {t}</h1><p class=files>cloud <code>{}</code> · reference <code>{}</code> · coordinates {}{} · zedi {}</p>",
         escape(page.input),
         escape(page.reference),
         escape(&srs_name(page.srs)),
+        escape(&units_note(&r.units)),
         env!("CARGO_PKG_VERSION"),
         t = escape(page.title),
     );
@@ -154,6 +155,19 @@ plus a floor of {:.1} points for the spread between scans of one scene:</p><tabl
 }
 
 /// The coordinate system in a few words.
+/// ", in foot, 0.3048 m each (from the CRS), measured in metres" for a cloud not in metres.
+fn units_note(u: &crate::io::units::CloudUnits) -> String {
+    if u.is_metres() {
+        return String::new();
+    }
+    let from = match u.from {
+        crate::io::units::UnitsFrom::Crs => "from the CRS".to_string(),
+        crate::io::units::UnitsFrom::Option => format!("--units {}", u.option),
+        crate::io::units::UnitsFrom::Default => "by default".to_string(),
+    };
+    format!(", in {} ({from}); figures in metres", u.describe())
+}
+
 pub(crate) fn srs_name(srs: Option<&Srs>) -> String {
     match srs {
         None => "not stated by the file".into(),

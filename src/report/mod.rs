@@ -70,6 +70,7 @@ pub fn to_json(r: &RunResult, input: &str, reference: &str, params: Value) -> Va
         "stages": r.stages,
         "peak_rss_bytes": crate::memory::peak_rss_bytes(),
         "warnings": r.warnings,
+        "units": r.units,
         "parameters": used_params(r, params),
         "parameters_used": parameters_used(r),
     })

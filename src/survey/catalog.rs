@@ -127,6 +127,9 @@ pub struct SiteParams {
     pub base_z: Option<f64>,
     /// Rotation of the monument's faces, degrees.
     pub yaw: Option<f64>,
+    /// Units of the mosaics' coordinates, as `--units`: `auto`, `m`, `ft`, `us-ft` or metres
+    /// per unit.
+    pub units: Option<String>,
 }
 
 impl SiteParams {
@@ -155,6 +158,10 @@ impl SiteParams {
             if let Some(v) = v {
                 range.check(range.key, v)?;
             }
+        }
+        if let Some(u) = &self.units {
+            crate::io::units::UnitsOption::parse(u)
+                .map_err(|e| e.replacen("--units", "units", 1))?;
         }
         Ok(())
     }
