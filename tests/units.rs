@@ -293,3 +293,57 @@ fn a_bad_units_option_is_a_one_line_usage_error() {
         assert!(e.contains("--units"), "{e}");
     }
 }
+
+/// A survey of a mosaic in feet, its catalog's site in feet and `units = "ft"` on the site,
+/// gives the metre survey's figures (and says once what it did).
+#[test]
+fn a_survey_in_feet_gives_the_metre_figures() {
+    let d = tempfile::tempdir().unwrap();
+    synth_scene(
+        d.path(),
+        "mo.ply",
+        &["--sites", "1", "--points", "200000", "--seed", "2"],
+    );
+    let mosaic = d.path().join("mo.ply");
+    write_in_units(&mosaic, &d.path().join("m.xyz"), 1.0);
+    write_in_units(&mosaic, &d.path().join("ft.xyz"), FOOT);
+    let text = std::fs::read_to_string(d.path().join("mo.sites.toml")).unwrap();
+    let feet = text
+        .replace(
+            "center = [690500.000, 2340500.000]",
+            &format!("center = [{}, {}]", 690500.0 / FOOT, 2340500.0 / FOOT),
+        )
+        .replace("radius_m = 40.000", &format!("radius_m = {}", 40.0 / FOOT));
+    assert_ne!(
+        feet, text,
+        "the catalog's site is where the test expects it"
+    );
+    std::fs::write(d.path().join("ft.sites.toml"), feet + "units = \"ft\"\n").unwrap();
+    let survey = |catalog: &str, cloud: &str, out: &str| {
+        let out = d.path().join(out);
+        let r = zedi(&[
+            "survey",
+            s(&d.path().join(catalog)),
+            s(&d.path().join(cloud)),
+            "--out",
+            s(&out),
+            "--view-points",
+            "0",
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        let report: Value =
+            serde_json::from_slice(&std::fs::read(out.join("site-01/report.json")).unwrap())
+                .unwrap();
+        (report, stderr(&r))
+    };
+    let (m, _) = survey("mo.sites.toml", "m.xyz", "m");
+    let (ft, err) = survey("ft.sites.toml", "ft.xyz", "ft");
+    assert_eq!(err.matches("coordinates in foot").count(), 1, "{err}");
+    assert_eq!(m["units"]["from"], "default");
+    assert_eq!(ft["units"]["from"], "option");
+    assert_eq!(ft["parameters"]["units"], "ft");
+    let (dm, df) = (num(&m["damage_percent"]), num(&ft["damage_percent"]));
+    assert!((dm - df).abs() < 0.1, "{dm} vs {df}");
+    let (vm, vf) = (num(&m["volume_m3"]), num(&ft["volume_m3"]));
+    assert!((vm - vf).abs() < 0.01 * vm, "{vm} vs {vf}");
+}

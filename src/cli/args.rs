@@ -88,9 +88,9 @@ pub(crate) enum Command {
     ///
     /// The cloud is cut into horizontal slabs (--slice thick), each slab's cross-section is
     /// rasterised on cells of --cell, the ring of scanned surface filled, and the volume is the sum
-    /// of area × thickness. Any closed scanned object works, in any units; the defaults come from
-    /// the cloud's own measured point spacing. Memory is bounded by the occupied cells, not the
-    /// points.
+    /// of area × thickness. Any closed scanned object works, in any units (in m³ when --units or
+    /// the file's CRS says what they are); the defaults come from the cloud's own measured point
+    /// spacing. Memory is bounded by the occupied cells, not the points.
     Volume(VolumeArgs),
     /// The whole pipeline on a survey cloud: clean → volume → damage against a reference.
     ///
