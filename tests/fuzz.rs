@@ -80,7 +80,7 @@ proptest! {
 
 /// The seeds of tools/fuzz are valid inputs of their targets (a seed that stopped reading would
 /// leave the fuzzer exploring error paths only): every cloud seed reads whole, minus the byte
-/// that picks its name and chunk size; the catalog, profile and drawing seeds load.
+/// that picks its name and chunk size; the catalog, profile, drawing and survey-state seeds load.
 #[test]
 fn fuzz_seeds_are_valid_inputs() {
     let seeds = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/fuzz/seeds");
@@ -118,6 +118,27 @@ fn fuzz_seeds_are_valid_inputs() {
         let p = zedi::profile::Profile::parse(&text, &f, d.path()).unwrap();
         assert!(p.volume() > 0.0);
     }
+    // The survey state: the first byte picks state.json, a shard's summary.json or the .lock.
+    let mut picked = [0; 3];
+    for f in files("survey") {
+        let b = std::fs::read(&f).unwrap();
+        let (pick, bytes) = b.split_first().unwrap();
+        picked[usize::from(pick % 3)] += 1;
+        let n = match pick % 3 {
+            0 => zedi::survey::state::State::parse(bytes, &f).map(|s| s.sites.len()),
+            1 => zedi::survey::summary::Summary::parse(bytes, &f).map(|s| s.sites.len()),
+            _ => Ok(
+                zedi::survey::state::lock_owner(std::str::from_utf8(bytes).unwrap())
+                    .map_or(0, |_| 1),
+            ),
+        }
+        .unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+        assert!(n >= 1, "{}", f.display());
+    }
+    assert!(
+        picked.iter().all(|&n| n > 0),
+        "a seed for each file: {picked:?}"
+    );
     let image = std::fs::read_to_string(seeds.join("profile/image.toml")).unwrap();
     for f in files("drawing") {
         std::fs::copy(&f, d.path().join("d.png")).unwrap();

@@ -250,6 +250,96 @@ fn survey_merge_refuses_ids_that_escape_out() {
     assert!(!d.path().join("x/evil").exists(), "written beside --out");
 }
 
+/// survey-merge checks a shard's summary.json whole before it reads or writes anything through
+/// it (the survey-state fuzz target's rule): a report elsewhere than `<id>/report.json`, an area
+/// a catalog would refuse, an inverted mosaic box.
+#[test]
+fn survey_merge_refuses_a_shard_summary_no_survey_wrote() {
+    let d = tempfile::tempdir().unwrap();
+    let shard = d.path().join("a/b/shard");
+    std::fs::create_dir_all(&shard).unwrap();
+    let base: serde_json::Value = serde_json::from_str(&shard_summary("one")).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = base.clone();
+        f(&mut v);
+        v.to_string()
+    };
+    for (json, what) in [
+        (
+            edit(&|v| v["sites"][0]["report"] = "../../evil/report.json".into()),
+            "is not 'one/report.json'",
+        ),
+        (
+            edit(&|v| v["sites"][0]["area"]["radius_m"] = (-1.0).into()),
+            "`radius_m` must be a number above 0",
+        ),
+        (
+            edit(&|v| v["sites"][0]["area"] = serde_json::json!({"roi": [[0, 0], [1, 1]]})),
+            "at least three",
+        ),
+        (
+            edit(&|v| v["mosaics"] = serde_json::json!([[1.0, 0.0, 0.0, 0.0]])),
+            "min ≤ max",
+        ),
+    ] {
+        std::fs::write(shard.join("summary.json"), json).unwrap();
+        let out = d.path().join("x/y/out");
+        let r = zedi(&["survey-merge", s(&shard), "--out", s(&out)]);
+        refused(&r, "summary.json", what);
+        assert!(!d.path().join("x").exists(), "{what}: nothing written");
+    }
+}
+
+/// A survey checks its state.json when it reads it back: every id a plain folder name that is
+/// its result's own, keys of 16 hex digits, reports at `<id>/report.json`; a state no run wrote
+/// is refused (exit 1, naming it) before any mosaic is read.
+#[test]
+fn survey_refuses_a_state_no_survey_wrote() {
+    let d = tempfile::tempdir().unwrap();
+    let (catalog, scene) = one_site_catalog(d.path(), "one");
+    let entry = |id: &str, key: &str, report: Option<String>| {
+        serde_json::json!({
+            "key": key,
+            "result": {"id": id, "status": "ok", "damage_percent": 1.0,
+                "damage_percent_interval": [0.5, 1.5], "volume_m3": 9.0,
+                "reference_volume_m3": 10.0, "report": report, "seconds": 0.0}
+        })
+    };
+    let key = "0123456789abcdef";
+    let good = entry("one", key, Some("one/report.json".into()));
+    for (sites, what) in [
+        (
+            serde_json::json!({"../../evil": entry("../../evil", key, None)}),
+            "'../../evil'",
+        ),
+        (
+            serde_json::json!({"one": entry("../x", key, None)}),
+            "holds the result of another site",
+        ),
+        (
+            serde_json::json!({"one": entry("one", "zz", None)}),
+            "not 16 hex digits",
+        ),
+        (
+            serde_json::json!({"one": entry("one", key, Some("../../evil/report.json".into()))}),
+            "is not 'one/report.json'",
+        ),
+        (
+            serde_json::json!({"one": good.clone(), "summary.json": entry("summary.json", key, None)}),
+            "the survey's own files",
+        ),
+    ] {
+        let out = d.path().join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        let state = serde_json::json!({"version": 1, "sites": sites});
+        std::fs::write(out.join("state.json"), state.to_string()).unwrap();
+        let r = survey(&catalog, &[&scene], &out);
+        refused(&r, "state.json", what);
+        assert!(!out.join("summary.json").exists(), "{what}: no summary");
+        assert!(!out.join("one").exists(), "{what}: nothing measured");
+    }
+}
+
 /// A catalog of one site `id` around a synthetic scene, and the scene.
 fn one_site_catalog(dir: &Path, id: &str) -> (std::path::PathBuf, std::path::PathBuf) {
     let scene = dir.join("scene.ply");

@@ -602,10 +602,8 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
     let mut srs = None;
     let out_canon = std::fs::canonicalize(&a.out)?;
     for dir in &a.dirs {
-        let path = dir.join("summary.json");
-        let bytes = std::fs::read(&path).with_context(|| path.display().to_string())?;
-        let s: Summary = serde_json::from_slice(&bytes)
-            .map_err(|e| zedi::Error::malformed(&path, e.to_string()))?;
+        // Checked whole before anything is read or written through its ids.
+        let s = Summary::load(dir)?;
         seconds += s.seconds;
         srs = srs.or(s.srs);
         for m in s.mosaics {
@@ -615,10 +613,6 @@ pub(crate) fn merge(g: &Global, a: &SurveyMergeArgs) -> Result<()> {
         }
         let same = std::fs::canonicalize(dir).is_ok_and(|d| d == out_canon);
         for site in s.sites {
-            // The ids name folders read and written below: validated as the catalog does.
-            zedi::survey::check_id(&site.result.id).map_err(|e| {
-                zedi::Error::malformed(&path, format!("site {e}; it cannot be merged"))
-            })?;
             if let Some(prev) = from.insert(site.result.id.clone(), dir.clone()) {
                 anyhow::bail!(
                     "site '{}' is in both {} and {}: were the shards of one --shard N?",

@@ -84,6 +84,52 @@ impl Area {
     }
 }
 
+impl Area {
+    /// Checks the numbers of an area wherever one is read (a catalog, a shard's summary.json):
+    /// finite, within ±[`MAX_COORD`], a radius above 0 and at most [`MAX_RADIUS`], a polygon of
+    /// 3 to [`MAX_ROI_VERTICES`] vertices.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        match self {
+            Area::Circle { center, radius_m } => {
+                if !finite(center) {
+                    return Err("`center` must be two finite numbers".into());
+                }
+                if !finite_coords(center) {
+                    return Err(format!(
+                        "`center` must be two numbers from {} to {}",
+                        crate::limits::num(-MAX_COORD),
+                        crate::limits::num(MAX_COORD)
+                    ));
+                }
+                let r = *radius_m;
+                if !(r.is_finite() && r > 0.0 && r <= MAX_RADIUS) {
+                    return Err(format!(
+                        "`radius_m` must be a number above 0 and at most {}, not {}",
+                        crate::limits::num(MAX_RADIUS),
+                        crate::limits::num(r)
+                    ));
+                }
+            }
+            Area::Polygon { roi } => {
+                if roi.len() < 3 || !roi.iter().all(|p| finite(p)) {
+                    return Err(
+                        "`roi` must be at least three [x, y] points of finite numbers".into(),
+                    );
+                }
+                if roi.len() > MAX_ROI_VERTICES || !roi.iter().all(finite_coords) {
+                    return Err(format!(
+                        "`roi` must have at most {MAX_ROI_VERTICES} vertices, each coordinate from {} to {}",
+                        crate::limits::num(-MAX_COORD),
+                        crate::limits::num(MAX_COORD)
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The bounding box `[xmin, ymin, xmax, ymax]` of `boxes` (inverted, min > max, when empty).
 pub fn union(boxes: impl IntoIterator<Item = [f64; 4]>) -> [f64; 4] {
     boxes.into_iter().fold(
@@ -318,41 +364,9 @@ fn finite_coords(p: &[f64; 2]) -> bool {
 fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
     let id = raw.id.ok_or("missing `id`")?;
     check_id(&id)?;
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
     let area = match (raw.center, raw.radius_m, raw.roi) {
-        (Some(center), Some(radius_m), None) => {
-            if !finite(&center) {
-                return Err("`center` must be two finite numbers".into());
-            }
-            if !finite_coords(&center) {
-                return Err(format!(
-                    "`center` must be two numbers from {} to {}",
-                    crate::limits::num(-MAX_COORD),
-                    crate::limits::num(MAX_COORD)
-                ));
-            }
-            if !(radius_m.is_finite() && radius_m > 0.0 && radius_m <= MAX_RADIUS) {
-                return Err(format!(
-                    "`radius_m` must be a number above 0 and at most {}, not {}",
-                    crate::limits::num(MAX_RADIUS),
-                    crate::limits::num(radius_m)
-                ));
-            }
-            Area::Circle { center, radius_m }
-        }
-        (None, None, Some(roi)) => {
-            if roi.len() < 3 || !roi.iter().all(|p| finite(p)) {
-                return Err("`roi` must be at least three [x, y] points of finite numbers".into());
-            }
-            if roi.len() > MAX_ROI_VERTICES || !roi.iter().all(finite_coords) {
-                return Err(format!(
-                    "`roi` must have at most {MAX_ROI_VERTICES} vertices, each coordinate from {} to {}",
-                    crate::limits::num(-MAX_COORD),
-                    crate::limits::num(MAX_COORD)
-                ));
-            }
-            Area::Polygon { roi }
-        }
+        (Some(center), Some(radius_m), None) => Area::Circle { center, radius_m },
+        (None, None, Some(roi)) => Area::Polygon { roi },
         (None, None, None) => return Err("give `center` and `radius_m`, or `roi`".into()),
         (_, _, Some(_)) => {
             return Err("give either `center` and `radius_m`, or `roi`, not both".into())
@@ -360,6 +374,7 @@ fn check(raw: RawSite, dir: &Path) -> std::result::Result<Site, String> {
         (Some(_), None, _) => return Err("`center` needs `radius_m`".into()),
         (None, Some(_), _) => return Err("`radius_m` needs `center`".into()),
     };
+    area.check()?;
     let reference = raw.reference.ok_or("missing `reference`")?;
     let reference_path = dir.join(&reference);
     if !reference_path.is_file() {

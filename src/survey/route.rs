@@ -196,7 +196,8 @@ pub fn route(
             let hb = h.bounds();
             b = [hb.min.x, hb.min.y, hb.max.x, hb.max.y];
         }
-        bounds.push((b[0] <= b[2]).then_some(b));
+        // A box state.json can hold and read back (an empty mosaic, a header's NaN: none).
+        bounds.push(super::state::valid_box(&b).then_some(b));
     }
     Ok(Routed {
         files: spill.finish()?,

@@ -135,9 +135,7 @@ impl State {
     pub fn load(dir: &Path) -> Result<State> {
         let path = dir.join("state.json");
         match std::fs::read(&path) {
-            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| {
-                Error::malformed(&path, format!("{e}; remove it to recompute every site"))
-            }),
+            Ok(bytes) => State::parse(&bytes, &path),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(State {
                 version: 1,
                 ..State::default()
@@ -146,11 +144,82 @@ impl State {
         }
     }
 
+    /// Parses and checks the bytes of a `state.json` (`path` names it in errors): every site id
+    /// is one a catalog accepts ([`super::check_id`]: a plain folder name) and is the id of its
+    /// result, whose report is `<id>/report.json` or none; every key is 16 hex digits; every
+    /// mosaic's box is finite with min ≤ max. The ids of state.json only select entries for the
+    /// catalog's sites, and its results go into summary.json, so a state that no run of zedi
+    /// wrote is refused rather than passed on.
+    pub fn parse(bytes: &[u8], path: &Path) -> Result<State> {
+        let bad = |msg: String| {
+            Error::malformed(path, format!("{msg}; remove it to recompute every site"))
+        };
+        let state: State = serde_json::from_slice(bytes).map_err(|e| bad(e.to_string()))?;
+        for (id, e) in &state.sites {
+            super::check_id(id).map_err(|m| bad(format!("site {m}")))?;
+            if e.result.id != *id {
+                return Err(bad(format!(
+                    "site '{id}' holds the result of another site ('{}')",
+                    e.result.id.escape_debug()
+                )));
+            }
+            check_report(&e.result).map_err(&bad)?;
+            if !is_key(&e.key) {
+                return Err(bad(format!(
+                    "site '{id}': key '{}' is not 16 hex digits",
+                    e.key.escape_debug()
+                )));
+            }
+        }
+        for (k, b) in &state.mosaic_bounds {
+            if !is_key(k) || !valid_box(b) {
+                return Err(bad(format!(
+                    "mosaic '{}': not 16 hex digits with a box of finite numbers, min ≤ max",
+                    k.escape_debug()
+                )));
+            }
+        }
+        Ok(state)
+    }
+
     /// Writes the state atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self).expect("invariant: the state serialises");
         write_file_atomic(&dir.join("state.json"), (json + "\n").as_bytes())
     }
+}
+
+/// Whether `key` is a content key as [`super::content_key`] writes it: 16 lowercase hex digits.
+fn is_key(key: &str) -> bool {
+    key.len() == 16
+        && key
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+}
+
+/// Whether `b` is a box `[xmin, ymin, xmax, ymax]` of finite numbers, min ≤ max.
+pub fn valid_box(b: &[f64; 4]) -> bool {
+    b.iter().all(|v| v.is_finite()) && b[0] <= b[2] && b[1] <= b[3]
+}
+
+/// Checks a result read back (state.json, a shard's summary.json): its report, when it has one,
+/// is `<id>/report.json`, as the survey writes it (it becomes a link in index.html, and
+/// survey-merge copies the report beside it).
+pub fn check_report(r: &SiteResult) -> std::result::Result<(), String> {
+    match &r.report {
+        Some(rep) if *rep != format!("{}/report.json", r.id) => Err(format!(
+            "site '{}': report '{}' is not '{}/report.json'",
+            r.id,
+            rep.escape_debug(),
+            r.id
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// The pid a lock file's text names (`None`: not a pid, as in a lock just created).
+pub fn lock_owner(text: &str) -> Option<u32> {
+    text.trim().parse::<u32>().ok()
 }
 
 /// The lock on a survey folder: `.lock`, created exclusively, holding the owner's pid; removed
@@ -205,7 +274,7 @@ impl Lock {
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
                     let text = std::fs::read_to_string(&path).unwrap_or_default();
-                    let pid = text.trim().parse::<u32>().ok();
+                    let pid = lock_owner(&text);
                     match pid {
                         Some(pid) if alive(pid) => return Ok(Locked::Busy { pid }),
                         // Just created, its pid not yet written: busy, not stale (pid 0 says
@@ -227,7 +296,7 @@ impl Lock {
         }
         let pid = std::fs::read_to_string(&path)
             .ok()
-            .and_then(|t| t.trim().parse().ok())
+            .and_then(|t| lock_owner(&t))
             .unwrap_or(0);
         Ok(Locked::Busy { pid })
     }

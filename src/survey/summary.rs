@@ -6,8 +6,11 @@ use std::fmt::Write;
 
 use serde::{Deserialize, Serialize};
 
-use super::catalog::{union, Area};
-use super::state::SiteResult;
+use std::path::Path;
+
+use super::catalog::{check_id, union, Area};
+use super::state::{check_report, valid_box, SiteResult};
+use crate::error::{Error, Result};
 use crate::report::html::escape;
 use crate::report::svg::{north_arrow, scale_bar, Frame};
 
@@ -43,6 +46,40 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// Reads and checks `dir/summary.json` as survey-merge does with a shard's.
+    pub fn load(dir: &Path) -> Result<Summary> {
+        let path = dir.join("summary.json");
+        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+        Summary::parse(&bytes, &path)
+    }
+
+    /// Parses and checks the bytes of a `summary.json` (`path` names it in errors). The ids
+    /// name folders that survey-merge reads and writes, so each is checked as the catalog checks
+    /// it ([`check_id`]: a plain name, never a path), and so are each site's report (none, or
+    /// `<id>/report.json`) and area, and the mosaics' boxes.
+    pub fn parse(bytes: &[u8], path: &Path) -> Result<Summary> {
+        let s: Summary =
+            serde_json::from_slice(bytes).map_err(|e| Error::malformed(path, e.to_string()))?;
+        let bad = |msg: String| Error::malformed(path, format!("{msg}; it cannot be merged"));
+        for site in &s.sites {
+            let id = &site.result.id;
+            check_id(id).map_err(|e| bad(format!("site {e}")))?;
+            check_report(&site.result).map_err(&bad)?;
+            site.area
+                .check()
+                .map_err(|e| bad(format!("site '{id}': {e}")))?;
+        }
+        if !s.mosaics.iter().all(valid_box) {
+            return Err(bad(
+                "a mosaic's box is not four finite numbers, min ≤ max".into()
+            ));
+        }
+        if !(s.seconds.is_finite() && s.seconds >= 0.0) {
+            return Err(bad(format!("seconds {} is not a duration", s.seconds)));
+        }
+        Ok(s)
+    }
+
     /// Sites that failed.
     pub fn failed(&self) -> usize {
         self.sites
