@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Time Open3D on zedi's cleaning stages.
 
-Usage: open3d_clean.py ROI.ply [--stages read,sor,plane,cluster] [--iters 1000]
+Usage: open3d_clean.py ROI.ply [--stages read,sor,plane,cluster] [--iters 1000] [--save F]
 
 Stages, each on the output of the one before:
   read     o3d.io.read_point_cloud
@@ -11,7 +11,10 @@ Stages, each on the output of the one before:
            then select_by_index(inliers, invert=True) to drop the plane.
            Open3D has no constraint on the normal; the found normal is reported.
   cluster  cluster_dbscan(eps=0.17, min_points=1)  (min_points=1 == Euclidean clustering)
-Prints one JSON object: seconds and points in/out per stage.
+Prints one JSON object: seconds and points in/out per stage (and, as each stage starts and
+ends, a JSON line on stderr: {"start": NAME}, then {"stage": NAME, "seconds": S}). --save F writes the cloud that
+enters clustering (after the stages run) to F, float x, y, z, so that a later invocation (or
+another peer) can cluster the same points.
 """
 import argparse
 import json
@@ -28,6 +31,7 @@ def main():
     ap.add_argument("--stages", default="read,sor,plane,cluster")
     ap.add_argument("--iters", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--save", help="write the cloud entering clustering here (PLY)")
     a = ap.parse_args()
     stages = a.stages.split(",")
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
@@ -36,9 +40,13 @@ def main():
     out = {"peer": "open3d", "version": o3d.__version__, "input": a.ply, "stages": []}
 
     def stage(name, n_in, fn):
+        # Each stage's start and time also go to stderr at once, so that a run ended by a
+        # timeout still tells which stages finished and which one it was in.
+        print(json.dumps({"start": name}), file=sys.stderr, flush=True)
         t = time.perf_counter()
         res = fn()
         dt = time.perf_counter() - t
+        print(json.dumps({"stage": name, "seconds": round(dt, 3)}), file=sys.stderr, flush=True)
         rec = {"stage": name, "seconds": round(dt, 3), "points_in": n_in}
         out["stages"].append(rec)
         return res, rec
@@ -69,6 +77,9 @@ def main():
         rec["plane_model"] = [round(float(v), 5) for v in model]
         rec["normal_tilt_deg"] = round(float(np.degrees(np.arccos(abs(nz[2])))), 3)
         rec["points_out"] = len(pcd.points)
+
+    if a.save:
+        o3d.io.write_point_cloud(a.save, pcd, write_ascii=False)
 
     if "cluster" in stages:
         n = len(pcd.points)
