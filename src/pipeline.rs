@@ -79,6 +79,12 @@ pub fn figure_parameters(parameters: &serde_json::Value) -> serde_json::Value {
 /// Default tolerance in cells: the band of a noisy surface spans about two cells, and its
 /// outer half must count.
 pub const TOLERANCE_CELLS: f64 = 2.0;
+
+/// Share of the volume closed along the reference (`damage::close_along`) that the interval
+/// allows the figure to be off by. Measured: a 10 M-point bulbous stupa, intact, with 30 holes
+/// had 15.5 % of its volume closed so and read 1.72 points high (11 %); at 0.15–2.5 M points
+/// the runs with holes were within 1.2 points.
+pub const ALONG_ERROR_SHARE: f64 = 0.15;
 /// Floor of the uncertainty half-width, percentage points: the spread of the estimate over
 /// seeds of one scene, which the sensitivities do not see (measured, docs/method.md).
 pub const INTERVAL_FLOOR_PP: f64 = 0.3;
@@ -238,7 +244,7 @@ pub fn run(
         .plane
         .as_ref()
         .map(|_| cleaned.report.params.plane.max_distance);
-    let sensitivities = sensitivities(
+    let mut sensitivities = sensitivities(
         &m,
         kept,
         profile,
@@ -248,6 +254,11 @@ pub fn run(
         plane_distance,
         damage.damage_percent,
     )?;
+    sensitivities.push(Sensitivity {
+        varied: "unseen surface closed along the reference",
+        change_pp: ALONG_ERROR_SHARE * 100.0 * along_m3
+            / damage.reference_volume_m3.max(f64::MIN_POSITIVE),
+    });
     let half = sensitivities
         .iter()
         .map(|s| s.change_pp * s.change_pp)
