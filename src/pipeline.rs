@@ -83,7 +83,8 @@ pub const TOLERANCE_CELLS: f64 = 2.0;
 /// Share of the volume closed along the reference (`damage::close_along`) that the interval
 /// allows the figure to be off by. Measured: a 10 M-point bulbous stupa, intact, with 30 holes
 /// had 15.5 % of its volume closed so and read 1.72 points high (11 %); at 0.15–2.5 M points
-/// the runs with holes were within 1.2 points.
+/// the runs with holes were within 1.2 points. It also stands for the placement's variations,
+/// which are measured on the sections closed along the placement found, not their own.
 pub const ALONG_ERROR_SHARE: f64 = 0.15;
 /// Floor of the uncertainty half-width, percentage points: the spread of the estimate over
 /// seeds of one scene, which the sensitivities do not see (measured, docs/method.md).
@@ -228,7 +229,9 @@ pub fn run(
     };
     check_views(profile, &params, &l, p.volume.memory_bytes, &path)?;
     let mut m = m;
-    let along_m3 = close_along(&mut m, profile, &placement);
+    // Under half the guard no variant measures a slab (halving the plane distance moves the
+    // guard by at most half of it).
+    let along_m3 = close_along(&mut m, profile, &placement, guard / 2.0);
     let mut damage = compare(&m, profile, &placement, &params);
     damage.along_m3 = along_m3;
     stages.push(Stage::since(
@@ -459,7 +462,7 @@ fn sensitivities(
 ) -> Result<Vec<Sensitivity>> {
     let cell = m.voxels.lattice.cell;
     let mut coarse = m.coarsened(2, vp.closing);
-    close_along(&mut coarse, profile, pl);
+    close_along(&mut coarse, profile, pl, params.guard_m / 2.0);
     let coarse_d = figures(&coarse, profile, &[(*pl, *params)])[0];
     let grid = (coarse_d - d).abs();
     drop(coarse);
@@ -472,7 +475,7 @@ fn sensitivities(
             continue;
         }
         let mut mv = m.other_points_coarsened(&points, 2, vp.closing)?;
-        close_along(&mut mv, profile, pl);
+        close_along(&mut mv, profile, pl, params.guard_m / 2.0);
         cluster = cluster.max((figures(&mv, profile, &[(*pl, *params)])[0] - coarse_d).abs());
     }
     let mut variants: Vec<(Placement, DamageParams)> = Vec::new();

@@ -177,24 +177,32 @@ impl Damage {
 /// Closes the sections of `m` along the reference placed at `pl` (`volume::along`): unseen
 /// surface is taken where the reference puts it; scanned surface more than a cell and the
 /// placement's width residual inside the reference's outline is a fracture face, and keeps its
-/// notch open. Returns the volume this added.
-pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement) -> f64 {
-    // `--bridge 0` turns the bridging off, this step with it (the published method).
-    if m.bridge.0 <= 0.0 {
+/// notch open. Slabs under `from_m` above the base (extrapolated by the guard) are left alone.
+/// Returns the volume this added.
+pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: f64) -> f64 {
+    // `--bridge 0` turns the bridging off, this step with it (the published method); without
+    // a width residual the placement was not fitted to the outline, and nothing is known of it.
+    let residual = pl.width_residual_m;
+    if m.bridge.0 <= 0.0 || !residual.is_finite() {
         return 0.0;
     }
     let l = m.voxels.lattice;
-    let residual = pl.width_residual_m.max(0.0);
-    let near = 1 + (residual / l.cell).ceil().min(l.nx.max(l.ny) as f64) as usize;
+    let near = 1
+        + (residual.max(0.0) / l.cell)
+            .ceil()
+            .min(l.nx.max(l.ny) as f64) as usize;
     let reference = |k: usize| {
         let a = l.bottom(k) - pl.base_z;
+        if a + l.slice <= from_m {
+            return None;
+        }
         let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
         let wide = widest(profile, a, b)?;
         let narrow = narrowest(profile, a, b).unwrap_or(wide);
         Some([wide, narrow].map(|s| section_mask(&l, pl, s)))
     };
     let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
-    added.iter().sum::<u64>() as f64 * l.cell * l.cell * l.slice
+    added.iter().sum::<f64>() * l.cell * l.cell * l.slice
 }
 
 /// The lattice columns and rows (first and last, inclusive) of the bounding box of a section

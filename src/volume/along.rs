@@ -30,24 +30,28 @@ const DEEP_SHARE: f64 = 0.5;
 
 /// Closes the slabs of `s` along the reference: `reference(k)` gives slab `k`'s widest and
 /// narrowest reference sections, each as a bit mask of the lattice's plane (the cells whose
-/// centres it holds), `None` where the slab has no reference. (A slab across a tier's step
-/// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within `near` cells of the reference's
-/// outline lie on it; regions no thicker than that are slivers between wall and outline and
-/// stay as they are. Returns the cells added per slab.
+/// centres it holds), `None` where the slab is not to be closed. (A slab across a tier's step
+/// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within
+/// `near` cells of the reference's outline lie on it; regions no thicker than that are slivers
+/// between wall and outline and stay as they are. Returns the solid cells added per slab, a
+/// cell of band (a solid share of about ½) as half of one.
 pub fn close_along(
     s: &mut Sections,
     v: &Voxels,
     near: usize,
     reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
-) -> Vec<u64> {
+) -> Vec<f64> {
     let l = v.lattice;
-    s.update_slabs(|k, band, interior| match reference(k) {
-        Some(sections) => close_slab(&l, v, k, (band, interior), &sections, near),
-        None => 0,
+    s.update_slabs(|k, band, interior| {
+        if v.slab(k).is_empty() {
+            return None;
+        }
+        let sections = reference(k)?;
+        close_slab(&l, v, k, (band, interior), &sections, near)
     })
 }
 
-/// One slab of [`close_along`]; returns the cells it added to `interior`.
+/// One slab of [`close_along`]: the solid cells it added, `None` if it changed nothing.
 fn close_slab(
     l: &Lattice,
     v: &Voxels,
@@ -55,7 +59,7 @@ fn close_slab(
     (band, interior): (&mut [u64], &mut [u64]),
     [inside, narrowest]: &[Vec<u64>; 2],
     near: usize,
-) -> u64 {
+) -> Option<f64> {
     let (nx, ny, plane) = (l.nx, l.ny, l.plane());
     let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
     let count = |m: &[u64]| m.iter().map(|w| w.count_ones() as u64).sum::<u64>();
@@ -63,13 +67,22 @@ fn close_slab(
     for vox in v.slab(k) {
         points[(vox.key % plane as u64) as usize] = 1;
     }
-    // What the slab holds for certain: its scanned cells and its interior. Band without points
-    // (chords, and interior demoted for the open slabs above or below it) is what is in doubt.
-    let seen = points.iter().filter(|p| **p == 1).count() as u64;
+    // What the slab holds for certain inside its reference: its scanned cells and its
+    // interior. Band without points (chords, and interior demoted for the open slabs above or
+    // below it) is what is in doubt; noise outside the reference does not count.
+    let within = |m: &[u64]| {
+        m.iter()
+            .zip(inside)
+            .map(|(a, b)| (a & b).count_ones() as u64)
+            .sum::<u64>()
+    };
+    let seen = (0..plane)
+        .filter(|&c| points[c] == 1 && bit(inside, c))
+        .count() as u64;
     let reference = count(inside);
-    let solid = (seen + count(interior)) as f64;
+    let solid = (seen + within(interior)) as f64;
     if reference == 0 || seen == 0 || solid >= SHORT_SHARE * reference as f64 {
-        return 0;
+        return None;
     }
     let outline = outline_of(l, inside);
     // Evidence that the ring is there: a slab above a break holds a few stray points, and
@@ -81,13 +94,13 @@ fn close_slab(
         .count();
     let length = outline.iter().filter(|o| **o == 1).count();
     if (on as f64) < FOLLOWED * length as f64 {
-        return 0;
+        return None;
     }
     // The slab's own interior stays out of the regions: a notch's fracture faces close it, so
     // the notch is a region of its own even where the faces were scanned with gaps.
     let mut fresh = enclosed(l, &points, &outline);
     for (c, f) in fresh.iter_mut().enumerate() {
-        *f &= u8::from(!bit(interior, c));
+        *f &= u8::from(!bit(interior, c) && bit(inside, c));
     }
     // Cells of `fresh` more than `near` cells from anything else: a region holding one is
     // more than a sliver.
@@ -104,7 +117,8 @@ fn close_slab(
     let mut visited = vec![false; plane];
     let mut stack = Vec::new();
     let mut region = Vec::new();
-    let mut added = 0;
+    let mut added = 0.0;
+    let mut changed = false;
     for start in 0..plane {
         if fresh[start] == 0 || visited[start] {
             continue;
@@ -126,19 +140,22 @@ fn close_slab(
             // Inside the narrowest section the slab is solid; between it and the widest lies
             // a tier's roof, solid for part of the slab's height: band without points, which
             // takes the share of the scanned roof around it.
-            for &c in region.iter().filter(|&&c| bit(inside, c)) {
+            for &c in &region {
                 let (w, b) = (c / 64, 1u64 << (c % 64));
+                let was = if band[w] & b != 0 { 0.5 } else { 0.0 };
                 if bit(narrowest, c) {
                     interior[w] |= b;
                     band[w] &= !b;
-                    added += 1;
+                    added += 1.0 - was;
                 } else {
                     band[w] |= b;
+                    added += 0.5 - was;
                 }
+                changed = true;
             }
         }
     }
-    added
+    changed.then_some(added)
 }
 
 /// Cells without points that the exterior does not reach when the scanned cells and the

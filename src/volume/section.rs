@@ -33,8 +33,8 @@ pub struct Sections {
     words: usize,
     band: Vec<u64>,
     interior: Vec<u64>,
-    /// Per slab, whether its outline stayed open (`is_open`): fixed once labelled, and asked
-    /// for by every variant of the damage figure.
+    /// Per slab, whether its outline stayed open (`is_open`): found once labelled (and again
+    /// for a slab `update_slabs` changed), and asked for by every variant of the figure.
     open: Vec<bool>,
 }
 
@@ -241,30 +241,28 @@ impl Sections {
         self.open[k]
     }
 
-    /// Runs `f` on every slab (its index, band and interior masks, which `f` may change) and
-    /// finds again whether each changed slab's outline is open; returns what `f` returned.
+    /// Runs `f` on every slab (its index, band and interior masks, which `f` may change; it
+    /// returns `None` when it changed nothing) and finds again whether each changed slab's
+    /// outline is open; returns what `f` returned, 0 for the slabs it left alone.
     pub(super) fn update_slabs(
         &mut self,
-        f: impl Fn(usize, &mut [u64], &mut [u64]) -> u64 + Sync,
-    ) -> Vec<u64> {
+        f: impl Fn(usize, &mut [u64], &mut [u64]) -> Option<f64> + Sync,
+    ) -> Vec<f64> {
         let l = self.lattice;
         let words = self.words;
-        let out: Vec<(u64, Option<bool>)> = self
+        let out: Vec<Option<(f64, bool)>> = self
             .band
             .par_chunks_mut(words)
             .zip(self.interior.par_chunks_mut(words))
             .enumerate()
-            .map(|(k, (b, inn))| {
-                let added = f(k, b, inn);
-                (added, (added > 0).then(|| slab_open(&l, b, inn)))
-            })
+            .map(|(k, (b, inn))| f(k, b, inn).map(|added| (added, slab_open(&l, b, inn))))
             .collect();
-        for (k, (_, open)) in out.iter().enumerate() {
-            if let Some(o) = open {
-                self.open[k] = *o;
+        for (k, changed) in out.iter().enumerate() {
+            if let Some((_, open)) = changed {
+                self.open[k] = *open;
             }
         }
-        out.into_iter().map(|(a, _)| a).collect()
+        out.into_iter().map(|c| c.map_or(0.0, |(a, _)| a)).collect()
     }
 
     /// Section areas per slab (cloud units²).
