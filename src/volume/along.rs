@@ -61,39 +61,12 @@ fn close_slab(
     near: usize,
 ) -> Option<f64> {
     let (nx, ny, plane) = (l.nx, l.ny, l.plane());
-    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
-    let count = |m: &[u64]| m.iter().map(|w| w.count_ones() as u64).sum::<u64>();
     let mut points = vec![0u8; plane];
     for vox in v.slab(k) {
         points[(vox.key % plane as u64) as usize] = 1;
     }
-    // What the slab holds for certain inside its reference: its scanned cells and its
-    // interior. Band without points (chords, and interior demoted for the open slabs above or
-    // below it) is what is in doubt; noise outside the reference does not count.
-    let within = |m: &[u64]| {
-        m.iter()
-            .zip(inside)
-            .map(|(a, b)| (a & b).count_ones() as u64)
-            .sum::<u64>()
-    };
-    let seen = (0..plane)
-        .filter(|&c| points[c] == 1 && bit(inside, c))
-        .count() as u64;
-    let reference = count(inside);
-    let solid = (seen + within(interior)) as f64;
-    if reference == 0 || seen == 0 || solid >= SHORT_SHARE * reference as f64 {
-        return None;
-    }
     let outline = outline_of(l, inside);
-    // Evidence that the ring is there: a slab above a break holds a few stray points, and
-    // nothing of the outline.
-    let mut near_points = vec![0u8; plane];
-    dilate(&points, &mut near_points, nx, ny, near);
-    let on = (0..plane)
-        .filter(|&c| outline[c] == 1 && near_points[c] == 1)
-        .count();
-    let length = outline.iter().filter(|o| **o == 1).count();
-    if (on as f64) < FOLLOWED * length as f64 {
+    if !worth_closing(l, &points, interior, inside, &outline, near) {
         return None;
     }
     // The slab's own interior stays out of the regions: a notch's fracture faces close it, so
@@ -114,16 +87,63 @@ fn close_slab(
         .collect();
     let mut on_outline = vec![0u8; plane];
     dilate(&both, &mut on_outline, nx, ny, near);
-    let mut visited = vec![false; plane];
+    let mut added = None;
+    for region in regions(&fresh, nx, ny) {
+        let wide = region.iter().any(|&c| thick[c] == 0);
+        if wide && deep_share(l, &region, &points, narrowest, &on_outline) < DEEP_SHARE {
+            *added.get_or_insert(0.0) += fill(&region, (band, interior), narrowest);
+        }
+    }
+    added
+}
+
+/// Whether a slab falls short of its reference (`inside`) and its scan reaches enough of the
+/// reference's `outline` to be closed along it.
+fn worth_closing(
+    l: &Lattice,
+    points: &[u8],
+    interior: &[u64],
+    inside: &[u64],
+    outline: &[u8],
+    near: usize,
+) -> bool {
+    // What the slab holds for certain inside its reference: its scanned cells and its
+    // interior. Band without points (chords, and interior demoted for the open slabs above or
+    // below it) is what is in doubt; noise outside the reference does not count.
+    let plane = l.plane();
+    let seen = (0..plane)
+        .filter(|&c| points[c] == 1 && bit(inside, c))
+        .count();
+    let held: usize = interior
+        .iter()
+        .zip(inside)
+        .map(|(a, b)| (a & b).count_ones() as usize)
+        .sum();
+    let reference: usize = inside.iter().map(|w| w.count_ones() as usize).sum();
+    if reference == 0 || seen == 0 || (seen + held) as f64 >= SHORT_SHARE * reference as f64 {
+        return false;
+    }
+    // Evidence that the ring is there: a slab above a break holds a few stray points, and
+    // nothing of the outline.
+    let mut near_points = vec![0u8; plane];
+    dilate(points, &mut near_points, l.nx, l.ny, near);
+    let on = (0..plane)
+        .filter(|&c| outline[c] == 1 && near_points[c] == 1)
+        .count();
+    let length = outline.iter().filter(|o| **o == 1).count();
+    on as f64 >= FOLLOWED * length as f64
+}
+
+/// The 4-connected regions of the cells of `fresh` (0/1 on an `nx` × `ny` plane).
+fn regions(fresh: &[u8], nx: usize, ny: usize) -> Vec<Vec<usize>> {
+    let mut visited = vec![false; fresh.len()];
     let mut stack = Vec::new();
-    let mut region = Vec::new();
-    let mut added = 0.0;
-    let mut changed = false;
-    for start in 0..plane {
+    let mut out = Vec::new();
+    for start in 0..fresh.len() {
         if fresh[start] == 0 || visited[start] {
             continue;
         }
-        region.clear();
+        let mut region = Vec::new();
         stack.push(start);
         visited[start] = true;
         while let Some(c) = stack.pop() {
@@ -135,27 +155,35 @@ fn close_slab(
                 }
             }
         }
-        let wide = region.iter().any(|&c| thick[c] == 0);
-        if wide && deep_share(l, &region, &points, narrowest, &on_outline) < DEEP_SHARE {
-            // Inside the narrowest section the slab is solid; between it and the widest lies
-            // a tier's roof, solid for part of the slab's height: band without points, which
-            // takes the share of the scanned roof around it.
-            for &c in &region {
-                let (w, b) = (c / 64, 1u64 << (c % 64));
-                let was = if band[w] & b != 0 { 0.5 } else { 0.0 };
-                if bit(narrowest, c) {
-                    interior[w] |= b;
-                    band[w] &= !b;
-                    added += 1.0 - was;
-                } else {
-                    band[w] |= b;
-                    added += 0.5 - was;
-                }
-                changed = true;
-            }
+        out.push(region);
+    }
+    out
+}
+
+/// Fills `region`: inside the `narrowest` section the slab is solid (interior); between it and
+/// the widest lies a tier's roof, solid for part of the slab's height (band without points,
+/// which takes the share of the scanned roof around it). Returns the solid cells added, band
+/// counted as half a cell.
+fn fill(region: &[usize], (band, interior): (&mut [u64], &mut [u64]), narrowest: &[u64]) -> f64 {
+    let mut added = 0.0;
+    for &c in region {
+        let (w, b) = (c / 64, 1u64 << (c % 64));
+        let was = if band[w] & b != 0 { 0.5 } else { 0.0 };
+        if bit(narrowest, c) {
+            interior[w] |= b;
+            band[w] &= !b;
+            added += 1.0 - was;
+        } else {
+            band[w] |= b;
+            added += 0.5 - was;
         }
     }
-    changed.then_some(added)
+    added
+}
+
+/// Whether cell `c` is set in the bit mask `m`.
+fn bit(m: &[u64], c: usize) -> bool {
+    m[c / 64] >> (c % 64) & 1 == 1
 }
 
 /// Cells without points that the exterior does not reach when the scanned cells and the
@@ -193,7 +221,6 @@ fn deep_share(
     on_outline: &[u8],
 ) -> f64 {
     let (nx, ny) = (l.nx as isize, l.ny as isize);
-    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
     let mut around: Vec<usize> = Vec::new();
     for &c in region {
         let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
@@ -221,16 +248,20 @@ fn deep_share(
 /// The cells of `inside` (a bit mask of `l`'s plane) with a 4-neighbour outside it, as 0/1.
 fn outline_of(l: &Lattice, inside: &[u64]) -> Vec<u8> {
     let (nx, ny) = (l.nx, l.ny);
-    let bit = |c: usize| inside[c / 64] >> (c % 64) & 1 == 1;
     (0..l.plane())
         .map(|c| {
+            if !bit(inside, c) {
+                return 0;
+            }
             let (i, j) = (c % nx, c / nx);
             let edge = i == 0
                 || j == 0
                 || i + 1 == nx
                 || j + 1 == ny
-                || [c - 1, c + 1, c - nx, c + nx].iter().any(|&d| !bit(d));
-            u8::from(bit(c) && edge)
+                || [c - 1, c + 1, c - nx, c + nx]
+                    .iter()
+                    .any(|&d| !bit(inside, d));
+            u8::from(edge)
         })
         .collect()
 }
