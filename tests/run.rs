@@ -28,15 +28,11 @@ fn synth(
 }
 
 fn run(scene: &Path, reference: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec![
-        scene.to_str().unwrap(),
-        "--reference",
-        reference.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    zedi_json("run", &args)
+    let mut all = vec!["--quiet", "--json", "--force"];
+    all.extend_from_slice(extra);
+    let r = zedi_run(scene, reference, out, &all);
+    assert_eq!(r.status.code(), Some(0), "{all:?}: {}", stderr(&r));
+    serde_json::from_slice(&r.stdout).unwrap()
 }
 
 /// 0 %, ~5 %, ~15 % and ~35 % damage of different kinds: the estimate within 1 point of the

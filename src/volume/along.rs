@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{dilate, Sections};
+use super::section::{dilate, on_edge, Sections};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone:
 /// a closed ring a little inside its reference only leaves slivers to fill.
@@ -247,22 +247,8 @@ fn deep_share(
 
 /// The cells of `inside` (a bit mask of `l`'s plane) with a 4-neighbour outside it, as 0/1.
 fn outline_of(l: &Lattice, inside: &[u64]) -> Vec<u8> {
-    let (nx, ny) = (l.nx, l.ny);
     (0..l.plane())
-        .map(|c| {
-            if !bit(inside, c) {
-                return 0;
-            }
-            let (i, j) = (c % nx, c / nx);
-            let edge = i == 0
-                || j == 0
-                || i + 1 == nx
-                || j + 1 == ny
-                || [c - 1, c + 1, c - nx, c + nx]
-                    .iter()
-                    .any(|&d| !bit(inside, d));
-            u8::from(edge)
-        })
+        .map(|c| u8::from(bit(inside, c) && on_edge(l, inside, c)))
         .collect()
 }
 

@@ -471,20 +471,25 @@ fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
     dilate(&own, &mut near, nx, ny, 2);
     let (mut outline, mut hit) = (0usize, 0usize);
     for c in (0..l.plane()).filter(|&c| bit(region, c)) {
-        let (i, j) = (c % nx, c / nx);
-        let edge = i == 0
-            || j == 0
-            || i + 1 == nx
-            || j + 1 == ny
-            || [c - 1, c + 1, c - nx, c + nx]
-                .iter()
-                .any(|&d| !bit(region, d));
-        if edge {
+        if on_edge(l, region, c) {
             outline += 1;
             hit += usize::from(near[c] == 1);
         }
     }
     hit as f64 / outline.max(1) as f64
+}
+
+/// Whether cell `c` of the bit mask `mask` (one slab of `l`) has a 4-neighbour outside it or
+/// lies on the lattice's border.
+pub(super) fn on_edge(l: &Lattice, mask: &[u64], c: usize) -> bool {
+    let (nx, ny) = (l.nx, l.ny);
+    let (i, j) = (c % nx, c / nx);
+    let out = |d: usize| mask[d / 64] >> (d % 64) & 1 == 0;
+    i == 0
+        || j == 0
+        || i + 1 == nx
+        || j + 1 == ny
+        || [c - 1, c + 1, c - nx, c + nx].into_iter().any(out)
 }
 
 /// A closed surface puts a band cell between interior and exterior vertically too: an interior
