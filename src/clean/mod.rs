@@ -9,6 +9,12 @@
 //! pass 3  the kept points written                  (stream, by `zedi clean`)
 //! ```
 //!
+//! `clean` runs them as named passes, each handing the next what it found in a small struct:
+//! `bounds_and_sample` (`Scan`) → `ground_and_roi` (`GroundFit`) → `plan_tiles` (`Layout`) →
+//! `candidates` (`Candidates`) → `statistical_outliers`, `radius_outliers` (`Outliers`) →
+//! `clusters` (`Monument`) → `cleaned`; the parameters `--auto-params` measures are replaced in
+//! the `Journal` the passes share, so each reads the values the earlier ones chose.
+//!
 //! The input is decoded twice. Later stages of `zedi run` (volume, Hough, the monument's cloud)
 //! read the candidates the cleaning kept, in input order (`Kept`), not the input.
 //!
@@ -633,22 +639,67 @@ fn variant_monument(
     Ok(marks)
 }
 
-/// Runs passes 1–2 over `source` (`zedi clean` streams pass 3 with `classes`).
+/// Runs passes 1–2 over `source` (`zedi clean` streams pass 3 with `classes`): each pass below
+/// takes what the ones before it found and hands on what the next ones read.
 pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Result<Cleaned> {
-    // The parameters used: the caller's, or those `--auto-params` derives along the way.
-    let mut p = p.clone();
-    let p = &mut p;
-    let mut auto = p.derive.any().then(|| AutoReport {
-        sor_k: p.sor_k,
-        ..AutoReport::default()
-    });
-    let path = source.meta().path.clone();
+    let mut j = Journal::new(source, p);
     let mut o = opts.clone();
     o.columns = Columns::XYZ;
-    let mut stages = Vec::new();
-    let mut warnings = Vec::new();
+    let scan = bounds_and_sample(source, &o, &mut j)?;
+    let ground = ground_and_roi(&scan, &mut j)?;
+    let layout = plan_tiles(source, opts, &scan, &ground, &j)?;
+    let cands = candidates(source, &o, &scan, &ground, &layout, &mut j)?;
+    let out = statistical_outliers(&cands, &layout.plan, &mut j)?;
+    let out = radius_outliers(&cands, &layout.plan, out, &mut j)?;
+    let (cands, monument) = clusters(cands, &out, &layout.plan, &mut j)?;
+    Ok(cleaned(j, scan, ground, layout.plan, cands, out, monument))
+}
 
-    // Pass 1: bounds, column counts and a reservoir sample (Algorithm R, seeded: reproducible).
+/// What the passes share as they go: the parameters as used (those `--auto-params` measures
+/// replaced once measured, so that later passes read the values chosen), what was measured,
+/// the stages done and the warnings.
+struct Journal {
+    path: std::path::PathBuf,
+    p: CleanParams,
+    auto: Option<AutoReport>,
+    stages: Vec<Stage>,
+    warnings: Vec<String>,
+}
+
+impl Journal {
+    fn new(source: &dyn Source, p: &CleanParams) -> Journal {
+        // The parameters used: the caller's, or those `--auto-params` derives along the way.
+        let p = p.clone();
+        let auto = p.derive.any().then(|| AutoReport {
+            sor_k: p.sor_k,
+            ..AutoReport::default()
+        });
+        Journal {
+            path: source.meta().path.clone(),
+            p,
+            auto,
+            stages: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+}
+
+/// Pass 1: the whole cloud's extent, its voxel columns and a sample of it.
+struct Scan {
+    /// Points read.
+    n: u64,
+    /// The source's origin, which the sample is relative to.
+    origin: [f64; 3],
+    bounds: Bounds,
+    /// The grid over the bounds, with the column counts.
+    grid: VoxelGrid,
+    /// The reservoir sample, relative to `origin`.
+    sample: Vec<[f64; 3]>,
+}
+
+/// Pass 1: bounds, column counts and a reservoir sample (Algorithm R, seeded: reproducible).
+fn bounds_and_sample(source: &dyn Source, o: &StreamOptions, j: &mut Journal) -> Result<Scan> {
+    let p = &j.p;
     let t = Instant::now();
     let origin = source.meta().origin;
     let mut bounds = Bounds::default();
@@ -660,7 +711,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut rng = Rng::new(p.plane.seed, 0x5a6d);
     let mut seen = 0u64;
     progress::reading("bounds and sample");
-    let s1 = for_each_chunk(source, &o, |c| {
+    let s1 = for_each_chunk(source, o, |c| {
         bounds.add_chunk(c);
         counts.add_chunk(c);
         for i in 0..c.len() {
@@ -680,12 +731,14 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     })?;
     let n = s1.points;
     if n == 0 {
-        return Err(Error::NoPoints { path });
+        return Err(Error::NoPoints {
+            path: j.path.clone(),
+        });
     }
     if n > u64::from(u32::MAX) {
         return Err(Error::Invalid(format!(
             "{}: {n} points: clean handles at most 2^32 − 1",
-            path.display()
+            j.path.display()
         )));
     }
     // The grid over the bounds (the ROI and the local ground read its geometry), with the
@@ -693,59 +746,71 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut grid = VoxelGrid::new(&bounds, p.voxel_m);
     counts.onto(&mut grid);
     drop(counts);
-    stages.push(Stage::since("bounds+sample", t, n, n).decoded(s1.points));
+    j.stages
+        .push(Stage::since("bounds+sample", t, n, n).decoded(s1.points));
+    Ok(Scan {
+        n,
+        origin,
+        bounds,
+        grid,
+        sample,
+    })
+}
 
-    // The ground: MSAC on the whole sample (where ground dominates) finds the plane and with it
-    // the ROI; the plane is then refined by least squares on the sample's inliers inside the ROI.
-    // (A free MSAC inside the ROI, as the published method does, can lock onto a terrace top
-    // when the monument fills the ROI.)
-    let t = Instant::now();
-    progress::set_stage("ground plane and ROI");
-    let to_abs = |pl: Plane| Plane {
+/// `pl`, relative to `origin`, in absolute coordinates.
+fn to_abs(pl: Plane, origin: [f64; 3]) -> Plane {
+    Plane {
         normal: pl.normal,
         offset: pl.offset - (0..3).map(|k| pl.normal[k] * origin[k]).sum::<f64>(),
-    };
-    let global = fit_plane_msac(&sample, &p.plane);
+    }
+}
+
+/// The ground plane and the ROI.
+struct GroundFit {
+    roi: Roi,
+    /// The plane, relative to the source's origin; `None` when none was found.
+    fit: Option<PlaneFit>,
+    /// The sample in absolute coordinates.
+    sample_abs: Vec<[f64; 3]>,
+}
+
+/// The ground: MSAC on the whole sample (where ground dominates) finds the plane and with it
+/// the ROI; the plane is then refined by least squares on the sample's inliers inside the ROI.
+/// (A free MSAC inside the ROI, as the published method does, can lock onto a terrace top
+/// when the monument fills the ROI.)
+fn ground_and_roi(scan: &Scan, j: &mut Journal) -> Result<GroundFit> {
+    let Scan {
+        origin,
+        bounds,
+        grid,
+        sample,
+        ..
+    } = scan;
+    let (origin, p, path) = (*origin, &mut j.p, &j.path);
+    let t = Instant::now();
+    progress::set_stage("ground plane and ROI");
+    let global = fit_plane_msac(sample, &p.plane);
     let sample_abs: Vec<[f64; 3]> = sample
         .iter()
         .map(|q| [q[0] + origin[0], q[1] + origin[1], q[2] + origin[2]])
         .collect();
     let roi = resolve_roi(
         &p.roi,
-        &bounds,
-        &grid,
-        global.as_ref().map(|f| to_abs(f.plane)).as_ref(),
+        bounds,
+        grid,
+        global.as_ref().map(|f| to_abs(f.plane, origin)).as_ref(),
         &sample_abs,
         p.roi_margin_m,
     )
     .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
-    // A box the user gave may hold another ground than the whole survey's (a site of a mosaic on
-    // its own terrace or slope): there, MSAC runs on the sample inside the box grown to twice
-    // its size, so ground dominates it even when the monument fills the box.
-    let global = match (&p.roi, global) {
-        (RoiSpec::Box { .. }, g) => {
-            let grown = grown_roi(&roi, 2.0);
-            let local: Vec<[f64; 3]> = sample
-                .iter()
-                .zip(&sample_abs)
-                .filter(|(_, a)| grown.contains(**a))
-                .map(|(q, _)| *q)
-                .collect();
-            if local.len() >= LOCAL_FIT_MIN_SAMPLE {
-                fit_plane_msac(&local, &p.plane).or(g)
-            } else {
-                g
-            }
-        }
-        (_, g) => g,
-    };
-    let fit = global.map(|g| refine_in_roi(g, &sample, &sample_abs, &roi, &p.plane));
+    let global = fit_in_box(global, &roi, sample, &sample_abs, p);
+    let fit = global.map(|g| refine_in_roi(g, sample, &sample_abs, &roi, &p.plane));
     if let (Some(a), Some(f), true) = (
-        auto.as_mut(),
+        j.auto.as_mut(),
         fit.as_ref(),
         p.derive.plane_distance == Provenance::Measured,
     ) {
-        if let Some(sigma) = auto::plane_noise(&sample, &f.plane) {
+        if let Some(sigma) = auto::plane_noise(sample, &f.plane) {
             let d = (2.5 * sigma).clamp(0.05, 0.5);
             a.noise_m = Some(sigma);
             a.plane_distance_m = Some(d);
@@ -756,21 +821,85 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         }
     }
     if fit.is_none() {
-        warnings.push(format!(
+        j.warnings.push(format!(
             "{}: no ground plane within {}° of the reference; nothing is removed as ground",
             path.display(),
             p.plane.max_angle_deg
         ));
     }
-    stages.push(Stage::since(
+    j.stages.push(Stage::since(
         "plane",
         t,
         sample.len() as u64,
         fit.as_ref().map_or(0, |f| f.inliers as u64),
     ));
+    Ok(GroundFit {
+        roi,
+        fit,
+        sample_abs,
+    })
+}
 
-    // Pass 3: ROI and ground; the rest become candidates, relative to the ROI's corner, sorted
-    // into tiles as they come: in memory, or spilled to disk when the budget says so.
+/// The plane for an explicit box: a box the user gave may hold another ground than the whole
+/// survey's (a site of a mosaic on its own terrace or slope): there, MSAC runs on the sample
+/// inside the box grown to twice its size, so ground dominates it even when the monument fills
+/// the box. Otherwise `global`.
+fn fit_in_box(
+    global: Option<PlaneFit>,
+    roi: &Roi,
+    sample: &[[f64; 3]],
+    sample_abs: &[[f64; 3]],
+    p: &CleanParams,
+) -> Option<PlaneFit> {
+    match (&p.roi, global) {
+        (RoiSpec::Box { .. }, g) => {
+            let grown = grown_roi(roi, 2.0);
+            let local: Vec<[f64; 3]> = sample
+                .iter()
+                .zip(sample_abs)
+                .filter(|(_, a)| grown.contains(**a))
+                .map(|(q, _)| *q)
+                .collect();
+            if local.len() >= LOCAL_FIT_MIN_SAMPLE {
+                fit_plane_msac(&local, &p.plane).or(g)
+            } else {
+                g
+            }
+        }
+        (_, g) => g,
+    }
+}
+
+/// Where the candidates go: their frame, how many are expected, what is kept of each, and the
+/// tiles the memory budget allows.
+struct Layout {
+    /// The candidates' origin: the ROI's corner within the bounds, at the bounds' lowest z.
+    roi_origin: [f64; 3],
+    /// The ROI's extent in x and y within the bounds, from `roi_origin`.
+    extent: [f64; 2],
+    /// Candidates expected, from the voxel counts and the sample.
+    cand_estimate: u64,
+    /// The columns the kept points carry.
+    kept_columns: Columns,
+    plan: MemoryPlan,
+}
+
+/// Estimates the candidates (the ROI's points less the ground) and plans the tiles for them
+/// within the memory budget.
+fn plan_tiles(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    scan: &Scan,
+    ground: &GroundFit,
+    j: &Journal,
+) -> Result<Layout> {
+    let (
+        Scan {
+            n, bounds, grid, ..
+        },
+        roi,
+    ) = (scan, &ground.roi);
+    let (p, path) = (&j.p, &j.path);
     let roi_origin = [
         roi.min[0].max(bounds.min[0]),
         roi.min[1].max(bounds.min[1]),
@@ -780,25 +909,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         (roi.max[0].min(bounds.max[0]) - roi_origin[0]).max(0.0),
         (roi.max[1].min(bounds.max[1]) - roi_origin[1]).max(0.0),
     ];
-    let columns = roi_columns(&grid, &roi);
-    let roi_estimate: u64 = columns.iter().map(|c| u64::from(c.2)).sum();
-    // Candidates: the ROI's points less the ground, in the sample's proportion (and a margin).
-    let (in_roi, above) = sample
-        .iter()
-        .zip(&sample_abs)
-        .filter(|(_, a)| roi.contains(**a))
-        .fold((0u64, 0u64), |(n, k), (q, _)| {
-            let off = fit
-                .as_ref()
-                .is_none_or(|f| f.plane.distance(*q) >= p.plane.max_distance);
-            (n + 1, k + u64::from(off))
-        });
-    let cand_estimate = if in_roi < 1000 {
-        roi_estimate
-    } else {
-        (roi_estimate as f64 * (above as f64 / in_roi as f64 * 1.1 + 0.01)).min(roi_estimate as f64)
-            as u64
-    };
+    let (columns, cand_estimate) = estimate_candidates(scan, ground, p);
     let outputs = p.outputs;
     let kept_columns = if outputs.attributes {
         Columns::ALL.present_in(&source.meta().schema)
@@ -812,7 +923,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     } else {
         0
     } + if outputs.classes { 4 } else { 0 };
-    let fixed = if outputs.classes { n } else { 0 }
+    let fixed = if outputs.classes { *n } else { 0 }
         + grid.cells.len() as u64 * 32
         + p.sample_points as u64 * 48
         + opts.memory_bound_bytes() as u64
@@ -827,26 +938,89 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
         kept_per,
     )
     .map_err(|m| Error::Invalid(format!("{}: {m}", path.display())))?;
+    Ok(Layout {
+        roi_origin,
+        extent,
+        cand_estimate,
+        kept_columns,
+        plan,
+    })
+}
+
+/// The voxel columns over the ROI, and the candidates expected: the ROI's points less the
+/// ground, in the sample's proportion (and a margin).
+fn estimate_candidates(
+    scan: &Scan,
+    ground: &GroundFit,
+    p: &CleanParams,
+) -> (Vec<(f64, f64, u32)>, u64) {
+    let (
+        Scan { grid, sample, .. },
+        GroundFit {
+            roi,
+            fit,
+            sample_abs,
+        },
+    ) = (scan, ground);
+    let columns = roi_columns(grid, roi);
+    let roi_estimate: u64 = columns.iter().map(|c| u64::from(c.2)).sum();
+    let (in_roi, above) = sample
+        .iter()
+        .zip(sample_abs)
+        .filter(|(_, a)| roi.contains(**a))
+        .fold((0u64, 0u64), |(n, k), (q, _)| {
+            let off = fit
+                .as_ref()
+                .is_none_or(|f| f.plane.distance(*q) >= p.plane.max_distance);
+            (n + 1, k + u64::from(off))
+        });
+    let cand_estimate = if in_roi < 1000 {
+        roi_estimate
+    } else {
+        (roi_estimate as f64 * (above as f64 / in_roi as f64 * 1.1 + 0.01)).min(roi_estimate as f64)
+            as u64
+    };
+    (columns, cand_estimate)
+}
+
+/// Pass 2's findings: the candidates in their tiles, and what was told apart on the way.
+struct Candidates {
+    /// The candidates, tiled.
+    tiled: tiled::Tiled,
+    /// The candidates as decoded, when asked for.
+    kept: Option<Kept>,
+    /// Class per input point, when asked for (ground and other so far).
+    classes: Vec<u8>,
+    /// Input ids of the candidates, when classes are asked for.
+    cand_ids: Vec<u32>,
+    /// Points inside the ROI.
+    points_roi: u64,
+    /// Of those, ground.
+    ground: u64,
+    /// Candidates.
+    count: usize,
+}
+
+/// Pass 2: ROI and ground; the rest become candidates, relative to the ROI's corner, sorted
+/// into tiles as they come: in memory, or spilled to disk when the budget says so.
+fn candidates(
+    source: &dyn Source,
+    o: &StreamOptions,
+    scan: &Scan,
+    ground: &GroundFit,
+    layout: &Layout,
+    j: &mut Journal,
+) -> Result<Candidates> {
+    let (n, origin, roi) = (scan.n, scan.origin, &ground.roi);
+    let Layout {
+        roi_origin,
+        kept_columns,
+        ..
+    } = *layout;
+    let outputs = j.p.outputs;
     let t = Instant::now();
-    let ground_model = fit.as_ref().map(|f| match p.ground_model {
-        GroundModel::Plane => Ground::Plane(f.plane),
-        GroundModel::Local => Ground::Local(LocalGround::new(
-            &grid,
-            origin,
-            &sample,
-            &f.plane,
-            p.plane.max_angle_deg,
-        )),
-    });
-    if let Some(Ground::Local(g)) = &ground_model {
-        if g.fallback_tiles > 0 {
-            warnings.push(format!(
-                "{}: --ground local: {} ground tiles had too few ground columns or leaned too far and use the global plane",
-                path.display(),
-                g.fallback_tiles
-            ));
-        }
-    }
+    let ground_model = ground_model(scan, ground, j);
+    let (p, path) = (&mut j.p, &j.path);
     let thr = p.plane.max_distance;
     p.ground_distance_m = Some(thr);
     let mut classes = if outputs.classes {
@@ -856,27 +1030,7 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     };
     // Input ids of the candidates, for the classes.
     let mut cand_ids: Vec<u32> = Vec::new();
-    let spill_dir = p.spill_dir.clone().unwrap_or_else(std::env::temp_dir);
-    let mut kept = outputs
-        .kept
-        .then(|| {
-            Kept::new(
-                &path,
-                origin,
-                kept_columns,
-                cand_estimate as usize,
-                plan.spill.then_some(spill_dir.as_path()),
-            )
-        })
-        .transpose()?;
-    let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
-    let mut writer = if plan.spill {
-        TileWriter::disk(tile_grid, p.spill_dir.as_deref(), SPILL_BUFFER_BYTES)?
-    } else {
-        // Reserved from the voxel counts: growth by doubling would hold up to twice the
-        // candidates.
-        TileWriter::memory(tile_grid, cand_estimate as usize)
-    };
+    let (mut kept, mut writer) = candidate_sinks(origin, layout, p, path)?;
     let (mut points_roi, mut ground) = (0u64, 0u64);
     let mut pid = 0u32;
     // Candidates are named by their rank in the stream.
@@ -930,17 +1084,115 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     }
     let candidates = writer.len();
     let tiled = writer.finish()?;
-    stages.push(Stage::since("roi+ground", t, n, candidates as u64).decoded(s2.points));
+    j.stages
+        .push(Stage::since("roi+ground", t, n, candidates as u64).decoded(s2.points));
+    Ok(Candidates {
+        tiled,
+        kept,
+        classes,
+        cand_ids,
+        points_roi,
+        ground,
+        count: candidates,
+    })
+}
 
+/// The ground the candidates are measured against (`None` without a plane): the plane, or the
+/// local model around it.
+fn ground_model(scan: &Scan, ground: &GroundFit, j: &mut Journal) -> Option<Ground> {
+    let (
+        Scan {
+            origin,
+            grid,
+            sample,
+            ..
+        },
+        p,
+    ) = (scan, &j.p);
+    let ground_model = ground.fit.as_ref().map(|f| match p.ground_model {
+        GroundModel::Plane => Ground::Plane(f.plane),
+        GroundModel::Local => Ground::Local(LocalGround::new(
+            grid,
+            *origin,
+            sample,
+            &f.plane,
+            p.plane.max_angle_deg,
+        )),
+    });
+    if let Some(Ground::Local(g)) = &ground_model {
+        if g.fallback_tiles > 0 {
+            j.warnings.push(format!(
+                "{}: --ground local: {} ground tiles had too few ground columns or leaned too far and use the global plane",
+                j.path.display(),
+                g.fallback_tiles
+            ));
+        }
+    }
+    ground_model
+}
+
+/// Where the candidates go: the kept log (when asked for) and the tiles, in memory or on disk
+/// as the plan says.
+fn candidate_sinks(
+    origin: [f64; 3],
+    layout: &Layout,
+    p: &CleanParams,
+    path: &std::path::Path,
+) -> Result<(Option<Kept>, TileWriter)> {
+    let Layout {
+        extent,
+        cand_estimate,
+        kept_columns,
+        plan,
+        ..
+    } = *layout;
+    let outputs = p.outputs;
+    let spill_dir = p.spill_dir.clone().unwrap_or_else(std::env::temp_dir);
+    let kept = outputs
+        .kept
+        .then(|| {
+            Kept::new(
+                path,
+                origin,
+                kept_columns,
+                cand_estimate as usize,
+                plan.spill.then_some(spill_dir.as_path()),
+            )
+        })
+        .transpose()?;
+    let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
+    let writer = if plan.spill {
+        TileWriter::disk(tile_grid, p.spill_dir.as_deref(), SPILL_BUFFER_BYTES)?
+    } else {
+        // Reserved from the voxel counts: growth by doubling would hold up to twice the
+        // candidates.
+        TileWriter::memory(tile_grid, cand_estimate as usize)
+    };
+    Ok((kept, writer))
+}
+
+/// The candidates that are not outliers, and how many were removed.
+struct Outliers {
+    /// Per candidate (by its place in the tiles), whether it stays.
+    keep: Vec<bool>,
+    /// Outliers removed, statistical and radius.
+    removed: u64,
+    /// Of those, radius outliers.
+    radius_removed: u64,
+}
+
+/// Statistical outliers (with `--auto-params`, the SOR ratio and the cluster distance measured
+/// on the candidates' mean neighbour distances first).
+fn statistical_outliers(c: &Candidates, plan: &MemoryPlan, j: &mut Journal) -> Result<Outliers> {
+    let (tiled, candidates, p, auto) = (&c.tiled, c.count, &mut j.p, &mut j.auto);
     if let Some(a) = auto.as_mut() {
-        a.spacing_m = auto::spacing(&tiled, plan.batch)?;
+        a.spacing_m = auto::spacing(tiled, plan.batch)?;
         a.why.push(format!(
             "SOR k {}: kept; the threshold adapts to the spacing through the mean distances",
             p.sor_k
         ));
     }
 
-    // Statistical outliers.
     let t = Instant::now();
     progress::set_stage("outliers");
     let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5), plan.batch)?;
@@ -975,69 +1227,107 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             p.cluster_distance_m = c;
         }
     }
-    let mut keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
+    let keep: Vec<bool> = d.iter().map(|&v| f64::from(v) <= limit).collect();
     drop(d);
-    let mut outliers = keep.iter().filter(|k| !**k).count() as u64;
-    stages.push(Stage::since(
+    let outliers = keep.iter().filter(|k| !**k).count() as u64;
+    j.stages.push(Stage::since(
         "outliers",
         t,
         candidates as u64,
         candidates as u64 - outliers,
     ));
+    Ok(Outliers {
+        keep,
+        removed: outliers,
+        radius_removed: 0,
+    })
+}
 
-    // Radius outliers (optional): fewer than MIN others within R among the SOR survivors'
-    // candidates (counted over all candidates, as PCL counts over its input).
+/// Radius outliers (optional): fewer than MIN others within R among the SOR survivors'
+/// candidates (counted over all candidates, as PCL counts over its input).
+fn radius_outliers(
+    c: &Candidates,
+    plan: &MemoryPlan,
+    out: Outliers,
+    j: &mut Journal,
+) -> Result<Outliers> {
+    let Some((r, min)) = j.p.radius_outliers else {
+        return Ok(out);
+    };
+    let (tiled, candidates) = (&c.tiled, c.count);
+    let Outliers {
+        mut keep,
+        removed: mut outliers,
+        ..
+    } = out;
     let mut radius_removed = 0u64;
-    if let Some((r, min)) = p.radius_outliers {
-        let t = Instant::now();
-        progress::set_stage("radius outliers");
-        let counts = tiled.radius_counts(r as f32, plan.batch)?;
-        for (k, &c) in keep.iter_mut().zip(&counts) {
-            if *k && (c as usize) < min {
-                *k = false;
-                radius_removed += 1;
-            }
+    let t = Instant::now();
+    progress::set_stage("radius outliers");
+    let counts = tiled.radius_counts(r as f32, plan.batch)?;
+    for (k, &c) in keep.iter_mut().zip(&counts) {
+        if *k && (c as usize) < min {
+            *k = false;
+            radius_removed += 1;
         }
-        outliers += radius_removed;
-        stages.push(Stage::since(
-            "radius",
-            t,
-            candidates as u64 - (outliers - radius_removed),
-            candidates as u64 - outliers,
-        ));
     }
+    outliers += radius_removed;
+    j.stages.push(Stage::since(
+        "radius",
+        t,
+        candidates as u64 - (outliers - radius_removed),
+        candidates as u64 - outliers,
+    ));
+    Ok(Outliers {
+        keep,
+        removed: outliers,
+        radius_removed,
+    })
+}
 
-    // Clusters; the largest is the monument. With the variants (d/2 and 2d, for the
-    // uncertainty), the components at d/2 come first: those at d are unions of them, and those
-    // at 2d unions of those at d, each found without searching again between points of a set.
+/// The clusters found among the candidates kept, largest first; the first is the monument.
+struct Monument {
+    ranked: Vec<crate::cluster::RankedSet>,
+    /// Points of the monument.
+    points_kept: u64,
+}
+
+/// Clusters; the largest is the monument, whose points are marked in the kept log and the
+/// classes. With the variants (d/2 and 2d, for the uncertainty), the components at d/2 come
+/// first: those at d are unions of them, and those at 2d unions of those at d, each found
+/// without searching again between points of a set.
+fn clusters(
+    mut c: Candidates,
+    out: &Outliers,
+    plan: &MemoryPlan,
+    j: &mut Journal,
+) -> Result<(Candidates, Monument)> {
+    let (tiled, keep, p) = (&c.tiled, &out.keep, &j.p);
+    let outputs = p.outputs;
     let t = Instant::now();
     progress::set_stage("clusters");
     let d = p.cluster_distance_m;
-    let variants = kept.is_some() && outputs.cluster_variants;
-    let (half_d, wide_d) = (d * 0.5, d * 2.0);
+    let variants = c.kept.is_some() && outputs.cluster_variants;
+    let half_d = d * 0.5;
     let finer = if variants {
-        Some(
-            tiled
-                .cluster_sets(half_d as f32, &keep, plan.batch)?
-                .roots(),
-        )
+        Some(tiled.cluster_sets(half_d as f32, keep, plan.batch)?.roots())
     } else {
         None
     };
     let mut sets = match &finer {
-        Some(f) => tiled.coarsen_sets(d as f32, &keep, plan.batch, f)?,
-        None => tiled.cluster_sets(d as f32, &keep, plan.batch)?,
+        Some(f) => tiled.coarsen_sets(d as f32, keep, plan.batch, f)?,
+        None => tiled.cluster_sets(d as f32, keep, plan.batch)?,
     };
-    let ranked = ranked_sets(&mut sets, &keep, p.min_cluster_points);
+    let ranked = ranked_sets(&mut sets, keep, p.min_cluster_points);
     let monument = ranked.first().map(|r| r.root);
     let mut points_kept = 0u64;
     let mut marks: Vec<u32> = Vec::new();
+    let (classes, cand_ids, has_kept) = (&mut c.classes, &c.cand_ids, c.kept.is_some());
     tiled.for_each_id(|i, rank| {
         let class = if !keep[i] {
             CLASS_NOISE
         } else if monument.is_some_and(|m| sets.find(i as u32) == m) {
             points_kept += 1;
-            if kept.is_some() {
+            if has_kept {
                 marks.push(rank);
             }
             CLASS_MONUMENT
@@ -1048,64 +1338,105 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
             classes[cand_ids[rank as usize] as usize] = class;
         }
     })?;
-    drop(cand_ids);
-    if let Some(k) = kept.as_mut() {
+    drop(std::mem::take(&mut c.cand_ids));
+    if let Some(k) = c.kept.as_mut() {
         k.set_monument(|mark| marks.iter().for_each(|&r| mark(u64::from(r))))?;
         if let Some(finer) = finer {
-            let in_monument: Vec<bool> = (0..keep.len() as u32)
-                .map(|i| keep[i as usize] && monument.is_some_and(|m| sets.find(i) == m))
-                .collect();
-            let at_d = sets.roots();
-            drop(sets);
             let second = ranked.get(1).map_or(0, |r| r.size);
-            let mut half = crate::cluster::UnionFind::from_roots(&finer);
-            drop(finer);
-            let marks =
-                variant_monument(&tiled, (half_d, &mut half), &keep, &in_monument, second, p)?;
-            drop(half);
-            k.add_variant(half_d, |mark| {
-                marks.iter().for_each(|&r| mark(u64::from(r)))
-            });
-            let mut wide = tiled.coarsen_sets(wide_d as f32, &keep, plan.batch, &at_d)?;
-            drop(at_d);
-            let marks =
-                variant_monument(&tiled, (wide_d, &mut wide), &keep, &in_monument, second, p)?;
-            k.add_variant(wide_d, |mark| {
-                marks.iter().for_each(|&r| mark(u64::from(r)))
-            });
+            mark_variants(&c.tiled, k, keep, (monument, sets, finer, second), plan, p)?;
         }
     }
     drop(marks);
-    stages.push(Stage::since(
+    j.stages.push(Stage::since(
         "clusters",
         t,
-        candidates as u64 - outliers,
+        c.count as u64 - out.removed,
         points_kept,
     ));
+    Ok((
+        c,
+        Monument {
+            ranked,
+            points_kept,
+        },
+    ))
+}
 
-    let plane = fit.as_ref().map(|f| {
-        let abs = to_abs(f.plane);
+/// Marks in `k` the monument found at half and at twice the cluster distance, from the sets at
+/// the cleaning's distance and the components at half of it (`finer`); `second` is the size
+/// of the second cluster at the cleaning's distance.
+fn mark_variants(
+    tiled: &tiled::Tiled,
+    k: &mut Kept,
+    keep: &[bool],
+    (monument, mut sets, finer, second): (Option<u32>, crate::cluster::UnionFind, Vec<u32>, u32),
+    plan: &MemoryPlan,
+    p: &CleanParams,
+) -> Result<()> {
+    let d = p.cluster_distance_m;
+    let (half_d, wide_d) = (d * 0.5, d * 2.0);
+    let in_monument: Vec<bool> = (0..keep.len() as u32)
+        .map(|i| keep[i as usize] && monument.is_some_and(|m| sets.find(i) == m))
+        .collect();
+    let at_d = sets.roots();
+    drop(sets);
+    let mut half = crate::cluster::UnionFind::from_roots(&finer);
+    drop(finer);
+    let marks = variant_monument(tiled, (half_d, &mut half), keep, &in_monument, second, p)?;
+    drop(half);
+    k.add_variant(half_d, |mark| {
+        marks.iter().for_each(|&r| mark(u64::from(r)))
+    });
+    let mut wide = tiled.coarsen_sets(wide_d as f32, keep, plan.batch, &at_d)?;
+    drop(at_d);
+    let marks = variant_monument(tiled, (wide_d, &mut wide), keep, &in_monument, second, p)?;
+    k.add_variant(wide_d, |mark| {
+        marks.iter().for_each(|&r| mark(u64::from(r)))
+    });
+    Ok(())
+}
+
+/// The report of what the passes did, with what `CleanParams::outputs` asked for.
+fn cleaned(
+    j: Journal,
+    scan: Scan,
+    ground: GroundFit,
+    plan: MemoryPlan,
+    c: Candidates,
+    out: Outliers,
+    m: Monument,
+) -> Cleaned {
+    let Journal {
+        p,
+        auto,
+        stages,
+        warnings,
+        ..
+    } = j;
+    let (roi, tiled) = (ground.roi, c.tiled);
+    let plane = ground.fit.as_ref().map(|f| {
+        let abs = to_abs(f.plane, scan.origin);
         PlaneReport {
             normal: abs.normal,
             offset: abs.offset,
-            inliers: ground,
+            inliers: c.ground,
             rms_m: f.rms,
             tilt_deg: abs.normal[2].clamp(-1.0, 1.0).acos().to_degrees(),
         }
     });
     let fin = |v: f64| v.is_finite().then_some(v);
-    Ok(Cleaned {
+    Cleaned {
         report: CleanReport {
-            points_in: n,
-            points_roi,
-            outliers,
-            ground,
-            clusters: ranked.len() as u64,
-            points_kept,
-            largest_clusters: ranked.iter().take(10).map(|r| r.size).collect(),
-            radius_outliers: radius_removed,
+            points_in: scan.n,
+            points_roi: c.points_roi,
+            outliers: out.removed,
+            ground: c.ground,
+            clusters: m.ranked.len() as u64,
+            points_kept: m.points_kept,
+            largest_clusters: m.ranked.iter().take(10).map(|r| r.size).collect(),
+            radius_outliers: out.radius_removed,
             plane,
-            bounds,
+            bounds: scan.bounds,
             roi: RoiReport {
                 min: roi.min.map(fin),
                 max: roi.max.map(fin),
@@ -1120,12 +1451,12 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
                 largest_tile: tiled.largest_tile() as u64,
             },
             stages,
-            choices: choices(p, auto.as_ref()),
-            params: p.clone(),
+            choices: choices(&p, auto.as_ref()),
+            params: p,
             auto_params: auto,
         },
-        classes,
-        kept,
+        classes: c.classes,
+        kept: c.kept,
         warnings,
-    })
+    }
 }
