@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::clean::{clean, CleanParams, CleanReport, Kept, Outputs, PlaneReport, Stage};
+use crate::clean::{clean, CleanParams, CleanReport, Cleaned, Kept, Outputs, PlaneReport, Stage};
 use crate::cloud::Bounds;
 use crate::damage::verdict::{judge, Evidence, Verdict};
 use crate::damage::{
@@ -142,7 +142,8 @@ pub struct Given {
     pub tolerance: bool,
 }
 
-/// Runs the pipeline on `source` against `profile`.
+/// Runs the pipeline on `source` against `profile`: each step below reads what the ones
+/// before it found.
 pub fn run(
     source: &dyn Source,
     opts: &StreamOptions,
@@ -151,9 +152,75 @@ pub fn run(
 ) -> Result<RunResult> {
     let metric = in_metres(source, &p.units);
     let source = metric.as_ref();
+    let (c, mut notes) = clean_monument(source, opts, p)?;
+    let mut m = measure_monument(&c, profile, p, &mut notes)?;
+    let cmp = compare_with_reference(&mut m, &c, profile, p, &mut notes)?;
+    let u = uncertainty_stage(&m, &c, profile, &cmp, p, &mut notes)?;
+    let slice_seconds = notes.stages[c.cleaned.report.stages.len()..]
+        .iter()
+        .map(|st| st.seconds)
+        .sum();
+    let hough = hough_baseline(c.kept(), &cmp.placement, p, &mut notes)?;
+    let verdict = judge_evidence(&m, &c, profile, &cmp, u.half, p, &mut notes);
+    let view = view_sample(source, c.kept(), p, &mut notes)?;
+    if let Some(out) = &p.keep_cloud {
+        keep_cloud(source, c.kept(), out, &mut notes)?;
+    }
+    Ok(RunResult {
+        clean: c.cleaned.report,
+        volume: cmp.volume,
+        interval: u.interval(&cmp.damage),
+        verdict,
+        damage: cmp.damage,
+        sensitivities: u.sensitivities,
+        hough,
+        view,
+        slice_seconds,
+        stages: notes.stages,
+        warnings: notes.warnings,
+        given: Given {
+            cell: p.volume.cell_m.is_some(),
+            slice: p.volume.slice_m.is_some(),
+            tolerance: p.tolerance_m.is_some(),
+        },
+        units: p.units.clone(),
+    })
+}
+
+/// The stages a run has done and its warnings, as its steps add them.
+struct Notes {
+    path: std::path::PathBuf,
+    stages: Vec<Stage>,
+    warnings: Vec<String>,
+}
+
+/// The cleaning as the later steps read it.
+struct Cleaning {
+    cleaned: Cleaned,
+    /// Points above the ground and not outliers.
+    candidates: u64,
+    /// The ground plane, if one was found.
+    plane: Option<Plane>,
+}
+
+impl Cleaning {
+    /// The candidates and the monument the cleaning kept.
+    fn kept(&self) -> &Kept {
+        self.cleaned
+            .kept
+            .as_ref()
+            .expect("invariant: the cleaning was asked to keep the monument")
+    }
+}
+
+/// Cleans `source` down to the monument, keeping the candidates and the monument among them:
+/// the later steps read them, never the input again (two decodes of the input in all).
+fn clean_monument(
+    source: &dyn Source,
+    opts: &StreamOptions,
+    p: &RunParams,
+) -> Result<(Cleaning, Notes)> {
     let path = source.meta().path.clone();
-    // The cleaning keeps the candidates and the monument among them: the later stages read
-    // them, never the input again (two decodes of the input in all).
     let mut cp = p.clean.clone();
     cp.outputs = Outputs {
         classes: false,
@@ -162,11 +229,7 @@ pub fn run(
         cluster_variants: true,
     };
     let cleaned = clean(source, opts, &cp)?;
-    let kept = cleaned
-        .kept
-        .as_ref()
-        .expect("invariant: the cleaning was asked to keep the monument");
-    let mut stages = cleaned.report.stages.clone();
+    let stages = cleaned.report.stages.clone();
     let mut warnings = cleaned.warnings.clone();
     if cleaned.report.points_kept == 0 {
         return Err(Error::Invalid(format!(
@@ -193,6 +256,30 @@ pub fn run(
             path.display()
         ));
     }
+    let c = Cleaning {
+        cleaned,
+        candidates,
+        plane,
+    };
+    Ok((
+        c,
+        Notes {
+            path,
+            stages,
+            warnings,
+        },
+    ))
+}
+
+/// The slice integrator on the monument's points, over the height the reference may take
+/// from the first guess of its base.
+fn measure_monument(
+    c: &Cleaning,
+    profile: &Profile,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Result<Measured> {
+    let plane = c.plane;
     let height = profile.height();
     let base_guess = |b: &Bounds| {
         p.overrides
@@ -204,11 +291,33 @@ pub fn run(
         let base = base_guess(b);
         (base - 1.0, base + height + 1.0)
     };
-    let m = volume::measure(kept, &p.volume, Some(&span))?;
-    stages.extend(m.stages.iter().cloned());
-    warnings.extend(m.warnings.iter().cloned());
+    let m = volume::measure(c.kept(), &p.volume, Some(&span))?;
+    notes.stages.extend(m.stages.iter().cloned());
+    notes.warnings.extend(m.warnings.iter().cloned());
+    Ok(m)
+}
+
+/// The monument's volume, the reference placed on it and the damage figure.
+struct Compared {
+    /// The slice integrator's volume of everything kept.
+    volume: VolumeReport,
+    placement: Placement,
+    params: DamageParams,
+    damage: Damage,
+}
+
+/// Places the reference on the measured monument and compares them. The volume report is
+/// taken first: the sections closed along the reference change `m`.
+fn compare_with_reference(
+    m: &mut Measured,
+    c: &Cleaning,
+    profile: &Profile,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Result<Compared> {
+    let (cleaned, plane) = (&c.cleaned, c.plane);
     let t = Instant::now();
-    let vol = volume::report(&m, p.volume.area);
+    let vol = volume::report(m, p.volume.area);
     let l = m.voxels.lattice;
     // Below the guard the outline is cut by the ground removal: the plane's band plus the
     // ground's rise across the footprint (tilt), plus two slabs.
@@ -222,24 +331,41 @@ pub fn run(
         (None, _) => 2.0 * l.slice,
     };
     progress::set_stage("placement and damage");
-    let placement = place(&m, profile, plane.as_ref(), &p.overrides, guard);
+    let placement = place(m, profile, plane.as_ref(), &p.overrides, guard);
     let params = DamageParams {
         tolerance_m: p.tolerance_m.unwrap_or(TOLERANCE_CELLS * l.cell),
         guard_m: guard,
     };
-    check_views(profile, &params, &l, p.volume.memory_bytes, &path)?;
-    let mut m = m;
+    check_views(profile, &params, &l, p.volume.memory_bytes, &notes.path)?;
     // Under half the guard no variant measures a slab (halving the plane distance moves the
     // guard by at most half of it).
-    let along_m3 = close_along(&mut m, profile, &placement, guard / 2.0);
-    let mut damage = compare(&m, profile, &placement, &params);
+    let along_m3 = close_along(m, profile, &placement, guard / 2.0);
+    let mut damage = compare(m, profile, &placement, &params);
     damage.along_m3 = along_m3;
-    stages.push(Stage::since(
+    notes.stages.push(Stage::since(
         "damage",
         t,
         m.voxels.all().len() as u64,
         damage.slabs.len() as u64,
     ));
+    Ok(Compared {
+        volume: vol,
+        placement,
+        params,
+        damage,
+    })
+}
+
+/// The uncertainty of the damage figure, as a stage of the run.
+fn uncertainty_stage(
+    m: &Measured,
+    c: &Cleaning,
+    profile: &Profile,
+    cmp: &Compared,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Result<Uncertainty> {
+    let cleaned = &c.cleaned;
     let t = Instant::now();
     progress::set_stage("uncertainty");
     let plane_distance = cleaned
@@ -247,13 +373,46 @@ pub fn run(
         .plane
         .as_ref()
         .map(|_| cleaned.report.params.plane.max_distance);
+    let u = uncertainty(
+        m,
+        c.kept(),
+        profile,
+        (&cmp.placement, &cmp.params, &cmp.damage),
+        &p.volume,
+        plane_distance,
+    )?;
+    let n = u.sensitivities.len() as u64;
+    notes.stages.push(Stage::since("uncertainty", t, n, n));
+    Ok(u)
+}
+
+/// The sensitivities of the damage figure and the interval's half-width they give.
+pub struct Uncertainty {
+    /// The sensitivities behind the interval.
+    pub sensitivities: Vec<Sensitivity>,
+    /// Half-width of the interval, percentage points.
+    pub half: f64,
+}
+
+/// The damage figure's sensitivities to the method's judgement calls (`damage` found with
+/// `placement` and `params` on `m`; the ground-plane distance, when there is a plane), their
+/// root sum of squares and the floor: the interval's half-width.
+pub fn uncertainty(
+    m: &Measured,
+    kept: &Kept,
+    profile: &Profile,
+    (placement, params, damage): (&Placement, &DamageParams, &Damage),
+    vp: &VolumeParams,
+    plane_distance: Option<f64>,
+) -> Result<Uncertainty> {
+    let along_m3 = damage.along_m3;
     let mut sensitivities = sensitivities(
-        &m,
+        m,
         kept,
         profile,
-        &placement,
-        &params,
-        &p.volume,
+        placement,
+        params,
+        vp,
         plane_distance,
         damage.damage_percent,
     )?;
@@ -268,42 +427,80 @@ pub fn run(
         .sum::<f64>()
         .sqrt()
         + INTERVAL_FLOOR_PP;
-    stages.push(Stage::since(
-        "uncertainty",
-        t,
-        sensitivities.len() as u64,
-        sensitivities.len() as u64,
-    ));
-    let slice_seconds = stages[cleaned.report.stages.len()..]
-        .iter()
-        .map(|st| st.seconds)
-        .sum();
-    let hough = match &p.hough {
-        None => None,
-        Some(hp) => {
-            let t = Instant::now();
-            progress::set_stage("hough baseline");
-            let sample = sample_points(kept, DEFAULT_MAX_POINTS)?;
-            let seen = sample.seen();
-            let hp = HoughParams {
-                base_z: Some(placement.base_z),
-                ..*hp
-            };
-            let r = hough(&sample.into_points(), &hp)?;
-            warnings.extend(r.notes.iter().map(|n| format!("hough: {n}")));
-            stages.push(Stage::since("hough", t, seen, r.lines.len() as u64));
-            Some(r)
-        }
+    Ok(Uncertainty {
+        sensitivities,
+        half,
+    })
+}
+
+impl Uncertainty {
+    /// [lo, hi] of `damage`'s figure: within [0, 100], but always holding the figure itself
+    /// (noise can put it below 0). Its low end also holds the figure with the open slabs'
+    /// damage taken as holes.
+    pub fn interval(&self, damage: &Damage) -> [f64; 2] {
+        let (d, half) = (damage.damage_percent, self.half);
+        [
+            (d - half.max(damage.open_pp())).clamp(0.0, 100.0).min(d),
+            (d + half).clamp(0.0, 100.0).max(d),
+        ]
+    }
+}
+
+/// The Hough baseline on a sample of the monument, its base set to the placed base, when
+/// asked for.
+fn hough_baseline(
+    kept: &Kept,
+    placement: &Placement,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Result<Option<HoughResult>> {
+    let Some(hp) = &p.hough else {
+        return Ok(None);
     };
-    let d = damage.damage_percent;
+    let t = Instant::now();
+    progress::set_stage("hough baseline");
+    let sample = sample_points(kept, DEFAULT_MAX_POINTS)?;
+    let seen = sample.seen();
+    let hp = HoughParams {
+        base_z: Some(placement.base_z),
+        ..*hp
+    };
+    let r = hough(&sample.into_points(), &hp)?;
+    notes
+        .warnings
+        .extend(r.notes.iter().map(|n| format!("hough: {n}")));
+    notes
+        .stages
+        .push(Stage::since("hough", t, seen, r.lines.len() as u64));
+    Ok(Some(r))
+}
+
+/// Whether the figure can be trusted, from the evidence the steps gathered; each reason it
+/// cannot is also a warning.
+fn judge_evidence(
+    m: &Measured,
+    cleaning: &Cleaning,
+    profile: &Profile,
+    cmp: &Compared,
+    half: f64,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Verdict {
+    let Compared {
+        placement,
+        params,
+        damage,
+        ..
+    } = cmp;
+    let l = m.voxels.lattice;
     let b = &m.bounds;
     let c = placement.center;
-    let cloud = &cleaned.report.bounds;
+    let cloud = &cleaning.cleaned.report.bounds;
     let edge = l.cell.max(0.5);
     let verdict = judge(&Evidence {
-        kept: cleaned.report.points_kept,
-        candidates,
-        base_known: plane.is_some() || p.overrides.base_z.is_some(),
+        kept: cleaning.cleaned.report.points_kept,
+        candidates: cleaning.candidates,
+        base_known: cleaning.plane.is_some() || p.overrides.base_z.is_some(),
         width_residual_m: placement.width_residual_m,
         tolerance_m: params.tolerance_m,
         reference_width_m: profile.max_width(),
@@ -317,54 +514,53 @@ pub fn run(
         half_width_pp: half,
     });
     for r in &verdict.reasons {
-        warnings.push(format!("{}: unreliable: {}", path.display(), r.message));
-    }
-    let view = if p.view_points > 0 {
-        let t = Instant::now();
-        progress::set_stage("report sample");
-        let has_rgb = source.meta().schema.rgb_bits.is_some();
-        let s = crate::report::sample::monument_sample(kept, has_rgb, p.view_points)?;
-        stages.push(Stage::since(
-            "report sample",
-            t,
-            s.seen,
-            s.points.len() as u64,
+        notes.warnings.push(format!(
+            "{}: unreliable: {}",
+            notes.path.display(),
+            r.message
         ));
-        Some(s)
-    } else {
-        None
-    };
-    if let Some(out) = &p.keep_cloud {
-        let t = Instant::now();
-        progress::set_stage("writing the monument's cloud");
-        let (n, w) = write_kept(source, kept, out)?;
-        warnings.extend(w);
-        stages.push(Stage::since("write cloud", t, kept.monument_points(), n));
     }
-    Ok(RunResult {
-        clean: cleaned.report,
-        volume: vol,
-        // Within [0, 100], but always holding the figure itself (noise can put it below 0).
-        // Its low end also holds the figure with the open slabs' damage taken as holes.
-        interval: [
-            (d - half.max(damage.open_pp())).clamp(0.0, 100.0).min(d),
-            (d + half).clamp(0.0, 100.0).max(d),
-        ],
-        verdict,
-        damage,
-        sensitivities,
-        hough,
-        view,
-        slice_seconds,
-        stages,
-        warnings,
-        given: Given {
-            cell: p.volume.cell_m.is_some(),
-            slice: p.volume.slice_m.is_some(),
-            tolerance: p.tolerance_m.is_some(),
-        },
-        units: p.units.clone(),
-    })
+    verdict
+}
+
+/// The sample of the monument for the report's 3-D view, when asked for.
+fn view_sample(
+    source: &dyn Source,
+    kept: &Kept,
+    p: &RunParams,
+    notes: &mut Notes,
+) -> Result<Option<crate::report::sample::ViewSample>> {
+    if p.view_points == 0 {
+        return Ok(None);
+    }
+    let t = Instant::now();
+    progress::set_stage("report sample");
+    let has_rgb = source.meta().schema.rgb_bits.is_some();
+    let s = crate::report::sample::monument_sample(kept, has_rgb, p.view_points)?;
+    notes.stages.push(Stage::since(
+        "report sample",
+        t,
+        s.seen,
+        s.points.len() as u64,
+    ));
+    Ok(Some(s))
+}
+
+/// Writes the monument's points to `out` (`--keep-cloud`).
+fn keep_cloud(
+    source: &dyn Source,
+    kept: &Kept,
+    out: &std::path::Path,
+    notes: &mut Notes,
+) -> Result<()> {
+    let t = Instant::now();
+    progress::set_stage("writing the monument's cloud");
+    let (n, w) = write_kept(source, kept, out)?;
+    notes.warnings.extend(w);
+    notes
+        .stages
+        .push(Stage::since("write cloud", t, kept.monument_points(), n));
+    Ok(())
 }
 
 /// Fails when the comparison's elevation views (two flags per column of the reference's reach,
