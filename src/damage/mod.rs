@@ -11,6 +11,7 @@
 //! and the rectangle model (L × W × H of the bounding box).
 
 pub mod place;
+pub mod uncertainty;
 pub mod verdict;
 
 use rayon::prelude::*;
