@@ -27,7 +27,7 @@ pub(crate) mod rng;
 pub mod stream;
 pub mod survey;
 pub mod synth;
-pub mod tiles;
 pub mod volume;
+pub mod voxels;
 
 pub use error::{Error, Result};

@@ -17,7 +17,7 @@
 
 use super::auto::median;
 use crate::fit::Plane;
-use crate::tiles::VoxelGrid;
+use crate::voxels::VoxelGrid;
 
 /// Side of a ground tile, cloud units.
 pub const GROUND_TILE_M: f64 = 10.0;

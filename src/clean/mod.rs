@@ -41,7 +41,7 @@ use crate::fit::{fit_plane_msac, least_squares_plane, MsacParams, Plane, PlaneFi
 use crate::io::Source;
 use crate::rng::Rng;
 use crate::stream::{for_each_chunk, progress, StreamOptions};
-use crate::tiles::{ColumnCounts, VoxelGrid};
+use crate::voxels::{ColumnCounts, VoxelGrid};
 use auto::AutoReport;
 use ground::{Ground, LocalGround};
 pub use kept::Kept;

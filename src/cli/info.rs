@@ -40,7 +40,7 @@ struct Report {
     /// The units the measuring commands take the coordinates in by default (`--units auto`).
     units: zedi::io::units::CloudUnits,
     #[serde(skip_serializing_if = "Option::is_none")]
-    tiles: Option<zedi::tiles::GridSummary>,
+    tiles: Option<zedi::voxels::GridSummary>,
     /// Whether the file is COPC (a LAZ 1.4 octree), and its hierarchy's facts when it is.
     copc: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -191,7 +191,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     opts.columns = Columns::XYZ;
     let seconds = started.elapsed().as_secs_f64();
     let tiles = if a.tiles && summary.points > 0 {
-        let mut grid = zedi::tiles::VoxelGrid::new(&bounds, a.voxel);
+        let mut grid = zedi::voxels::VoxelGrid::new(&bounds, a.voxel);
         progress::reading("tiles");
         for_each_chunk(source.as_ref(), &opts, |c| {
             grid.add_chunk(c);

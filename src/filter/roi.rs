@@ -3,7 +3,7 @@
 
 use crate::cloud::Bounds;
 use crate::fit::Plane;
-use crate::tiles::VoxelGrid;
+use crate::voxels::VoxelGrid;
 
 /// How to choose the region of interest.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
