@@ -9,8 +9,6 @@
 //! its treatment of exact duplicates. The two passes are separate functions so that a tiled run
 //! can compute d̄ per tile, merge the sums, then threshold.
 
-use rayon::prelude::*;
-
 use crate::index::KnnGrid;
 
 /// μ and σ of the mean neighbour distances. The sums are kept in fixed point (units of 2⁻⁴⁰,
@@ -80,35 +78,41 @@ pub fn mean_neighbour_distances(
 }
 
 /// Per query: d̄, the distance to the k-th neighbour, and how many neighbours were found (less
-/// than k when the set is small): what a tiled caller needs to prove its answer exact. Queries
-/// are answered in the grid's order (neighbouring queries share cached data) and returned in
-/// the order given.
+/// than k when the set is small): what a tiled caller needs to prove its answer exact. `points`
+/// are those the grid was built on. Queries are answered column by column in the grid's order
+/// (neighbouring queries share one sorted block of points, [`KnnGrid::nearest_of_members`])
+/// and returned in the order given.
 pub fn neighbour_distances(
     grid: &KnnGrid,
     points: &[[f32; 3]],
     queries: &[u32],
     k: usize,
 ) -> Vec<(f32, f32, usize)> {
-    let mut slot = vec![u32::MAX; points.len()];
-    for (s, &i) in queries.iter().enumerate() {
-        slot[i as usize] = s as u32;
+    // The usual call asks for the first points (a tile's core): no table to look up then.
+    let prefix = queries.iter().enumerate().all(|(s, &i)| s == i as usize);
+    let mut slot = Vec::new();
+    if !prefix {
+        slot = vec![u32::MAX; points.len()];
+        for (s, &i) in queries.iter().enumerate() {
+            slot[i as usize] = s as u32;
+        }
     }
-    let in_grid_order: Vec<u32> = grid
-        .order()
-        .iter()
-        .copied()
-        .filter(|&i| slot[i as usize] != u32::MAX)
-        .collect();
-    let found: Vec<(f32, f32, usize)> = in_grid_order
-        .par_iter()
-        .map_init(Vec::new, |nn, &i| {
-            grid.nearest_d2(&points[i as usize], k + 1, nn);
-            mean_of_nearest(nn)
-        })
-        .collect();
+    let n = queries.len() as u32;
+    let slot_of = |i: u32| if prefix { i } else { slot[i as usize] };
+    let found = grid.nearest_of_members(
+        k + 1,
+        |i| {
+            if prefix {
+                i < n
+            } else {
+                slot[i as usize] != u32::MAX
+            }
+        },
+        mean_of_nearest,
+    );
     let mut out = vec![(0.0, 0.0, 0); queries.len()];
-    for (&i, v) in in_grid_order.iter().zip(found) {
-        out[slot[i as usize] as usize] = v;
+    for (i, v) in found {
+        out[slot_of(i) as usize] = v;
     }
     out
 }

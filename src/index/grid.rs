@@ -21,6 +21,13 @@
 //! one value per pair however it is reached; the bounds they are compared with carry a relative
 //! slack for rounding. The side s is chosen from the set so that a surface's k nearest lie in
 //! about the query's column and the ring around it.
+//!
+//! Queries for the set's own points ([`KnnGrid::nearest_of_members`], the outlier filter's)
+//! are answered a column at a time: the points of the 3 × 3 columns around it are merged into
+//! one list sorted by z (x, y, z as columns), each of the column's points walks that list from
+//! its own place outwards, and only when the block does not prove its k-th distance is ring 2
+//! merged the same way, then the rings beyond walked as above. The same answers, bit for bit,
+//! without a search for the query's z in every column it visits.
 
 /// The coarse grid's side, in fine sides.
 const COARSE: f64 = 8.0;
@@ -45,7 +52,11 @@ struct Level {
 #[derive(Debug, Clone)]
 pub struct KnnGrid {
     fine: Level,
-    coarse: Level,
+    /// Built when a query first needs it: most sets never do.
+    coarse: std::sync::OnceLock<Level>,
+    /// The points' extent in x and y, for the coarse grid.
+    lo: [f64; 2],
+    hi: [f64; 2],
     /// Fine sorted position → index in the points given.
     order: Vec<u32>,
 }
@@ -78,12 +89,19 @@ impl KnnGrid {
         if (s1 / s0).ln().abs() > 1.25f64.ln() {
             (fine, order) = Level::new(points, lo, hi, s1);
         }
-        let coarse = Level::new(&fine.pts, lo, hi, fine.side * COARSE).0;
         Some(KnnGrid {
             fine,
-            coarse,
+            coarse: std::sync::OnceLock::new(),
+            lo,
+            hi,
             order,
         })
+    }
+
+    /// The coarse grid, built on first use (the same for whichever query builds it).
+    fn coarse(&self) -> &Level {
+        self.coarse
+            .get_or_init(|| Level::new(&self.fine.pts, self.lo, self.hi, self.fine.side * COARSE).0)
     }
 
     /// Number of points.
@@ -109,10 +127,74 @@ impl KnnGrid {
         if k == 0 {
             return;
         }
-        if !self.fine.search(p, k, out, Some(FINE_RINGS)) {
+        if !self.fine.search(p, k, out, 0, Some(FINE_RINGS)) {
             out.clear();
-            self.coarse.search(p, k, out, None);
+            self.coarse().search(p, k, out, 0, None);
         }
+    }
+
+    /// For every point of the set that `pick` chooses (by its index in the points given), in
+    /// the grid's order: `(index, f(d2))`, where d2 is what [`KnnGrid::nearest_d2`] gives for
+    /// the point, bit for bit. Faster than a query a point: the points of each column are
+    /// answered together, from one z-sorted list of the 3 × 3 columns around it (no search
+    /// for the query's z in each column, one short loop over contiguous coordinates); only
+    /// those whose k-th distance that block does not prove go on to the rings beyond.
+    pub fn nearest_of_members<R: Send>(
+        &self,
+        k: usize,
+        pick: impl Fn(u32) -> bool + Sync,
+        f: impl Fn(&[f32]) -> R + Sync,
+    ) -> Vec<(u32, R)> {
+        use rayon::prelude::*;
+        let lvl = &self.fine;
+        let columns = lvl.nx * lvl.ny;
+        // Jobs of about 4096 points, whole columns each.
+        let mut cuts = vec![0usize];
+        for c in 0..columns {
+            if lvl.col[c + 1] as usize - lvl.col[*cuts.last().expect("non-empty")] as usize >= 4096
+            {
+                cuts.push(c + 1);
+            }
+        }
+        if *cuts.last().expect("non-empty") != columns {
+            cuts.push(columns);
+        }
+        let parts: Vec<Vec<(u32, R)>> = cuts
+            .par_windows(2)
+            .map_init(Block::default, |b, w| {
+                let mut found = Vec::new();
+                let mut out = Vec::with_capacity(k + 1);
+                for c in w[0]..w[1] {
+                    let run = lvl.col[c] as usize..lvl.col[c + 1] as usize;
+                    if run.clone().all(|s| !pick(self.order[s])) {
+                        continue;
+                    }
+                    b.fill(lvl, c);
+                    for m in 0..b.inner.z.len() {
+                        let s = b.inner.pos[m] as usize;
+                        if !run.contains(&s) || !pick(self.order[s]) {
+                            continue;
+                        }
+                        let p = &lvl.pts[s];
+                        out.clear();
+                        if k > 0 {
+                            // The block's points below m are below p, the others not.
+                            b.inner.scan(p, m, k, &mut out);
+                            if !lvl.proven(p, k, &out, 2) {
+                                b.scan_ring(lvl, p, k, &mut out);
+                                if !lvl.search(p, k, &mut out, 3, Some(FINE_RINGS)) {
+                                    out.clear();
+                                    self.coarse().search(p, k, &mut out, 0, None);
+                                }
+                            }
+                        }
+                        found.push((self.order[s], f(&out)));
+                    }
+                }
+                found
+            })
+            .collect();
+        parts.into_iter().flatten().collect()
     }
 
     /// Number of points of the set within `radius` of `p` (inclusive; p itself counts if it is
@@ -120,7 +202,7 @@ impl KnnGrid {
     pub fn count_within(&self, p: &[f32; 3], radius: f32) -> usize {
         let r2 = radius * radius;
         let lvl = if f64::from(radius) > 2.0 * self.fine.side {
-            &self.coarse
+            self.coarse()
         } else {
             &self.fine
         };
@@ -186,13 +268,23 @@ impl Level {
             next[c as usize] += 1;
         }
         drop((key, next));
+        // Each column by (z, index): z's bits made to sort as f32::total_cmp orders them,
+        // above the index, one integer compare a step.
+        let mut keys = Vec::new();
         for c in 0..nx * ny {
             let run = &mut order[g.col[c] as usize..g.col[c + 1] as usize];
-            run.sort_unstable_by(|&a, &b| {
-                points[a as usize][2]
-                    .total_cmp(&points[b as usize][2])
-                    .then(a.cmp(&b))
-            });
+            if run.len() < 2 {
+                continue;
+            }
+            keys.clear();
+            keys.extend(
+                run.iter()
+                    .map(|&i| u64::from(ordered_bits(points[i as usize][2])) << 32 | u64::from(i)),
+            );
+            keys.sort_unstable();
+            for (o, &key) in run.iter_mut().zip(&keys) {
+                *o = key as u32;
+            }
         }
         g.pts = order.iter().map(|&i| points[i as usize]).collect();
         (g, order)
@@ -222,34 +314,23 @@ impl Level {
         n.max(1)
     }
 
-    /// The k nearest by rings of columns around p's column, into `out` (empty on entry). With
+    /// The k nearest by rings of columns around p's column, into `out`. With
     /// `max_rings`, gives up (false) when that many rings did not prove the answer.
-    fn search(&self, p: &[f32; 3], k: usize, out: &mut Vec<f32>, max_rings: Option<usize>) -> bool {
+    /// `first` rings are taken as visited already: `out` holds the k nearest of their points.
+    fn search(
+        &self,
+        p: &[f32; 3],
+        k: usize,
+        out: &mut Vec<f32>,
+        first: usize,
+        max_rings: Option<usize>,
+    ) -> bool {
         let (x, y) = (f64::from(p[0]), f64::from(p[1]));
         let (ci, cj) = self.column_xy(x, y);
-        for rho in 0usize.. {
+        for rho in first.. {
             if rho > 0 {
                 // Every unvisited column lies outside the block of rings < rho: prove or stop.
-                let (i0, i1) = (ci.checked_sub(rho - 1), ci + rho - 1);
-                let (j0, j1) = (cj.checked_sub(rho - 1), cj + rho - 1);
-                let side_gap = |lo: Option<usize>, hi: usize, n: usize, o: f64, v: f64| {
-                    let a = match lo {
-                        Some(l) if l > 0 => v - (o + l as f64 * self.side),
-                        _ => f64::INFINITY,
-                    };
-                    let b = if hi + 1 >= n {
-                        f64::INFINITY
-                    } else {
-                        o + (hi + 1) as f64 * self.side - v
-                    };
-                    a.min(b).max(0.0)
-                };
-                let gap = side_gap(i0, i1, self.nx, self.x0, x)
-                    .min(side_gap(j0, j1, self.ny, self.y0, y));
-                if gap.is_infinite() {
-                    return true;
-                }
-                if out.len() == k && f64::from(out[k - 1]) <= shrink(gap) {
+                if self.proven(p, k, out, rho) {
                     return true;
                 }
                 if max_rings.is_some_and(|m| rho > m) {
@@ -276,6 +357,30 @@ impl Level {
             }
         }
         true
+    }
+
+    /// True when `out`, the k nearest of the points in the rings < rho (rho ≥ 1) around p's
+    /// column, is p's answer: every column beyond lies at least the k-th distance away, or
+    /// there is none.
+    fn proven(&self, p: &[f32; 3], k: usize, out: &[f32], rho: usize) -> bool {
+        let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+        let (ci, cj) = self.column_xy(x, y);
+        let (i0, i1) = (ci.checked_sub(rho - 1), ci + rho - 1);
+        let (j0, j1) = (cj.checked_sub(rho - 1), cj + rho - 1);
+        let side_gap = |lo: Option<usize>, hi: usize, n: usize, o: f64, v: f64| {
+            let a = match lo {
+                Some(l) if l > 0 => v - (o + l as f64 * self.side),
+                _ => f64::INFINITY,
+            };
+            let b = if hi + 1 >= n {
+                f64::INFINITY
+            } else {
+                o + (hi + 1) as f64 * self.side - v
+            };
+            a.min(b).max(0.0)
+        };
+        let gap = side_gap(i0, i1, self.nx, self.x0, x).min(side_gap(j0, j1, self.ny, self.y0, y));
+        gap.is_infinite() || (out.len() == k && f64::from(out[k - 1]) <= shrink(gap))
     }
 
     /// Visits column (i, j) from p's z outwards, while a point could still beat the k-th.
@@ -319,16 +424,176 @@ impl Level {
                 down -= 1;
                 &run[down]
             };
-            let d = sq(p, q);
-            if out.len() < k {
-                let at = out.partition_point(|&e| e <= d);
-                out.insert(at, d);
-            } else if d < out[k - 1] {
-                out.pop();
-                let at = out.partition_point(|&e| e <= d);
-                out.insert(at, d);
-            }
+            offer(out, k, sq(p, q));
         }
+    }
+}
+
+/// Points of a few columns of a level sorted by z, as columns of x, y, z and each point's sorted
+/// position in the level: scratch reused from column to column.
+#[derive(Debug, Default)]
+struct Sorted {
+    keys: Vec<u64>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    pos: Vec<u32>,
+}
+
+impl Sorted {
+    /// The points at sorted positions `ranges`, sorted by z (then position).
+    fn fill(&mut self, lvl: &Level, ranges: impl Iterator<Item = (u32, u32)>) {
+        self.keys.clear();
+        for (a, b) in ranges {
+            // z's bits made to sort as the numbers (finite coordinates), above the position.
+            self.keys.extend(
+                (a..b)
+                    .map(|s| u64::from(ordered_bits(lvl.pts[s as usize][2])) << 32 | u64::from(s)),
+            );
+        }
+        self.keys.sort_unstable();
+        self.pos.clear();
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        for &key in &self.keys {
+            let s = key as u32;
+            let q = lvl.pts[s as usize];
+            self.pos.push(s);
+            self.x.push(q[0]);
+            self.y.push(q[1]);
+            self.z.push(q[2]);
+        }
+    }
+
+    /// Merges into `out` (the k smallest so far, ascending) the squared distances from p to
+    /// these points: a walk outwards in z from `start` (the first point not below p) that
+    /// stops on a side where dz² alone reaches the k-th. dz is the f32 difference that [`sq`]
+    /// squares, and it only grows along a side, so no point left out could enter.
+    fn scan(&self, p: &[f32; 3], start: usize, k: usize, out: &mut Vec<f32>) {
+        let (px, py, pz) = (p[0], p[1], p[2]);
+        let n = self.z.len();
+        let (mut lo, mut hi) = (start, start);
+        loop {
+            let dz_dn = if lo > 0 {
+                pz - self.z[lo - 1]
+            } else {
+                f32::INFINITY
+            };
+            let dz_up = if hi < n {
+                self.z[hi] - pz
+            } else {
+                f32::INFINITY
+            };
+            let (up, dz) = if dz_up <= dz_dn {
+                (true, dz_up)
+            } else {
+                (false, dz_dn)
+            };
+            if dz == f32::INFINITY || (out.len() == k && dz * dz >= out[k - 1]) {
+                return;
+            }
+            let q = if up {
+                hi += 1;
+                hi - 1
+            } else {
+                lo -= 1;
+                lo
+            };
+            offer(
+                out,
+                k,
+                sq(&[px, py, pz], &[self.x[q], self.y[q], self.z[q]]),
+            );
+        }
+    }
+}
+
+/// The scratch of one column's queries: the 3 × 3 columns around it (rings 0 and 1) and,
+/// built when a query first needs it, ring 2 alone, with a cursor at the current query's z.
+#[derive(Debug, Default)]
+struct Block {
+    inner: Sorted,
+    ring: Sorted,
+    ring_built: bool,
+    cursor: usize,
+    column: usize,
+}
+
+impl Block {
+    /// The block around column c: each row of it is a contiguous run of the level.
+    fn fill(&mut self, lvl: &Level, c: usize) {
+        let (i, j) = (c % lvl.nx, c / lvl.nx);
+        let (i0, i1) = (i.saturating_sub(1), (i + 1).min(lvl.nx - 1));
+        let rows = j.saturating_sub(1)..=(j + 1).min(lvl.ny - 1);
+        self.inner.fill(
+            lvl,
+            rows.map(|r| (lvl.col[r * lvl.nx + i0], lvl.col[r * lvl.nx + i1 + 1])),
+        );
+        self.ring_built = false;
+        self.cursor = 0;
+        self.column = c;
+    }
+
+    /// Ring 2's points merged into `out`, for a query of the column no lower than the last.
+    fn scan_ring(&mut self, lvl: &Level, p: &[f32; 3], k: usize, out: &mut Vec<f32>) {
+        if !self.ring_built {
+            let (i, j) = (self.column % lvl.nx, self.column / lvl.nx);
+            let (i0, i1) = (i.saturating_sub(2), (i + 2).min(lvl.nx - 1));
+            let run = |r: usize, a: usize, b: usize| {
+                (lvl.col[r * lvl.nx + a], lvl.col[r * lvl.nx + b + 1])
+            };
+            let mut ranges = Vec::with_capacity(8);
+            for r in j.saturating_sub(2)..=(j + 2).min(lvl.ny - 1) {
+                if r + 2 == j || r == j + 2 {
+                    ranges.push(run(r, i0, i1));
+                } else {
+                    if i >= 2 {
+                        ranges.push(run(r, i - 2, i - 2));
+                    }
+                    if i + 2 < lvl.nx {
+                        ranges.push(run(r, i + 2, i + 2));
+                    }
+                }
+            }
+            self.ring.fill(lvl, ranges.into_iter());
+            self.ring_built = true;
+        }
+        let z = &self.ring.z;
+        while self.cursor < z.len() && z[self.cursor] < p[2] {
+            self.cursor += 1;
+        }
+        self.ring.scan(p, self.cursor, k, out);
+    }
+}
+
+/// Puts `d` into `out`, the k smallest so far in ascending order, if it is one of them: an
+/// insertion from the top (k is small: no search, no call to move the tail).
+#[inline]
+fn offer(out: &mut Vec<f32>, k: usize, d: f32) {
+    if out.len() == k {
+        if d >= out[k - 1] {
+            return;
+        }
+        out.pop();
+    }
+    let mut at = out.len();
+    out.push(d);
+    while at > 0 && out[at - 1] > d {
+        out[at] = out[at - 1];
+        at -= 1;
+    }
+    out[at] = d;
+}
+
+/// An f32's bits as an unsigned integer in the order of [`f32::total_cmp`].
+#[inline]
+fn ordered_bits(v: f32) -> u32 {
+    let bits = v.to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 1 << 31
     }
 }
 
@@ -415,6 +680,33 @@ mod tests {
         }
     }
 
+    /// The column-at-a-time answers are the single queries' (and so the brute force's), bit
+    /// for bit, for the members picked and only those.
+    #[test]
+    fn members_answered_together_match_single_queries() {
+        for seed in 0..3 {
+            let pts = mixed(seed);
+            for (build_k, k) in [(9, 1), (9, 9), (9, 17), (2, 9), (30, 9)] {
+                let g = KnnGrid::new(&pts, build_k).unwrap();
+                let pick = |i: u32| i % 3 != 1;
+                let got = g.nearest_of_members(k, pick, |d| d.to_vec());
+                assert_eq!(
+                    got.len(),
+                    (0..pts.len() as u32).filter(|&i| pick(i)).count()
+                );
+                let mut out = Vec::new();
+                for (i, d) in got {
+                    assert!(pick(i));
+                    g.nearest_d2(&pts[i as usize], k, &mut out);
+                    assert_eq!(d, out, "seed {seed} k {k} point {i}");
+                    if i % 11 == 0 {
+                        assert_eq!(d, brute(&pts, &pts[i as usize], k));
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn small_sets() {
         let pts = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 3.0, 0.0]];
@@ -464,6 +756,11 @@ mod tests {
             let g = KnnGrid::new(&p, k).unwrap();
             let q = [q.0 as f32 * scale, q.1 as f32 * scale, q.2 as f32 * scale];
             let mut out = Vec::new();
+            let together = g.nearest_of_members(k, |i| i < 40, |d| d.to_vec());
+            proptest::prop_assert_eq!(together.len(), p.len().min(40));
+            for (i, d) in together {
+                proptest::prop_assert_eq!(&d, &brute(&p, &p[i as usize], k));
+            }
             for x in p.iter().take(40).chain([&q]) {
                 g.nearest_d2(x, k, &mut out);
                 proptest::prop_assert_eq!(&out, &brute(&p, x, k));
