@@ -5,9 +5,6 @@
 //! dense surfaces that costs a few operations per point, where a radius query per point returns
 //! every one of its (often a hundred) neighbours.
 
-use crate::index::IntMap;
-use std::collections::HashMap;
-
 use super::UnionFind;
 
 /// Joins in `sets` every two of `points` at most `distance` apart (inclusive).
@@ -54,7 +51,7 @@ fn floor_i64(v: f64) -> i64 {
 
 /// A cell key: added to an offset's own form, it names the neighbour cell (within the padding
 /// of a packed key, so no field carries into another).
-trait CellKey: Copy + Ord + std::hash::Hash {
+trait CellKey: Copy + Ord {
     type Offset: Copy;
     fn offset(self, o: Self::Offset) -> Self;
 }
@@ -85,12 +82,13 @@ fn join_cells<K: CellKey>(
     // Points sorted by cell: each cell is a run.
     let mut order: Vec<u32> = (0..points.len() as u32).collect();
     order.sort_unstable_by_key(|&i| keys[i as usize]);
-    let mut cells: IntMap<K, (usize, usize)> = HashMap::default();
+    // The occupied cells in ascending key order, and each one's run of `order`.
     let mut sorted: Vec<K> = Vec::new();
+    let mut runs: Vec<(usize, usize)> = Vec::new();
     let mut start = 0;
     for i in 1..=order.len() {
         if i == order.len() || keys[order[i] as usize] != keys[order[start] as usize] {
-            cells.insert(keys[order[start] as usize], (start, i));
+            runs.push((start, i));
             sorted.push(keys[order[start] as usize]);
             // Within a cell every pair is within d.
             for j in start + 1..i {
@@ -121,13 +119,21 @@ fn join_cells<K: CellKey>(
         }
     }
     let d2 = distance * distance;
-    // The cells in key order (as the points were sorted).
-    for k in sorted {
-        let (a0, a1) = cells[&k];
-        for &o in &offsets {
-            let Some(&(b0, b1)) = cells.get(&k.offset(o)) else {
+    // The cells in key order (as the points were sorted). A cell's neighbour at a given offset
+    // has a key that grows with the cell's (translation keeps the order of the triples, and of
+    // the packed keys, which never carry), so each offset's neighbour is found by a cursor
+    // moving forward through the sorted keys: no hash table, no random reads.
+    let mut cursor = vec![0usize; offsets.len()];
+    for (&k, &(a0, a1)) in sorted.iter().zip(&runs) {
+        for (&o, c) in offsets.iter().zip(cursor.iter_mut()) {
+            let want = k.offset(o);
+            while *c < sorted.len() && sorted[*c] < want {
+                *c += 1;
+            }
+            if *c == sorted.len() || sorted[*c] != want {
                 continue;
-            };
+            }
+            let (b0, b1) = runs[*c];
             if sets.find(order[a0]) == sets.find(order[b0]) {
                 continue;
             }
