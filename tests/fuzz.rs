@@ -38,6 +38,19 @@ fn seeds() -> Vec<(&'static str, Vec<u8>)> {
         ("p.pts", pts_bytes(&c)),
         ("p.ptx", ptx_bytes(&c, [690_000.0, 2_340_000.0, 0.0])),
         ("p.e57", e57_bytes(&e57_two_scans(200))),
+        // Built byte by byte: 8-bit integer fields, the section and packet headers within the
+        // first 400 bytes, where most edits land (the value queues' bound, e57_bound.rs).
+        (
+            "raw.e57",
+            e57_raw(
+                &e57_xyz8(""),
+                200,
+                &[(1..=3u8)
+                    .map(|k| (0..200u8).map(|i| i.wrapping_mul(k)).collect())
+                    .collect()],
+                |x| x,
+            ),
+        ),
     ]
 }
 
@@ -54,14 +67,14 @@ proptest! {
     })]
 
     #[test]
-    fn truncated_files_do_not_panic(which in 0usize..9, cut in 0.0f64..1.0) {
+    fn truncated_files_do_not_panic(which in 0usize..10, cut in 0.0f64..1.0) {
         let (name, bytes) = &seeds()[which];
         let n = (bytes.len() as f64 * cut) as usize;
         read_all(&bytes[..n], name);
     }
 
     #[test]
-    fn mutated_files_do_not_panic(which in 0usize..9, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
+    fn mutated_files_do_not_panic(which in 0usize..10, edits in proptest::collection::vec((0.0f64..1.0, any::<u8>()), 1..16)) {
         let (name, bytes) = &seeds()[which];
         let mut b = bytes.clone();
         // Most edits land in the header, where a reader's checks live.

@@ -538,3 +538,129 @@ fn bad_e57_files_fail_in_one_line() {
     ];
     fails_in_one_line(cases);
 }
+
+/// Issue 15: a hostile E57 cannot make the reader allocate what its XML and packets claim. The
+/// crate would fill the queue of a constant (0-bit) field without end, hold every queue of a
+/// packet of 1-bit values at 16 bytes a value, and let unbalanced packets grow their queues with
+/// the file; zedi works out those amounts from the packet headers first and refuses what exceeds
+/// the reader's share of the memory budget (a quarter of --memory), in one line, before a point
+/// is decoded. Huge record counts and images, and deep XML, cost nothing.
+#[test]
+fn hostile_e57_files_stay_within_the_memory_budget() {
+    let xyz = |n: usize| -> Vec<Vec<u8>> {
+        (1..=3u8)
+            .map(|k| (0..n).map(|i| (i as u8).wrapping_mul(k)).collect())
+            .collect()
+    };
+    let same = |x: String| x;
+    // The builder's sound file: 100 points of 8-bit x, y, z in one packet.
+    let good = e57_raw(&e57_xyz8(""), 100, &[xyz(100)], same);
+    let (_d, p) = file("good.e57", &good);
+    let c = collect(&p, &opts(2, 64)).unwrap();
+    assert_eq!(c.pts.len(), 100);
+    assert_eq!(c.pts[7], [7.0, 14.0, 21.0]);
+
+    let constant = |n: &str| format!("<{n} type=\"Integer\" minimum=\"5\" maximum=\"5\"/>");
+    let all_constant = format!(
+        "{}{}{}",
+        constant("cartesianX"),
+        constant("cartesianY"),
+        constant("cartesianZ")
+    );
+    // x of 1 bit, y and z constant, and 400 more constant fields: 480 000 points in one packet.
+    let mut wide = format!(
+        "<cartesianX type=\"Integer\" minimum=\"0\" maximum=\"1\"/>{}{}",
+        constant("cartesianY"),
+        constant("cartesianZ")
+    );
+    let mut wide_packet = vec![vec![0x55u8; 60_000], vec![], vec![]];
+    for k in 0..400 {
+        wide += &constant(&format!("pad{k}"));
+        wide_packet.push(vec![]);
+    }
+    // x gets 60 000 bytes a packet, y and z one: 40 packets queue 2.4 M values of x.
+    let unbalanced: Vec<Vec<Vec<u8>>> = (0..40)
+        .map(|_| vec![vec![1u8; 60_000], vec![2], vec![3]])
+        .collect();
+    let deep = |x: String| {
+        x.replace(
+            "</e57Root>",
+            &format!(
+                "{}{}</e57Root>",
+                "<d>".repeat(200_000),
+                "</d>".repeat(200_000)
+            ),
+        )
+    };
+    let image = |x: String| {
+        x.replace(
+            "<images2D type=\"Vector\" allowHeterogeneousChildren=\"1\">",
+            "<images2D type=\"Vector\" allowHeterogeneousChildren=\"1\"><vectorChild type=\"Structure\"><guid type=\"String\"><![CDATA[img]]></guid><visualReferenceRepresentation type=\"Structure\"><jpegImage type=\"Blob\" fileOffset=\"48\" length=\"1000000000000000\"/><imageWidth type=\"Integer\">100000000</imageWidth><imageHeight type=\"Integer\">100000000</imageHeight></visualReferenceRepresentation></vectorChild>",
+        )
+    };
+    let mut past = good.clone();
+    past[32..40].copy_from_slice(&(good.len() as u64 * 2).to_le_bytes());
+    zedi::io::e57::seal_pages(&mut past);
+
+    // Refused under every budget.
+    fails_in_one_line(vec![
+        (
+            "constant.e57",
+            e57_raw(&all_constant, 1_000_000_000_000, &[vec![vec![]; 3]], same),
+            "every field of its points is a constant",
+        ),
+        (
+            "wide.e57",
+            e57_raw(&wide, 480_000, &[wide_packet], same),
+            "decoding scan 0 holds up to",
+        ),
+        (
+            "records.e57",
+            e57_raw(&e57_xyz8(""), 1_000_000_000_000_000_000, &[xyz(100)], same),
+            "bad E57 file",
+        ),
+        ("past.e57", past, "runs past the end of the file"),
+    ]);
+    // Read in full under the default budget, refused under a small one.
+    let dir = tempfile::tempdir().unwrap();
+    for (name, bytes, points, says) in [
+        (
+            "unbalanced.e57",
+            e57_raw(&e57_xyz8(""), 40, &unbalanced, same),
+            40,
+            "decoding scan 0 holds up to",
+        ),
+        (
+            "deep.e57",
+            e57_raw(&e57_xyz8(""), 100, &[xyz(100)], deep),
+            100,
+            "parsing its XML section",
+        ),
+    ] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        let c = collect(&path, &opts(2, 64)).unwrap();
+        assert_eq!(c.pts.len(), points, "{name}");
+        let r = zedi(&[
+            "volume",
+            "--threads",
+            "1",
+            "--memory",
+            "2M",
+            path.to_str().unwrap(),
+        ]);
+        let err = stderr(&r);
+        assert_eq!(r.status.code(), Some(1), "{name}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{name}: {err}");
+        assert!(err.contains(name) && err.contains(says), "{name}: {err}");
+        assert!(err.contains("raise --memory"), "{name}: {err}");
+    }
+    // A huge image is only XML: the points read, nothing allocated for it.
+    let (_d2, p) = file(
+        "image.e57",
+        &e57_raw(&e57_xyz8(""), 100, &[xyz(100)], image),
+    );
+    assert_eq!(collect(&p, &opts(2, 64)).unwrap().pts.len(), 100);
+    let info = zedi(&["info", "--summary", "--json", p.to_str().unwrap()]);
+    assert_eq!(info.status.code(), Some(0), "{}", stderr(&info));
+}

@@ -471,3 +471,96 @@ pub fn e57_two_scans(n: usize) -> Vec<E57Scan> {
     };
     vec![a, b]
 }
+
+/// An E57 file built byte by byte, for hostile-file tests (the crate's writer only writes well
+/// formed files): the XML of a one-scan file of the crate's writer, its `points` element
+/// replaced by one of `prototype` (XML record elements) and `records`, then passed through
+/// `edit`; and one compressed-vector section of `packets`, each a list of byte-stream buffers
+/// (one per prototype field). Pages and checksums as the standard has them.
+pub fn e57_raw(
+    prototype: &str,
+    records: u64,
+    packets: &[Vec<Vec<u8>>],
+    edit: impl Fn(String) -> String,
+) -> Vec<u8> {
+    const PAYLOAD: usize = 1020;
+    let physical = |l: usize| l / PAYLOAD * 1024 + l % PAYLOAD;
+    let logical = |p: usize| p - p / 1024 * 4;
+    let base = e57_bytes(&[E57Scan {
+        local: vec![[1.0, 2.0, 3.0]; 3],
+        ..E57Scan::default()
+    }]);
+    let unpaged: Vec<u8> = base
+        .chunks(1024)
+        .flat_map(|p| &p[..p.len().saturating_sub(4)])
+        .copied()
+        .collect();
+    let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+    let (xml_at, xml_len) = (
+        logical(u64_at(&base, 24) as usize),
+        u64_at(&base, 32) as usize,
+    );
+    let xml = String::from_utf8(unpaged[xml_at..xml_at + xml_len].to_vec()).unwrap();
+    // The section right after the 48-byte header: its own 32-byte header, then the packets.
+    let section = 48;
+    let mut b = vec![0u8; section + 32];
+    for streams in packets {
+        let start = b.len();
+        b.extend_from_slice(&[1, 0, 0, 0]);
+        b.extend_from_slice(&(streams.len() as u16).to_le_bytes());
+        for s in streams {
+            b.extend_from_slice(&(s.len() as u16).to_le_bytes());
+        }
+        for s in streams {
+            b.extend_from_slice(s);
+        }
+        while !b.len().is_multiple_of(4) {
+            b.push(0);
+        }
+        let len = (b.len() - start - 1) as u16;
+        b[start + 2..start + 4].copy_from_slice(&len.to_le_bytes());
+    }
+    let section_len = (b.len() - section) as u64;
+    b[section] = 1;
+    b[section + 8..section + 16].copy_from_slice(&section_len.to_le_bytes());
+    let data = physical(section + 32) as u64;
+    b[section + 16..section + 24].copy_from_slice(&data.to_le_bytes());
+    let (open, close) = (
+        xml.find("<points").unwrap(),
+        xml.find("</points>").unwrap() + 9,
+    );
+    let points = format!(
+        "<points type=\"CompressedVector\" fileOffset=\"{}\" recordCount=\"{records}\"><prototype type=\"Structure\">{prototype}</prototype><codecs type=\"Vector\" allowHeterogeneousChildren=\"1\"></codecs></points>",
+        physical(section)
+    );
+    let xml = edit(format!("{}{points}{}", &xml[..open], &xml[close..]));
+    let xml_at = b.len();
+    b.extend_from_slice(xml.as_bytes());
+    while !b.len().is_multiple_of(PAYLOAD) {
+        b.push(0);
+    }
+    b[..8].copy_from_slice(b"ASTM-E57");
+    b[8..12].copy_from_slice(&1u32.to_le_bytes());
+    let pages = b.len() / PAYLOAD;
+    b[16..24].copy_from_slice(&(pages as u64 * 1024).to_le_bytes());
+    b[24..32].copy_from_slice(&(physical(xml_at) as u64).to_le_bytes());
+    b[32..40].copy_from_slice(&(xml.len() as u64).to_le_bytes());
+    b[40..48].copy_from_slice(&1024u64.to_le_bytes());
+    let mut out: Vec<u8> = b
+        .chunks(PAYLOAD)
+        .flat_map(|p| p.iter().copied().chain([0; 4]))
+        .collect();
+    zedi::io::e57::seal_pages(&mut out);
+    out
+}
+
+/// The prototype of `e57_raw` for x, y, z as 8-bit integers, then `extra` more fields.
+pub fn e57_xyz8(extra: &str) -> String {
+    let f = |n: &str| format!("<{n} type=\"Integer\" minimum=\"0\" maximum=\"255\"/>");
+    format!(
+        "{}{}{}{extra}",
+        f("cartesianX"),
+        f("cartesianY"),
+        f("cartesianZ")
+    )
+}

@@ -216,6 +216,8 @@ fn stream_options(cli: &Cli, matches: &clap::ArgMatches) -> Result<StreamOptions
         .map(|m| limits::memory_bytes(m).map_err(Usage))
         .transpose()?;
     let budget = memory.unwrap_or(limits::DEFAULT_MEMORY) / 4;
+    // Readers hold their own working set within the same quarter (E57's XML and packets).
+    zedi::io::set_read_budget(budget);
     // The widest chunk: every column and the LAS records.
     let widest = zedi::cloud::Columns {
         las_records: true,

@@ -35,8 +35,17 @@ use super::{Access, Format, Meta, ScanInfo, SequentialDecoder, Source};
 use crate::cloud::{Columns, CoordKind, PointChunk, Schema};
 use crate::error::{Error, Result};
 
-/// Points per batch sent by the scan thread (≈ 2 MiB with every column).
+/// Points per batch sent by the scan thread (≈ 2 MiB with every column), fewer when three
+/// batches would not fit in a quarter of the reader's budget.
 const BATCH: usize = 1 << 16;
+
+/// Bytes of a batch's point: f64 x, y, z, 16-bit colour and intensity.
+const BATCH_POINT_BYTES: u64 = 32;
+
+/// The points of a batch within `budget`.
+fn batch_points(budget: u64) -> usize {
+    (budget / (12 * BATCH_POINT_BYTES)).clamp(FIRST_BATCH as u64, BATCH as u64) as usize
+}
 
 /// The first batch is small: the origin is chosen from the first points (see
 /// [`super::sample_point`]), and that read should not decode a full batch for nothing.
@@ -74,6 +83,24 @@ impl E57Source {
                     actual: bytes.len() as u64,
                 });
             }
+        }
+        // What the crate would allocate for the XML, before it does.
+        let budget = super::read_budget();
+        match super::e57_bound::xml_cost(bytes) {
+            Some(Err(m)) => return Err(Error::malformed(&path, format!("bad E57 file: {m}"))),
+            Some(Ok(x)) if x.cost > budget => {
+                return Err(Error::malformed(
+                    &path,
+                    format!(
+                        "E57: parsing its XML section ({} bytes, up to {} elements) takes about {}, over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
+                        x.bytes,
+                        x.elements,
+                        crate::limits::size(x.cost),
+                        crate::limits::size(budget)
+                    ),
+                ))
+            }
+            _ => {}
         }
         let (reader, version) = crate::stream::guard(&path, || {
             let r = E57Reader::new(MapCursor::new(map.clone())).map_err(|e| bad(&path, &e))?;
@@ -122,6 +149,26 @@ impl E57Source {
         }
         if declared == 0 {
             return Err(Error::NoPoints { path });
+        }
+        // What the crate's packet decoding would hold, scan by scan, before a point is decoded
+        // (`zedi info --summary` decodes none, and answers from the XML alone).
+        let batch = batch_points(budget);
+        if !super::HEADER_ONLY.get() {
+            for (i, pc) in clouds.iter().enumerate() {
+                let need = super::e57_bound::decode_cost(bytes, pc)
+                    .map_err(|m| Error::malformed(&path, format!("bad E57 file: scan {i}: {m}")))?
+                    + 3 * batch as u64 * BATCH_POINT_BYTES;
+                if need > budget {
+                    return Err(Error::malformed(
+                        &path,
+                        format!(
+                            "E57: decoding scan {i} holds up to {} at once (its packets' value queues), over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
+                            crate::limits::size(need),
+                            crate::limits::size(budget)
+                        ),
+                    ));
+                }
+            }
         }
         let rgb_bits = clouds
             .iter()
@@ -313,7 +360,7 @@ impl ScanJob {
                     if tx.send(Ok(std::mem::replace(&mut batch, next))).is_err() {
                         return Ok(()); // the decoder is gone: nothing more is wanted
                     }
-                    cap = BATCH;
+                    cap = batch_points(super::read_budget());
                 }
             }
         }

@@ -8,6 +8,7 @@
 
 pub mod copc;
 pub mod e57;
+mod e57_bound;
 pub mod guard;
 pub mod las;
 pub mod mmap;
@@ -174,6 +175,23 @@ pub trait Source: Send + Sync {
 thread_local! {
     /// Set by [`open_header`] while it opens: [`sample_point`] then decodes nothing.
     static HEADER_ONLY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// The bytes a reader may hold for its own working set (beside the stream's chunks): a quarter
+/// of the command's `--memory`, as the stream's chunks get ([`set_read_budget`]).
+static READ_BUDGET: std::sync::atomic::AtomicU64 =
+    std::sync::atomic::AtomicU64::new(crate::limits::DEFAULT_MEMORY / 4);
+
+/// Sets the bytes a reader may hold for its own working set: what a file's header or structure
+/// would make a reader allocate beyond it is refused before it is allocated (E57: its XML and
+/// its packets' value queues).
+pub fn set_read_budget(bytes: u64) {
+    READ_BUDGET.store(bytes, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The bytes a reader may hold for its own working set ([`set_read_budget`]).
+pub fn read_budget() -> u64 {
+    READ_BUDGET.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Records decoded by [`sample_point`] in this process (to choose origins), for reports that
