@@ -544,3 +544,80 @@ fn info_counts_of_the_shared_files_match_their_manifest() {
         }
     }
 }
+
+/// Every EVLR of a LAS file, as (user id, record id, data), parsed from its bytes (the `las`
+/// crate 0.11 reads only the first).
+fn evlrs_of(path: &Path) -> Vec<(String, u16, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    let e = las::raw::Header::read_from(&bytes[..])
+        .unwrap()
+        .evlr
+        .unwrap();
+    let mut read = &bytes[e.start_of_first_evlr as usize..];
+    (0..e.number_of_evlrs)
+        .map(|_| {
+            let v = las::raw::Vlr::read_from(&mut read, true).unwrap();
+            let id = String::from_utf8_lossy(&v.user_id)
+                .trim_end_matches('\0')
+                .to_string();
+            (id, v.record_id, v.data)
+        })
+        .collect()
+}
+
+/// A CRS in the second EVLR (as copc-lib writes it, after the COPC hierarchy) is found, and
+/// every EVLR survives LAS → LAZ → LAS byte for byte: the `las` crate alone reads the first
+/// EVLR only.
+#[test]
+fn every_evlr_is_read_and_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("two.las");
+    let mut b = las::Builder::from((1, 4));
+    b.point_format = las::point::Format::new(6).unwrap();
+    b.has_wkt_crs = true;
+    let t = |offset: f64| las::Transform {
+        scale: 0.001,
+        offset,
+    };
+    b.transforms = las::Vector {
+        x: t(651_000.0),
+        y: t(6_862_000.0),
+        z: t(0.0),
+    };
+    b.evlrs.push(las::Vlr {
+        user_id: "zedi-test".into(),
+        record_id: 7,
+        description: "first".into(),
+        data: vec![1, 2, 3, 4, 5],
+    });
+    b.evlrs.push(las::Vlr {
+        user_id: "LASF_Projection".into(),
+        record_id: 2112,
+        description: "WKT".into(),
+        data: WKT.as_bytes().to_vec(),
+    });
+    let mut w = las::Writer::from_path(&src, b.into_header().unwrap()).unwrap();
+    for i in 0..100 {
+        w.write_point(las::Point {
+            x: 651_000.0 + f64::from(i),
+            y: 6_862_000.0,
+            z: 20.0,
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.close().unwrap();
+    let want = evlrs_of(&src);
+    assert_eq!(want.len(), 2);
+    assert_eq!(info(&src)["srs"]["epsg"], 2154);
+    let laz = dir.path().join("mid.laz");
+    let back = dir.path().join("back.las");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    run_ok(&["convert", &s(&src), &s(&laz)]);
+    run_ok(&["convert", &s(&laz), &s(&back)]);
+    for p in [&laz, &back] {
+        assert_eq!(evlrs_of(p), want, "{}", p.display());
+        assert_eq!(info(p)["srs"]["epsg"], 2154, "{}", p.display());
+    }
+}

@@ -84,7 +84,8 @@ impl LasSource {
             };
             Error::malformed(&path, msg)
         })?;
-        let header = reader.header();
+        let every = every_evlr(reader.header(), map.bytes(), &path)?;
+        let header = every.as_ref().unwrap_or(reader.header());
         let fmt = *header.point_format();
         let t = header.transforms();
         let scale = [t.x.scale, t.y.scale, t.z.scale];
@@ -558,6 +559,36 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The header with every EVLR the file declares, when the `las` crate's has fewer: its 0.11
+/// reads only the first (`Header::new` reads one EVLR whatever `number_of_evlrs` says), so a
+/// CRS in a second EVLR went unseen and a copy lost every EVLR after the first (a COPC file of
+/// copc-lib: the hierarchy, then the WKT). `None` when the crate's header has them all. The
+/// EVLRs lie within the file (`check_evlrs` ran first).
+fn every_evlr(
+    header: &las::Header,
+    bytes: &[u8],
+    path: &std::path::Path,
+) -> Result<Option<las::Header>> {
+    let Some(e) = las::raw::Header::read_from(bytes).ok().and_then(|h| h.evlr) else {
+        return Ok(None);
+    };
+    if e.number_of_evlrs as usize <= header.evlrs().len() {
+        return Ok(None);
+    }
+    let mut read = &bytes[e.start_of_first_evlr as usize..];
+    let mut evlrs = Vec::with_capacity(e.number_of_evlrs as usize);
+    for i in 1..=e.number_of_evlrs {
+        let raw = las::raw::Vlr::read_from(&mut read, true)
+            .map_err(|err| Error::malformed(path, format!("bad LAS file: EVLR {i}: {err}")))?;
+        evlrs.push(las::Vlr::new(raw));
+    }
+    let mut b = las::Builder::from(header.clone());
+    b.evlrs = evlrs;
+    b.into_header()
+        .map(Some)
+        .map_err(|err| Error::malformed(path, format!("bad LAS header: {err}")))
 }
 
 /// Checks that the EVLRs the header declares (LAS 1.4) lie within the file. The `las` crate
