@@ -301,13 +301,22 @@ fn clean_roi_on_copc_cleans_the_regions_points_and_decodes_fewer() {
     );
     assert!((kf - kp).abs() <= 0.05 * kf, "kept {kp} vs {kf}");
 
-    // Exactly the cleaning of the region's points read in full: those points written as LAS.
-    let src = zedi::io::open(&copc).unwrap();
-    let region = Region::xy([x - 40.0, y - 40.0, x + 40.0, y + 40.0]);
+    // Exactly the cleaning of the region's points read in full.
+    let cut = region_cut(&copc, [x, y], 40.0, &dir.path().join("cut.las"));
+    let same = clean(&cut, "cut.ply");
+    for k in ["points_in", "points_roi", "points_kept", "plane", "roi"] {
+        assert_eq!(same[k], part[k], "{k}");
+    }
+}
+
+/// The points of `copc` within `half` of `c` in x and y (every z), written as LAS to `out`: the
+/// region a box read decodes, read in full by whatever reads `out`.
+fn region_cut(copc: &Path, c: [f64; 2], half: f64, out: &Path) -> PathBuf {
+    let src = zedi::io::open(copc).unwrap();
+    let region = Region::xy([c[0] - half, c[1] - half, c[0] + half, c[1] + half]);
     let bounded = within(src.as_ref(), region).unwrap().unwrap();
-    let cut = dir.path().join("cut.las");
     let mut w = zedi::io::write::create(
-        &cut,
+        out,
         zedi::io::write::OutFormat::Las,
         zedi::io::Source::meta(&bounded),
         &zedi::io::write::WriteOptions::default(),
@@ -318,10 +327,58 @@ fn clean_roi_on_copc_cleans_the_regions_points_and_decodes_fewer() {
     o.columns.las_records = true;
     for_each_chunk(&bounded, &o, |c| w.write(c)).unwrap();
     w.finish().unwrap();
-    let same = clean(&cut, "cut.ply");
-    for k in ["points_in", "points_roi", "points_kept", "plane", "roi"] {
-        assert_eq!(same[k], part[k], "{k}");
+    out.to_path_buf()
+}
+
+/// `zedi run --roi BOX` on a COPC mosaic reads only the nodes meeting the box grown to twice its
+/// size, as `zedi clean --roi` does: report.json's `copc_read` says how many points that was, and
+/// every figure is that of the region read in full (the same damage, volumes and points to the
+/// last digit). Against the whole plain LAZ read in full the ROI's points are the same; the
+/// figures differ by what the region's sample changes in the cleaning (docs/formats.md).
+#[test]
+fn run_roi_on_copc_reads_the_regions_nodes_and_gives_the_region_reads_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let (copc, plain, [x, y]) = synth_mosaic(dir.path());
+    let reference = dir.path().join("m.sites/site-01.profile.toml");
+    let roi = format!("{},{},{},{}", x - 20.0, x + 20.0, y - 20.0, y + 20.0);
+    let run = |input: &Path, out: &str| {
+        let out = dir.path().join(out);
+        let r = zedi_run(input, &reference, &out, &["--quiet", "--roi", &roi]);
+        // 0 or 5 (unreliable): the report is written either way.
+        assert!(matches!(r.status.code(), Some(0 | 5)), "{}", stderr(&r));
+        let text = std::fs::read_to_string(out.join("report.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()
+    };
+    let full = run(&plain, "full");
+    let part = run(&copc, "part");
+    let cut = region_cut(&copc, [x, y], 40.0, &dir.path().join("cut.las"));
+    let same = run(&cut, "cut");
+    let read = &part["copc_read"];
+    assert!(full.get("copc_read").is_none());
+    assert_eq!(read["of_points"], 500_000, "{read}");
+    // Two reads (bounds and sample; ROI and ground), each of the region's nodes only.
+    let decoded = read["points_decoded"].as_u64().unwrap();
+    assert!(decoded < 2 * 500_000 * 3 / 4, "{read}");
+    assert!(read["nodes"].as_u64() < read["of_nodes"].as_u64(), "{read}");
+    assert!(part["points"]["input"].as_u64() < full["points"]["input"].as_u64());
+    for k in [
+        "damage_percent",
+        "damage_percent_interval",
+        "volume_m3",
+        "measured_volume_m3",
+        "placement",
+        "plane",
+    ] {
+        assert_eq!(part[k], same[k], "{k}");
     }
+    assert_eq!(part["points"]["roi"], full["points"]["roi"]);
+    assert_eq!(part["points"], same["points"]);
+    let (df, dp) = (
+        full["damage_percent"].as_f64().unwrap(),
+        part["damage_percent"].as_f64().unwrap(),
+    );
+    eprintln!("run --roi: damage {dp} % from the COPC box read, {df} % from the full read; decoded {decoded} of 2 × 500000");
+    assert!((df - dp).abs() < 1.0, "damage {dp} vs {df}");
 }
 
 /// A hierarchy that lies (a node beyond the end of the file, more points than the header, a
@@ -429,4 +486,133 @@ proptest::proptest! {
         read_both(&b);
         read_both(&good[..(good.len() as f64 * cut) as usize]);
     }
+}
+
+/// Whether `python3` has copc-lib, laspy and lazrs (for `tools/copclib_copc.py`); says what is
+/// skipped when not.
+fn copclib() -> bool {
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import copclib, laspy, lazrs"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        eprintln!("skipped: python3 with copclib, laspy and lazrs is absent (pip install copclib laspy lazrs)");
+    }
+    ok
+}
+
+/// `(x, y, z)` on the 0.01 grid, and intensity, of every point of `src` inside `keep`, sorted:
+/// the same for two files of the same points in any order and with any origin.
+fn grid_points(src: &dyn zedi::io::Source, keep: impl Fn([f64; 3]) -> bool) -> Vec<[i64; 4]> {
+    let mut v: Vec<[i64; 4]> = stream(src, keep)
+        .into_iter()
+        .map(|(p, i)| {
+            let g = p.map(|c| (c * 100.0).round() as i64);
+            [g[0], g[1], g[2], i64::from(i)]
+        })
+        .collect();
+    v.sort_unstable();
+    v
+}
+
+/// A COPC file of an outside writer, copc-lib (`tools/copclib_copc.py`), of a real survey:
+/// autzen_trim.laz of ../shared/data, 110 000 points in feet, its CRS in the file's second EVLR.
+/// zedi recognises it, reports its CRS, reads the points of the original; a box read decodes only
+/// the nodes meeting the box and streams what the full read holds in it, and `zedi clean --roi`
+/// gives the figures of that region read in full.
+#[test]
+fn a_copc_file_of_copc_lib_reads_as_its_source() {
+    let Some(data) = shared_data() else {
+        return;
+    };
+    if !copclib() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let copc = dir.path().join("autzen.copc.laz");
+    let source = data.join("autzen_trim.laz");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/copclib_copc.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&source)
+        .arg(&copc)
+        .arg("5000")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j = info_json(&[copc.to_str().unwrap()]);
+    let original = info_json(&[source.to_str().unwrap()]);
+    assert_eq!(j["copc"], true);
+    assert_eq!(j["points"], 110_000);
+    assert!(j["copc_hierarchy"]["levels"].as_u64().unwrap() >= 3, "{j}");
+    assert_eq!(j["srs"]["name"], original["srs"]["name"]);
+    assert_eq!(j["srs"]["wkt"], original["srs"]["wkt"]);
+    assert_eq!(
+        j["classification_counts"],
+        original["classification_counts"]
+    );
+
+    let full = zedi::io::open(&copc).unwrap();
+    let theirs = zedi::io::open(&source).unwrap();
+    assert!(grid_points(full.as_ref(), |_| true) == grid_points(theirs.as_ref(), |_| true));
+    let region = Region::xy([636_300.0, 849_000.0, 636_700.0, 849_400.0]);
+    let bounded = within(full.as_ref(), region).unwrap().expect("a COPC file");
+    let got = stream(&bounded, |_| true);
+    assert!(!got.is_empty());
+    assert_eq!(got, stream(full.as_ref(), |p| region.contains(p)));
+    let s = bounded.selection();
+    // A box of 14 % of the survey's area: the nodes meeting it, with the upper levels that
+    // sample the whole survey, hold 57 % of its points (copc-lib's nodes of up to 5 000 points).
+    assert!(s.points < 110_000 * 3 / 4 && s.nodes < s.of_nodes, "{s:?}");
+    assert_eq!(bounded.decoded_points(), s.points);
+
+    let roi = "636400,636600,849100,849300";
+    let clean = |input: &Path, out: &str| {
+        let out = dir.path().join(out);
+        zedi_json(
+            "clean",
+            &[
+                "--roi",
+                roi,
+                input.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        )
+    };
+    let part = clean(&copc, "part.ply");
+    let cut = region_cut(
+        &copc,
+        [636_500.0, 849_200.0],
+        200.0,
+        &dir.path().join("cut.las"),
+    );
+    let same = clean(&cut, "cut.ply");
+    // Three reads of the region, and the first node again for a typical point (the units in
+    // feet are checked against the coordinates' size).
+    let decoded = part["copc_read"]["points_decoded"].as_u64().unwrap();
+    assert!(
+        (3 * s.points..=3 * s.points + 5_000).contains(&decoded),
+        "{decoded} vs {s:?}"
+    );
+    for k in ["points_in", "points_roi", "points_kept", "roi"] {
+        assert_eq!(same[k], part[k], "{k}");
+    }
+    // The same plane, up to the f32 rounding of coordinates relative to another origin (the cut
+    // file's first points choose its own).
+    let (a, b) = (&part["plane"], &same["plane"]);
+    assert_eq!(a["inliers"], b["inliers"]);
+    let close = |x: &serde_json::Value, y: &serde_json::Value, tol: f64| {
+        (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < tol
+    };
+    assert!(
+        (0..3).all(|i| close(&a["normal"][i], &b["normal"][i], 1e-6)),
+        "{a} vs {b}"
+    );
+    // 0.1 mm at 732 m: the f32 rounding (ulp 61 µm there).
+    assert!(close(&a["offset"], &b["offset"], 1e-4), "{a} vs {b}");
 }

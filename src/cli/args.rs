@@ -337,7 +337,8 @@ pub(crate) struct CleanOptions {
 
     /// Region of interest: `auto` (the tallest compact structure near the scene centre, from the
     /// voxel heights above the ground), `thesis` (the published rule: ±20, ±35 or ±50 around the
-    /// centre by the x extent) or `xmin,xmax,ymin,ymax[,zmin,zmax]`.
+    /// centre by the x extent) or `xmin,xmax,ymin,ymax[,zmin,zmax]`. On a COPC input, a box
+    /// (not --roi-relative) reads only the octree nodes that meet it grown to twice its size.
     #[arg(
         long,
         value_name = "ROI",

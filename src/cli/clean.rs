@@ -66,11 +66,8 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
         .push(Stage::since("write", t, r.points_in, written));
     let mut json = serde_json::to_value(&*r)?;
     json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
-    if let Some((sel, decoded)) = copc.as_ref().map(|c| (c.selection(), c.decoded_points())) {
-        json["copc_read"] = serde_json::json!({
-            "nodes": sel.nodes, "of_nodes": sel.of_nodes,
-            "points_decoded": decoded, "of_points": sel.of_points,
-        });
+    if let Some(c) = &copc {
+        json["copc_read"] = copc_read_json(c);
     }
     json["units"] = serde_json::to_value(&units)?;
     json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
@@ -88,11 +85,21 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     }
 }
 
+/// What a bounded COPC read decoded, for the JSON reports (`copc_read`): nodes and points
+/// decoded (summed over every read of the source) against the file's.
+pub(crate) fn copc_read_json(c: &zedi::io::copc::CopcSource) -> serde_json::Value {
+    let sel = c.selection();
+    serde_json::json!({
+        "nodes": sel.nodes, "of_nodes": sel.of_nodes,
+        "points_decoded": c.decoded_points(), "of_points": sel.of_points,
+    })
+}
+
 /// A COPC input with an absolute `--roi` box is read within the box grown to twice its size in
 /// x and y, every z (where the cleaning fits the box's ground): only the nodes meeting that
 /// region are decoded, and only its points are cleaned. Other inputs and ROIs: `None`, the full
 /// read.
-fn within_roi(
+pub(crate) fn within_roi(
     g: &Global,
     source: &dyn zedi::io::Source,
     p: &CleanParams,

@@ -102,8 +102,9 @@ pub(crate) fn run_to(
         center,
         yaw_deg: a.yaw,
     };
-    // Checked before anything is read; made again in metres once the units are known.
-    run_params(
+    // Checked before anything is read; made again in metres once the units are known. As
+    // given (in the cloud's units), the ROI box is the COPC read's.
+    let (asked, _) = run_params(
         &a.clean,
         &a.volume,
         overrides,
@@ -151,7 +152,14 @@ pub(crate) fn run_to(
     params.clean.spill_dir = Some(dir.to_path_buf());
     // The cleaning reads the input twice; every later stage reads what it kept.
     progress::plan_passes(2);
-    let result = pipeline::run(source.as_ref(), &g.stream, &profile, &params)?;
+    // A COPC input with an absolute --roi box: only the octree nodes meeting the box grown to
+    // twice its size are read, as `zedi clean --roi` does.
+    let copc = super::clean::within_roi(g, source.as_ref(), &asked.clean)?;
+    let read: &dyn zedi::io::Source = match &copc {
+        Some(b) => b,
+        None => source.as_ref(),
+    };
+    let result = pipeline::run(read, &g.stream, &profile, &params)?;
     super::clean::tell_choices(g, &result.clean);
     g.explain(&super::explain::run_lines(&result));
     result.warnings.iter().for_each(|w| g.warn(w));
@@ -164,6 +172,9 @@ pub(crate) fn run_to(
     );
     // The cloud's coordinate system, as its file states it (null when it states none).
     json["srs"] = serde_json::to_value(&source.meta().srs)?;
+    if let Some(c) = &copc {
+        json["copc_read"] = super::clean::copc_read_json(c);
+    }
     let title = format!("{} — {}", a.input.display(), profile.name);
     let input = a.input.display().to_string();
     let reference = a.reference.display().to_string();
