@@ -487,8 +487,8 @@ impl Tally {
     }
 }
 
-/// Adds up the slabs' sums; the guard's slabs take the remaining share of the three slabs above
-/// it.
+/// Adds up the slabs' sums; the guard's slabs take the remaining share of the three lowest
+/// slabs above it that lie within one tier.
 fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[SlabSum]) -> Tally {
     let l = m.voxels.lattice;
     let height = profile.height();
@@ -503,10 +503,22 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
             (vref > 0.0).then_some((k, a, b, vref))
         })
         .collect();
-    let trusted: Vec<f64> = rows
+    // The three lowest slabs above the guard within one tier each: a slab across a tier's step
+    // holds a roof, integrated less closely than a wall (1.5 % short on a terrace's step).
+    let above = || rows.iter().filter(|(_, a, _, _)| *a >= guard_m);
+    let within_tier = |(_, a, b, _): &&(usize, f64, f64, f64)| {
+        volume_by_tier(profile, *a, *b)
+            .iter()
+            .filter(|v| **v > 0.0)
+            .count()
+            == 1
+    };
+    let mut lowest: Vec<_> = above().filter(within_tier).take(3).collect();
+    if lowest.len() < 3 {
+        lowest = above().take(3).collect();
+    }
+    let trusted: Vec<f64> = lowest
         .iter()
-        .filter(|(_, a, _, _)| *a >= guard_m)
-        .take(3)
         .map(|(k, _, _, vref)| sums[*k].inside * l.slice / vref)
         .collect();
     let low_share = if trusted.is_empty() {

@@ -75,9 +75,14 @@ fn close_slab(
     for (c, f) in fresh.iter_mut().enumerate() {
         *f &= u8::from(!bit(interior, c) && bit(inside, c));
     }
-    // Cells of `fresh` more than `near` cells from anything else: a region holding one is
-    // more than a sliver.
-    let rest: Vec<u8> = fresh.iter().map(|f| 1 - f).collect();
+    // Cells of `fresh` more than `near` cells from anything but itself and the slab's own
+    // interior: a region holding one is more than a sliver (a gap between a ring and the
+    // interior it only partly encloses is as thick as the two together).
+    let rest: Vec<u8> = fresh
+        .iter()
+        .enumerate()
+        .map(|(c, f)| u8::from(*f == 0 && !bit(interior, c)))
+        .collect();
     let mut thick = vec![0u8; plane];
     dilate(&rest, &mut thick, nx, ny, near);
     let both: Vec<u8> = outline
@@ -276,6 +281,17 @@ mod tests {
         hole: impl Fn(f64, f64) -> bool,
         extra: &[([f64; 2], [f64; 2])],
     ) -> (f64, f64, bool) {
+        closed_square_holding(hole, extra, 0.0)
+    }
+
+    /// `closed_square`, the middle slab first given as interior the cells of the square
+    /// `inset` inside the walls that it has not already (the inside of another slab taken by
+    /// an open one).
+    fn closed_square_holding(
+        hole: impl Fn(f64, f64) -> bool,
+        extra: &[([f64; 2], [f64; 2])],
+        inset: f64,
+    ) -> (f64, f64, bool) {
         let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
         let mut o = Occupancy::new(l).unwrap();
         let mut wall = |a: [f64; 2], b: [f64; 2]| {
@@ -300,6 +316,22 @@ mod tests {
         }
         let v = o.finish();
         let mut s = Sections::new(&v, 1, 1.0);
+        if inset > 0.0 {
+            let inner = (inset..4.0 - inset).contains(&0.0) || inset >= 2.0;
+            assert!(!inner, "an inset of {inset} leaves no square");
+            s.update_slabs(|k, band, interior| {
+                (k == 1).then(|| {
+                    for c in 0..l.plane() {
+                        let [x, y] = l.centre(c);
+                        let r = inset..4.0 - inset;
+                        if r.contains(&x) && r.contains(&y) && band[c / 64] >> (c % 64) & 1 == 0 {
+                            interior[c / 64] |= 1 << (c % 64);
+                        }
+                    }
+                    0.0
+                })
+            });
+        }
         let before = s.areas(&v)[1];
         let mut square = vec![0u64; l.plane().div_ceil(64)];
         for c in 0..l.plane() {
@@ -361,5 +393,22 @@ mod tests {
         let (before, after, _) = closed_square(|x, y| !(y == 0.0 && x < 1.0), &[]);
         assert!(before < 0.5, "a stretch read {before}");
         assert!((after - before).abs() < 1e-9, "{before} became {after}");
+    }
+
+    /// An open ring round the interior of a square 0.35 m inside it (three cells, more than
+    /// the `near` of two): the gap between them is no sliver, and it is filled.
+    #[test]
+    fn a_gap_between_a_ring_and_its_interior_is_filled() {
+        let opening = |x: f64, y: f64| y == 0.0 && (1.0..3.0).contains(&x);
+        let (before, after, open) = closed_square_holding(opening, &[], 0.35);
+        assert!(
+            (before - 3.3 * 3.3).abs() < 1.5,
+            "ring and interior read {before}"
+        );
+        assert!(
+            (after - 16.0).abs() < 0.4,
+            "closed along the reference: {after}"
+        );
+        assert!(!open);
     }
 }

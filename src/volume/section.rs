@@ -549,12 +549,14 @@ fn label_slab(
     if chord >= 2 {
         // Ends are found on the band grown by the closing, where a sparse ring is whole.
         dilate(grid, tmp, nx, ny, closing);
+        let round = Circle::fitted(grid, nx).filter(|c| c.spread < ROUND_SPREAD);
         for c in chords(
             (tmp, grid),
             nx,
             ny,
             chord,
             (RIM + 2 * closing as isize, closing),
+            round,
         ) {
             if grid[c] == 0 {
                 bridged.push((c, tmp[c] == 0));
@@ -651,6 +653,14 @@ fn flood_from_border(grid: &mut [u8], nx: usize, ny: usize, stack: &mut Vec<usiz
 /// band, beyond the closing's growth: 3 sees past a two-cell-thick wall's own width.
 const RIM: isize = 3;
 
+/// Largest spread (see [`Circle`]) of a round slab, whose openings over a bend are closed
+/// along its fitted circle instead of round a corner. The cells of a square's outline lie 0.11
+/// of the fitted radius from it (the RMS of √(1 + u²) over its mean, u uniform on [−1, 1]),
+/// those of three of its sides (the fourth hidden) 0.07; an octagon's 0.02, a circle's half its
+/// wall's thickness over √3 (0.02–0.05 on rings 15–30 cells across, up to 0.07 on the small
+/// rings of a spire, which keep the corner).
+const ROUND_SPREAD: f64 = 0.05;
+
 /// A ring end on a slab's grid: its cell, and the direction the ring runs out of it (none for a
 /// piece of ring).
 type End = ((isize, isize), Option<[f64; 2]>);
@@ -670,6 +680,7 @@ fn chords(
     ny: usize,
     max: usize,
     (rim, closing): (isize, usize),
+    round: Option<Circle>,
 ) -> Vec<usize> {
     let (w, h) = (nx as isize, ny as isize);
     let at =
@@ -778,6 +789,7 @@ fn chords(
             });
         line.clear();
         match corner {
+            Some(x) if round.is_some() => round.unwrap().arc(a, x, b, &mut line),
             Some(x) => {
                 raster_line(a, x, &mut line);
                 raster_line(x, b, &mut line);
@@ -992,6 +1004,102 @@ impl Window {
 
     fn reached(&self, i: isize, j: isize) -> bool {
         self.seen[(j + self.r) as usize] >> (i + self.r) & 1 == 1
+    }
+}
+
+/// The circle fitted to a slab's cells holding points (least squares on x² + y² + Dx + Ey + F),
+/// in cells.
+#[derive(Clone, Copy, Debug)]
+struct Circle {
+    centre: [f64; 2],
+    /// The RMS of the cells' distances to the circle over its radius.
+    spread: f64,
+}
+
+impl Circle {
+    /// The circle through the cells of `grid` that are 1; `None` for fewer than a dozen.
+    fn fitted(grid: &[u8], nx: usize) -> Option<Circle> {
+        let cells: Vec<[f64; 2]> = grid
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| **g == 1)
+            .map(|(c, _)| [(c % nx) as f64, (c / nx) as f64])
+            .collect();
+        if cells.len() < 12 {
+            return None;
+        }
+        let n = cells.len() as f64;
+        // About the cells' mean, for a well-conditioned system.
+        let mean = [0, 1].map(|d| cells.iter().map(|p| p[d]).sum::<f64>() / n);
+        let mut a = nalgebra::Matrix3::<f64>::zeros();
+        let mut b = nalgebra::Vector3::<f64>::zeros();
+        for p in &cells {
+            let (x, y) = (p[0] - mean[0], p[1] - mean[1]);
+            let row = nalgebra::Vector3::new(x, y, 1.0);
+            a += row * row.transpose();
+            b -= row * (x * x + y * y);
+        }
+        let s = a.lu().solve(&b)?;
+        let (cx, cy) = (-s[0] / 2.0, -s[1] / 2.0);
+        let radius = (cx * cx + cy * cy - s[2]).sqrt();
+        if radius.is_nan() || radius <= 0.0 {
+            return None;
+        }
+        let centre = [mean[0] + cx, mean[1] + cy];
+        let ss: f64 = cells
+            .iter()
+            .map(|p| ((p[0] - centre[0]).hypot(p[1] - centre[1]) - radius).powi(2))
+            .sum();
+        let spread = (ss / n).sqrt() / radius;
+        Some(Circle { centre, spread })
+    }
+
+    /// The cells from `a` to `b` round the centre on the side of the chord `ab` where `x` lies
+    /// (the corner the ends' headings meet at), at a distance from the centre that goes from
+    /// `a`'s to `b`'s (the circle itself, where both lie on it).
+    fn arc(
+        &self,
+        a: (isize, isize),
+        x: (isize, isize),
+        b: (isize, isize),
+        out: &mut Vec<(isize, isize)>,
+    ) {
+        use std::f64::consts::{PI, TAU};
+        let polar = |p: (isize, isize)| {
+            let (dx, dy) = (p.0 as f64 - self.centre[0], p.1 as f64 - self.centre[1]);
+            (dy.atan2(dx), dx.hypot(dy))
+        };
+        let ((ta, ra), (tb, rb)) = (polar(a), polar(b));
+        let short = (tb - ta + PI).rem_euclid(TAU) - PI;
+        // The side of the chord a point lies on, and that of the short way's middle.
+        let side = |p: [f64; 2]| {
+            let (u, v) = ((b.0 - a.0) as f64, (b.1 - a.1) as f64);
+            (u * (p[1] - a.1 as f64) - v * (p[0] - a.0 as f64)).signum()
+        };
+        let mid = ta + short / 2.0;
+        let r = (ra + rb) / 2.0;
+        let on_short = side([
+            self.centre[0] + r * mid.cos(),
+            self.centre[1] + r * mid.sin(),
+        ]);
+        let turn = if on_short == side([x.0 as f64, x.1 as f64]) {
+            short
+        } else {
+            short - TAU * short.signum()
+        };
+        let steps = (turn.abs() * ra.max(rb)).ceil().max(1.0) as usize;
+        let mut last = a;
+        for s in 1..=steps {
+            let t = s as f64 / steps as f64;
+            let (th, r) = (ta + t * turn, ra + t * (rb - ra));
+            let p = (
+                (self.centre[0] + r * th.cos()).round() as isize,
+                (self.centre[1] + r * th.sin()).round() as isize,
+            );
+            raster_line(last, p, out);
+            last = p;
+        }
+        raster_line(last, b, out);
     }
 }
 
@@ -1347,5 +1455,55 @@ mod tests {
         let area = square_with(|x, y| x > 3.4 && y > 3.4);
         let whole = square_with(|_, _| false);
         assert!((area - whole).abs() < 0.08, "area {area} against {whole}");
+    }
+
+    /// The middle slab's area of a ring of radius 2 m (cell 0.1 m, bridge 3 m) with the points
+    /// `hole` gives true for left out.
+    fn circle_with(hole: impl Fn(f64) -> bool) -> f64 {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [5.0, 5.0, 2.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        for t in 0..1200 {
+            let a = t as f64 / 1200.0 * std::f64::consts::TAU;
+            if hole(a) {
+                continue;
+            }
+            for z in [0.5, 1.5, 2.5] {
+                o.add([2.5 + 2.0 * a.cos(), 2.5 + 2.0 * a.sin(), z]);
+            }
+        }
+        let v = o.finish();
+        Sections::new(&v, 1, 3.0).areas(&v)[1]
+    }
+
+    /// A hole over 60° of a round ring is closed along the circle fitted to the ring: the
+    /// corner where its ends' headings meet added 0.69 m², a chord would cut off 0.36 m².
+    #[test]
+    fn a_hole_in_a_round_ring_is_bridged_along_its_circle() {
+        let whole = circle_with(|_| false);
+        let area = circle_with(|a| (0.3..0.3 + std::f64::consts::FRAC_PI_3).contains(&a));
+        assert!((area - whole).abs() < 0.1, "area {area} against {whole}");
+    }
+
+    /// The fitted circle's spread tells a circle from a square: a circle's cells lie within a
+    /// cell of it, a square's corners 0.11 of its radius on average.
+    #[test]
+    fn the_spread_tells_a_circle_from_a_square() {
+        let (nx, ny) = (60, 60);
+        let mut circle = vec![0u8; nx * ny];
+        let mut square = vec![0u8; nx * ny];
+        for t in 0..2000 {
+            let a = t as f64 / 2000.0 * std::f64::consts::TAU;
+            let (i, j) = (30.0 + 20.0 * a.cos(), 30.0 + 20.0 * a.sin());
+            circle[j as usize * nx + i as usize] = 1;
+            let u = 10 + t % 40;
+            for (i, j) in [(u, 10), (u, 50), (10, u), (50, u)] {
+                square[j * nx + i] = 1;
+            }
+        }
+        let spread = |g: &[u8]| Circle::fitted(g, nx).unwrap().spread;
+        let (c, s) = (spread(&circle), spread(&square));
+        assert!(c < 0.03, "circle {c}");
+        assert!((0.1..0.13).contains(&s), "square {s}");
+        assert!(Circle::fitted(&vec![0u8; nx * ny], nx).is_none());
     }
 }
