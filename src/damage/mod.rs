@@ -489,7 +489,7 @@ impl Tally {
 }
 
 /// Adds up the slabs' sums; the guard's slabs take the remaining share of the three lowest
-/// slabs above it that lie within one tier.
+/// slabs above it that lie within one tier, at most 1.
 fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[SlabSum]) -> Tally {
     let l = m.voxels.lattice;
     let height = profile.height();
@@ -525,7 +525,9 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
     let low_share = if trusted.is_empty() {
         1.0
     } else {
-        trusted.iter().sum::<f64>() / trusted.len() as f64
+        // At most whole: the guard's slabs were not seen, and a share over 1 (a sparse
+        // lattice's over-count) would multiply that bias by the guard's height.
+        (trusted.iter().sum::<f64>() / trusted.len() as f64).min(1.0)
     };
     for (k, a, b, vref) in &rows {
         let s = &sums[*k];
