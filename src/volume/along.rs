@@ -317,8 +317,7 @@ mod tests {
         let v = o.finish();
         let mut s = Sections::new(&v, 1, 1.0);
         if inset > 0.0 {
-            let inner = (inset..4.0 - inset).contains(&0.0) || inset >= 2.0;
-            assert!(!inner, "an inset of {inset} leaves no square");
+            assert!(inset < 2.0, "an inset of {inset} leaves no square");
             s.update_slabs(|k, band, interior| {
                 (k == 1).then(|| {
                     for c in 0..l.plane() {

@@ -549,14 +549,12 @@ fn label_slab(
     if chord >= 2 {
         // Ends are found on the band grown by the closing, where a sparse ring is whole.
         dilate(grid, tmp, nx, ny, closing);
-        let round = Circle::fitted(grid, nx).filter(|c| c.spread < ROUND_SPREAD);
         for c in chords(
             (tmp, grid),
             nx,
             ny,
             chord,
             (RIM + 2 * closing as isize, closing),
-            round,
         ) {
             if grid[c] == 0 {
                 bridged.push((c, tmp[c] == 0));
@@ -680,7 +678,6 @@ fn chords(
     ny: usize,
     max: usize,
     (rim, closing): (isize, usize),
-    round: Option<Circle>,
 ) -> Vec<usize> {
     let (w, h) = (nx as isize, ny as isize);
     let at =
@@ -748,6 +745,8 @@ fn chords(
     };
     let mut out = Vec::new();
     let mut leg = Vec::new();
+    // The slab's circle, if it is round: fitted once, at the first opening over a bend.
+    let mut round: Option<Option<Circle>> = None;
     for &(a, da) in &ends {
         // The nearest end across an opening: one chord per end, not a mesh of them.
         let best = ends
@@ -788,9 +787,14 @@ fn chords(
                 }
             });
         line.clear();
-        match corner {
-            Some(x) if round.is_some() => round.unwrap().arc(a, x, b, &mut line),
-            Some(x) => {
+        let circle = |round: &mut Option<Option<Circle>>| {
+            *round.get_or_insert_with(|| {
+                Circle::fitted(points, nx).filter(|c| c.spread < ROUND_SPREAD)
+            })
+        };
+        match corner.map(|x| (x, circle(&mut round))) {
+            Some((x, Some(c))) => c.arc(a, x, b, &mut line),
+            Some((x, None)) => {
                 raster_line(a, x, &mut line);
                 raster_line(x, b, &mut line);
             }
