@@ -28,6 +28,9 @@ const FOLLOWED: f64 = 0.5;
 /// third).
 const DEEP_SHARE: f64 = 0.5;
 
+/// Scanned groups of at most this many cells are specks, not surface (`without_specks`).
+const SPECK: usize = 4;
+
 /// Closes the slabs of `s` along the reference: `reference(k)` gives slab `k`'s widest and
 /// narrowest reference sections, each as a bit mask of the lattice's plane (the cells whose
 /// centres it holds), `None` where the slab is not to be closed. (A slab across a tier's step
@@ -75,13 +78,14 @@ fn close_slab(
     for (c, f) in fresh.iter_mut().enumerate() {
         *f &= u8::from(!bit(interior, c) && bit(inside, c));
     }
-    // Cells of `fresh` more than `near` cells from anything but itself and the slab's own
-    // interior: a region holding one is more than a sliver (a gap between a ring and the
+    // Cells of `fresh` more than `near` cells from anything but itself, the slab's own interior
+    // and specks: a region holding one is more than a sliver (a gap between a ring and the
     // interior it only partly encloses is as thick as the two together).
+    let surface = without_specks(&points, nx, ny);
     let rest: Vec<u8> = fresh
         .iter()
         .enumerate()
-        .map(|(c, f)| u8::from(*f == 0 && !bit(interior, c)))
+        .map(|(c, f)| u8::from(*f == 0 && !bit(interior, c) && points[c] <= surface[c]))
         .collect();
     let mut thick = vec![0u8; plane];
     dilate(&rest, &mut thick, nx, ny, near);
@@ -95,9 +99,35 @@ fn close_slab(
     let mut added = None;
     for region in regions(&fresh, nx, ny) {
         let wide = region.iter().any(|&c| thick[c] == 0);
-        if wide && deep_share(l, &region, &points, narrowest, &on_outline) < DEEP_SHARE {
+        if wide && deep_share(l, &region, &surface, narrowest, &on_outline) < DEEP_SHARE {
             *added.get_or_insert(0.0) += fill(&region, (band, interior), narrowest);
         }
+    }
+    let specks = (0..plane).filter(|&c| points[c] > surface[c]);
+    added.map(|a| a + absorb(specks, (band, interior), nx, ny))
+}
+
+/// Takes into the interior the cells of `specks` whose four neighbours are all interior: a
+/// filled region's specks are inside it, not surface. Returns the solid cells added (band
+/// counted as half a cell).
+fn absorb(
+    specks: impl Iterator<Item = usize>,
+    (band, interior): (&mut [u64], &mut [u64]),
+    nx: usize,
+    ny: usize,
+) -> f64 {
+    let inner: Vec<usize> = specks
+        .filter(|&c| {
+            neighbours4(c, nx, ny)
+                .iter()
+                .all(|d| d.is_some_and(|d| bit(interior, d)))
+        })
+        .collect();
+    let mut added = 0.0;
+    for &c in &inner {
+        added += if bit(band, c) { 0.5 } else { 1.0 };
+        interior[c / 64] |= 1 << (c % 64);
+        band[c / 64] &= !(1 << (c % 64));
     }
     added
 }
@@ -250,6 +280,61 @@ fn deep_share(
     deep as f64 / around.len().max(1) as f64
 }
 
+/// `points` (0/1 on an `nx` × `ny` plane) without its specks: 8-connected groups of at most
+/// [`SPECK`] cells. A surface crossing the slab fills a chain of cells (the lattice's cell is a
+/// few point spacings); what a horizontal surface just above or below the slab leaves in it
+/// through its noise, and stray points, are specks.
+fn without_specks(points: &[u8], nx: usize, ny: usize) -> Vec<u8> {
+    let mut out = points.to_vec();
+    let mut seen = vec![false; points.len()];
+    let mut group = Vec::new();
+    for start in 0..points.len() {
+        if points[start] == 0 || seen[start] {
+            continue;
+        }
+        group.clear();
+        group.push(start);
+        seen[start] = true;
+        let mut next = 0;
+        while next < group.len() {
+            let c = group[next];
+            next += 1;
+            for d in neighbours8(c, nx, ny).into_iter().flatten() {
+                if points[d] == 1 && !seen[d] {
+                    seen[d] = true;
+                    group.push(d);
+                }
+            }
+        }
+        if group.len() <= SPECK {
+            for &c in &group {
+                out[c] = 0;
+            }
+        }
+    }
+    out
+}
+
+/// The 8-neighbours of cell `c` on an `nx` × `ny` plane.
+fn neighbours8(c: usize, nx: usize, ny: usize) -> [Option<usize>; 8] {
+    let (i, j) = ((c % nx) as isize, (c / nx) as isize);
+    let at = |di: isize, dj: isize| {
+        let (a, b) = (i + di, j + dj);
+        (a >= 0 && b >= 0 && a < nx as isize && b < ny as isize)
+            .then(|| (b * nx as isize + a) as usize)
+    };
+    [
+        at(-1, -1),
+        at(0, -1),
+        at(1, -1),
+        at(-1, 0),
+        at(1, 0),
+        at(-1, 1),
+        at(0, 1),
+        at(1, 1),
+    ]
+}
+
 /// The cells of `inside` (a bit mask of `l`'s plane) with a 4-neighbour outside it, as 0/1.
 fn outline_of(l: &Lattice, inside: &[u64]) -> Vec<u8> {
     (0..l.plane())
@@ -281,16 +366,17 @@ mod tests {
         hole: impl Fn(f64, f64) -> bool,
         extra: &[([f64; 2], [f64; 2])],
     ) -> (f64, f64, bool) {
-        closed_square_holding(hole, extra, 0.0)
+        closed_square_holding(hole, extra, 0.0, &[])
     }
 
     /// `closed_square`, the middle slab first given as interior the cells of the square
     /// `inset` inside the walls that it has not already (the inside of another slab taken by
-    /// an open one).
+    /// an open one), and holding a point at each of `specks`.
     fn closed_square_holding(
         hole: impl Fn(f64, f64) -> bool,
         extra: &[([f64; 2], [f64; 2])],
         inset: f64,
+        specks: &[[f64; 2]],
     ) -> (f64, f64, bool) {
         let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
         let mut o = Occupancy::new(l).unwrap();
@@ -313,6 +399,9 @@ mod tests {
         }
         for &(a, b) in extra {
             wall(a, b);
+        }
+        for &[x, y] in specks {
+            o.add([x + 0.05, y + 0.05, 1.5]);
         }
         let v = o.finish();
         let mut s = Sections::new(&v, 1, 1.0);
@@ -399,11 +488,29 @@ mod tests {
     #[test]
     fn a_gap_between_a_ring_and_its_interior_is_filled() {
         let opening = |x: f64, y: f64| y == 0.0 && (1.0..3.0).contains(&x);
-        let (before, after, open) = closed_square_holding(opening, &[], 0.35);
+        let (before, after, open) = closed_square_holding(opening, &[], 0.35, &[]);
         assert!(
             (before - 3.3 * 3.3).abs() < 1.5,
             "ring and interior read {before}"
         );
+        assert!(
+            (after - 16.0).abs() < 0.4,
+            "closed along the reference: {after}"
+        );
+        assert!(!open);
+    }
+
+    /// An open ring whose inside holds isolated points every 0.2 m (a roof's noise just above
+    /// the slab: two thirds of the scanned cells around the opening, all deep inside): specks
+    /// are no fracture face, and the ring is closed.
+    #[test]
+    fn specks_inside_an_open_ring_do_not_keep_it_open() {
+        let opening = |x: f64, y: f64| y == 0.0 && (1.0..3.0).contains(&x);
+        let grid: Vec<[f64; 2]> = (0..17)
+            .flat_map(|i| (0..17).map(move |j| [0.4 + 0.2 * i as f64, 0.4 + 0.2 * j as f64]))
+            .collect();
+        let (before, after, open) = closed_square_holding(opening, &[], 0.0, &grid);
+        assert!(before < 8.0, "open ring and its specks read {before}");
         assert!(
             (after - 16.0).abs() < 0.4,
             "closed along the reference: {after}"
