@@ -388,3 +388,182 @@ fn the_input_is_decoded_twice() {
     assert_eq!(figures[0].1, figures[1].1);
     assert_eq!(figures[1], figures[2], "spilled and in memory");
 }
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// The stages that decoded points of the input, and those that read points from a spill.
+fn reads(r: &serde_json::Value) -> [Vec<(String, u64)>; 2] {
+    ["points_decoded", "points_from_spill"].map(|k| {
+        r["stages"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                (
+                    s["name"].as_str().unwrap().to_string(),
+                    s[k].as_u64().unwrap(),
+                )
+            })
+            .filter(|(_, n)| *n > 0)
+            .collect()
+    })
+}
+
+/// A 300 000-point scene as LAS and as LAZ (the same coordinates), with its reference.
+fn las_and_laz(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, std::path::PathBuf) {
+    synth(dir, "s.ply", "8", Some("spire:40%"), "300000");
+    let [las, laz] = ["s.las", "s.laz"].map(|n| dir.join(n));
+    for to in [&las, &laz] {
+        let r = zedi(&[
+            "--quiet",
+            "convert",
+            dir.join("s.ply").to_str().unwrap(),
+            to.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    }
+    (las, laz, dir.join("s.profile.toml"))
+}
+
+/// Issue 14: a LAZ input is decoded once. Pass 1 spills the points it decoded into the output
+/// folder and pass 2 reads them back; the figure, its interval and slices.csv are those of the
+/// same cloud as LAS (decoded twice), byte for byte, with the monument's cloud, the Hough
+/// baseline and spilled tiles too; and no spill is left beside the report.
+#[test]
+fn a_laz_input_is_decoded_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let (las, laz, reference) = las_and_laz(dir.path());
+    for extra in [&[][..], &["--hough", "--keep-cloud", "--spill"][..]] {
+        let mut seen = Vec::new();
+        for input in [&las, &laz] {
+            let out = dir.path().join(format!("r{}-{}", extra.len(), seen.len()));
+            let r = run(input, &reference, &out, extra);
+            let n = r["points"]["input"].as_u64().unwrap();
+            let pass = |s: &str| vec![(s.to_string(), n)];
+            let want = if input == &laz {
+                [pass("bounds+sample"), pass("roi+ground")]
+            } else {
+                [[pass("bounds+sample"), pass("roi+ground")].concat(), vec![]]
+            };
+            assert_eq!(reads(&r), want, "{input:?} {extra:?}");
+            let mut files = names_in(&out);
+            files.retain(|f| f != "monument.ply");
+            assert_eq!(
+                files,
+                ["report.html", "report.json", "slices.csv"],
+                "{extra:?}"
+            );
+            let csv = std::fs::read(out.join("slices.csv")).unwrap();
+            seen.push((
+                r["damage_percent"].clone(),
+                r["damage_percent_interval"].clone(),
+                csv,
+            ));
+            seen.push((r["points"].clone(), r["hough"].clone(), vec![]));
+        }
+        assert!(seen[0] == seen[2], "LAS and LAZ: {extra:?}");
+        assert_eq!(seen[1].0, seen[3].0, "{extra:?}");
+        assert_eq!(seen[1].1["damage_percent"], seen[3].1["damage_percent"]);
+    }
+}
+
+/// Issue 14: a run that fails after its spill was written (an ROI box holding no point) leaves
+/// nothing in the output folder; and one whose spill cannot be written (here a file size limit,
+/// as a full disk) warns naming the folder, decodes the input again and gives the same figure.
+#[test]
+fn a_spill_leaves_nothing_behind_and_a_full_disk_decodes_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, laz, reference) = las_and_laz(dir.path());
+    let out = dir.path().join("failed");
+    std::fs::create_dir(&out).unwrap();
+    let r = zedi_run(
+        &laz,
+        &reference,
+        &out,
+        &["--quiet", "--roi", "1e6,1.1e6,1e6,1.1e6"],
+    );
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert_eq!(names_in(&out), Vec::<String>::new(), "{}", stderr(&r));
+
+    let whole = run(
+        &laz,
+        &reference,
+        &dir.path().join("whole"),
+        &["--view-points", "0"],
+    );
+    let out = dir.path().join("full");
+    // 2 MB of file at most: the spill (12 bytes a point) is cut off, the report fits.
+    let script = format!(
+        "trap '' XFSZ; ulimit -f 2000; exec \"$0\" run {} --reference {} --out {} --view-points 0 --json",
+        laz.display(),
+        reference.display(),
+        out.display()
+    );
+    let r = std::process::Command::new("bash")
+        .args(["-c", &script, zedi_bin().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let e = stderr(&r);
+    assert!(
+        e.contains(&format!(
+            "{}: cannot spill the decoded points",
+            out.display()
+        )),
+        "{e}"
+    );
+    let again: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let n = again["points"]["input"].as_u64().unwrap();
+    let pass = |s: &str| (s.to_string(), n);
+    assert_eq!(
+        reads(&again),
+        [vec![pass("bounds+sample"), pass("roi+ground")], vec![]]
+    );
+    assert_eq!(again["damage_percent"], whole["damage_percent"]);
+    assert_eq!(names_in(&out), ["report.html", "report.json", "slices.csv"]);
+}
+
+/// Issue 14: SIGTERM while a LAZ run spills removes the spill (and the folder it created).
+#[test]
+fn a_stopped_run_leaves_no_spill() {
+    let dir = tempfile::tempdir().unwrap();
+    synth(dir.path(), "s.ply", "3", None, "1500000");
+    let laz = dir.path().join("s.laz");
+    let r = zedi(&[
+        "--quiet",
+        "convert",
+        dir.path().join("s.ply").to_str().unwrap(),
+        laz.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let mut child = std::process::Command::new(zedi_bin())
+        .args(["--quiet", "run", laz.to_str().unwrap(), "--reference"])
+        .arg(dir.path().join("s.profile.toml"))
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    let spilling = || names_in(&out).iter().any(|n| n.starts_with(".zedi-spill-"));
+    let t = std::time::Instant::now();
+    while !spilling() && t.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    assert!(spilling(), "the run spilled: {:?}", names_in(&out));
+    let k = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    assert_eq!(names_in(&out), Vec::<String>::new());
+}

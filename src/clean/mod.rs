@@ -15,8 +15,10 @@
 //! `clusters` (`Monument`) → `cleaned`; the parameters `--auto-params` measures are replaced in
 //! the `Journal` the passes share, so each reads the values the earlier ones chose.
 //!
-//! The input is decoded twice. Later stages of `zedi run` (volume, Hough, the monument's cloud)
-//! read the candidates the cleaning kept, in input order (`Kept`), not the input.
+//! The input is decoded twice, or once when its decode is expensive (LAZ, E57, text) and the
+//! caller gave a spill folder: pass 1 then writes the points it decoded to a spill file that
+//! pass 2 reads instead (`spill`). Later stages of `zedi run` (volume, Hough, the monument's
+//! cloud) read the candidates the cleaning kept, in input order (`Kept`), not the input.
 //!
 //! Memory: the voxel grid, the sample, the candidates (in memory, or spilled to one file per
 //! tile when the budget is short), the kept log beside them, and the working sets of the tiles
@@ -27,13 +29,14 @@
 pub mod auto;
 pub mod ground;
 pub mod kept;
+pub mod spill;
 pub mod tiled;
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::cloud::{Bounds, Columns};
+use crate::cloud::{Bounds, Columns, PointChunk};
 use crate::cluster::ranked_sets;
 use crate::error::{Error, Result};
 use crate::filter::{resolve_roi, Roi, RoiSpec, SorStats};
@@ -45,6 +48,7 @@ use crate::voxels::{ColumnCounts, VoxelGrid};
 use auto::AutoReport;
 use ground::{Ground, LocalGround};
 pub use kept::Kept;
+use spill::Spill;
 use tiled::{Cand, TileGrid, TileWriter};
 
 /// Class codes written with `--keep-classes` (ASPRS): never classified / other.
@@ -236,6 +240,9 @@ pub struct Stage {
     /// Points this stage decoded from the input file (0 when it read what an earlier stage
     /// kept): a run's sum is the number of passes over the input times its points.
     pub points_decoded: u64,
+    /// Points this stage read back from the spill of an earlier stage's decode (`spill`)
+    /// instead of decoding the input again.
+    pub points_from_spill: u64,
     /// The process's peak resident memory when the stage ended, bytes (where the platform tells).
     pub peak_rss_bytes: Option<u64>,
 }
@@ -249,6 +256,7 @@ impl Stage {
             points_in,
             points_out,
             points_decoded: 0,
+            points_from_spill: 0,
             peak_rss_bytes: crate::memory::peak_rss_bytes(),
         }
     }
@@ -256,6 +264,12 @@ impl Stage {
     /// The same stage, recorded as having decoded `n` points of the input.
     pub fn decoded(mut self, n: u64) -> Stage {
         self.points_decoded = n;
+        self
+    }
+
+    /// The same stage, recorded as having read `n` points from a spill.
+    pub fn from_spill(mut self, n: u64) -> Stage {
+        self.points_from_spill = n;
         self
     }
 }
@@ -645,10 +659,11 @@ pub fn clean(source: &dyn Source, opts: &StreamOptions, p: &CleanParams) -> Resu
     let mut j = Journal::new(source, p);
     let mut o = opts.clone();
     o.columns = Columns::XYZ;
-    let scan = bounds_and_sample(source, &o, &mut j)?;
+    let mut spill = start_spill(source, &mut j);
+    let scan = bounds_and_sample(source, &o, &mut spill, &mut j)?;
     let ground = ground_and_roi(&scan, &mut j)?;
     let layout = plan_tiles(source, opts, &scan, &ground, &j)?;
-    let cands = candidates(source, &o, &scan, &ground, &layout, &mut j)?;
+    let cands = candidates(source, &o, &scan, &ground, &layout, spill, &mut j)?;
     let out = statistical_outliers(&cands, &layout.plan, &mut j)?;
     let out = radius_outliers(&cands, &layout.plan, out, &mut j)?;
     let (cands, monument) = clusters(cands, &out, &layout.plan, &mut j)?;
@@ -697,10 +712,55 @@ struct Scan {
     sample: Vec<[f64; 3]>,
 }
 
-/// Pass 1: bounds, column counts and a reservoir sample (Algorithm R, seeded: reproducible).
-fn bounds_and_sample(source: &dyn Source, o: &StreamOptions, j: &mut Journal) -> Result<Scan> {
+/// The spill pass 1 writes for pass 2 (`spill`): when the input's decode is expensive and the
+/// caller gave a folder for it. `None`, with a warning, when it cannot be created.
+fn start_spill(source: &dyn Source, j: &mut Journal) -> Option<Spill> {
+    let dir = j.p.spill_dir.as_deref()?;
+    if !spill::worth_it(source) {
+        return None;
+    }
+    let columns = kept_columns(source, &j.p);
+    Spill::create(dir, columns, source.meta().origin)
+        .map_err(|e| j.warnings.push(spill::lost(dir, &e)))
+        .ok()
+}
+
+/// Appends `c` to the spill; a spill that cannot take it is dropped (its file removed), and
+/// why is kept for the warning.
+fn spill_chunk(spill: &mut Option<Spill>, lost: &mut Option<Error>, c: &PointChunk) {
+    if let Some(s) = spill {
+        if let Err(e) = s.push(c) {
+            *lost = Some(e);
+            *spill = None;
+        }
+    }
+}
+
+/// The columns the kept points carry: colour, intensity and class (those the source has) when
+/// a later stage writes or draws them, else x, y, z only.
+fn kept_columns(source: &dyn Source, p: &CleanParams) -> Columns {
+    if p.outputs.attributes {
+        Columns::ALL.present_in(&source.meta().schema)
+    } else {
+        Columns::XYZ
+    }
+}
+
+/// Pass 1: bounds, column counts and a reservoir sample (Algorithm R, seeded: reproducible);
+/// every point also goes to `spill`, when there is one, with the columns pass 2 reads.
+fn bounds_and_sample(
+    source: &dyn Source,
+    o: &StreamOptions,
+    spill: &mut Option<Spill>,
+    j: &mut Journal,
+) -> Result<Scan> {
     let p = &j.p;
     let t = Instant::now();
+    let mut o = o.clone();
+    if let Some(s) = spill {
+        o.columns = s.columns();
+    }
+    let mut lost = None;
     let origin = source.meta().origin;
     let mut bounds = Bounds::default();
     let mut counts = ColumnCounts::new(p.voxel_m);
@@ -711,7 +771,8 @@ fn bounds_and_sample(source: &dyn Source, o: &StreamOptions, j: &mut Journal) ->
     let mut rng = Rng::new(p.plane.seed, 0x5a6d);
     let mut seen = 0u64;
     progress::reading("bounds and sample");
-    let s1 = for_each_chunk(source, o, |c| {
+    let s1 = for_each_chunk(source, &o, |c| {
+        spill_chunk(spill, &mut lost, c);
         bounds.add_chunk(c);
         counts.add_chunk(c);
         for i in 0..c.len() {
@@ -729,6 +790,9 @@ fn bounds_and_sample(source: &dyn Source, o: &StreamOptions, j: &mut Journal) ->
         }
         Ok(())
     })?;
+    if let (Some(e), Some(dir)) = (lost, &p.spill_dir) {
+        j.warnings.push(spill::lost(dir, &e));
+    }
     let n = s1.points;
     if n == 0 {
         return Err(Error::NoPoints {
@@ -911,11 +975,7 @@ fn plan_tiles(
     ];
     let (columns, cand_estimate) = estimate_candidates(scan, ground, p);
     let outputs = p.outputs;
-    let kept_columns = if outputs.attributes {
-        Columns::ALL.present_in(&source.meta().schema)
-    } else {
-        Columns::XYZ
-    };
+    let kept_columns = kept_columns(source, p);
     // Per candidate beyond the tiles: its record kept for the later stages, and its input id
     // when classes per input point are asked for.
     let kept_per = if outputs.kept {
@@ -1009,6 +1069,7 @@ fn candidates(
     scan: &Scan,
     ground: &GroundFit,
     layout: &Layout,
+    spill: Option<Spill>,
     j: &mut Journal,
 ) -> Result<Candidates> {
     let (n, origin, roi) = (scan.n, scan.origin, &ground.roi);
@@ -1040,7 +1101,7 @@ fn candidates(
         o2.columns = kept_columns;
     }
     progress::reading("ROI, ground and candidates");
-    let s2 = for_each_chunk(source, &o2, |c| {
+    let (decoded, from_spill) = second_read(source, &o2, spill, &mut |c| {
         for i in 0..c.len() {
             let a = c.absolute(i);
             if roi.contains(a) {
@@ -1084,8 +1145,11 @@ fn candidates(
     }
     let candidates = writer.len();
     let tiled = writer.finish()?;
-    j.stages
-        .push(Stage::since("roi+ground", t, n, candidates as u64).decoded(s2.points));
+    j.stages.push(
+        Stage::since("roi+ground", t, n, candidates as u64)
+            .decoded(decoded)
+            .from_spill(from_spill),
+    );
     Ok(Candidates {
         tiled,
         kept,
@@ -1095,6 +1159,28 @@ fn candidates(
         ground,
         count: candidates,
     })
+}
+
+/// Pass 2's points: those pass 1 spilled, when it did (the spill is removed once read), else
+/// the input decoded again. Returns the points decoded from the input and those read from the
+/// spill.
+fn second_read(
+    source: &dyn Source,
+    o: &StreamOptions,
+    spill: Option<Spill>,
+    f: &mut dyn FnMut(&PointChunk) -> Result<()>,
+) -> Result<(u64, u64)> {
+    let Some(mut s) = spill else {
+        return Ok((for_each_chunk(source, o, f)?.points, 0));
+    };
+    let bar = progress::Progress::new(o.progress, Some(s.points()));
+    let n = s.for_each(&mut |c| {
+        f(c)?;
+        bar.advance(c.records);
+        Ok(())
+    });
+    bar.finish();
+    Ok((0, n?))
 }
 
 /// The ground the candidates are measured against (`None` without a plane): the plane, or the

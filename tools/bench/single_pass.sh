@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # `zedi run` on one large scene of a large monument, as PLY and as LAZ: how many times each run
-# decoded its input (from report.json's stages), wall time and peak RSS, and the time per stage.
+# decoded its input and how many points it read back from its spill (from report.json's
+# stages), wall and CPU time, peak RSS and the time per stage; then, for the LAZ, one full decode
+# (`zedi --quiet info --json`) and issue 14's bound: LAZ run ≤ 1.5 × one decode + the PLY run,
+# in wall and in CPU seconds (both printed: on a loaded machine the CPU is the steadier).
 #
 #   bash tools/bench/single_pass.sh
 #
@@ -106,16 +109,50 @@ wall = t.split("Elapsed (wall clock) time (h:mm:ss or m:ss):")[1].split()[0]
 parts = [float(p) for p in wall.split(":")]
 secs = sum(p * 60 ** i for i, p in enumerate(reversed(parts)))
 rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024
+cpu = sum(float(re.search(rf"{k} time \(seconds\): ([\d.]+)", t).group(1)) for k in ("User", "System"))
 n = j["points"]["input"]
 stages = j["stages"]
 decoded = sum(s.get("points_decoded", 0) for s in stages)
+spilled = sum(s.get("points_from_spill", 0) for s in stages)
 # Builds without points_decoded: count the stages that read the input.
 counted = "points_decoded" in stages[0]
 print(f"{label:<14} points {n:>10}  candidates {j['points']['roi'] - j['points']['ground']:>9}"
-      f"  decodes {decoded / n if counted else float('nan'):>4.1f}  wall {secs:7.2f} s"
+      f"  decodes {decoded / n if counted else float('nan'):>4.1f}  from spill {spilled / n:>4.1f}"
+      f"  wall {secs:7.2f} s  cpu {cpu:7.2f} s"
       f"  peak RSS {rss:6.1f} MiB  damage {j['damage_percent']!r}"
       f"  interval {j['damage_percent_interval']}")
 print("    " + "  ".join(f"{s['name']} {s['seconds']:.2f}" for s in stages))
+open(f"{report}.secs", "w").write(f"{secs} {cpu}\n")
+PY
+}
+
+# One full decode of $2 by binary $1: `zedi --quiet info --json`; prints a line, keeps the times.
+decode_one() {
+    local bin=$1 input=$2 out=$WORK/decode-${2##*.}
+    cat "$input" > /dev/null
+    /usr/bin/time -v "$bin" --quiet info --json "$input" > "$out.json" 2> "$out.time"
+    python3 - "$input" "$out.time" <<'PY'
+import re, sys
+name, timing = sys.argv[1:3]
+t = open(timing).read()
+wall = t.split("Elapsed (wall clock) time (h:mm:ss or m:ss):")[1].split()[0]
+secs = sum(float(p) * 60 ** i for i, p in enumerate(reversed(wall.split(":"))))
+cpu = sum(float(re.search(rf"{k} time \(seconds\): ([\d.]+)", t).group(1)) for k in ("User", "System"))
+print(f"one decode     {name}  wall {secs:7.2f} s  cpu {cpu:7.2f} s")
+open(f"{timing}.secs", "w").write(f"{secs} {cpu}\n")
+PY
+}
+
+# Issue 14's bound from the times kept: LAZ run ≤ 1.5 × one LAZ decode + the PLY run.
+bound() {
+    python3 - "$WORK/out-current-laz.json.secs" "$WORK/decode-laz.time.secs" \
+        "$WORK/out-current-ply.json.secs" <<'PY'
+import sys
+laz, dec, ply = ([float(v) for v in open(f).read().split()] for f in sys.argv[1:4])
+for k, what in enumerate(("wall", "cpu")):
+    b = 1.5 * dec[k] + ply[k]
+    verdict = "met" if laz[k] <= b else "NOT met"
+    print(f"bound ({what}): LAZ run {laz[k]:.2f} s vs 1.5 × {dec[k]:.2f} + {ply[k]:.2f} = {b:.2f} s: {verdict}")
 PY
 }
 
@@ -126,3 +163,7 @@ for f in $FORMATS; do
     fi
     run_one "current-$f" "$ZEDI" "$scene.$f"
 done
+if [[ $FORMATS == *laz* ]]; then
+    decode_one "$ZEDI" "$scene.laz"
+    [[ $FORMATS == *ply* ]] && bound
+fi
