@@ -531,39 +531,45 @@ fn a_spill_leaves_nothing_behind_and_a_full_disk_decodes_again() {
     assert_eq!(names_in(&out), ["report.html", "report.json", "slices.csv"]);
 }
 
-/// Issue 14: SIGTERM while a LAZ run spills removes the spill (and the folder it created).
+/// Issue 14: SIGTERM while a LAZ run spills removes the spill; and while the candidates' tiles
+/// and log spill (`--spill`), those too.
 #[test]
 fn a_stopped_run_leaves_no_spill() {
     let dir = tempfile::tempdir().unwrap();
     synth(dir.path(), "s.ply", "3", None, "1500000");
     let laz = dir.path().join("s.laz");
+    let ply = dir.path().join("s.ply");
     let r = zedi(&[
         "--quiet",
         "convert",
-        dir.path().join("s.ply").to_str().unwrap(),
+        ply.to_str().unwrap(),
         laz.to_str().unwrap(),
     ]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    let out = dir.path().join("out");
-    std::fs::create_dir(&out).unwrap();
-    let mut child = std::process::Command::new(zedi_bin())
-        .args(["--quiet", "run", laz.to_str().unwrap(), "--reference"])
-        .arg(dir.path().join("s.profile.toml"))
-        .arg("--out")
-        .arg(&out)
-        .spawn()
-        .unwrap();
-    let spilling = || names_in(&out).iter().any(|n| n.starts_with(".zedi-spill-"));
-    let t = std::time::Instant::now();
-    while !spilling() && t.elapsed().as_secs() < 60 {
-        std::thread::sleep(std::time::Duration::from_millis(2));
+    for (extra, wait_for) in [(None, ".zedi-spill-"), (Some("--spill"), "zedi-tiles")] {
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        let mut child = std::process::Command::new(zedi_bin())
+            .args(["--quiet", "run", laz.to_str().unwrap(), "--reference"])
+            .arg(dir.path().join("s.profile.toml"))
+            .arg("--out")
+            .arg(&out)
+            .args(extra)
+            .spawn()
+            .unwrap();
+        let spilling = || names_in(&out).iter().any(|n| n.starts_with(wait_for));
+        let t = std::time::Instant::now();
+        while !spilling() && t.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        assert!(spilling(), "{wait_for}: {:?}", names_in(&out));
+        let k = std::process::Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(k.success());
+        assert_eq!(child.wait().unwrap().code(), Some(143));
+        assert_eq!(names_in(&out), Vec::<String>::new(), "{wait_for}");
+        std::fs::remove_dir(&out).unwrap();
     }
-    assert!(spilling(), "the run spilled: {:?}", names_in(&out));
-    let k = std::process::Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(k.success());
-    assert_eq!(child.wait().unwrap().code(), Some(143));
-    assert_eq!(names_in(&out), Vec::<String>::new());
 }

@@ -27,6 +27,8 @@ enum Log {
     Disk {
         file: tempfile::NamedTempFile,
         writer: Option<BufWriter<File>>,
+        /// Removes the file on SIGINT and SIGTERM too (the signal thread runs no drops).
+        _cleanup: crate::io::guard::Cleanup,
     },
 }
 
@@ -115,6 +117,7 @@ impl Kept {
                     .map_err(|e| Error::io(dir, e))?;
                 let w = file.reopen().map_err(|e| Error::io(file.path(), e))?;
                 Log::Disk {
+                    _cleanup: crate::io::guard::Cleanup::file(file.path()),
                     file,
                     writer: Some(BufWriter::with_capacity(1 << 16, w)),
                 }
@@ -164,7 +167,7 @@ impl Kept {
         self.len += 1;
         match &mut self.log {
             Log::Memory(v) => v.extend_from_slice(&b[..n]),
-            Log::Disk { file, writer } => writer
+            Log::Disk { file, writer, .. } => writer
                 .as_mut()
                 .expect("invariant: records are pushed before the log is finished")
                 .write_all(&b[..n])
@@ -193,7 +196,7 @@ impl Kept {
         let (bits, n) = bits_of(self.len, is_monument);
         self.monument = bits;
         self.monument_points = n;
-        if let Log::Disk { file, writer } = &mut self.log {
+        if let Log::Disk { file, writer, .. } = &mut self.log {
             if let Some(mut w) = writer.take() {
                 w.flush().map_err(|e| Error::io(file.path(), e))?;
             }

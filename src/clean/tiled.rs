@@ -142,7 +142,21 @@ enum Store {
     /// All candidates, tile by tile.
     Memory(Vec<Cand>),
     /// One file of records per tile, in a folder removed when the store is dropped.
-    Disk(tempfile::TempDir),
+    Disk(Folder),
+}
+
+/// The tiles' folder: removed when dropped, and on SIGINT and SIGTERM too (`guard::Cleanup`:
+/// the signal thread ends the process without running drops).
+#[derive(Debug)]
+struct Folder {
+    dir: tempfile::TempDir,
+    _cleanup: crate::io::guard::Cleanup,
+}
+
+impl Folder {
+    fn path(&self) -> &std::path::Path {
+        self.dir.path()
+    }
 }
 
 /// Collects candidates during the stream, in memory or straight into per-tile files.
@@ -183,7 +197,10 @@ impl TileWriter {
         let per_tile = (buffer_bytes / grid.tiles().max(1)).clamp(16 * REC, 1 << 16);
         Ok(TileWriter {
             grid,
-            store: Store::Disk(tmp),
+            store: Store::Disk(Folder {
+                _cleanup: crate::io::guard::Cleanup::tree(tmp.path()),
+                dir: tmp,
+            }),
             counts: vec![0; grid.tiles()],
             pending: vec![Vec::new(); grid.tiles()],
             flush_bytes: per_tile / REC * REC,
@@ -250,7 +267,7 @@ impl TileWriter {
     }
 }
 
-fn tile_path(dir: &tempfile::TempDir, t: usize) -> PathBuf {
+fn tile_path(dir: &Folder, t: usize) -> PathBuf {
     dir.path().join(format!("tile-{t}.bin"))
 }
 
