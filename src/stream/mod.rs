@@ -13,6 +13,10 @@
 //! pool once `f` is done with it. Decoders take the buffer *before* claiming a range, so every
 //! claimed range has a buffer and the chunk the consumer waits for is always being decoded: no
 //! deadlock, and the reorder window never exceeds `buffers`.
+//!
+//! With one decoding thread (`threads` 1, as `--threads 1` asks) there is no thread and no
+//! channel: the caller's thread decodes each chunk into one buffer, then hands it to the
+//! consumer, with the same guard and the same checks.
 
 pub mod progress;
 
@@ -47,7 +51,7 @@ pub enum NonFinite {
 pub struct StreamOptions {
     /// Points per chunk.
     pub chunk_points: usize,
-    /// Decoding threads for sources that decode in parallel.
+    /// Decoding threads for sources that decode in parallel; 1 decodes on the caller's thread.
     pub threads: usize,
     /// Chunks that may exist at once (in the pool, being decoded, queued, or with the consumer).
     /// At least `threads + 1`.
@@ -127,23 +131,10 @@ where
         Access::Sequential(_) => meta.declared_points,
     };
     let progress = Progress::new(opts.progress, total);
-    let quit = AtomicBool::new(false);
-    let next_range = AtomicU64::new(0);
 
     // A source in other units is decoded in the file's, then scaled (`io::units`).
     let scale = meta.scale;
     let decode_origin = scale.map_or(meta.origin, |s| s.decode_origin);
-    let (pool_tx, pool_rx) = bounded::<PointChunk>(buffers);
-    for _ in 0..buffers {
-        let empty = PointChunk {
-            origin: decode_origin,
-            ..PointChunk::default()
-        };
-        pool_tx
-            .send(empty)
-            .expect("invariant: the pool has room for every buffer");
-    }
-    let (res_tx, res_rx) = bounded::<(u64, Result<PointChunk>)>(buffers);
     let nonfinite = opts.nonfinite;
     let path = meta.path.as_path();
     let origin = meta.origin;
@@ -163,6 +154,41 @@ where
         }
         Ok(chunk)
     };
+
+    // One decoding thread: decode where the chunks are consumed. A thread of its own would only
+    // hand each chunk over through the channels, two thread switches a chunk; with small chunks
+    // on a busy machine those waits (crossbeam spins, then yields the core) cost far more than
+    // the decoding: the `las` fuzz target's LAS seed, read in chunks of 1–128 points, took
+    // 14–19 ms a case, under 0.5 ms of it on a core.
+    if threads == 1 {
+        let mut sink = Sink::new(&progress, &mut f);
+        let outcome = inline(
+            access,
+            chunk_points,
+            columns,
+            decode_origin,
+            path,
+            &finish,
+            &mut sink,
+        )
+        .map(|()| sink.summary);
+        progress.finish();
+        return outcome;
+    }
+
+    let (pool_tx, pool_rx) = bounded::<PointChunk>(buffers);
+    for _ in 0..buffers {
+        let empty = PointChunk {
+            origin: decode_origin,
+            ..PointChunk::default()
+        };
+        pool_tx
+            .send(empty)
+            .expect("invariant: the pool has room for every buffer");
+    }
+    let (res_tx, res_rx) = bounded::<(u64, Result<PointChunk>)>(buffers);
+    let quit = AtomicBool::new(false);
+    let next_range = AtomicU64::new(0);
 
     std::thread::scope(|s| {
         match access {
@@ -272,7 +298,7 @@ fn consume<F>(
 where
     F: FnMut(&PointChunk) -> Result<()>,
 {
-    let mut summary = StreamSummary::default();
+    let mut sink = Sink::new(progress, f);
     let mut pending: BTreeMap<u64, Result<PointChunk>> = BTreeMap::new();
     let mut want = 0u64;
     for (seq, result) in results.iter() {
@@ -280,14 +306,7 @@ where
         while let Some(result) = pending.remove(&want) {
             let chunk = result?;
             want += 1;
-            summary.records += chunk.records;
-            summary.nonfinite += chunk.records - chunk.len() as u64;
-            if !chunk.is_empty() {
-                summary.points += chunk.len() as u64;
-                summary.chunks += 1;
-                f(&chunk)?;
-            }
-            progress.advance(chunk.records);
+            sink.deliver(&chunk)?;
             // The pool is gone only when decoders have quit; the buffer is then simply freed.
             let _ = pool.send(chunk);
         }
@@ -297,7 +316,92 @@ where
     if let Some((_, Err(e))) = pending.into_iter().find(|(_, r)| r.is_err()) {
         return Err(e);
     }
-    Ok(summary)
+    Ok(sink.summary)
+}
+
+/// Where decoded chunks go: to `f`, in order, counted.
+struct Sink<'a, F> {
+    summary: StreamSummary,
+    progress: &'a Progress,
+    f: &'a mut F,
+}
+
+impl<'a, F> Sink<'a, F>
+where
+    F: FnMut(&PointChunk) -> Result<()>,
+{
+    fn new(progress: &'a Progress, f: &'a mut F) -> Self {
+        Sink {
+            summary: StreamSummary::default(),
+            progress,
+            f,
+        }
+    }
+
+    /// Hands the next chunk to `f` (unless no point is left in it) and counts it.
+    fn deliver(&mut self, chunk: &PointChunk) -> Result<()> {
+        let summary = &mut self.summary;
+        summary.records += chunk.records;
+        summary.nonfinite += chunk.records - chunk.len() as u64;
+        if !chunk.is_empty() {
+            summary.points += chunk.len() as u64;
+            summary.chunks += 1;
+            (self.f)(chunk)?;
+        }
+        self.progress.advance(chunk.records);
+        Ok(())
+    }
+}
+
+/// The stream of one decoding thread, on the caller's: each chunk decoded into the one buffer
+/// (guarded, and checked by `finish` as the threads check theirs), then delivered; the first
+/// error ends it.
+fn inline<F>(
+    access: Access<'_>,
+    chunk_points: usize,
+    columns: Columns,
+    decode_origin: [f64; 3],
+    path: &std::path::Path,
+    finish: &dyn Fn(PointChunk) -> Result<PointChunk>,
+    sink: &mut Sink<'_, F>,
+) -> Result<()>
+where
+    F: FnMut(&PointChunk) -> Result<()>,
+{
+    let mut buf = PointChunk::default();
+    let mut seq = 0u64;
+    let fresh = |buf: &mut PointChunk, seq: u64| {
+        buf.clear();
+        buf.origin = decode_origin;
+        buf.seq = seq;
+    };
+    match access {
+        Access::Ranges { records, decoder } => {
+            let mut start = 0u64;
+            while start < records {
+                fresh(&mut buf, seq);
+                let n = (records - start).min(chunk_points as u64) as usize;
+                guard(path, || decoder.decode(start, n, columns, &mut buf))?;
+                buf = finish(buf)?;
+                sink.deliver(&buf)?;
+                start += n as u64;
+                seq += 1;
+            }
+        }
+        Access::Sequential(open) => {
+            let mut decoder = guard(path, open)?;
+            loop {
+                fresh(&mut buf, seq);
+                if !guard(path, || decoder.next_chunk(chunk_points, &mut buf))? {
+                    break;
+                }
+                buf = finish(buf)?;
+                sink.deliver(&buf)?;
+                seq += 1;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Points a stage can read, in input order: a whole source decoded from its file, or what an
