@@ -520,6 +520,31 @@ fn e57_scans_read_posed_in_one_stream() {
     }
 }
 
+/// E57: a read of at most 1024 records in all (800 here) is decoded as it opens, without the
+/// scan thread; it gives what the scan thread gives a larger file (2 000), colour and intensity
+/// included, for any chunking and thread count.
+#[test]
+fn small_e57_reads_match_the_scan_thread() {
+    for n in [400, 1000] {
+        let scans = e57_two_scans(n);
+        let (_d, path) = file("s.e57", &e57_bytes(&scans));
+        let want: Vec<[f64; 3]> = (scans[0].expected().iter())
+            .chain(&scans[1].expected())
+            .copied()
+            .collect();
+        let (pts, rgb, int) = columns(&path, &opts(2, 333));
+        assert_points(&pts, &want, 1e-4, &format!("{n} points a scan"));
+        assert_eq!((rgb.len(), int.len()), (want.len(), want.len()));
+        for (threads, chunk) in [(1, 1), (1, 1 << 20), (4, 7)] {
+            let got = columns(&path, &opts(threads, chunk));
+            assert!(
+                got == (pts.clone(), rgb.clone(), int.clone()),
+                "{n} points a scan, {threads} threads, chunk {chunk}"
+            );
+        }
+    }
+}
+
 /// A cut, a rewritten length, a cut header and a broken XML: one line naming the file,
 /// exit 1, no panic.
 #[test]

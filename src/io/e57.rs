@@ -21,8 +21,11 @@
 //! The crate's scan reader borrows its file reader, so it cannot live in a decoder the stream
 //! holds between calls; it runs on a thread of its own that sends batches of decoded points over
 //! a channel of one, and takes the consumed batches back: memory is three batches whatever the
-//! file's size, and the map's pages are released behind the cursor as it advances.
+//! file's size, and the map's pages are released behind the cursor as it advances. A read of at
+//! most one first batch of points (every scan together) is decoded by the same code on the
+//! thread that opens it, before its first chunk: no thread, no hand-over.
 
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -262,8 +265,6 @@ impl Source for E57Source {
         let rgb = columns.rgb && self.meta.schema.rgb_bits.is_some();
         let intensity = columns.intensity && self.meta.schema.intensity;
         Ok(Access::Sequential(Box::new(move || {
-            let (tx, rx) = bounded(1);
-            let (back_tx, back_rx) = bounded(2);
             let job = ScanJob {
                 map: self.map.clone(),
                 path: self.meta.path.clone(),
@@ -271,17 +272,28 @@ impl Source for E57Source {
                 rgb,
                 intensity,
             };
-            let worker = std::thread::Builder::new()
-                .name("zedi-e57".into())
-                .spawn(move || job.run(&tx, &back_rx))
-                .map_err(|e| Error::io(&self.meta.path, e))?;
+            // The crate reads no more records of a scan than it declares.
+            let declared = (self.clouds.iter()).fold(0u64, |a, pc| a.saturating_add(pc.records));
+            let feed = if declared <= FIRST_BATCH as u64 {
+                Feed::Decoded(job.run_here())
+            } else {
+                let (tx, rx) = bounded(1);
+                let (back_tx, back_rx) = bounded(2);
+                let worker = std::thread::Builder::new()
+                    .name("zedi-e57".into())
+                    .spawn(move || job.run(&tx, &back_rx))
+                    .map_err(|e| Error::io(&self.meta.path, e))?;
+                Feed::Thread {
+                    rx,
+                    back: back_tx,
+                    worker: Some(worker),
+                }
+            };
             Ok(Box::new(E57Decoder {
-                rx,
-                back: back_tx,
+                feed,
                 batch: Batch::default(),
                 at: 0,
                 done: 0,
-                worker: Some(worker),
             }) as _)
         })))
     }
@@ -316,13 +328,35 @@ impl ScanJob {
     /// Decodes every scan and sends its points in batches; an error (or a panic of the crate) is
     /// sent as the last message. Returns once done or once the decoder has hung up.
     fn run(self, tx: &Sender<Result<Batch>>, back: &Receiver<Batch>) {
-        let path = self.path.clone();
-        if let Err(e) = crate::stream::guard(&path, || self.scan_all(tx, back)) {
+        let mut send = |b| tx.send(Ok(b)).is_ok();
+        let mut reuse = || back.try_recv().unwrap_or_default();
+        if let Err(e) = crate::stream::guard(&self.path, || self.scan_all(&mut send, &mut reuse)) {
             let _ = tx.send(Err(e));
         }
     }
 
-    fn scan_all(&self, tx: &Sender<Result<Batch>>, back: &Receiver<Batch>) -> Result<()> {
+    /// Decodes every scan here, as [`ScanJob::run`] does on its thread: its batches, then its
+    /// error if any.
+    fn run_here(self) -> VecDeque<Result<Batch>> {
+        let mut out = VecDeque::new();
+        let mut send = |b| {
+            out.push_back(Ok(b));
+            true
+        };
+        let r = crate::stream::guard(&self.path, || self.scan_all(&mut send, &mut Batch::default));
+        if let Err(e) = r {
+            out.push_back(Err(e));
+        }
+        out
+    }
+
+    /// Decodes every scan, handing each full batch to `send` (false: nothing more is wanted)
+    /// and starting the next in a buffer from `reuse`.
+    fn scan_all(
+        &self,
+        send: &mut dyn FnMut(Batch) -> bool,
+        reuse: &mut dyn FnMut() -> Batch,
+    ) -> Result<()> {
         let path = self.path.as_path();
         let mut reader =
             E57Reader::new(MapCursor::new(self.map.clone())).map_err(|e| bad(path, &e))?;
@@ -355,9 +389,9 @@ impl ScanJob {
                     batch.intensity.push(p.intensity.map_or(0, to16));
                 }
                 if batch.xyz.len() >= cap {
-                    let mut next = back.try_recv().unwrap_or_default();
+                    let mut next = reuse();
                     next.clear();
-                    if tx.send(Ok(std::mem::replace(&mut batch, next))).is_err() {
+                    if !send(std::mem::replace(&mut batch, next)) {
                         return Ok(()); // the decoder is gone: nothing more is wanted
                     }
                     cap = batch_points(super::read_budget());
@@ -365,22 +399,49 @@ impl ScanJob {
             }
         }
         if !batch.xyz.is_empty() {
-            let _ = tx.send(Ok(batch));
+            send(batch);
         }
         Ok(())
     }
 }
 
+/// Where a read's batches come from.
+enum Feed {
+    /// The scan thread, which takes the consumed batches back.
+    Thread {
+        rx: Receiver<Result<Batch>>,
+        back: Sender<Batch>,
+        worker: Option<JoinHandle<()>>,
+    },
+    /// Decoded when the read opened ([`ScanJob::run_here`]).
+    Decoded(VecDeque<Result<Batch>>),
+}
+
+impl Feed {
+    /// The next batch (or the error that ended the scans); `None` once every scan is read.
+    /// `used` is the batch just consumed.
+    fn next(&mut self, used: &mut Batch) -> Option<Result<Batch>> {
+        match self {
+            Feed::Thread { rx, back, .. } => {
+                let next = rx.recv().ok()?;
+                if next.is_ok() {
+                    let _ = back.try_send(std::mem::take(used));
+                }
+                Some(next)
+            }
+            Feed::Decoded(batches) => batches.pop_front(),
+        }
+    }
+}
+
 /// The stream's side: copies batches into chunks, relative to the origin.
 struct E57Decoder {
-    rx: Receiver<Result<Batch>>,
-    back: Sender<Batch>,
+    feed: Feed,
     batch: Batch,
     /// Points of `batch` already copied.
     at: usize,
     /// Points delivered so far.
     done: u64,
-    worker: Option<JoinHandle<()>>,
 }
 
 impl SequentialDecoder for E57Decoder {
@@ -389,14 +450,13 @@ impl SequentialDecoder for E57Decoder {
         chunk.first_record = self.done;
         while (chunk.records as usize) < n {
             if self.at == self.batch.xyz.len() {
-                match self.rx.recv() {
-                    Ok(Ok(b)) => {
-                        let used = std::mem::replace(&mut self.batch, b);
-                        let _ = self.back.try_send(used);
+                match self.feed.next(&mut self.batch) {
+                    Some(Ok(b)) => {
+                        self.batch = b;
                         self.at = 0;
                     }
-                    Ok(Err(e)) => return Err(e),
-                    Err(_) => break, // every scan read
+                    Some(Err(e)) => return Err(e),
+                    None => break, // every scan read
                 }
             }
             let take = (n - chunk.records as usize).min(self.batch.xyz.len() - self.at);
@@ -426,10 +486,12 @@ impl Drop for E57Decoder {
     /// Hangs up, so the scan thread stops at its next send, and waits for it: no thread of a
     /// read outlives the read.
     fn drop(&mut self) {
-        let (_, closed) = bounded(0);
-        drop(std::mem::replace(&mut self.rx, closed));
-        if let Some(w) = self.worker.take() {
-            let _ = w.join();
+        if let Feed::Thread { rx, worker, .. } = &mut self.feed {
+            let (_, closed) = bounded(0);
+            drop(std::mem::replace(rx, closed));
+            if let Some(w) = worker.take() {
+                let _ = w.join();
+            }
         }
     }
 }
