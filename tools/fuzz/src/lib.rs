@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use zedi::io::Source;
 use zedi::stream::{for_each_chunk, StreamOptions};
 
 /// A folder of this process for the current input (tmpfs when there is one: a write per case).
@@ -29,19 +30,23 @@ pub fn put(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     path
 }
 
-/// Opens `path` as zedi does (detection by content) and streams every point, in chunks of
-/// `chunk` points; checks what a reader promises of a chunk. Errors are fine; a panic, an abort
-/// or a hang is a finding.
+/// Opens `path` as zedi does (detection by content) and streams every point ([`stream_all`]).
 pub fn read_all(path: &Path, chunk: usize) {
-    let Ok(source) = zedi::io::open(path) else {
-        return;
-    };
+    if let Ok(source) = zedi::io::open(path) {
+        stream_all(source.as_ref(), chunk);
+    }
+}
+
+/// Streams every point of `source` in chunks of `chunk` points, with one decoding thread (the
+/// stream then decodes on this one); checks what a reader promises of a chunk. Errors are fine;
+/// a panic, an abort or a hang is a finding.
+pub fn stream_all(source: &dyn Source, chunk: usize) {
     let mut opts = StreamOptions::with_threads(1);
     opts.chunk_points = chunk.max(1);
     let declared = source.meta().declared_points;
     let mut seen = 0u64;
     let laz = source.meta().format == zedi::io::Format::Laz;
-    let outcome = for_each_chunk(source.as_ref(), &opts, |c| {
+    let outcome = for_each_chunk(source, &opts, |c| {
         assert_eq!(c.x.len(), c.y.len());
         assert_eq!(c.x.len(), c.z.len());
         assert!(c.len() <= opts.chunk_points);
@@ -63,20 +68,17 @@ pub fn read_all(path: &Path, chunk: usize) {
     }
 }
 
-/// When `path` is COPC, streams it within the middle quarter of its header's extent (x, y): the
-/// bounded reader's node selection, node decoding and region test. Errors are fine.
-pub fn read_copc_within(path: &Path, chunk: usize) {
+/// When `source` is COPC, streams it within the middle quarter of its header's extent (x, y):
+/// the bounded reader's node selection, node decoding and region test. Errors are fine.
+pub fn read_copc_within(source: &dyn Source, chunk: usize) {
     use zedi::io::copc::{within, Region};
-    let Ok(source) = zedi::io::open(path) else {
-        return;
-    };
     let Some(b) = source.meta().las_header.as_ref().map(|h| h.bounds()) else {
         return;
     };
     let (hx, hy) = ((b.max.x - b.min.x) / 4.0, (b.max.y - b.min.y) / 4.0);
     let (cx, cy) = ((b.min.x + b.max.x) / 2.0, (b.min.y + b.max.y) / 2.0);
     let region = Region::xy([cx - hx, cy - hy, cx + hx, cy + hy]);
-    let Ok(Some(bounded)) = within(source.as_ref(), region) else {
+    let Ok(Some(bounded)) = within(source, region) else {
         return;
     };
     let mut opts = StreamOptions::with_threads(1);

@@ -8,7 +8,11 @@ fn main() {
         };
         let name = if pick & 1 == 0 { "f.las" } else { "f.laz" };
         let path = zedi_fuzz::put(&dir, name, bytes);
-        zedi_fuzz::read_all(&path, 1 + usize::from(pick >> 1));
-        zedi_fuzz::read_copc_within(&path, 1 + usize::from(pick >> 1));
+        // Both reads from one opening: a second would check and sample the same bytes again.
+        let Ok(source) = zedi::io::open(&path) else {
+            return;
+        };
+        zedi_fuzz::stream_all(source.as_ref(), 1 + usize::from(pick >> 1));
+        zedi_fuzz::read_copc_within(source.as_ref(), 1 + usize::from(pick >> 1));
     });
 }
