@@ -25,13 +25,14 @@ use super::run::{run_params, write_report, ReportFiles};
 use super::{Exit, Global, Usage};
 use zedi::damage::Overrides;
 use zedi::io::guard::{Cleanup, FileId};
+use zedi::io::srs::Srs;
 use zedi::io::units::CloudUnits;
 use zedi::io::write::write_file_atomic;
 use zedi::pipeline::{self, RunParams};
 use zedi::profile::Profile;
 use zedi::report;
 use zedi::stream::progress;
-use zedi::survey::route::route;
+use zedi::survey::route::{route, Routed};
 use zedi::survey::state::{mosaic_identity, Entry, Lock, Locked, State};
 use zedi::survey::summary::{Summary, SummarySite};
 use zedi::survey::{content_key, shard_of, Catalog, Fnv, Site, SiteResult};
@@ -122,6 +123,13 @@ impl SiteOptions {
     }
 }
 
+/// What the steps of a run share: the global flags, the command line and the log.
+struct Ctx<'a> {
+    g: &'a Global,
+    a: &'a SurveyArgs,
+    log: &'a Log,
+}
+
 pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
     let start = Instant::now();
     let log = Log {
@@ -129,18 +137,9 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         quiet: g.quiet,
         start,
     };
+    let cx = Ctx { g, a, log: &log };
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
-    // The command line's own parameters first: a bad option is a usage error (exit 2).
-    let (given, _) = run_params(
-        &a.clean,
-        &a.volume,
-        Overrides::default(),
-        a.tolerance,
-        &CloudUnits::metres(),
-    )?;
-    super::run::view_points_option(a.view_points)?;
-    // Routing holds an eighth of --memory (parsed once, with the other options).
-    let budget = given.clean.memory_bytes / 8;
+    let budget = routing_budget(a)?;
     // A run that fails before writing anything leaves no empty folder behind.
     let _created = Cleanup::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
@@ -153,6 +152,51 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         .iter()
         .map(|m| mosaic_identity(m))
         .collect::<zedi::Result<Vec<_>>>()?;
+    let plans = plan_sites(a, &catalog, shard, &mosaic_ids)?;
+    log_start(&cx, &catalog, plans.len(), shard);
+
+    let mut state = State::load(&a.out)?;
+    let spill_dir = clear_spill(&a.out)?;
+    // The spill files go on every error path (a full disk), on SIGINT and SIGTERM too.
+    let _spill = Cleanup::tree(&spill_dir);
+    let todo = to_measure(&cx, &plans, &state);
+    let (measured, srs) = if todo.is_empty() {
+        (0, None)
+    } else {
+        measure_all(&cx, &todo, &mosaic_ids, &spill_dir, budget, &mut state)?
+    };
+    progress::set_context("");
+    progress::set_stage("summary");
+    // A run that measured nothing leaves state.json as it was (byte for byte).
+    if measured > 0 {
+        state.save(&a.out)?;
+    }
+    let summary = summarise(a, &plans, &state, &mosaic_ids, srs, start);
+    write_summary(&a.out, &summary, &a.catalog.display().to_string())?;
+    finish(&log, &summary, measured, &a.out)
+}
+
+/// The bytes routing may hold: an eighth of --memory. The command line's own parameters are
+/// checked first, so a bad option is a usage error (exit 2) before anything is touched.
+fn routing_budget(a: &SurveyArgs) -> Result<usize> {
+    let (given, _) = run_params(
+        &a.clean,
+        &a.volume,
+        Overrides::default(),
+        a.tolerance,
+        &CloudUnits::metres(),
+    )?;
+    super::run::view_points_option(a.view_points)?;
+    Ok((given.clean.memory_bytes / 8) as usize)
+}
+
+/// The plans of the catalog's sites in this shard, in catalog order.
+fn plan_sites(
+    a: &SurveyArgs,
+    catalog: &Catalog,
+    shard: Option<(usize, usize)>,
+    mosaic_ids: &[String],
+) -> Result<Vec<Planned>> {
     let mut plans = Vec::new();
     for site in catalog.sites.iter() {
         if let Some((i, n)) = shard {
@@ -161,34 +205,47 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             }
         }
         plans.push(
-            plan(a, site, &mosaic_ids)
+            plan(a, site, mosaic_ids)
                 .with_context(|| format!("{}: site '{}'", catalog.path.display(), site.id))?,
         );
     }
-    log.event(
+    Ok(plans)
+}
+
+/// The opening log line: how many sites of the catalog, which shard, how many mosaics.
+fn log_start(cx: &Ctx, catalog: &Catalog, sites: usize, shard: Option<(usize, usize)>) {
+    let a = cx.a;
+    cx.log.event(
         "info",
         "start",
         None,
         &format!(
             "{} of {} sites{}, {} mosaics → {}",
-            plans.len(),
+            sites,
             catalog.sites.len(),
             shard.map_or(String::new(), |(i, n)| format!(" (shard {}/{n})", i + 1)),
             a.mosaics.len(),
             a.out.display()
         ),
-        json!({"sites": plans.len(), "catalog_sites": catalog.sites.len(), "mosaics": a.mosaics.len()}),
+        json!({"sites": sites, "catalog_sites": catalog.sites.len(), "mosaics": a.mosaics.len()}),
     );
+}
 
-    let mut state = State::load(&a.out)?;
-    let spill_dir = a.out.join(".spill");
+/// DIR/.spill, emptied of what an interrupted run left there.
+fn clear_spill(out: &Path) -> Result<PathBuf> {
+    let spill_dir = out.join(".spill");
     if spill_dir.exists() {
         std::fs::remove_dir_all(&spill_dir)
             .with_context(|| format!("{}: cannot clear", spill_dir.display()))?;
     }
-    // The spill files go on every error path (a full disk), on SIGINT and SIGTERM too.
-    let _spill = Cleanup::tree(&spill_dir);
-    let todo: Vec<&Planned> = plans
+    Ok(spill_dir)
+}
+
+/// The sites to measure: all with --force, else those whose entry or report is not current
+/// (each skipped one is logged).
+fn to_measure<'p>(cx: &Ctx, plans: &'p [Planned], state: &State) -> Vec<&'p Planned> {
+    let a = cx.a;
+    plans
         .iter()
         .filter(|p| {
             let current = state.sites.get(&p.site.id).is_some_and(|e| {
@@ -196,7 +253,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                     && ReportFiles::in_dir(&a.out.join(&p.site.id)).json.is_file()
             });
             if current && !a.force {
-                log.event(
+                cx.log.event(
                     "info",
                     "skip",
                     Some(&p.site.id),
@@ -206,131 +263,172 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
             }
             a.force || !current
         })
-        .collect();
+        .collect()
+}
 
-    let mut measured = 0;
-    // The mosaics' coordinate system (the first that states one), for the reports and the map.
-    let mut srs: Option<zedi::io::srs::Srs> = None;
+/// One pass over the mosaics, then each site of `todo` measured in turn and recorded in
+/// `state` (saved after each). Returns the sites measured and the mosaics' CRS (the first that
+/// states one), for the reports and the map.
+fn measure_all(
+    cx: &Ctx,
+    todo: &[&Planned],
+    mosaic_ids: &[String],
+    spill_dir: &Path,
+    budget: usize,
+    state: &mut State,
+) -> Result<(usize, Option<Srs>)> {
+    let t = Instant::now();
+    let (routed, mosaic_srs) = route_mosaics(cx, todo, spill_dir, budget)?;
+    let srs = mosaic_srs.iter().flatten().next().cloned();
+    for (id, b) in mosaic_ids.iter().zip(&routed.bounds) {
+        if let Some(b) = b {
+            state
+                .mosaic_bounds
+                .insert(format!("{:016x}", Fnv::of(id)), *b);
+        }
+    }
+    log_routed(cx, &routed, todo.len(), t);
     // The units notes told so far (each once per run).
     let mut told: Vec<String> = Vec::new();
-    if !todo.is_empty() {
-        let t = Instant::now();
-        let sources = a
-            .mosaics
+    let mut measured = 0;
+    for (k, (p, file)) in todo.iter().zip(routed.files).enumerate() {
+        let here = Here {
+            srs: srs.as_ref(),
+            mosaic_srs: &mosaic_srs,
+            told: &mut told,
+        };
+        let entry = measure_site(cx, p, file, (k, todo.len()), here);
+        state.sites.insert(p.site.id.clone(), entry);
+        state.save(&cx.a.out)?;
+        measured += 1;
+        if cx.a.abort_after == Some(measured) {
+            // Testing: end as abruptly as a kill, with no cleanup.
+            std::process::abort();
+        }
+    }
+    Ok((measured, srs))
+}
+
+/// Streams every mosaic once into the spill files of `todo`'s sites. With the routing, each
+/// mosaic's CRS, for the units under `--units auto`.
+fn route_mosaics(
+    cx: &Ctx,
+    todo: &[&Planned],
+    spill_dir: &Path,
+    budget: usize,
+) -> Result<(Routed, Vec<Option<Srs>>)> {
+    let sources =
+        cx.a.mosaics
             .iter()
             .map(|m| zedi::io::open(m))
             .collect::<zedi::Result<Vec<_>>>()?;
-        for s in &sources {
-            s.meta()
-                .warnings
-                .iter()
-                .for_each(|w| log.event("warn", "warning", None, w, json!({})));
-        }
-        // Each mosaic's, for the units under `--units auto`.
-        let mosaic_srs: Vec<Option<zedi::io::srs::Srs>> =
-            sources.iter().map(|s| s.meta().srs.clone()).collect();
-        srs = mosaic_srs.iter().flatten().next().cloned();
-        let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
-        // One pass over each mosaic, then two over each site's points.
-        progress::plan_passes(sources.len() as u32);
-        let routed = route(&sources, &areas, &spill_dir, &g.stream, budget as usize)?;
-        drop(sources);
-        for (id, b) in mosaic_ids.iter().zip(&routed.bounds) {
-            if let Some(b) = b {
-                state
-                    .mosaic_bounds
-                    .insert(format!("{:016x}", Fnv::of(id)), *b);
-            }
-        }
-        log.event(
-            "info",
-            "routed",
-            None,
-            &format!(
-                "read {} points of {} mosaics once, {} sites to measure, in {:.1} s",
-                routed.points_read,
-                a.mosaics.len(),
-                todo.len(),
-                t.elapsed().as_secs_f64()
-            ),
-            json!({"points": routed.points_read, "points_decoded": routed.points_decoded, "seconds": t.elapsed().as_secs_f64()}),
-        );
-        for (k, (p, file)) in todo.iter().zip(routed.files).enumerate() {
-            let t = Instant::now();
-            progress::set_context(&format!("site {} ({}/{})", p.site.id, k + 1, todo.len()));
-            progress::plan_passes(2);
-            let outcome = match &file {
-                None => Err(anyhow::anyhow!(
-                    "no point of any mosaic falls inside its area"
-                )),
-                // A site fails alone, even by a bug: the others are still measured.
-                Some((path, _)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    let here = Here {
-                        srs: srs.as_ref(),
-                        mosaic_srs: &mosaic_srs,
-                        told: &mut told,
-                    };
-                    measure(g, a, p, path, here, &log)
-                }))
-                .unwrap_or_else(|payload| {
-                    Err(anyhow::anyhow!(
-                        "internal error (a bug, please report it): {}",
-                        super::panic_message(payload.as_ref())
-                    ))
-                }),
-            };
-            if let Some((path, _)) = &file {
-                let _ = std::fs::remove_file(path);
-            }
-            let seconds = t.elapsed().as_secs_f64();
-            let mut memory_bound = None;
-            let result = match outcome {
-                Ok((mut r, bound)) => {
-                    memory_bound = bound;
-                    r.seconds = seconds;
-                    log.event(
-                        "info",
-                        "done",
-                        Some(&p.site.id),
-                        &format!(
-                            "damage {:.2} % [{:.2}, {:.2}] in {seconds:.1} s",
-                            r.damage_percent.unwrap_or(f64::NAN),
-                            r.damage_percent_interval.map_or(f64::NAN, |i| i[0]),
-                            r.damage_percent_interval.map_or(f64::NAN, |i| i[1]),
-                        ),
-                        json!({"damage_percent": r.damage_percent, "seconds": seconds}),
-                    );
-                    r
-                }
-                Err(e) => {
-                    let msg = super::one_line(&e);
-                    log.event("error", "failed", Some(&p.site.id), &msg, json!({}));
-                    failed(&p.site.id, msg, seconds)
-                }
-            };
-            state.sites.insert(
-                p.site.id.clone(),
-                Entry {
-                    key: p.key.clone(),
-                    result,
-                    memory_bound,
-                },
-            );
-            state.save(&a.out)?;
-            measured += 1;
-            if a.abort_after == Some(measured) {
-                // Testing: end as abruptly as a kill, with no cleanup.
-                std::process::abort();
-            }
-        }
+    for s in &sources {
+        s.meta()
+            .warnings
+            .iter()
+            .for_each(|w| cx.log.event("warn", "warning", None, w, json!({})));
     }
-    progress::set_context("");
-    progress::set_stage("summary");
-    // A run that measured nothing leaves state.json as it was (byte for byte).
-    if measured > 0 {
-        state.save(&a.out)?;
-    }
+    let mosaic_srs = sources.iter().map(|s| s.meta().srs.clone()).collect();
+    let areas: Vec<_> = todo.iter().map(|p| p.site.area.clone()).collect();
+    // One pass over each mosaic, then two over each site's points.
+    progress::plan_passes(sources.len() as u32);
+    let routed = route(&sources, &areas, spill_dir, &cx.g.stream, budget)?;
+    Ok((routed, mosaic_srs))
+}
 
+/// The log line after routing: points read, mosaics, sites to measure, time since `t`.
+fn log_routed(cx: &Ctx, routed: &Routed, sites: usize, t: Instant) {
+    cx.log.event(
+        "info",
+        "routed",
+        None,
+        &format!(
+            "read {} points of {} mosaics once, {} sites to measure, in {:.1} s",
+            routed.points_read,
+            cx.a.mosaics.len(),
+            sites,
+            t.elapsed().as_secs_f64()
+        ),
+        json!({"points": routed.points_read, "points_decoded": routed.points_decoded, "seconds": t.elapsed().as_secs_f64()}),
+    );
+}
+
+/// Measures the `k`-th of `n` sites from its spill file (then removed) and logs the outcome:
+/// its state entry, a failure's included.
+fn measure_site(
+    cx: &Ctx,
+    p: &Planned,
+    file: Option<(PathBuf, u64)>,
+    (k, n): (usize, usize),
+    here: Here,
+) -> Entry {
+    let t = Instant::now();
+    progress::set_context(&format!("site {} ({}/{})", p.site.id, k + 1, n));
+    progress::plan_passes(2);
+    let outcome = match &file {
+        None => Err(anyhow::anyhow!(
+            "no point of any mosaic falls inside its area"
+        )),
+        // A site fails alone, even by a bug: the others are still measured.
+        Some((path, _)) => std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            measure(cx.g, cx.a, p, path, here, cx.log)
+        }))
+        .unwrap_or_else(|payload| {
+            Err(anyhow::anyhow!(
+                "internal error (a bug, please report it): {}",
+                super::panic_message(payload.as_ref())
+            ))
+        }),
+    };
+    if let Some((path, _)) = &file {
+        let _ = std::fs::remove_file(path);
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    let (result, memory_bound) = match outcome {
+        Ok((mut r, bound)) => {
+            r.seconds = seconds;
+            log_done(cx.log, &p.site.id, &r, seconds);
+            (r, bound)
+        }
+        Err(e) => {
+            let msg = super::one_line(&e);
+            cx.log
+                .event("error", "failed", Some(&p.site.id), &msg, json!({}));
+            (failed(&p.site.id, msg, seconds), None)
+        }
+    };
+    Entry {
+        key: p.key.clone(),
+        result,
+        memory_bound,
+    }
+}
+
+/// The log line of a site measured: its damage and interval.
+fn log_done(log: &Log, id: &str, r: &SiteResult, seconds: f64) {
+    log.event(
+        "info",
+        "done",
+        Some(id),
+        &format!(
+            "damage {:.2} % [{:.2}, {:.2}] in {seconds:.1} s",
+            r.damage_percent.unwrap_or(f64::NAN),
+            r.damage_percent_interval.map_or(f64::NAN, |i| i[0]),
+            r.damage_percent_interval.map_or(f64::NAN, |i| i[1]),
+        ),
+        json!({"damage_percent": r.damage_percent, "seconds": seconds}),
+    );
+}
+
+/// The summary of every planned site as `state` records it, sorted by id.
+fn summarise(
+    a: &SurveyArgs,
+    plans: &[Planned],
+    state: &State,
+    mosaic_ids: &[String],
+    srs: Option<Srs>,
+    start: Instant,
+) -> Summary {
     let mut sites: Vec<SummarySite> = plans
         .iter()
         .map(|p| SummarySite {
@@ -340,7 +438,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
         })
         .collect();
     sites.sort_by(|x, y| x.result.id.cmp(&y.result.id));
-    let summary = Summary {
+    Summary {
         sites,
         seconds: start.elapsed().as_secs_f64(),
         mosaics: mosaic_ids
@@ -357,9 +455,7 @@ pub(crate) fn run(g: &Global, a: &SurveyArgs) -> Result<()> {
                     .find_map(|m| zedi::io::open(m).ok()?.meta().srs.clone())
             })
             .and_then(|x| serde_json::to_value(x).ok()),
-    };
-    write_summary(&a.out, &summary, &a.catalog.display().to_string())?;
-    finish(&log, &summary, measured, &a.out)
+    }
 }
 
 /// Fails when one file is given twice among `mosaics` (the same path, a symlink, a hard link):
@@ -481,9 +577,9 @@ fn plan(a: &SurveyArgs, site: &Site, mosaic_ids: &[String]) -> Result<Planned> {
 /// What the mosaics say about the sites' coordinates.
 struct Here<'a> {
     /// The mosaics' CRS (the first that states one).
-    srs: Option<&'a zedi::io::srs::Srs>,
+    srs: Option<&'a Srs>,
     /// Each mosaic's.
-    mosaic_srs: &'a [Option<zedi::io::srs::Srs>],
+    mosaic_srs: &'a [Option<Srs>],
     /// The units notes told so far.
     told: &'a mut Vec<String>,
 }
