@@ -8,15 +8,54 @@ use clap::{parser::ValueSource, ArgMatches, Args};
 use super::args::{CleanOptions, HoughArgs};
 use super::clean::{clean_params, cloud_units, memory_option, summary, tell, units_option};
 use super::{print, Global, Usage};
-use zedi::clean::{clean, CleanReport, PlaneReport};
+use zedi::clean::{clean, CleanParams, CleanReport, PlaneReport};
 use zedi::cloud::Bounds;
 use zedi::hough::{hough, HoughParams, HoughResult};
 use zedi::io::units::{in_metres, CloudUnits};
+use zedi::io::{Meta, Source};
+use zedi::limits as l;
 use zedi::pipeline::{ground_under, sample_points};
+use zedi::reservoir::Reservoir;
 use zedi::stream::progress;
 
 pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
-    let usage = |m: String| anyhow::Error::from(Usage(m));
+    refuse_cleaning_options(a, m)?;
+    let (mut params, memory) = checked_params(a)?;
+    let name = a.input.display().to_string();
+    let file = zedi::io::open(&a.input)?;
+    file.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.opts.units, file.meta().srs.as_ref())?;
+    let clean_params = a.clean.then(|| clean_params(&a.opts, &units)).transpose()?;
+    // The lengths given are in the cloud's units; the transform runs in metres.
+    params.dx = units.h(params.dx);
+    params.base_z = params.base_z.map(|z| units.v(z));
+    if let Some(p) = a.pixel {
+        params.pixel_m = units.h(p);
+    }
+    let source = in_metres(file.as_ref(), &units);
+    check_sample_fits(a, source.meta(), memory)?;
+    let (sample, cleaned) = sample(g, a, source.as_ref(), clean_params.as_ref(), &name)?;
+    let seen = sample.seen();
+    let points = sample.into_points();
+    let base_from = base(g, a, &name, &points, cleaned.as_ref(), &mut params);
+    progress::set_stage("hough transform: lines and apex");
+    let r = hough(&points, &params).with_context(|| name.clone())?;
+    r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
+    g.debug(&super::explain::hough_line(&r));
+    if a.json {
+        let json = json(&r, seen, base_from, cleaned.as_ref(), &units)?;
+        print(&(serde_json::to_string_pretty(&json)? + "\n"))
+    } else {
+        print(&text(&r, seen, base_from, cleaned.as_ref()))
+    }
+}
+
+fn usage(m: String) -> anyhow::Error {
+    anyhow::Error::from(Usage(m))
+}
+
+/// Without --clean, a cleaning option is a usage error: the input is taken as cleaned.
+fn refuse_cleaning_options(a: &HoughArgs, m: &ArgMatches) -> Result<()> {
     let given = cleaning_options_given(m);
     if !a.clean && !given.is_empty() {
         let (what, are) = match given.len() {
@@ -28,8 +67,13 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             given.join(", ")
         )));
     }
-    // Checked before anything is read, as every usage error; made again in metres once the
-    // units are known.
+    Ok(())
+}
+
+/// The transform's parameters as given (lengths in the cloud's units) and the memory budget,
+/// every option checked before anything is read, as every usage error is.
+fn checked_params(a: &HoughArgs) -> Result<(HoughParams, u64)> {
+    // Made again in metres once the units are known.
     let asked = a
         .clean
         .then(|| clean_params(&a.opts, &CloudUnits::metres()))
@@ -39,7 +83,6 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
         Some(c) => c.memory_bytes,
         None => memory_option(&a.opts.memory)?,
     };
-    use zedi::limits as l;
     for (r, v) in [
         (l::MAX_POINTS, Some(a.max_points as f64)),
         (l::MIN_VOTES, Some(a.min_votes as f64)),
@@ -75,22 +118,12 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             "--dx must be positive (omit it for diagonal / 64)".into(),
         ));
     }
-    let path = &a.input;
-    let name = path.display().to_string();
-    let file = zedi::io::open(path)?;
-    file.meta().warnings.iter().for_each(|w| g.warn(w));
-    let units = cloud_units(g, &a.opts.units, file.meta().srs.as_ref())?;
-    let clean_params = a.clean.then(|| clean_params(&a.opts, &units)).transpose()?;
-    // The lengths given are in the cloud's units; the transform runs in metres.
-    params.dx = units.h(params.dx);
-    params.base_z = params.base_z.map(|z| units.v(z));
-    if let Some(p) = a.pixel {
-        params.pixel_m = units.h(p);
-    }
-    let source = in_metres(file.as_ref(), &units);
-    // The sample is held whole (24 bytes a point, at most the cloud's) beside the transform's
-    // own memory.
-    let meta = source.meta();
+    Ok((params, memory))
+}
+
+/// The sample is held whole (24 bytes a point, at most the cloud's) beside the transform's own
+/// memory: it may take at most half of the budget.
+fn check_sample_fits(a: &HoughArgs, meta: &Meta, memory: u64) -> Result<()> {
     // A text cloud declares no count: a point takes at least 6 bytes (`0 0 0\n`).
     let most = meta.declared_points.unwrap_or(meta.file_bytes / 6);
     let held = (a.max_points as u64).min(most);
@@ -102,10 +135,22 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             l::size(memory)
         )));
     }
-    let (sample, cleaned) = match &clean_params {
+    Ok(())
+}
+
+/// The uniform sample the transform runs on: of the whole cloud, or with --clean of the
+/// monument the cleaning kept (and its report).
+fn sample(
+    g: &Global,
+    a: &HoughArgs,
+    source: &dyn Source,
+    clean_params: Option<&CleanParams>,
+    name: &str,
+) -> Result<(Reservoir, Option<CleanReport>)> {
+    let (sample, cleaned) = match clean_params {
         None => {
             let all = zedi::stream::Streamed {
-                source: source.as_ref(),
+                source,
                 opts: &g.stream,
             };
             progress::plan_passes(1);
@@ -113,27 +158,8 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             (sample_points(&all, a.max_points)?, None)
         }
         Some(cp) => {
-            // The monument is read from what the cleaning kept, not from the file again.
-            let mut cp = cp.clone();
-            cp.outputs = zedi::clean::Outputs {
-                classes: false,
-                kept: true,
-                attributes: false,
-                cluster_variants: false,
-            };
-            progress::plan_passes(2);
-            let done = clean(source.as_ref(), &g.stream, &cp)?;
-            tell(g, &done);
-            g.explain(&super::explain::clean_lines(&done.report));
-            if done.report.points_kept == 0 {
-                anyhow::bail!("{name}: no monument left after cleaning");
-            }
-            let monument = done
-                .kept
-                .as_ref()
-                .expect("invariant: the cleaning was asked to keep the monument");
-            let s = sample_points(monument, a.max_points)?;
-            (s, Some(done.report))
+            let (s, report) = sample_cleaned(g, a, source, cp, name)?;
+            (s, Some(report))
         }
     };
     if sample.seen() == 0 {
@@ -146,9 +172,51 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
             a.max_points
         ));
     }
-    let seen = sample.seen();
-    let points = sample.into_points();
-    let base_from = match (a.base_z, &cleaned) {
+    Ok((sample, cleaned))
+}
+
+/// Cleans `source` as `zedi clean` does and samples the monument from what the cleaning kept,
+/// not from the file again.
+fn sample_cleaned(
+    g: &Global,
+    a: &HoughArgs,
+    source: &dyn Source,
+    cp: &CleanParams,
+    name: &str,
+) -> Result<(Reservoir, CleanReport)> {
+    let mut cp = cp.clone();
+    cp.outputs = zedi::clean::Outputs {
+        classes: false,
+        kept: true,
+        attributes: false,
+        cluster_variants: false,
+    };
+    progress::plan_passes(2);
+    let done = clean(source, &g.stream, &cp)?;
+    tell(g, &done);
+    g.explain(&super::explain::clean_lines(&done.report));
+    if done.report.points_kept == 0 {
+        anyhow::bail!("{name}: no monument left after cleaning");
+    }
+    let monument = done
+        .kept
+        .as_ref()
+        .expect("invariant: the cleaning was asked to keep the monument");
+    let s = sample_points(monument, a.max_points)?;
+    Ok((s, done.report))
+}
+
+/// Where the base comes from (`--base-z`, the ground plane under the monument, or its lowest
+/// point), setting `params.base_z` to the plane's height when that is the source.
+fn base(
+    g: &Global,
+    a: &HoughArgs,
+    name: &str,
+    points: &[[f64; 3]],
+    cleaned: Option<&CleanReport>,
+    params: &mut HoughParams,
+) -> &'static str {
+    match (a.base_z, cleaned) {
         (Some(_), _) => "--base-z",
         (None, None) => "lowest point",
         (None, Some(r)) => {
@@ -165,25 +233,27 @@ pub(crate) fn run(g: &Global, a: &HoughArgs, m: &ArgMatches) -> Result<()> {
                 "lowest point"
             }
         }
-    };
-    progress::set_stage("hough transform: lines and apex");
-    let r = hough(&points, &params).with_context(|| name.clone())?;
-    r.notes.iter().for_each(|n| g.warn(&format!("{name}: {n}")));
-    g.debug(&super::explain::hough_line(&r));
-    if a.json {
-        let mut json = serde_json::to_value(&r)?;
-        json["input_points"] = serde_json::json!(seen);
-        json["base_from"] = serde_json::json!(base_from);
-        if let Some(c) = &cleaned {
-            json["clean"] = serde_json::to_value(c)?;
-        }
-        json["units"] = serde_json::to_value(&units)?;
-        json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
-        json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
-        print(&(serde_json::to_string_pretty(&json)? + "\n"))
-    } else {
-        print(&text(&r, seen, base_from, cleaned.as_ref()))
     }
+}
+
+/// The `--json` object: the result with the input, the base's source, the cleaning, the units.
+fn json(
+    r: &HoughResult,
+    seen: u64,
+    base_from: &str,
+    cleaned: Option<&CleanReport>,
+    units: &CloudUnits,
+) -> Result<serde_json::Value> {
+    let mut json = serde_json::to_value(r)?;
+    json["input_points"] = serde_json::json!(seen);
+    json["base_from"] = serde_json::json!(base_from);
+    if let Some(c) = cleaned {
+        json["clean"] = serde_json::to_value(c)?;
+    }
+    json["units"] = serde_json::to_value(units)?;
+    json["peak_rss_bytes"] = serde_json::json!(zedi::memory::peak_rss_bytes());
+    json["zedi_version"] = serde_json::json!(env!("CARGO_PKG_VERSION"));
+    Ok(json)
 }
 
 /// The long names of the cleaning options given on the command line, `--memory` and `--units`
