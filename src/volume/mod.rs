@@ -19,6 +19,7 @@ pub mod lattice;
 pub mod section;
 pub mod spacing;
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -139,150 +140,232 @@ pub fn measure(
     p: &VolumeParams,
     z_span: Option<ZSpan<'_>>,
 ) -> Result<Measured> {
-    let path = points.path().to_path_buf();
-    let mut stages = Vec::new();
-    let mut warnings = Vec::new();
-    let each = |f: &mut dyn FnMut([f64; 3])| -> Result<u64> {
-        points.for_each(&mut |c| {
-            for i in 0..c.len() {
-                f(c.absolute(i));
-            }
-            Ok(())
-        })
-    };
-    // Points of the input decoded by a pass.
-    let reads_input = points.decodes_input();
-    let decoded = |n: u64| if reads_input { n } else { 0 };
-
-    // Pass A: bounds and seeds (Algorithm R).
-    let t = Instant::now();
-    let mut bounds = Bounds::default();
-    const SEEDS: usize = 32;
-    progress::pass(reads_input, "structure bounds");
-    let mut seeds = Reservoir::seeded(SEEDS, Rng::new(p.seed, 0x5eed));
-    let points = each(&mut |q| {
-        bounds.add_point(q);
-        seeds.push(q);
-    })?;
-    let seeds = seeds.into_points();
-    if points == 0 {
-        return Err(Error::NoPoints { path });
-    }
-    stages.push(Stage::since("structure bounds", t, points, points).decoded(decoded(points)));
-
-    // Pass B: spacing.
-    let t = Instant::now();
-    let ext: Vec<f64> = (0..3).map(|a| bounds.max[a] - bounds.min[a]).collect();
-    if let Some(axis) = (0..3).find(|a| ext[*a].is_nan() || ext[*a] <= 0.0) {
-        return Err(Error::Invalid(format!(
-            "{}: the points span no volume (their extent along {} is 0)",
-            path.display(),
-            ["x", "y", "z"][axis]
-        )));
-    }
-    let surface = 2.0 * (ext[0] * ext[1] + ext[0] * ext[2] + ext[1] * ext[2]);
-    let guess = (surface / points as f64).sqrt().max(f64::MIN_POSITIVE);
-    let mut spacing_read = 0;
-    let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
-        None
-    } else {
-        progress::pass(reads_input, "point spacing");
-        let mut probe = SpacingProbe::new(seeds, 10.0 * guess, 20_000);
-        spacing_read = each(&mut |q| probe.add(q))?;
-        probe.finish()
-    };
-    stages.push(Stage::since("spacing", t, points, points).decoded(decoded(spacing_read)));
-    let spacing = spacing_m.unwrap_or_else(|| {
-        if p.cell_m.is_none() || p.slice_m.is_none() {
-            warnings.push(format!(
-                "{}: the point spacing could not be measured; using {guess:.4} from the density",
-                path.display()
-            ));
-        }
-        guess
-    });
-    let mut cell = p.cell_m.unwrap_or(CELL_SPACINGS * spacing);
-    let mut slice = p.slice_m.unwrap_or(SLICE_SPACINGS * spacing);
-    if !(cell > 0.0 && slice > 0.0 && cell.is_finite() && slice.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "{}: cannot slice: the points have no measurable spacing (all at one position?); give --cell and --slice",
-            path.display()
-        )));
-    }
-
-    // The lattice, coarsened until its labels fit a quarter of the budget.
-    let (mut lo, mut hi) = (bounds.min, bounds.max);
-    if let Some((a, b)) = z_span.map(|f| f(&bounds)) {
-        lo[2] = lo[2].min(a);
-        hi[2] = hi[2].max(b);
-    }
-    let mut lattice = Lattice::covering(lo, hi, cell, slice, 4);
-    let fitted_to_memory = lattice.voxels() / 4 > p.memory_bytes / 4;
-    while lattice.voxels() / 4 > p.memory_bytes / 4 {
-        cell *= 1.25;
-        slice *= 1.25;
-        lattice = Lattice::covering(lo, hi, cell, slice, 4);
-    }
-    if p.cell_m.is_some_and(|c| c != cell) || p.slice_m.is_some_and(|s| s != slice) {
-        warnings.push(format!(
-            "the lattice was coarsened to cell {cell:.4}, slice {slice:.4} to fit --memory"
-        ));
-    }
-
-    // Pass C: occupancy.
-    let t = Instant::now();
-    progress::pass(reads_input, "occupancy");
-    // The lattice's error names the cloud it was made for.
-    let mut occ = Occupancy::new(lattice).map_err(|e| match e {
-        Error::Invalid(msg) => {
-            Error::malformed(&path, format!("{msg} (its extent over --cell and --slice)"))
-        }
-        e => e,
-    })?;
-    each(&mut |q| occ.add(q))?;
-    let voxels = occ.finish();
-    stages.push(
-        Stage::since("occupancy", t, points, voxels.all().len() as u64).decoded(decoded(points)),
-    );
-
-    let t = Instant::now();
-    progress::set_stage("sections");
-    let bridge = bridge(p.bridge_m, &bounds);
-    let mut voxels = voxels;
-    let mut sections = Sections::new(&voxels, p.closing, bridge.0);
-    for _ in 0..2 {
-        let open = sections.open_share(&voxels);
-        if open <= OPEN_SHARE {
-            break;
-        }
-        voxels = voxels.coarsen(2, 2);
-        sections = Sections::new(&voxels, p.closing, bridge.0);
-        let l = voxels.lattice;
-        warnings.push(format!(
-            "{}: {:.0} % of the sections were open rings; coarsened to cell {:.4}, slice {:.4}",
-            path.display(),
-            open * 100.0,
-            l.cell,
-            l.slice
-        ));
-    }
-    stages.push(Stage::since(
-        "sections",
-        t,
-        voxels.all().len() as u64,
-        voxels.lattice.voxels(),
-    ));
+    let mut m = Passes::new(points);
+    let (bounds, seeds, n) = m.bounds_and_seeds(p.seed)?;
+    let (spacing_m, spacing) = m.spacing(p, &bounds, seeds, n)?;
+    let (cell, slice) = m.cell_and_slice(p, spacing)?;
+    let (lattice, fitted_to_memory) = m.lattice(p, &bounds, z_span, cell, slice);
+    let voxels = m.occupancy(lattice, n)?;
+    let (voxels, sections, bridge) = m.sections(voxels, p, &bounds);
     Ok(Measured {
         voxels,
         sections,
         spacing_m,
         bridge,
         bounds,
-        points,
+        points: n,
         fitted_to_memory,
-        stages,
-        warnings,
+        stages: m.stages,
+        warnings: m.warnings,
     })
+}
+
+/// The passes of [`measure`] over the points, and what they record.
+struct Passes<'a> {
+    points: &'a dyn PointSet,
+    path: PathBuf,
+    /// A pass decodes the input (a file), rather than reading points already held.
+    reads_input: bool,
+    stages: Vec<Stage>,
+    warnings: Vec<String>,
+}
+
+impl<'a> Passes<'a> {
+    fn new(points: &'a dyn PointSet) -> Self {
+        Passes {
+            points,
+            path: points.path().to_path_buf(),
+            reads_input: points.decodes_input(),
+            stages: Vec::new(),
+            warnings: Vec::new(),
+        }
+    }
+
+    /// One pass: `f` sees every point (absolute); returns how many.
+    fn each(&self, f: &mut dyn FnMut([f64; 3])) -> Result<u64> {
+        self.points.for_each(&mut |c| {
+            for i in 0..c.len() {
+                f(c.absolute(i));
+            }
+            Ok(())
+        })
+    }
+
+    /// Points of the input decoded by a pass that read `n`.
+    fn decoded(&self, n: u64) -> u64 {
+        if self.reads_input {
+            n
+        } else {
+            0
+        }
+    }
+
+    /// Pass A: the bounds, seeds for the spacing probe (Algorithm R) and the point count.
+    fn bounds_and_seeds(&mut self, seed: u64) -> Result<(Bounds, Vec<[f64; 3]>, u64)> {
+        let t = Instant::now();
+        let mut bounds = Bounds::default();
+        const SEEDS: usize = 32;
+        progress::pass(self.reads_input, "structure bounds");
+        let mut seeds = Reservoir::seeded(SEEDS, Rng::new(seed, 0x5eed));
+        let n = self.each(&mut |q| {
+            bounds.add_point(q);
+            seeds.push(q);
+        })?;
+        let seeds = seeds.into_points();
+        if n == 0 {
+            return Err(Error::NoPoints {
+                path: self.path.clone(),
+            });
+        }
+        let decoded = self.decoded(n);
+        self.stages
+            .push(Stage::since("structure bounds", t, n, n).decoded(decoded));
+        Ok((bounds, seeds, n))
+    }
+
+    /// Pass B, unless cell and slice are both given: the measured point spacing, and the
+    /// spacing to use (the measured one, or else a guess from the density, with a warning).
+    fn spacing(
+        &mut self,
+        p: &VolumeParams,
+        bounds: &Bounds,
+        seeds: Vec<[f64; 3]>,
+        n: u64,
+    ) -> Result<(Option<f64>, f64)> {
+        let t = Instant::now();
+        let ext: Vec<f64> = (0..3).map(|a| bounds.max[a] - bounds.min[a]).collect();
+        if let Some(axis) = (0..3).find(|a| ext[*a].is_nan() || ext[*a] <= 0.0) {
+            return Err(Error::Invalid(format!(
+                "{}: the points span no volume (their extent along {} is 0)",
+                self.path.display(),
+                ["x", "y", "z"][axis]
+            )));
+        }
+        let surface = 2.0 * (ext[0] * ext[1] + ext[0] * ext[2] + ext[1] * ext[2]);
+        let guess = (surface / n as f64).sqrt().max(f64::MIN_POSITIVE);
+        let mut spacing_read = 0;
+        let spacing_m = if p.cell_m.is_some() && p.slice_m.is_some() {
+            None
+        } else {
+            progress::pass(self.reads_input, "point spacing");
+            let mut probe = SpacingProbe::new(seeds, 10.0 * guess, 20_000);
+            spacing_read = self.each(&mut |q| probe.add(q))?;
+            probe.finish()
+        };
+        let decoded = self.decoded(spacing_read);
+        self.stages
+            .push(Stage::since("spacing", t, n, n).decoded(decoded));
+        let spacing = spacing_m.unwrap_or_else(|| {
+            if p.cell_m.is_none() || p.slice_m.is_none() {
+                self.warnings.push(format!(
+                    "{}: the point spacing could not be measured; using {guess:.4} from the density",
+                    self.path.display()
+                ));
+            }
+            guess
+        });
+        Ok((spacing_m, spacing))
+    }
+
+    /// The cell side and slab thickness: as given, else from the spacing.
+    fn cell_and_slice(&self, p: &VolumeParams, spacing: f64) -> Result<(f64, f64)> {
+        let cell = p.cell_m.unwrap_or(CELL_SPACINGS * spacing);
+        let slice = p.slice_m.unwrap_or(SLICE_SPACINGS * spacing);
+        if !(cell > 0.0 && slice > 0.0 && cell.is_finite() && slice.is_finite()) {
+            return Err(Error::Invalid(format!(
+                "{}: cannot slice: the points have no measurable spacing (all at one position?); give --cell and --slice",
+                self.path.display()
+            )));
+        }
+        Ok((cell, slice))
+    }
+
+    /// The lattice over `bounds` (and `z_span`), coarsened until its labels fit a quarter of
+    /// the budget; and whether it had to be.
+    fn lattice(
+        &mut self,
+        p: &VolumeParams,
+        bounds: &Bounds,
+        z_span: Option<ZSpan<'_>>,
+        mut cell: f64,
+        mut slice: f64,
+    ) -> (Lattice, bool) {
+        let (mut lo, mut hi) = (bounds.min, bounds.max);
+        if let Some((a, b)) = z_span.map(|f| f(bounds)) {
+            lo[2] = lo[2].min(a);
+            hi[2] = hi[2].max(b);
+        }
+        let mut lattice = Lattice::covering(lo, hi, cell, slice, 4);
+        let fitted_to_memory = lattice.voxels() / 4 > p.memory_bytes / 4;
+        while lattice.voxels() / 4 > p.memory_bytes / 4 {
+            cell *= 1.25;
+            slice *= 1.25;
+            lattice = Lattice::covering(lo, hi, cell, slice, 4);
+        }
+        if p.cell_m.is_some_and(|c| c != cell) || p.slice_m.is_some_and(|s| s != slice) {
+            self.warnings.push(format!(
+                "the lattice was coarsened to cell {cell:.4}, slice {slice:.4} to fit --memory"
+            ));
+        }
+        (lattice, fitted_to_memory)
+    }
+
+    /// Pass C: the occupied voxels of `lattice`.
+    fn occupancy(&mut self, lattice: Lattice, n: u64) -> Result<Voxels> {
+        let t = Instant::now();
+        progress::pass(self.reads_input, "occupancy");
+        // The lattice's error names the cloud it was made for.
+        let mut occ = Occupancy::new(lattice).map_err(|e| match e {
+            Error::Invalid(msg) => Error::malformed(
+                &self.path,
+                format!("{msg} (its extent over --cell and --slice)"),
+            ),
+            e => e,
+        })?;
+        self.each(&mut |q| occ.add(q))?;
+        let voxels = occ.finish();
+        let decoded = self.decoded(n);
+        self.stages
+            .push(Stage::since("occupancy", t, n, voxels.all().len() as u64).decoded(decoded));
+        Ok(voxels)
+    }
+
+    /// The sections of `voxels`, coarsened (twice at most) while too many are open rings; with
+    /// the voxels they were labelled on and the longest opening bridged.
+    fn sections(
+        &mut self,
+        mut voxels: Voxels,
+        p: &VolumeParams,
+        bounds: &Bounds,
+    ) -> (Voxels, Sections, (f64, String)) {
+        let t = Instant::now();
+        progress::set_stage("sections");
+        let bridge = bridge(p.bridge_m, bounds);
+        let mut sections = Sections::new(&voxels, p.closing, bridge.0);
+        for _ in 0..2 {
+            let open = sections.open_share(&voxels);
+            if open <= OPEN_SHARE {
+                break;
+            }
+            voxels = voxels.coarsen(2, 2);
+            sections = Sections::new(&voxels, p.closing, bridge.0);
+            let l = voxels.lattice;
+            self.warnings.push(format!(
+                "{}: {:.0} % of the sections were open rings; coarsened to cell {:.4}, slice {:.4}",
+                self.path.display(),
+                open * 100.0,
+                l.cell,
+                l.slice
+            ));
+        }
+        self.stages.push(Stage::since(
+            "sections",
+            t,
+            voxels.all().len() as u64,
+            voxels.lattice.voxels(),
+        ));
+        (voxels, sections, bridge)
+    }
 }
 
 /// The longest opening to bridge: the given one, or `BRIDGE_M` capped by the structure's size.
