@@ -45,7 +45,56 @@ pub(crate) const BYTES_PER_POINT: u64 = 24 + 24 + 12 + 4 + 1;
 
 /// Runs the transform on `points` (absolute coordinates; the lines come back in the same frame).
 pub(crate) fn detect(points: &[[f64; 3]], s: &Settings) -> Result<Detected> {
-    let n = points.len();
+    check_count(points.len())?;
+    let frame = Frame::of(points)?;
+    let dx = if s.dx > 0.0 {
+        s.dx
+    } else {
+        frame.diagonal / 64.0
+    };
+    check_budget(points.len(), frame.radius, dx, s)?;
+    let dirs = directions::directions(s.granularity);
+    let accumulator_bytes =
+        accumulator::bytes(dirs.len(), accumulator::cells_per_axis(frame.radius, dx));
+    let mut acc = Accumulator::new(dirs, frame.radius, dx);
+    vote(&mut acc, frame.centred.iter(), true);
+
+    let min_votes = s.min_votes.max(2);
+    let mut search = Search::new(&frame.centred, dx);
+    let mut lines = Vec::new();
+    let mut blobs = 0;
+    while search.remaining.len() > 1 && (s.max_lines == 0 || lines.len() < s.max_lines) {
+        let Some((ys, fit)) = search.strongest(&acc, min_votes) else {
+            break;
+        };
+        // A peak whose points mostly sit within one cell along the "line" is a pile of (near-)
+        // identical points, the paper's failure case: every direction through the pile gets its
+        // votes, so the "line" is the pile joined to whatever lies beyond it. Remove the pile
+        // only (the points within dx of its median point) and report no line.
+        let ys = match pile(&frame.centred, &ys, &fit, dx) {
+            Some(p) => {
+                blobs += 1;
+                p
+            }
+            None => {
+                lines.push(line(&frame.centred, &ys, &fit, frame.centre));
+                ys
+            }
+        };
+        search.remove(&mut acc, &ys);
+    }
+    Ok(Detected {
+        lines,
+        dx,
+        directions: directions::count(s.granularity),
+        accumulator_bytes,
+        blobs,
+        unassigned: search.remaining.len(),
+    })
+}
+
+/// Refuses clouds too small for a line or too large for the vote counters.
+fn check_count(n: usize) -> Result<()> {
     if n < 2 {
         return Err(Error::Invalid(format!(
             "the cloud holds {n} point(s): a line needs at least two"
@@ -59,27 +108,55 @@ pub(crate) fn detect(points: &[[f64; 3]], s: &Settings) -> Result<Detected> {
             u32::MAX
         )));
     }
-    let (lo, hi) = bounds(points);
-    let centre = [0, 1, 2].map(|k| (lo[k] + hi[k]) / 2.0);
-    let diagonal = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
-    let scale = centre.iter().fold(1.0f64, |m, c| m.max(c.abs()));
-    if diagonal <= 1e-12 * scale {
-        return Err(Error::Invalid(format!(
-            "all {n} points are identical: they define no line"
-        )));
-    }
-    let dx = if s.dx > 0.0 { s.dx } else { diagonal / 64.0 };
-    let centred: Vec<[f64; 3]> = points
-        .iter()
-        .map(|p| [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]])
-        .collect();
-    let radius = centred
-        .iter()
-        .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
-        .fold(0.0, f64::max);
+    Ok(())
+}
 
-    // The accumulator's size is known before anything is allocated: check it (in f64, since a
-    // tiny dx would overflow the integer product).
+/// The points centred on their bounding box, where the transform works.
+struct Frame {
+    /// The bounding box's centre (absolute).
+    centre: [f64; 3],
+    /// The bounding box's diagonal.
+    diagonal: f64,
+    /// The points minus `centre`.
+    centred: Vec<[f64; 3]>,
+    /// The largest distance of a centred point from the origin.
+    radius: f64,
+}
+
+impl Frame {
+    /// The frame of `points`, or an error when they are all one point.
+    fn of(points: &[[f64; 3]]) -> Result<Frame> {
+        let n = points.len();
+        let (lo, hi) = bounds(points);
+        let centre = [0, 1, 2].map(|k| (lo[k] + hi[k]) / 2.0);
+        let diagonal = (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+        let scale = centre.iter().fold(1.0f64, |m, c| m.max(c.abs()));
+        if diagonal <= 1e-12 * scale {
+            return Err(Error::Invalid(format!(
+                "all {n} points are identical: they define no line"
+            )));
+        }
+        let centred: Vec<[f64; 3]> = points
+            .iter()
+            .map(|p| [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]])
+            .collect();
+        let radius = centred
+            .iter()
+            .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
+            .fold(0.0, f64::max);
+        Ok(Frame {
+            centre,
+            diagonal,
+            centred,
+            radius,
+        })
+    }
+}
+
+/// The accumulator's size is known before anything is allocated: refuse one whose indices
+/// overflow or that, with the working copies of `n` points, exceeds the budget (in f64, since a
+/// tiny dx would overflow the integer product).
+fn check_budget(n: usize, radius: f64, dx: f64, s: &Settings) -> Result<()> {
     let ndirs = directions::count(s.granularity);
     let cells = 2.0 * radius / dx + 1.0;
     let need = ndirs as f64 * cells * cells * 4.0;
@@ -104,10 +181,12 @@ pub(crate) fn detect(points: &[[f64; 3]], s: &Settings) -> Result<Detected> {
             c = cells.round()
         )));
     }
-    let dirs = directions::directions(s.granularity);
-    let accumulator_bytes = accumulator::bytes(dirs.len(), accumulator::cells_per_axis(radius, dx));
-    let mut acc = Accumulator::new(dirs, radius, dx);
-    let col = |k: usize| centred.iter().map(|p| p[k] as f32).collect::<Vec<f32>>();
+    Ok(())
+}
+
+/// Adds (`add`) or withdraws the votes of `points`, given to the accumulator as f32 columns.
+fn vote<'a>(acc: &mut Accumulator, points: impl Iterator<Item = &'a [f64; 3]> + Clone, add: bool) {
+    let col = |k: usize| points.clone().map(|p| p[k] as f32).collect::<Vec<f32>>();
     let (x, y, z) = (col(0), col(1), col(2));
     acc.vote(
         &Columns {
@@ -115,81 +194,69 @@ pub(crate) fn detect(points: &[[f64; 3]], s: &Settings) -> Result<Detected> {
             y: &y,
             z: &z,
         },
-        true,
+        add,
     );
+}
 
-    let min_votes = s.min_votes.max(2);
-    let tol2 = dx * dx;
-    let mut remaining: Vec<u32> = (0..n as u32).collect();
-    let mut removed = vec![false; n];
-    let mut lines = Vec::new();
-    let mut blobs = 0;
-    while remaining.len() > 1 && (s.max_lines == 0 || lines.len() < s.max_lines) {
+/// The points not yet taken by a line or a pile.
+struct Search<'a> {
+    centred: &'a [[f64; 3]],
+    /// Indices of the points left, in increasing order.
+    remaining: Vec<u32>,
+    removed: Vec<bool>,
+    /// The line tolerance squared.
+    tol2: f64,
+}
+
+impl<'a> Search<'a> {
+    fn new(centred: &'a [[f64; 3]], dx: f64) -> Self {
+        let n = centred.len();
+        Search {
+            centred,
+            remaining: (0..n as u32).collect(),
+            removed: vec![false; n],
+            tol2: dx * dx,
+        }
+    }
+
+    /// The points left within the tolerance of the line through `a` along `b`.
+    fn near(&self, a: [f64; 3], b: [f64; 3]) -> Vec<u32> {
+        self.remaining
+            .par_iter()
+            .copied()
+            .filter(|&i| distance2(self.centred[i as usize], a, b) <= self.tol2)
+            .collect()
+    }
+
+    /// The points of the accumulator's strongest line and their fit; `None` when no peak is
+    /// left, or it has fewer than `min_votes` points or no fit.
+    fn strongest(&self, acc: &Accumulator, min_votes: usize) -> Option<(Vec<u32>, Fitted)> {
         let peak = acc.peak();
         if peak.votes == 0 {
-            break;
+            return None;
         }
-        let near = |a: [f64; 3], b: [f64; 3]| -> Vec<u32> {
-            remaining
-                .par_iter()
-                .copied()
-                .filter(|&i| distance2(centred[i as usize], a, b) <= tol2)
-                .collect()
-        };
         // Refine the cell's line on the points near it, then take the points near the refined
         // line: the cell's anchor and direction are only as fine as dx and the direction set.
-        let first = near(peak.anchor, peak.dir);
-        let refined =
-            fit_line(&centred, &first, peak.dir).map_or((peak.anchor, peak.dir), |f| (f.a, f.b));
-        let ys = near(refined.0, refined.1);
+        let first = self.near(peak.anchor, peak.dir);
+        let refined = fit_line(self.centred, &first, peak.dir)
+            .map_or((peak.anchor, peak.dir), |f| (f.a, f.b));
+        let ys = self.near(refined.0, refined.1);
         if ys.len() < min_votes {
-            break;
+            return None;
         }
-        let Some(fit) = fit_line(&centred, &ys, refined.1) else {
-            break;
-        };
-        // A peak whose points mostly sit within one cell along the "line" is a pile of (near-)
-        // identical points, the paper's failure case: every direction through the pile gets its
-        // votes, so the "line" is the pile joined to whatever lies beyond it. Remove the pile
-        // only (the points within dx of its median point) and report no line.
-        let ys = match pile(&centred, &ys, &fit, dx) {
-            Some(p) => {
-                blobs += 1;
-                p
-            }
-            None => {
-                lines.push(line(&centred, &ys, &fit, centre));
-                ys
-            }
-        };
-        // Withdraw the votes of the removed points and drop them.
-        let gather = |k: usize| {
-            ys.iter()
-                .map(|&i| centred[i as usize][k] as f32)
-                .collect::<Vec<f32>>()
-        };
-        let (gx, gy, gz) = (gather(0), gather(1), gather(2));
-        acc.vote(
-            &Columns {
-                x: &gx,
-                y: &gy,
-                z: &gz,
-            },
-            false,
-        );
-        for &i in &ys {
-            removed[i as usize] = true;
-        }
-        remaining.retain(|&i| !removed[i as usize]);
+        let fit = fit_line(self.centred, &ys, refined.1)?;
+        Some((ys, fit))
     }
-    Ok(Detected {
-        lines,
-        dx,
-        directions: directions::count(s.granularity),
-        accumulator_bytes,
-        blobs,
-        unassigned: remaining.len(),
-    })
+
+    /// Withdraws the votes of the points `ys` and drops them.
+    fn remove(&mut self, acc: &mut Accumulator, ys: &[u32]) {
+        vote(acc, ys.iter().map(|&i| &self.centred[i as usize]), false);
+        for &i in ys {
+            self.removed[i as usize] = true;
+        }
+        let removed = &self.removed;
+        self.remaining.retain(|&i| !removed[i as usize]);
+    }
 }
 
 /// The pile of points of a peak whose positions along the line have an interquartile range
