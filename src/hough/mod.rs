@@ -282,98 +282,39 @@ fn flanks(points: &[[f64; 3]], band_z: f64, top_z: f64, p: &HoughParams) -> Resu
 fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) -> Result<()> {
     let measured = r.measured_height_m;
     let first_band_z = r.top_z - p.apex_band * measured;
-    let mut fraction = p.apex_band;
-    let mut first_dx = None;
-    let Flanks {
-        found,
-        mut axis,
-        chosen,
-    } = loop {
-        let band_z = r.top_z - fraction * measured;
-        let f = flanks(points, band_z, r.top_z, p)?;
-        if let Some(f) = &f {
-            first_dx.get_or_insert(f.found.dx);
-            r.apex_band_z = band_z;
-        }
-        let lines = f.as_ref().map_or(0, |f| f.chosen.len());
-        match f {
-            Some(f) if lines >= 2 => break f,
-            _ if fraction >= WIDEST_BAND => {
-                r.notes.push(format!(
-                    "no apex: the apex band (the top {} of the height) holds {lines} steep flank \
-                     line(s) leaning in; two are needed",
-                    percent(fraction)
-                ));
-                return Ok(());
-            }
-            _ => {
-                let wider = (fraction * 2.0).min(WIDEST_BAND);
-                r.notes.push(format!(
-                    "the top {} of the height holds {lines} flank line(s): the apex band is \
-                     widened to the top {}",
-                    percent(fraction),
-                    percent(wider)
-                ));
-                fraction = wider;
-            }
-        }
+    let Some((
+        Flanks {
+            found,
+            axis,
+            chosen,
+        },
+        dx,
+    )) = widening_band(points, p, r)?
+    else {
+        return Ok(());
     };
-    let dx = first_dx.unwrap_or(found.dx);
     r.apex_dx_m = dx;
-    let mut local: Vec<[f64; 3]> = points.iter().map(|q| axis.to_local(*q)).collect();
     let flanks: Vec<Line> = found
         .lines
         .iter()
         .map(|l| apex::meridian(&axis.line_to_local(l), [0.0; 2]))
         .collect();
-    let Some(mut fit) = apex::fit(&flanks, &chosen, found.dx / 2.0) else {
+    let Some(fit) = apex::fit(&flanks, &chosen, found.dx / 2.0) else {
         r.notes.push(format!(
             "no apex: the {} flank lines of the apex band do not meet (they are parallel)",
             chosen.len()
         ));
         return Ok(());
     };
-    let mut used = flanks.clone();
-    // Refit the flank lines as generators, without the tip where it is measured (an intact
-    // spire), from each new apex: three rounds settle it to well under a millimetre here. After
-    // the first, the axis is fitted again along the stretch of the spire the lines followed.
-    let mut current: Vec<Line> = chosen.iter().map(|&i| flanks[i].clone()).collect();
-    for round in 0..3 {
-        let refitted: Vec<Line> = current
-            .iter()
-            .filter_map(|l| {
-                apex::refit(
-                    &local,
-                    l,
-                    fit.point,
-                    dx,
-                    r.apex_band_z,
-                    r.top_z,
-                    p.apex_min_votes / 2,
-                )
-            })
-            .collect();
-        let all: Vec<usize> = (0..refitted.len()).collect();
-        match apex::fit(&refitted, &all, dx / 2.0) {
-            Some(f) if refitted.len() >= 2 => {
-                fit = f;
-                used = refitted.clone();
-                current = refitted;
-            }
-            _ => break,
-        }
-        if round == 0 {
-            if let Some(better) = walked_axis(&local, &current, &fit, axis, dx, r.top_z) {
-                let move_line = |l: &Line| better.line_to_local(&axis.line_to_global(l));
-                current = current.iter().map(move_line).collect();
-                used = used.iter().map(move_line).collect();
-                fit.point = better.to_local(axis.to_global(fit.point));
-                axis = better;
-                local = points.iter().map(|q| axis.to_local(*q)).collect();
-            }
-        }
-    }
-    drop(local);
+    let generators = Generators {
+        points,
+        local: points.iter().map(|q| axis.to_local(*q)).collect(),
+        axis,
+        fit,
+        used: flanks.clone(),
+        current: chosen.iter().map(|&i| flanks[i].clone()).collect(),
+    };
+    let (axis, fit, used) = generators.refine(p, dx, r.apex_band_z, r.top_z);
     r.apex_lines = fit
         .used
         .iter()
@@ -381,19 +322,8 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
         .collect();
     r.axis_lean_deg = Some(axis.lean_deg());
     let apex = axis.to_global(fit.point);
-    if apex[2] < r.apex_band_z {
-        r.notes.push(format!(
-            "no apex: the flank lines meet at z = {:.3}, below the apex band ({:.3})",
-            apex[2], r.apex_band_z
-        ));
-        return Ok(());
-    }
-    if apex[2] - r.top_z > measured {
-        r.notes.push(format!(
-            "no apex: the flank lines meet at z = {:.3}, more than the measured height ({measured:.3}) \
-             above the top: they are too nearly parallel to the axis to define one",
-            apex[2]
-        ));
+    if let Some(note) = implausible(apex, r.apex_band_z, r.top_z, measured) {
+        r.notes.push(note);
         return Ok(());
     }
     r.apex = Some(apex);
@@ -412,6 +342,152 @@ fn apex_and_damage(points: &[[f64; 3]], p: &HoughParams, r: &mut HoughResult) ->
     r.silhouette_pixels = Some(counts.intact_pixels);
     r.missing_pixels = Some(counts.missing_pixels);
     Ok(())
+}
+
+/// The flank search in the apex band, widened until it holds two flank lines, and the first
+/// band's tolerance; `None` (with a note) when even the widest band holds fewer. Each band
+/// tried is noted and `r.apex_band_z` set to the last one that held points.
+fn widening_band(
+    points: &[[f64; 3]],
+    p: &HoughParams,
+    r: &mut HoughResult,
+) -> Result<Option<(Flanks, f64)>> {
+    let measured = r.measured_height_m;
+    let mut fraction = p.apex_band;
+    let mut first_dx = None;
+    let found = loop {
+        let band_z = r.top_z - fraction * measured;
+        let f = flanks(points, band_z, r.top_z, p)?;
+        if let Some(f) = &f {
+            first_dx.get_or_insert(f.found.dx);
+            r.apex_band_z = band_z;
+        }
+        let lines = f.as_ref().map_or(0, |f| f.chosen.len());
+        match f {
+            Some(f) if lines >= 2 => break f,
+            _ if fraction >= WIDEST_BAND => {
+                r.notes.push(format!(
+                    "no apex: the apex band (the top {} of the height) holds {lines} steep flank \
+                     line(s) leaning in; two are needed",
+                    percent(fraction)
+                ));
+                return Ok(None);
+            }
+            _ => {
+                let wider = (fraction * 2.0).min(WIDEST_BAND);
+                r.notes.push(format!(
+                    "the top {} of the height holds {lines} flank line(s): the apex band is \
+                     widened to the top {}",
+                    percent(fraction),
+                    percent(wider)
+                ));
+                fraction = wider;
+            }
+        }
+    };
+    let dx = first_dx.unwrap_or(found.found.dx);
+    Ok(Some((found, dx)))
+}
+
+/// The flank lines refitted as generators of the spire, in the frame of its axis.
+struct Generators<'a> {
+    points: &'a [[f64; 3]],
+    /// `points` in the frame of `axis`.
+    local: Vec<[f64; 3]>,
+    axis: Axis,
+    fit: apex::ApexFit,
+    /// The lines `fit.used` indexes.
+    used: Vec<Line>,
+    /// The lines the next round refits.
+    current: Vec<Line>,
+}
+
+impl Generators<'_> {
+    /// Refits the flank lines as generators, without the tip where it is measured (an intact
+    /// spire), from each new apex: three rounds settle it to well under a millimetre here. After
+    /// the first, the axis is fitted again along the stretch of the spire the lines followed.
+    /// Returns the axis, the apex fit and the lines it indexes.
+    fn refine(
+        mut self,
+        p: &HoughParams,
+        dx: f64,
+        band_z: f64,
+        top_z: f64,
+    ) -> (Axis, apex::ApexFit, Vec<Line>) {
+        for round in 0..3 {
+            if !self.refit(p, dx, band_z, top_z) {
+                break;
+            }
+            if round == 0 {
+                self.walk_axis(dx, top_z);
+            }
+        }
+        (self.axis, self.fit, self.used)
+    }
+
+    /// One round: the current lines refitted from the current apex, and the apex fitted to
+    /// them; false (nothing changed) when fewer than two refit or they do not meet.
+    fn refit(&mut self, p: &HoughParams, dx: f64, band_z: f64, top_z: f64) -> bool {
+        let refitted: Vec<Line> = self
+            .current
+            .iter()
+            .filter_map(|l| {
+                apex::refit(
+                    &self.local,
+                    l,
+                    self.fit.point,
+                    dx,
+                    band_z,
+                    top_z,
+                    p.apex_min_votes / 2,
+                )
+            })
+            .collect();
+        let all: Vec<usize> = (0..refitted.len()).collect();
+        match apex::fit(&refitted, &all, dx / 2.0) {
+            Some(f) if refitted.len() >= 2 => {
+                self.fit = f;
+                self.used = refitted.clone();
+                self.current = refitted;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Moves everything into the frame of the axis fitted along the lines, when it fits.
+    fn walk_axis(&mut self, dx: f64, top_z: f64) {
+        let axis = self.axis;
+        let Some(better) = walked_axis(&self.local, &self.current, &self.fit, axis, dx, top_z)
+        else {
+            return;
+        };
+        let move_line = |l: &Line| better.line_to_local(&axis.line_to_global(l));
+        self.current = self.current.iter().map(move_line).collect();
+        self.used = self.used.iter().map(move_line).collect();
+        self.fit.point = better.to_local(axis.to_global(self.fit.point));
+        self.axis = better;
+        self.local = self.points.iter().map(|q| better.to_local(*q)).collect();
+    }
+}
+
+/// Why an apex is not one: below the band its lines came from, or further above the top than
+/// the measured height (lines too nearly parallel to the axis).
+fn implausible(apex: [f64; 3], band_z: f64, top_z: f64, measured: f64) -> Option<String> {
+    if apex[2] < band_z {
+        return Some(format!(
+            "no apex: the flank lines meet at z = {:.3}, below the apex band ({:.3})",
+            apex[2], band_z
+        ));
+    }
+    if apex[2] - top_z > measured {
+        return Some(format!(
+            "no apex: the flank lines meet at z = {:.3}, more than the measured height ({measured:.3}) \
+             above the top: they are too nearly parallel to the axis to define one",
+            apex[2]
+        ));
+    }
+    None
 }
 
 /// A fraction as a percentage for a note: "10 %", "0.1 %".
