@@ -155,109 +155,19 @@ impl Scene {
         seed: u64,
         capture: &Capture,
     ) -> Result<Scene, String> {
+        // Every draw from the scene's stream in the order it always had: the same seed gives
+        // the same scene.
         let mut rng = Rng::new(seed, u64::MAX);
-        let centre = [
-            690_000.0 + rng.range(0.0, 3000.0),
-            2_340_000.0 + rng.range(0.0, 3000.0),
-            45.0 + rng.range(0.0, 15.0),
-        ];
-        // Square symmetry: a yaw in [0°, 90°) covers every orientation.
-        let yaw = rng.range(0.0, std::f64::consts::FRAC_PI_2);
-        let bottom = profile.tiers[0];
-        // The profile's volume holds on tilted ground only for a prism bottom tier (see
-        // `profile`): otherwise the ground under the monument is level.
-        let tilt = if (bottom.width_bottom_m - bottom.width_top_m).abs() < 1e-12 {
-            rng.range(1.0, 3.0).to_radians()
-        } else {
-            0.0
-        };
-        let dir = rng.range(0.0, std::f64::consts::TAU);
-        let slope = [tilt.tan() * dir.cos(), tilt.tan() * dir.sin()];
+        let (centre, yaw, slope) = placement(&mut rng, &profile);
         let footprint = profile.max_width() / 2.0 * std::f64::consts::SQRT_2;
         // The scene grows with the monument (a tall narrow one by its height).
         let half_extent = (2.5 * profile.max_width().max(0.8 * profile.height())).max(30.0);
         let tree_count = ((8.0 * (half_extent / 50.0).powi(2)).round() as usize).max(8);
         let fade = (footprint + 2.0, footprint + 12.0);
-        let bumps = (0..4)
-            .map(|_| {
-                let wl = rng.range(8.0, 25.0);
-                let a = rng.range(0.0, std::f64::consts::TAU);
-                let k = std::f64::consts::TAU / wl;
-                [
-                    k * a.cos(),
-                    k * a.sin(),
-                    rng.range(0.0, std::f64::consts::TAU),
-                    rng.range(0.03, 0.08),
-                ]
-            })
-            .collect();
-        let ring = |rng: &mut Rng, lo: f64, hi: f64| {
-            let a = rng.range(0.0, std::f64::consts::TAU);
-            let r = rng.range(lo, hi);
-            (r * a.cos(), r * a.sin(), a)
-        };
-        let mut blocks = Vec::new();
-        let (bx, by, ba) = ring(&mut rng, fade.1 + 4.0, half_extent - 8.0);
-        blocks.push(Block {
-            x: bx,
-            y: by,
-            hx: rng.range(3.0, 5.0),
-            hy: rng.range(2.5, 4.0),
-            h: rng.range(3.0, 6.0),
-            rot: rng.range(0.0, 3.2),
-            roof: true,
-        });
-        let (wx, wy, wa) = ring(&mut rng, half_extent - 6.0, half_extent - 4.0);
-        let _ = ba;
-        blocks.push(Block {
-            x: wx,
-            y: wy,
-            hx: rng.range(7.0, 12.0),
-            hy: 0.25,
-            h: rng.range(1.5, 2.5),
-            rot: wa + std::f64::consts::FRAC_PI_2,
-            roof: false,
-        });
-        let mut trees = Vec::new();
-        while trees.len() < tree_count {
-            let (x, y, _) = ring(&mut rng, fade.0 + 4.0, half_extent - 3.0);
-            if blocks
-                .iter()
-                .any(|b| (b.x - x).hypot(b.y - y) < b.hx.max(b.hy) + 4.0)
-            {
-                continue;
-            }
-            let trunk_h = rng.range(2.5, 5.0);
-            let cr = rng.range(1.5, 3.5);
-            trees.push(Tree {
-                x,
-                y,
-                trunk_r: rng.range(0.15, 0.3),
-                trunk_h,
-                crown: [cr, cr * rng.range(0.8, 1.2), cr * 0.8],
-            });
-        }
-        let mound = damages.first().map(|d| {
-            let dir = match *d {
-                Damage::Corner { quadrant, .. } => {
-                    std::f64::consts::FRAC_PI_4 + f64::from(quadrant) * std::f64::consts::FRAC_PI_2
-                }
-                Damage::Wedge { azimuth_deg, .. } => azimuth_deg.to_radians(),
-                Damage::Spire { .. } => rng.range(0.0, std::f64::consts::TAU),
-            } + yaw;
-            let r = rng.range(2.5, 4.0);
-            // At the foot of the damaged side, its edge half a metre from the wall: rubble that
-            // fell clear of the masonry (so that it is a separate object, as surveyors see it).
-            // The circumscribed radius: clear of the walls in every direction.
-            let wall = bottom.width_bottom_m / 2.0 * std::f64::consts::SQRT_2;
-            let dist = wall + r + 0.5;
-            Mound {
-                x: dist * dir.cos(),
-                y: dist * dir.sin(),
-                r,
-                h: rng.range(0.8, 1.6),
-            }
-        });
+        let bumps = bumps(&mut rng);
+        let blocks = blocks(&mut rng, fade, half_extent);
+        let trees = trees(&mut rng, fade, half_extent, &blocks, tree_count);
+        let mound = mound(&mut rng, damages, yaw, profile.tiers[0].width_bottom_m);
         let z_low = -(slope[0].hypot(slope[1])) * footprint - 0.1;
         // The ground's gradient in the monument's frame (turned by −yaw).
         let (su, sv) = rotate(slope[0], slope[1], -yaw);
@@ -291,22 +201,27 @@ impl Scene {
             totals,
             points,
         };
+        scene.apply_capture(capture);
+        scene.share_by_area();
+        Ok(scene)
+    }
+
+    /// What `capture` adds, each from its own stream: holes, the occlusion, the neighbour.
+    fn apply_capture(&mut self, capture: &Capture) {
         if let Some(h) = capture.holes {
-            scene.place_holes(h);
+            self.place_holes(h);
         }
         if let Some(height_m) = capture.occlude_m {
-            let mut rng = Rng::new(seed, STREAM_OCCLUSION);
-            scene.occlusion = Some(Occlusion {
+            let mut rng = Rng::new(self.seed, STREAM_OCCLUSION);
+            self.occlusion = Some(Occlusion {
                 height_m,
                 from: rng.range(0.0, std::f64::consts::TAU),
                 width: rng.range(90.0, 150.0).to_radians(),
             });
         }
         if capture.neighbour {
-            scene.place_neighbour();
+            self.place_neighbour();
         }
-        scene.share_by_area();
-        Ok(scene)
     }
 
     /// Centres of the holes at random visible points of the monument's surface, every fourth on
@@ -809,6 +724,134 @@ impl Scene {
             0.0,
         )
     }
+}
+
+/// The base centre (absolute), the yaw and the ground's slope (dz/dx, dz/dy).
+fn placement(rng: &mut Rng, profile: &Profile) -> ([f64; 3], f64, [f64; 2]) {
+    let centre = [
+        690_000.0 + rng.range(0.0, 3000.0),
+        2_340_000.0 + rng.range(0.0, 3000.0),
+        45.0 + rng.range(0.0, 15.0),
+    ];
+    // Square symmetry: a yaw in [0°, 90°) covers every orientation.
+    let yaw = rng.range(0.0, std::f64::consts::FRAC_PI_2);
+    let bottom = profile.tiers[0];
+    // The profile's volume holds on tilted ground only for a prism bottom tier (see
+    // `profile`): otherwise the ground under the monument is level.
+    let tilt = if (bottom.width_bottom_m - bottom.width_top_m).abs() < 1e-12 {
+        rng.range(1.0, 3.0).to_radians()
+    } else {
+        0.0
+    };
+    let dir = rng.range(0.0, std::f64::consts::TAU);
+    let slope = [tilt.tan() * dir.cos(), tilt.tan() * dir.sin()];
+    (centre, yaw, slope)
+}
+
+/// Four plane waves of the ground's bumps: wave vector, phase, amplitude.
+fn bumps(rng: &mut Rng) -> Vec<[f64; 4]> {
+    (0..4)
+        .map(|_| {
+            let wl = rng.range(8.0, 25.0);
+            let a = rng.range(0.0, std::f64::consts::TAU);
+            let k = std::f64::consts::TAU / wl;
+            [
+                k * a.cos(),
+                k * a.sin(),
+                rng.range(0.0, std::f64::consts::TAU),
+                rng.range(0.03, 0.08),
+            ]
+        })
+        .collect()
+}
+
+/// A random point of the ring between radii `lo` and `hi`, and its azimuth.
+fn ring(rng: &mut Rng, lo: f64, hi: f64) -> (f64, f64, f64) {
+    let a = rng.range(0.0, std::f64::consts::TAU);
+    let r = rng.range(lo, hi);
+    (r * a.cos(), r * a.sin(), a)
+}
+
+/// A building beyond the ground's fade and a wall near the scene's edge, along its radius.
+fn blocks(rng: &mut Rng, fade: (f64, f64), half_extent: f64) -> Vec<Block> {
+    let mut blocks = Vec::new();
+    let (bx, by, _) = ring(rng, fade.1 + 4.0, half_extent - 8.0);
+    blocks.push(Block {
+        x: bx,
+        y: by,
+        hx: rng.range(3.0, 5.0),
+        hy: rng.range(2.5, 4.0),
+        h: rng.range(3.0, 6.0),
+        rot: rng.range(0.0, 3.2),
+        roof: true,
+    });
+    let (wx, wy, wa) = ring(rng, half_extent - 6.0, half_extent - 4.0);
+    blocks.push(Block {
+        x: wx,
+        y: wy,
+        hx: rng.range(7.0, 12.0),
+        hy: 0.25,
+        h: rng.range(1.5, 2.5),
+        rot: wa + std::f64::consts::FRAC_PI_2,
+        roof: false,
+    });
+    blocks
+}
+
+/// `count` trees between the ground's fade and the scene's edge, clear of the blocks.
+fn trees(
+    rng: &mut Rng,
+    fade: (f64, f64),
+    half_extent: f64,
+    blocks: &[Block],
+    count: usize,
+) -> Vec<Tree> {
+    let mut trees = Vec::new();
+    while trees.len() < count {
+        let (x, y, _) = ring(rng, fade.0 + 4.0, half_extent - 3.0);
+        if blocks
+            .iter()
+            .any(|b| (b.x - x).hypot(b.y - y) < b.hx.max(b.hy) + 4.0)
+        {
+            continue;
+        }
+        let trunk_h = rng.range(2.5, 5.0);
+        let cr = rng.range(1.5, 3.5);
+        trees.push(Tree {
+            x,
+            y,
+            trunk_r: rng.range(0.15, 0.3),
+            trunk_h,
+            crown: [cr, cr * rng.range(0.8, 1.2), cr * 0.8],
+        });
+    }
+    trees
+}
+
+/// The debris pile at the foot of the first damage (none for an intact monument), on the
+/// damaged side of a bottom tier `bottom_width` wide.
+fn mound(rng: &mut Rng, damages: &[Damage], yaw: f64, bottom_width: f64) -> Option<Mound> {
+    damages.first().map(|d| {
+        let dir = match *d {
+            Damage::Corner { quadrant, .. } => {
+                std::f64::consts::FRAC_PI_4 + f64::from(quadrant) * std::f64::consts::FRAC_PI_2
+            }
+            Damage::Wedge { azimuth_deg, .. } => azimuth_deg.to_radians(),
+            Damage::Spire { .. } => rng.range(0.0, std::f64::consts::TAU),
+        } + yaw;
+        let r = rng.range(2.5, 4.0);
+        // At the foot of the damaged side, its edge half a metre from the wall: rubble that
+        // fell clear of the masonry (so that it is a separate object, as surveyors see it).
+        // The circumscribed radius: clear of the walls in every direction.
+        let wall = bottom_width / 2.0 * std::f64::consts::SQRT_2;
+        let dist = wall + r + 0.5;
+        Mound {
+            x: dist * dir.cos(),
+            y: dist * dir.sin(),
+            r,
+            h: rng.range(0.8, 1.6),
+        }
+    })
 }
 
 fn vary(rng: &mut Rng, c: [u8; 3], by: i32) -> [u8; 3] {
