@@ -13,6 +13,7 @@
 //! LAZ is decompressed by the crate (`laz-parallel` decompresses its chunks on several threads)
 //! from a cursor over the map that releases pages behind it.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use las::{PointData, PointDataBuilder, Reader};
@@ -76,29 +77,11 @@ impl LasSource {
         let path = map.path().to_path_buf();
         check_chunk_table(map.bytes(), &path)?;
         check_evlrs(map.bytes(), &path)?;
-        let reader = Reader::new(MapCursor::new(map.clone())).map_err(|e| {
-            let msg = if ends_early(&e) {
-                format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
-            } else {
-                format!("bad LAS header: {e}")
-            };
-            Error::malformed(&path, msg)
-        })?;
+        let reader = read_header(&map, &path)?;
         let every = every_evlr(reader.header(), map.bytes(), &path)?;
         let header = every.as_ref().unwrap_or(reader.header());
         let fmt = *header.point_format();
-        let t = header.transforms();
-        let scale = [t.x.scale, t.y.scale, t.z.scale];
-        let offset = [t.x.offset, t.y.offset, t.z.offset];
-        for (s, a) in scale.iter().zip(["x", "y", "z"]) {
-            // A scale of 0 puts every point at the offset.
-            if !(s.is_finite() && *s != 0.0) {
-                return Err(Error::malformed(
-                    &path,
-                    format!("bad LAS header: the {a} scale is {s}; it must be a non-zero number"),
-                ));
-            }
-        }
+        let (scale, offset) = transforms(header, &path)?;
         let points = header.number_of_points();
         let b = header.bounds();
         // Until a sample of points is read: the header's minimum, which some writers leave at 0.
@@ -109,44 +92,7 @@ impl LasSource {
             offset
         };
         let mut warnings = Vec::new();
-        let format_number = fmt.to_u8().unwrap_or(0);
-        let mut properties: Vec<String> = [
-            "x",
-            "y",
-            "z",
-            "intensity",
-            "return_number",
-            "number_of_returns",
-            "classification",
-            "scan_angle",
-            "user_data",
-            "point_source_id",
-        ]
-        .map(String::from)
-        .into();
-        if fmt.has_gps_time {
-            properties.push("gps_time".into());
-        }
-        if fmt.has_color {
-            properties.extend(["red", "green", "blue"].map(String::from));
-        }
-        if fmt.has_nir {
-            properties.push("nir".into());
-        }
-        properties.extend(extra_byte_names(header, fmt.extra_bytes));
-        let srs = match super::srs::Srs::from_las(header) {
-            Ok(srs) => srs,
-            Err(e) => {
-                warnings.push(format!("{}: {e}; no CRS reported", path.display()));
-                None
-            }
-        };
-        if let Some(w) = srs
-            .as_ref()
-            .and_then(|s| s.units_warning(Some(fallback[0])))
-        {
-            warnings.push(format!("{}: {w}", path.display()));
-        }
+        let srs = srs(header, &path, fallback[0], &mut warnings);
         let records = if fmt.is_compressed {
             check_laszip_items(header, &path)?;
             check_chunk_entries(map.bytes(), header, &path)?;
@@ -154,36 +100,10 @@ impl LasSource {
             super::copc::Hierarchy::of(header, map.bytes().len() as u64, &path)?;
             None
         } else {
-            let raw = las::raw::Header::read_from(map.bytes())
-                .map_err(|e| Error::malformed(&path, format!("bad LAS header: {e}")))?;
-            let len = usize::from(raw.point_data_record_length);
-            if len < usize::from(fmt.len()) || len == 0 {
-                return Err(Error::malformed(
-                    &path,
-                    format!("point record length {len} is shorter than point format {format_number} needs ({})", fmt.len()),
-                ));
-            }
-            let start = raw.offset_to_point_data as usize;
-            let available = (map.bytes().len().saturating_sub(start) / len) as u64;
-            if available < points {
-                return Err(Error::Truncated {
-                    path,
-                    what: "points",
-                    expected: points,
-                    actual: available,
-                });
-            }
-            if available > points && header.evlrs().is_empty() {
-                warnings.push(format!(
-                    "{}: the file holds {available} point records but its header declares {points}; reading {points}",
-                    path.display()
-                ));
-            }
-            Some(Records::for_format(&fmt, start, len))
+            Some(records(&map, header, points, &path, &mut warnings)?)
         };
         let v = header.version();
         let meta = Meta {
-            path,
             format: if fmt.is_compressed {
                 Format::Laz
             } else {
@@ -191,7 +111,7 @@ impl LasSource {
             },
             version: format!("{}.{}", v.major, v.minor),
             declared_points: Some(points),
-            properties,
+            properties: properties(header),
             schema: Schema {
                 rgb_bits: fmt.has_color.then_some(16),
                 intensity: true,
@@ -200,11 +120,12 @@ impl LasSource {
             },
             origin: [0.0; 3],
             file_bytes: map.bytes().len() as u64,
-            las_point_format: Some(format_number),
+            las_point_format: Some(fmt.to_u8().unwrap_or(0)),
             warnings,
             srs,
             las_header: Some(Box::new(header.clone())),
             scale: None,
+            path,
         };
         let mut src = LasSource {
             map,
@@ -217,6 +138,128 @@ impl LasSource {
         src.meta.origin = super::origin_near(src.typical_point().unwrap_or(fallback));
         Ok(src)
     }
+}
+
+/// The header read by the `las` crate, its failures said as a truncation or a bad header.
+fn read_header(map: &Arc<Map>, path: &Path) -> Result<Reader> {
+    Reader::new(MapCursor::new(map.clone())).map_err(|e| {
+        let msg = if ends_early(&e) {
+            format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
+        } else {
+            format!("bad LAS header: {e}")
+        };
+        Error::malformed(path, msg)
+    })
+}
+
+/// The header's scale and offset per axis; a scale that is 0 or not a number is refused.
+fn transforms(header: &las::Header, path: &Path) -> Result<([f64; 3], [f64; 3])> {
+    let t = header.transforms();
+    let scale = [t.x.scale, t.y.scale, t.z.scale];
+    let offset = [t.x.offset, t.y.offset, t.z.offset];
+    for (s, a) in scale.iter().zip(["x", "y", "z"]) {
+        // A scale of 0 puts every point at the offset.
+        if !(s.is_finite() && *s != 0.0) {
+            return Err(Error::malformed(
+                path,
+                format!("bad LAS header: the {a} scale is {s}; it must be a non-zero number"),
+            ));
+        }
+    }
+    Ok((scale, offset))
+}
+
+/// The properties of the header's point format, its extra bytes' names last.
+fn properties(header: &las::Header) -> Vec<String> {
+    let fmt = header.point_format();
+    let mut properties: Vec<String> = [
+        "x",
+        "y",
+        "z",
+        "intensity",
+        "return_number",
+        "number_of_returns",
+        "classification",
+        "scan_angle",
+        "user_data",
+        "point_source_id",
+    ]
+    .map(String::from)
+    .into();
+    if fmt.has_gps_time {
+        properties.push("gps_time".into());
+    }
+    if fmt.has_color {
+        properties.extend(["red", "green", "blue"].map(String::from));
+    }
+    if fmt.has_nir {
+        properties.push("nir".into());
+    }
+    properties.extend(extra_byte_names(header, fmt.extra_bytes));
+    properties
+}
+
+/// The header's CRS; one it cannot state, or whose units look wrong for an x of `x`, adds a
+/// warning.
+fn srs(
+    header: &las::Header,
+    path: &Path,
+    x: f64,
+    warnings: &mut Vec<String>,
+) -> Option<super::srs::Srs> {
+    let srs = match super::srs::Srs::from_las(header) {
+        Ok(srs) => srs,
+        Err(e) => {
+            warnings.push(format!("{}: {e}; no CRS reported", path.display()));
+            None
+        }
+    };
+    if let Some(w) = srs.as_ref().and_then(|s| s.units_warning(Some(x))) {
+        warnings.push(format!("{}: {w}", path.display()));
+    }
+    srs
+}
+
+/// Where an uncompressed file's point records are, checked against its length: too few for
+/// the header's count is a truncation, more a warning.
+fn records(
+    map: &Map,
+    header: &las::Header,
+    points: u64,
+    path: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Records> {
+    let fmt = header.point_format();
+    let raw = las::raw::Header::read_from(map.bytes())
+        .map_err(|e| Error::malformed(path, format!("bad LAS header: {e}")))?;
+    let len = usize::from(raw.point_data_record_length);
+    if len < usize::from(fmt.len()) || len == 0 {
+        return Err(Error::malformed(
+            path,
+            format!(
+                "point record length {len} is shorter than point format {} needs ({})",
+                fmt.to_u8().unwrap_or(0),
+                fmt.len()
+            ),
+        ));
+    }
+    let start = raw.offset_to_point_data as usize;
+    let available = (map.bytes().len().saturating_sub(start) / len) as u64;
+    if available < points {
+        return Err(Error::Truncated {
+            path: path.to_path_buf(),
+            what: "points",
+            expected: points,
+            actual: available,
+        });
+    }
+    if available > points && header.evlrs().is_empty() {
+        warnings.push(format!(
+            "{}: the file holds {available} point records but its header declares {points}; reading {points}",
+            path.display()
+        ));
+    }
+    Ok(Records::for_format(fmt, start, len))
 }
 
 impl LasSource {
