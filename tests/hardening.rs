@@ -1128,8 +1128,9 @@ const ORDER_BOUND_PP: f64 = 0.5;
 /// error naming the file (exit 1): a LAZ whose LASzip VLR declares chunks of 16.8 M points (the
 /// decompressor held 437 MB and took 3 s for its 300 points; 4 054 449 232 asked for 98 GiB), a
 /// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
-/// guard), and a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
-/// panicked allocating them; a smaller excess would have aborted the process).
+/// guard), a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
+/// panicked allocating them; a smaller excess would have aborted the process), and a COPC file
+/// whose chunk's layer sizes exceed the chunk.
 #[test]
 fn fuzz_findings_are_one_line_errors() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
@@ -1152,10 +1153,37 @@ fn fuzz_findings_are_one_line_errors() {
             "laz-chunk-table-overflow.laz",
             "the LAZ chunk table's 1 chunks hold 18446744073709545059 bytes, more than the file's 3682",
         ),
+        // A COPC file whose first chunk's layer sizes are overwritten: the decompressor sized a
+        // layer's buffer from them (4.2 GB, 32 s for a 31 KB file).
+        (
+            "laz-layer-of-30-gb.copc.laz",
+            "LAZ chunk 1: its layers declare 30064827685 bytes, more than the 19903 the chunk holds",
+        ),
     ] {
         let r = zedi(&["info", s(&data.join(name))]);
         refused(&r, name, what);
     }
+    // The fuzz seed's COPC file with its root node's hierarchy entry moved two bytes into its
+    // chunk: the chunk table is intact, so only the bounded read meets the node, whose layer
+    // sizes now read 4 251 385 856 bytes.
+    let name = "copc-node-shifted.copc.laz";
+    let out = tempfile::tempdir().unwrap();
+    let kept = out.path().join("c.ply");
+    let roi = "690900,691100,2342400,2342700,0,100";
+    let r = zedi(&[
+        "clean",
+        s(&data.join(name)),
+        "--roi",
+        roi,
+        "--out",
+        s(&kept),
+    ]);
+    refused(
+        &r,
+        name,
+        "COPC node 0-0-0-0 (at offset 699): its layers declare 4251385856 bytes, more than the 19901",
+    );
+    assert!(!kept.exists());
 }
 
 /// Issue 14: every option that takes a value, of each command of `commands` (its name and the

@@ -297,6 +297,7 @@ pub fn within(source: &dyn Source, region: Region) -> Result<Option<CopcSource>>
     let step = t.x.scale.abs().max(t.y.scale.abs()).max(t.z.scale.abs());
     let slack = step + 4.0 * f64::from(f32::EPSILON) * (4.0 * h.halfsize + 2048.0);
     let nodes = h.select(&region, slack);
+    check_node_layers(header, map.bytes(), &nodes, &meta.path)?;
     let selection = Selection {
         nodes: nodes.len(),
         points: nodes.iter().map(|n| n.points).sum(),
@@ -313,6 +314,36 @@ pub fn within(source: &dyn Source, region: Region) -> Result<Option<CopcSource>>
         selection,
         decoded: AtomicU64::new(0),
     }))
+}
+
+/// Checks each of `nodes`' LAZ layer sizes against its bytes (`las::check_layers`): the `copc`
+/// reader hands a node to the decompressor, which sizes its buffers from them.
+fn check_node_layers(
+    header: &las::Header,
+    bytes: &[u8],
+    nodes: &[Node],
+    path: &Path,
+) -> Result<()> {
+    let Some(vlr) =
+        super::las::laszip_vlr(header).and_then(|v| laz::LazVlr::from_buffer(&v.data).ok())
+    else {
+        return Ok(());
+    };
+    for n in nodes {
+        let chunk = usize::try_from(n.offset)
+            .ok()
+            .zip(usize::try_from(n.bytes).ok())
+            .and_then(|(o, b)| bytes.get(o..o.checked_add(b)?));
+        if let Some(Err(why)) = chunk.map(|c| super::las::check_layers(c, vlr.items())) {
+            let [l, x, y, z] = n.key;
+            let at = n.offset;
+            return Err(Error::malformed(
+                path,
+                format!("COPC node {l}-{x}-{y}-{z} (at offset {at}): {why}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl CopcSource {

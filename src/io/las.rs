@@ -449,13 +449,18 @@ pub(super) fn ends_early(e: &las::Error) -> bool {
         || e.to_string().contains("failed to fill whole buffer")
 }
 
+/// The header's LASzip VLR (user id `laszip encoded`, record 22204), if it has one.
+pub(crate) fn laszip_vlr(header: &las::Header) -> Option<&las::Vlr> {
+    header
+        .all_vlrs()
+        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+}
+
 /// Checks that the LASzip VLR describes records of the header's length. The decompressor asserts
 /// this (and panics) rather than returning an error, so a damaged header must be caught here.
 fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()> {
-    let vlr = header
-        .all_vlrs()
-        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
-        .ok_or_else(|| Error::malformed(path, "LAZ file has no LASzip VLR"))?;
+    let vlr =
+        laszip_vlr(header).ok_or_else(|| Error::malformed(path, "LAZ file has no LASzip VLR"))?;
     // compressor, coder, version (4 bytes), revision, options, chunk size, two EVLR fields, then
     // the item count at byte 32 and 6 bytes per item (type, size, version).
     let d = &vlr.data;
@@ -498,10 +503,7 @@ fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()
 /// of more points than the file declares. A table missing or unreadable as such is left to the
 /// decompressor, which reads on or reports it; one whose decoding panics is refused.
 fn check_chunk_entries(bytes: &[u8], header: &las::Header, path: &std::path::Path) -> Result<()> {
-    let Some(vlr) = header
-        .all_vlrs()
-        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
-    else {
+    let Some(vlr) = laszip_vlr(header) else {
         return Ok(());
     };
     let Ok(vlr) = laz::LazVlr::from_buffer(&vlr.data) else {
@@ -534,6 +536,19 @@ fn check_chunk_entries(bytes: &[u8], header: &las::Header, path: &std::path::Pat
             ),
         ));
     }
+    let mut at = u64::from(raw.offset_to_point_data) + 8;
+    for (i, e) in entries.iter().enumerate() {
+        let chunk = usize::try_from(at)
+            .ok()
+            .and_then(|a| bytes.get(a..a.saturating_add(e.byte_count as usize)));
+        if let Some(Err(why)) = chunk.map(|c| check_layers(c, vlr.items())) {
+            return Err(Error::malformed(
+                path,
+                format!("LAZ chunk {}: {why}", i + 1),
+            ));
+        }
+        at = at.saturating_add(e.byte_count);
+    }
     let points = header.number_of_points();
     if vlr.uses_variable_size_chunks() {
         if let Some((i, e)) = entries
@@ -550,6 +565,44 @@ fn check_chunk_entries(bytes: &[u8], header: &las::Header, path: &std::path::Pat
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// Checks the layer sizes at the head of a LAS 1.4 LASzip chunk (point formats 6–10: the first
+/// point raw, its count, then one size per layer), which the decompressor allocates before it
+/// reads a layer: a damaged size asked a 31 KB file for 4.2 GB. Together they must fit in the
+/// chunk. Chunks of older items have no layers; a chunk too short to hold its head is left to
+/// the decompressor, which reports it.
+pub(crate) fn check_layers(
+    chunk: &[u8],
+    items: &[laz::LazItem],
+) -> std::result::Result<(), String> {
+    use laz::LazItemType as T;
+    let mut layers = 0usize;
+    for item in items {
+        layers += match item.item_type() {
+            T::Point14 => 9,
+            T::RGBNIR14 => 2,
+            T::RGB14 | T::WavePacket14 => 1,
+            T::Byte14(n) => usize::from(n),
+            _ => return Ok(()),
+        };
+    }
+    let first: usize = items.iter().map(|i| usize::from(i.size())).sum();
+    let head = first + 4 + 4 * layers;
+    let Some(sizes) = chunk.get(first + 4..head) else {
+        return Ok(());
+    };
+    let held: u64 = sizes
+        .chunks_exact(4)
+        .map(|b| u64::from(u32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+        .sum();
+    let room = (chunk.len() - head) as u64;
+    if held > room {
+        return Err(format!(
+            "its layers declare {held} bytes, more than the {room} the chunk holds: a damaged chunk"
+        ));
     }
     Ok(())
 }
@@ -672,9 +725,7 @@ fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
 /// in `limit`, else a multiple of the LAZ chunk size, else `limit`. The crate's record buffer
 /// holds one call's points (20–67 bytes each), so `limit` also bounds that memory.
 fn laz_batch(header: &las::Header, limit: u64) -> u64 {
-    let chunk_size = header
-        .all_vlrs()
-        .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+    let chunk_size = laszip_vlr(header)
         .and_then(|v| {
             v.data
                 .get(12..16)
