@@ -97,7 +97,7 @@ fn close_slab(
     let mut on_outline = vec![0u8; plane];
     dilate(&both, &mut on_outline, nx, ny, near);
     let mut added = None;
-    for region in regions(&fresh, nx, ny) {
+    for region in regions(&fresh, nx, ny, false) {
         let wide = region.iter().any(|&c| thick[c] == 0);
         if wide && deep_share(l, &region, &surface, narrowest, &on_outline) < DEEP_SHARE {
             *added.get_or_insert(0.0) += fill(&region, (band, interior), narrowest);
@@ -169,13 +169,14 @@ fn worth_closing(
     on as f64 >= FOLLOWED * length as f64
 }
 
-/// The 4-connected regions of the cells of `fresh` (0/1 on an `nx` × `ny` plane).
-fn regions(fresh: &[u8], nx: usize, ny: usize) -> Vec<Vec<usize>> {
-    let mut visited = vec![false; fresh.len()];
+/// The connected regions of the cells of `cells` (0/1 on an `nx` × `ny` plane): 4-connected,
+/// or 8-connected when `eight`.
+fn regions(cells: &[u8], nx: usize, ny: usize, eight: bool) -> Vec<Vec<usize>> {
+    let mut visited = vec![false; cells.len()];
     let mut stack = Vec::new();
     let mut out = Vec::new();
-    for start in 0..fresh.len() {
-        if fresh[start] == 0 || visited[start] {
+    for start in 0..cells.len() {
+        if cells[start] == 0 || visited[start] {
             continue;
         }
         let mut region = Vec::new();
@@ -183,8 +184,16 @@ fn regions(fresh: &[u8], nx: usize, ny: usize) -> Vec<Vec<usize>> {
         visited[start] = true;
         while let Some(c) = stack.pop() {
             region.push(c);
-            for d in neighbours4(c, nx, ny).into_iter().flatten() {
-                if fresh[d] == 1 && !visited[d] {
+            let (n4, n8);
+            let around: &[Option<usize>] = if eight {
+                n8 = neighbours8(c, nx, ny);
+                &n8
+            } else {
+                n4 = neighbours4(c, nx, ny);
+                &n4
+            };
+            for &d in around.iter().flatten() {
+                if cells[d] == 1 && !visited[d] {
                     visited[d] = true;
                     stack.push(d);
                 }
@@ -255,22 +264,12 @@ fn deep_share(
     inside: &[u64],
     on_outline: &[u8],
 ) -> f64 {
-    let (nx, ny) = (l.nx as isize, l.ny as isize);
-    let mut around: Vec<usize> = Vec::new();
-    for &c in region {
-        let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
-        for dj in -1..=1 {
-            for di in -1..=1 {
-                let (a, b) = (i + di, j + dj);
-                if a >= 0 && b >= 0 && a < nx && b < ny {
-                    let d = (b * nx + a) as usize;
-                    if points[d] == 1 {
-                        around.push(d);
-                    }
-                }
-            }
-        }
-    }
+    let mut around: Vec<usize> = region
+        .iter()
+        .flat_map(|&c| neighbours8(c, l.nx, l.ny))
+        .flatten()
+        .filter(|&d| points[d] == 1)
+        .collect();
     around.sort_unstable();
     around.dedup();
     let deep = around
@@ -286,28 +285,9 @@ fn deep_share(
 /// through its noise, and stray points, are specks.
 fn without_specks(points: &[u8], nx: usize, ny: usize) -> Vec<u8> {
     let mut out = points.to_vec();
-    let mut seen = vec![false; points.len()];
-    let mut group = Vec::new();
-    for start in 0..points.len() {
-        if points[start] == 0 || seen[start] {
-            continue;
-        }
-        group.clear();
-        group.push(start);
-        seen[start] = true;
-        let mut next = 0;
-        while next < group.len() {
-            let c = group[next];
-            next += 1;
-            for d in neighbours8(c, nx, ny).into_iter().flatten() {
-                if points[d] == 1 && !seen[d] {
-                    seen[d] = true;
-                    group.push(d);
-                }
-            }
-        }
+    for group in regions(points, nx, ny, true) {
         if group.len() <= SPECK {
-            for &c in &group {
+            for c in group {
                 out[c] = 0;
             }
         }
@@ -439,6 +419,11 @@ mod tests {
         x > 2.5 && y > 2.5
     }
 
+    /// A 2 m opening in the bottom wall, twice the bridge.
+    fn opening(x: f64, y: f64) -> bool {
+        y == 0.0 && (1.0..3.0).contains(&x)
+    }
+
     /// The two fracture faces of `notched`.
     const FACES: [([f64; 2], [f64; 2]); 2] = [([2.5, 4.0], [2.5, 2.5]), ([2.5, 2.5], [4.0, 2.5])];
 
@@ -446,7 +431,7 @@ mod tests {
     /// as the whole square.
     #[test]
     fn an_opening_wider_than_the_bridge_is_closed_along_the_reference() {
-        let (before, after, open) = closed_square(|x, y| y == 0.0 && (1.0..3.0).contains(&x), &[]);
+        let (before, after, open) = closed_square(opening, &[]);
         assert!(before < 4.0, "open ring read {before}");
         assert!(
             (after - 16.0).abs() < 0.4,
@@ -468,7 +453,7 @@ mod tests {
     /// the notch kept.
     #[test]
     fn an_opening_beside_a_notch_is_closed_and_the_notch_kept() {
-        let hole = |x: f64, y: f64| notched(x, y) || (y == 0.0 && (1.0..3.0).contains(&x));
+        let hole = |x: f64, y: f64| notched(x, y) || opening(x, y);
         let (before, after, _) = closed_square(hole, &FACES);
         assert!(before < 4.0, "open ring read {before}");
         assert!((after - 13.75).abs() < 0.5, "closed: {after}");
@@ -487,7 +472,6 @@ mod tests {
     /// the `near` of two): the gap between them is no sliver, and it is filled.
     #[test]
     fn a_gap_between_a_ring_and_its_interior_is_filled() {
-        let opening = |x: f64, y: f64| y == 0.0 && (1.0..3.0).contains(&x);
         let (before, after, open) = closed_square_holding(opening, &[], 0.35, &[]);
         assert!(
             (before - 3.3 * 3.3).abs() < 1.5,
@@ -505,7 +489,6 @@ mod tests {
     /// are no fracture face, and the ring is closed.
     #[test]
     fn specks_inside_an_open_ring_do_not_keep_it_open() {
-        let opening = |x: f64, y: f64| y == 0.0 && (1.0..3.0).contains(&x);
         let grid: Vec<[f64; 2]> = (0..17)
             .flat_map(|i| (0..17).map(move |j| [0.4 + 0.2 * i as f64, 0.4 + 0.2 * j as f64]))
             .collect();
