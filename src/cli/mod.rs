@@ -157,6 +157,8 @@ pub(crate) fn main() -> ExitCode {
         ),
     }));
     drop(activity);
+    // A stop signal's cleanup may be what failed the command: its exit code (130, 143) wins.
+    zedi::io::guard::wait_if_stopping();
     let outcome = match outcome {
         Ok(o) => o,
         Err(payload) => {

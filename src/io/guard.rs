@@ -6,7 +6,7 @@
 //! spelled differently is still the same file.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 use crate::error::{Error, Result};
@@ -189,6 +189,24 @@ static MAPS: Mutex<Vec<(usize, usize, PathBuf)>> = Mutex::new(Vec::new());
 /// The address of a SIGBUS fault (a mapped file that shrank), 0 when none.
 static BUS_ADDR: AtomicUsize = AtomicUsize::new(0);
 
+/// Set by the signal thread before it removes the leftovers: from then on the process ends with
+/// its exit code, not with an error the removal caused in a worker (a spill file gone).
+static STOPPING: AtomicBool = AtomicBool::new(false);
+
+/// Whether a stop signal is being handled. The command's own outcome must then wait for the
+/// signal thread's exit ([`wait_if_stopping`]).
+fn stopping() -> bool {
+    STOPPING.load(Ordering::SeqCst)
+}
+
+/// Waits for the signal thread to end the process when a stop signal is being handled (it
+/// exits within the leftovers' removal); returns at once otherwise.
+pub fn wait_if_stopping() {
+    while stopping() {
+        std::thread::park_timeout(std::time::Duration::from_secs(1));
+    }
+}
+
 /// Records the map of `path` at `start..start + len`, so that a fault in it can name the file.
 pub fn note_map(start: usize, len: usize, path: &Path) {
     let mut maps = MAPS.lock().unwrap_or_else(|e| e.into_inner());
@@ -254,6 +272,7 @@ pub fn handle_stop_signals() {
             .spawn(move || {
                 let mut sig: libc::c_int = 0;
                 if libc::sigwait(&set, &mut sig) == 0 {
+                    STOPPING.store(true, Ordering::SeqCst);
                     remove_leftovers();
                     // The last words go on a line of their own, not after the progress line.
                     crate::stream::progress::end();
