@@ -13,9 +13,11 @@
 use super::lattice::{Lattice, Voxels};
 use super::section::{dilate, on_edge, Sections};
 
-/// Slabs whose section holds at least this share of their reference's cells are left alone:
-/// a closed ring a little inside its reference only leaves slivers to fill.
-const SHORT_SHARE: f64 = 0.95;
+/// Slabs whose section holds at least this share of their reference's cells are left alone. A
+/// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
+/// triangle off), which over a whole base is half a point of damage; the sliver test, not
+/// this share, keeps a closed ring a little inside its reference from being filled out to it.
+const SHORT_SHARE: f64 = 0.99;
 
 /// Least share of the reference's outline within reach of scanned cells for a slab to be closed
 /// along it: holes leave most of a ring, a break leaves none of it (the occluded side of a base
@@ -358,6 +360,22 @@ mod tests {
         inset: f64,
         specks: &[[f64; 2]],
     ) -> (f64, f64, bool) {
+        let r = inset..4.0 - inset;
+        let take_inset = |[x, y]: [f64; 2], band: bool, interior: bool| {
+            let inner = inset > 0.0 && r.contains(&x) && r.contains(&y) && !band;
+            (band, interior || inner)
+        };
+        closed_square_edited(hole, extra, specks, take_inset)
+    }
+
+    /// `closed_square` with points at `specks`, the middle slab's cells first changed by
+    /// `edit` (a cell's centre, whether it is band and interior, to what it becomes).
+    fn closed_square_edited(
+        hole: impl Fn(f64, f64) -> bool,
+        extra: &[([f64; 2], [f64; 2])],
+        specks: &[[f64; 2]],
+        edit: impl Fn([f64; 2], bool, bool) -> (bool, bool) + Sync,
+    ) -> (f64, f64, bool) {
         let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
         let mut o = Occupancy::new(l).unwrap();
         let mut wall = |a: [f64; 2], b: [f64; 2]| {
@@ -385,21 +403,17 @@ mod tests {
         }
         let v = o.finish();
         let mut s = Sections::new(&v, 1, 1.0);
-        if inset > 0.0 {
-            assert!(inset < 2.0, "an inset of {inset} leaves no square");
-            s.update_slabs(|k, band, interior| {
-                (k == 1).then(|| {
-                    for c in 0..l.plane() {
-                        let [x, y] = l.centre(c);
-                        let r = inset..4.0 - inset;
-                        if r.contains(&x) && r.contains(&y) && band[c / 64] >> (c % 64) & 1 == 0 {
-                            interior[c / 64] |= 1 << (c % 64);
-                        }
-                    }
-                    0.0
-                })
-            });
-        }
+        s.update_slabs(|k, band, interior| {
+            (k == 1).then(|| {
+                for c in 0..l.plane() {
+                    let (b, i) = edit(l.centre(c), bit(band, c), bit(interior, c));
+                    let (w, m) = (c / 64, 1u64 << (c % 64));
+                    band[w] = if b { band[w] | m } else { band[w] & !m };
+                    interior[w] = if i { interior[w] | m } else { interior[w] & !m };
+                }
+                0.0
+            })
+        });
         let before = s.areas(&v)[1];
         let mut square = vec![0u64; l.plane().div_ceil(64)];
         for c in 0..l.plane() {
@@ -499,5 +513,27 @@ mod tests {
             "closed along the reference: {after}"
         );
         assert!(!open);
+    }
+
+    /// A hole over a corner that the chords cut straight across (as on a noisy scan, where the
+    /// ends' directions miss the corner) leaves the ring closed round 98 % of its square; closed
+    /// along the reference it reads as the whole square.
+    #[test]
+    fn a_corner_cut_off_by_a_chord_is_closed_along_the_reference() {
+        let corner = |x: f64, y: f64| (x - 4.0).hypot(y - 4.0) < 0.8;
+        let chord = |[x, y]: [f64; 2], band: bool, interior: bool| match x + y {
+            d if d > 7.25 => (false, false),
+            d if d > 7.1 => (true, false),
+            _ => (band, interior),
+        };
+        let (before, after, _) = closed_square_edited(corner, &[], &[], chord);
+        assert!(
+            (15.4..15.9).contains(&before),
+            "chord-cut square read {before}"
+        );
+        assert!(
+            (after - 16.0).abs() < 0.2,
+            "closed along the reference: {after}"
+        );
     }
 }

@@ -319,6 +319,47 @@ fn hull_cells(l: &Lattice, mask: &[u64]) -> f64 {
     twice_area.abs() as f64 / 2.0 + perimeter / 2.0 + 1.0
 }
 
+/// Clears the cells of `region` (one slab of `l`) that lie beyond the walls of `band`: a cell
+/// within `LENDER_RIM` cells of the region's outline whose next `LENDER_RIM` cells towards the
+/// region's centroid hold a cell of `band`. Where the band has a gap, nothing stands inward of
+/// the rim and it is kept.
+fn trim_beyond_walls(l: &Lattice, band: &[u64], region: &mut [u64]) {
+    let (nx, ny) = (l.nx, l.ny);
+    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
+    let cells: Vec<usize> = (0..l.plane()).filter(|&c| bit(region, c)).collect();
+    if cells.is_empty() {
+        return;
+    }
+    let n = cells.len() as f64;
+    let centroid = (
+        (cells.iter().map(|&c| (c % nx) as f64).sum::<f64>() / n).round() as isize,
+        (cells.iter().map(|&c| (c / nx) as f64).sum::<f64>() / n).round() as isize,
+    );
+    let outside: Vec<u8> = (0..l.plane()).map(|c| u8::from(!bit(region, c))).collect();
+    let mut rim = vec![0u8; l.plane()];
+    dilate(&outside, &mut rim, nx, ny, LENDER_RIM);
+    let mut line = Vec::new();
+    let cut: Vec<usize> = cells
+        .into_iter()
+        .filter(|&c| rim[c] == 1 && !bit(band, c))
+        .filter(|&c| {
+            line.clear();
+            raster_line(((c % nx) as isize, (c / nx) as isize), centroid, &mut line);
+            line.iter()
+                .skip(1)
+                .take(LENDER_RIM)
+                .any(|&(i, j)| bit(band, j as usize * nx + i as usize))
+        })
+        .collect();
+    for c in cut {
+        region[c / 64] &= !(1 << (c % 64));
+    }
+}
+
+/// Cells of a lender's rim that may lie beyond the borrower's walls: `followed` counts an outline
+/// within two cells of the walls as followed, and a wall is a cell thick.
+const LENDER_RIM: usize = 3;
+
 /// The convex hull of sorted, distinct points (Andrew's monotone chain), counter-clockwise,
 /// without collinear points; fewer than three points come back as they are.
 fn convex_hull(pts: &[(i64, i64)]) -> Vec<(i64, i64)> {
@@ -424,7 +465,12 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
                 .map(|from| (followed(l, &own, &from), from))
                 .filter(|(f, _)| *f >= FOLLOWED)
                 .max_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(_, from)| (k, from))
+                .map(|(_, mut from)| {
+                    // A lender a tier wider than the run, whose walls stand just inside its
+                    // outline, would lend its rim beyond them.
+                    trim_beyond_walls(l, &own, &mut from);
+                    (k, from)
+                })
         })
         .collect();
     for (k, from) in fills {
@@ -1382,16 +1428,51 @@ mod tests {
         }
     }
 
+    /// The bit mask of `l`'s plane holding the cells (column, row) where `on` holds.
+    fn mask_of(l: &Lattice, on: &dyn Fn(usize, usize) -> bool) -> Vec<u64> {
+        let mut m = vec![0u64; l.plane().div_ceil(64)];
+        for c in (0..l.plane()).filter(|&c| on(c % l.nx, c / l.nx)) {
+            m[c / 64] |= 1 << (c % 64);
+        }
+        m
+    }
+
+    #[test]
+    fn a_wider_lender_keeps_only_what_stands_inside_the_walls() {
+        // A lender 30 cells square (a wider tier's footprint inside); the borrower's walls, a
+        // 24-cell square ring 3 cells inside it, with the corner at high i, j open over 8 cells
+        // of each side.
+        let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 1.0], 0.1, 1.0, 0);
+        let mask = |on: &dyn Fn(usize, usize) -> bool| mask_of(&l, on);
+        let inside = |a: usize, b: usize| {
+            move |i: usize, j: usize| (a..b).contains(&i) && (a..b).contains(&j)
+        };
+        let lender = inside(5, 35);
+        let walls = |i: usize, j: usize| {
+            inside(8, 32)(i, j) && !inside(9, 31)(i, j) && !(i >= 24 && j >= 24)
+        };
+        let mut region = mask(&lender);
+        trim_beyond_walls(&l, &mask(&walls), &mut region);
+        let kept = |i: usize, j: usize| {
+            let c = j * l.nx + i;
+            region[c / 64] >> (c % 64) & 1 == 1
+        };
+        // Beyond the walled sides the rim is gone; inside the walls and at the open corner,
+        // nothing is.
+        assert!((5..35).all(|t| !kept(t.min(20), 5) && !kept(6, t.min(20))));
+        assert!((9..31).all(|i| (9..31).all(|j| kept(i, j))));
+        assert!(kept(33, 33) && kept(31, 34));
+        let count = region.iter().map(|w| w.count_ones()).sum::<u32>();
+        assert!(
+            (24 * 24..=24 * 24 + 2 * 3 * 11 + 9).contains(&(count as usize)),
+            "{count}"
+        );
+    }
+
     #[test]
     fn a_hull_covers_a_rectangle_of_cells_exactly() {
         let l = Lattice::covering([0.0, 0.0, 0.0], [2.0, 2.0, 1.0], 0.1, 1.0, 0);
-        let mask = |on: &dyn Fn(usize, usize) -> bool| {
-            let mut m = vec![0u64; l.plane().div_ceil(64)];
-            for c in (0..l.plane()).filter(|&c| on(c % l.nx, c / l.nx)) {
-                m[c / 64] |= 1 << (c % 64);
-            }
-            m
-        };
+        let mask = |on: &dyn Fn(usize, usize) -> bool| mask_of(&l, on);
         let rect = mask(&|i, j| (3..10).contains(&i) && (5..9).contains(&j));
         assert!((hull_cells(&l, &rect) - 28.0).abs() < 1e-9);
         assert!((hull_cells(&l, &mask(&|i, j| i == 4 && j == 4)) - 1.0).abs() < 1e-9);
