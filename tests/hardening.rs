@@ -465,8 +465,9 @@ fn converting(input: &Path, target: &Path) -> std::process::Child {
     child
 }
 
-/// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run is removed by the next
-/// write into its folder (other files are not); SIGTERM and SIGINT remove the partial output and
+/// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run (an output, the
+/// cleaning's tiles folder, its kept log) is removed by the next write into its folder (other
+/// files are not); SIGTERM and SIGINT remove the partial output and
 /// exit 143 and 130; a failed run leaves no empty output folder.
 #[test]
 fn nothing_is_left_behind() {
@@ -482,6 +483,18 @@ fn nothing_is_left_behind() {
         .unwrap()
         .set_modified(hour_ago)
         .unwrap();
+    // The cleaning's tiles folder and kept log of a run killed by kill -9.
+    let tiles = out.join(".zedi-tiles-Ef34Gh.part");
+    std::fs::create_dir(&tiles).unwrap();
+    std::fs::write(tiles.join("tile-0.bin"), vec![0u8; 4096]).unwrap();
+    let kept = out.join(".zedi-kept-Ij56Kl.part");
+    std::fs::write(&kept, vec![0u8; 4096]).unwrap();
+    for old in [&tiles, &kept] {
+        std::fs::File::open(old)
+            .unwrap()
+            .set_modified(hour_ago)
+            .unwrap();
+    }
     let other = out.join(".zedi-notes.txt");
     std::fs::write(&other, "mine").unwrap();
     let xyz = d.path().join("in.xyz");
@@ -491,6 +504,8 @@ fn nothing_is_left_behind() {
     let r = zedi(&["convert", s(&small), s(&out.join("small.ply"))]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
     assert!(!stale.exists(), "the stale part is removed");
+    assert!(!tiles.exists(), "the stale tiles folder is removed");
+    assert!(!kept.exists(), "the stale kept log is removed");
     assert!(other.exists(), "other files are kept");
 
     for (signal, code) in [("TERM", 143), ("INT", 130)] {

@@ -111,10 +111,14 @@ impl Kept {
         let log = match spill {
             None => Log::Memory(Vec::with_capacity(expected.saturating_mul(rec))),
             Some(dir) => {
+                // Named as a part, so that the next run into the folder removes it after a
+                // kill -9.
                 let file = tempfile::Builder::new()
-                    .prefix("zedi-kept")
+                    .prefix(&format!("{}kept-", crate::io::guard::PART_PREFIX))
+                    .suffix(crate::io::guard::PART_SUFFIX)
                     .tempfile_in(dir)
                     .map_err(|e| Error::io(dir, e))?;
+                crate::io::guard::hold_part(file.as_file());
                 let w = file.reopen().map_err(|e| Error::io(file.path(), e))?;
                 Log::Disk {
                     _cleanup: crate::io::guard::Cleanup::file(file.path()),

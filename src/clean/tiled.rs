@@ -151,6 +151,8 @@ enum Store {
 struct Folder {
     dir: tempfile::TempDir,
     _cleanup: crate::io::guard::Cleanup,
+    /// The folder opened and locked while it is used (`guard::hold_part`).
+    _held: Option<std::fs::File>,
 }
 
 impl Folder {
@@ -189,17 +191,26 @@ impl TileWriter {
         dir: Option<&std::path::Path>,
         buffer_bytes: usize,
     ) -> Result<TileWriter> {
+        // Named as a part, so that the next run into the folder removes it after a kill -9.
+        let prefix = format!("{}tiles-", crate::io::guard::PART_PREFIX);
+        let mut b = tempfile::Builder::new();
+        b.prefix(&prefix).suffix(crate::io::guard::PART_SUFFIX);
         let tmp = match dir {
-            Some(d) => tempfile::Builder::new().prefix("zedi-tiles").tempdir_in(d),
-            None => tempfile::Builder::new().prefix("zedi-tiles").tempdir(),
+            Some(d) => b.tempdir_in(d),
+            None => b.tempdir(),
         }
         .map_err(|e| Error::io(dir.map_or_else(std::env::temp_dir, PathBuf::from), e))?;
+        let held = std::fs::File::open(tmp.path()).ok();
+        if let Some(f) = &held {
+            crate::io::guard::hold_part(f);
+        }
         let per_tile = (buffer_bytes / grid.tiles().max(1)).clamp(16 * REC, 1 << 16);
         Ok(TileWriter {
             grid,
             store: Store::Disk(Folder {
                 _cleanup: crate::io::guard::Cleanup::tree(tmp.path()),
                 dir: tmp,
+                _held: held,
             }),
             counts: vec![0; grid.tiles()],
             pending: vec![Vec::new(); grid.tiles()],

@@ -313,17 +313,18 @@ pub const PART_PREFIX: &str = ".zedi-";
 /// See [`PART_PREFIX`].
 pub const PART_SUFFIX: &str = ".part";
 
-/// Holds an advisory lock on a partial file while it is written, so that [`sweep_parts`] in
-/// another process knows it is live.
+/// Holds an advisory lock on a partial file (or folder, opened as a file) while it is written,
+/// so that [`sweep_parts`] in another process knows it is live.
 pub fn hold_part(f: &std::fs::File) {
     // Failure only means no lock: the file is then protected by its age alone.
     let _ = f.try_lock();
 }
 
-/// Removes the partial files of zedi's own naming (`.zedi-*.part`) in `dir` that no live run
-/// holds: those of runs killed before (kill -9, a crash, a power cut). A file is left alone while
-/// it is locked or younger than two seconds (a writer that created it and has yet to lock it).
-/// Returns the bytes removed.
+/// Removes the partial files and folders of zedi's own naming (`.zedi-*.part`: outputs being
+/// written, spills, the cleaning's tiles and kept log) in `dir` that no live run holds: those of
+/// runs killed before (kill -9, a crash, a power cut). One is left alone while it is locked or
+/// younger than two seconds (a writer that created it and has yet to lock it). Returns the bytes
+/// removed.
 pub fn sweep_parts(dir: &Path) -> u64 {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return 0;
@@ -344,11 +345,31 @@ pub fn sweep_parts(dir: &Path) -> u64 {
             .ok()
             .and_then(|t| t.elapsed().ok())
             .is_some_and(|age| age.as_secs() >= 2);
-        if m.is_file() && old && unheld(&path) && std::fs::remove_file(&path).is_ok() {
+        if !old || !unheld(&path) {
+            continue;
+        }
+        if m.is_file() && std::fs::remove_file(&path).is_ok() {
             freed += m.len();
+        } else if m.is_dir() {
+            let bytes = tree_bytes(&path);
+            if std::fs::remove_dir_all(&path).is_ok() {
+                freed += bytes;
+            }
         }
     }
     freed
+}
+
+/// Bytes of the files directly in the folder `dir` (zedi's part folders hold no others).
+fn tree_bytes(dir: &Path) -> u64 {
+    std::fs::read_dir(dir).map_or(0, |entries| {
+        entries
+            .flatten()
+            .filter_map(|e| e.metadata().ok())
+            .filter(|m| m.is_file())
+            .map(|m| m.len())
+            .sum()
+    })
 }
 
 /// True when no process holds the lock of [`hold_part`] on `path`.
