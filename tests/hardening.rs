@@ -1144,8 +1144,9 @@ const ORDER_BOUND_PP: f64 = 0.5;
 /// decompressor held 437 MB and took 3 s for its 300 points; 4 054 449 232 asked for 98 GiB), a
 /// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
 /// guard), a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
-/// panicked allocating them; a smaller excess would have aborted the process), and a COPC file
-/// whose chunk's layer sizes exceed the chunk.
+/// panicked allocating them; a smaller excess would have aborted the process), a COPC file
+/// whose chunk's layer sizes exceed the chunk, and an E57 file whose data offset overflowed the
+/// reader's bound on what it allocates.
 #[test]
 fn fuzz_findings_are_one_line_errors() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
@@ -1173,6 +1174,13 @@ fn fuzz_findings_are_one_line_errors() {
         (
             "laz-layer-of-30-gb.copc.laz",
             "LAZ chunk 1: its layers declare 30064827685 bytes, more than the 19903 the chunk holds",
+        ),
+        // An E57 file whose scan's data offset is near 2⁶⁴: working out what its packets would
+        // make the crate allocate overflowed (a panic with overflow checks, a wrapped offset
+        // without).
+        (
+            "e57-data-offset-overflow.e57",
+            "Section ID of the compressed vector section header is not 1",
         ),
     ] {
         let r = zedi(&["info", s(&data.join(name))]);

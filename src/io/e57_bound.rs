@@ -36,9 +36,10 @@ const XML_ATTRIBUTE_BYTES: u64 = 48;
 /// The crate's largest XML section.
 const MAX_XML: u64 = 50 << 20;
 
-/// The file offset of logical (checksum-free) byte `l`.
-fn physical(l: u64) -> u64 {
-    l / PAYLOAD * PAGE + l % PAYLOAD
+/// The file offset of logical (checksum-free) byte `l`, `None` beyond what a u64 holds (a
+/// hostile offset).
+fn physical(l: u64) -> Option<u64> {
+    (l / PAYLOAD).checked_mul(PAGE)?.checked_add(l % PAYLOAD)
 }
 
 /// The logical offset of file offset `p` (as the crate's `seek_physical` takes it).
@@ -50,7 +51,8 @@ fn logical(p: u64) -> u64 {
 fn read<const N: usize>(file: &[u8], l: u64) -> Option<[u8; N]> {
     let mut out = [0u8; N];
     for (k, b) in out.iter_mut().enumerate() {
-        *b = *file.get(usize::try_from(physical(l + k as u64)).ok()?)?;
+        let at = physical(l.checked_add(k as u64)?)?;
+        *b = *file.get(usize::try_from(at).ok()?)?;
     }
     Some(out)
 }
@@ -76,7 +78,10 @@ pub(crate) fn xml_cost(file: &[u8]) -> Option<Result<XmlCost, String>> {
         return None; // the crate refuses it before allocating
     }
     let start = logical(at);
-    let end = physical(start + len);
+    let end = start
+        .checked_add(len)
+        .and_then(physical)
+        .unwrap_or(u64::MAX);
     if at >= file.len() as u64 || end > file.len() as u64 {
         return Some(Err(format!(
             "its XML section ({len} bytes at offset {at}) runs past the end of the file ({} bytes): truncated or a lying header",
@@ -155,26 +160,26 @@ pub(crate) fn decode_cost(file: &[u8], pc: &PointCloud) -> Result<u64, String> {
         };
         match kind {
             0 => {
-                let Some(h) = read::<15>(file, at + 1) else {
+                let Some(h) = read::<15>(file, at.saturating_add(1)) else {
                     break;
                 };
-                at += 16 + u16_at(&h, 1) + 1;
+                at = at.saturating_add(16 + u16_at(&h, 1) + 1);
             }
             2 => {
-                let Some(h) = read::<3>(file, at + 1) else {
+                let Some(h) = read::<3>(file, at.saturating_add(1)) else {
                     break;
                 };
-                at += 4 + u16_at(&h, 1) + 1;
+                at = at.saturating_add(4 + u16_at(&h, 1) + 1);
             }
             1 => {
-                let Some(h) = read::<5>(file, at + 1) else {
+                let Some(h) = read::<5>(file, at.saturating_add(1)) else {
                     break;
                 };
                 if u16_at(&h, 3) as usize != n {
                     break; // the crate stops here with an error
                 }
                 for (k, b) in sizes.iter_mut().enumerate() {
-                    let Some([v]) = read::<1>(file, at + 6 + k as u64) else {
+                    let Some([v]) = read::<1>(file, at.saturating_add(6 + k as u64)) else {
                         return Ok(peak);
                     };
                     *b = v;
@@ -183,9 +188,9 @@ pub(crate) fn decode_cost(file: &[u8], pc: &PointCloud) -> Result<u64, String> {
                 for (i, s) in stream_bits.iter_mut().enumerate() {
                     let len = u16_at(&sizes, 2 * i);
                     body += len;
-                    *s += 8 * len;
+                    *s = s.saturating_add(8 * len);
                 }
-                at += 6 + 2 * n as u64 + body;
+                at = at.saturating_add(6 + 2 * n as u64 + body);
                 // Values unpacked per field; a constant field's queue is filled to the shortest.
                 let unpacked: Vec<Option<u64>> = stream_bits
                     .iter()
@@ -193,14 +198,21 @@ pub(crate) fn decode_cost(file: &[u8], pc: &PointCloud) -> Result<u64, String> {
                     .map(|(s, &b)| s.checked_div(b))
                     .collect();
                 let complete = unpacked.iter().flatten().copied().min().unwrap_or(0);
-                let queued: u64 = unpacked.iter().map(|v| v.unwrap_or(complete) - made).sum();
+                let queued = unpacked
+                    .iter()
+                    .map(|v| v.unwrap_or(complete) - made)
+                    .fold(0u64, u64::saturating_add);
                 let new_points = complete - made;
-                peak = peak.max(2 * queued * value + 2 * new_points * point);
+                let held = queued
+                    .saturating_mul(2)
+                    .saturating_mul(value)
+                    .saturating_add(new_points.saturating_mul(2 * point));
+                peak = peak.max(held);
                 made = complete;
             }
             _ => break,
         }
-        at = at.div_ceil(4) * 4;
+        at = at.div_ceil(4).saturating_mul(4);
     }
     Ok(peak)
 }
@@ -212,9 +224,10 @@ mod tests {
     #[test]
     fn logical_and_physical_offsets_invert() {
         for l in [0, 1, 1019, 1020, 1021, 5000, 1 << 40] {
-            assert_eq!(logical(physical(l)), l);
+            assert_eq!(logical(physical(l).unwrap()), l);
         }
-        assert_eq!(physical(1020), 1024);
+        assert_eq!(physical(1020), Some(1024));
+        assert_eq!(physical(u64::MAX), None);
         assert_eq!(logical(1024), 1020);
     }
 
