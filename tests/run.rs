@@ -546,7 +546,7 @@ fn a_stopped_run_leaves_no_spill() {
         laz.to_str().unwrap(),
     ]);
     assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
-    for (extra, wait_for) in [(None, ".zedi-spill-"), (Some("--spill"), "zedi-tiles")] {
+    for (extra, wait_for) in [(None, ".zedi-spill-"), (Some("--spill"), ".zedi-tiles-")] {
         let out = dir.path().join("out");
         std::fs::create_dir(&out).unwrap();
         let mut child = std::process::Command::new(zedi_bin())
