@@ -183,7 +183,7 @@ impl Sections {
             out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
         }
         // Band cells without points (bridged gaps, small holes in a face): as their neighbours
-        // with points, read before any of them is filled in.
+        // with points, read before any of them is filled in; solid when they lie inside it.
         let (nxu, nyu) = (l.nx, l.ny);
         let fill: Vec<(usize, f32)> = (0..l.plane())
             .filter(|c| out[*c] == NO_POINTS)
@@ -199,7 +199,24 @@ impl Sections {
                         }
                     }
                 }
-                (c, if n > 0 { sum / n as f32 } else { 0.5 })
+                // Inside the solid: interior directly above and below, and no exterior
+                // around it in its slab (a cell the closing grew the band over, between a
+                // sparse ring's cells).
+                let inside = [ki - 1, ki + 1]
+                    .iter()
+                    .all(|&kk| self.label(kk, c) == INTERIOR)
+                    && (j.saturating_sub(1)..=(j + 1).min(nyu - 1)).all(|jj| {
+                        (i.saturating_sub(1)..=(i + 1).min(nxu - 1))
+                            .all(|ii| self.label(ki, jj * nxu + ii) != EXTERIOR)
+                    });
+                let w = if inside {
+                    1.0
+                } else if n > 0 {
+                    sum / n as f32
+                } else {
+                    0.5
+                };
+                (c, w)
             })
             .collect();
         for (c, w) in fill {
@@ -1502,6 +1519,44 @@ mod tests {
         let v = o.finish();
         let s = Sections::new(&v, 1, 1.0);
         (v, s)
+    }
+
+    /// A band cell without points is as solid as the band cells around it (½ with none that
+    /// holds points), except where it lies inside the solid (interior directly above and below,
+    /// no exterior beside it): there it is solid.
+    #[test]
+    fn a_band_cell_inside_the_solid_is_solid() {
+        let (v, s) = square_sections(|_, _| false);
+        let l = v.lattice;
+        // A 3 × 3 block amid the square, where no slab holds points: band in the middle slab;
+        // its centre interior in the slab below, and in the slab above when `above`.
+        let (i, j) = (l.nx / 2, l.ny / 2);
+        let centre = j * l.nx + i;
+        let weight = |above: bool| {
+            let mut s = s.clone();
+            s.update_slabs(|k, band, interior| {
+                (k <= 2).then(|| {
+                    for c in
+                        (j - 1..=j + 1).flat_map(|jj| (i - 1..=i + 1).map(move |ii| jj * l.nx + ii))
+                    {
+                        let (w, b) = (c / 64, 1u64 << (c % 64));
+                        let solid = k != 1 && c == centre && (k == 0 || above);
+                        band[w] = if k == 1 { band[w] | b } else { band[w] & !b };
+                        interior[w] = if solid {
+                            interior[w] | b
+                        } else {
+                            interior[w] & !b
+                        };
+                    }
+                    0.0
+                })
+            });
+            let mut w = Vec::new();
+            s.weights(&v, 1, &mut w);
+            w[centre]
+        };
+        assert_eq!(weight(true), 1.0);
+        assert_eq!(weight(false), 0.5);
     }
 
     /// The middle slab's area of `square_sections`.
