@@ -115,6 +115,21 @@ impl Sections {
         }
     }
 
+    /// Whether cell `c` of slab `k` lies inside the solid: interior directly above and below it,
+    /// and no exterior among its 8 neighbours in its slab (a cell the closing grew the band
+    /// over, between a sparse ring's cells).
+    fn inside_solid(&self, k: isize, c: usize) -> bool {
+        let (nx, ny) = (self.lattice.nx, self.lattice.ny);
+        let (i, j) = (c % nx, c / nx);
+        [k - 1, k + 1]
+            .iter()
+            .all(|&kk| self.label(kk, c) == INTERIOR)
+            && (j.saturating_sub(1)..=(j + 1).min(ny - 1)).all(|jj| {
+                (i.saturating_sub(1)..=(i + 1).min(nx - 1))
+                    .all(|ii| self.label(k, jj * nx + ii) != EXTERIOR)
+            })
+    }
+
     /// Solid fraction of every cell of slab `k`, written into `out` (one per cell); returns
     /// their sum (the section's area in cells).
     pub fn weights(&self, v: &Voxels, k: usize, out: &mut Vec<f32>) -> f64 {
@@ -199,17 +214,7 @@ impl Sections {
                         }
                     }
                 }
-                // Inside the solid: interior directly above and below, and no exterior
-                // around it in its slab (a cell the closing grew the band over, between a
-                // sparse ring's cells).
-                let inside = [ki - 1, ki + 1]
-                    .iter()
-                    .all(|&kk| self.label(kk, c) == INTERIOR)
-                    && (j.saturating_sub(1)..=(j + 1).min(nyu - 1)).all(|jj| {
-                        (i.saturating_sub(1)..=(i + 1).min(nxu - 1))
-                            .all(|ii| self.label(ki, jj * nxu + ii) != EXTERIOR)
-                    });
-                let w = if inside {
+                let w = if self.inside_solid(ki, c) {
                     1.0
                 } else if n > 0 {
                     sum / n as f32
