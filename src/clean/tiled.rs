@@ -972,6 +972,28 @@ mod tests {
         }
     }
 
+    /// The tiles are worked on in any order, but their results are applied in tile order: the
+    /// sets' representatives (which name the clusters) and the distances are the same whatever
+    /// the number of tiles at once, down to one at a time on the caller's thread.
+    #[test]
+    fn results_do_not_depend_on_how_many_tiles_run_at_once() {
+        let pts = cloud(4);
+        let ids: Vec<u32> = (0..pts.len() as u32).collect();
+        let keep = vec![true; pts.len()];
+        for t in [Tiled::new(pts.clone(), ids, 0.7), spilled(&pts, 0.31)] {
+            assert!(t.tiles() > 8);
+            let roots = |batch: usize| t.cluster_sets(0.17, &keep, batch).unwrap().roots();
+            let finer = roots(1);
+            let coarse = |batch: usize| t.coarsen_sets(0.34, &keep, batch, &finer).unwrap().roots();
+            let d = |batch: usize| t.mean_distances(8, 0.5, batch).unwrap();
+            for batch in [2, 3, 7, 64] {
+                assert_eq!(roots(batch), finer, "batch {batch}: sets");
+                assert_eq!(coarse(batch), coarse(1), "batch {batch}: coarsened sets");
+                assert_eq!(d(batch), d(1), "batch {batch}: distances");
+            }
+        }
+    }
+
     #[test]
     fn spilled_tiles_read_back() {
         let pts = cloud(1);
