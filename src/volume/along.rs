@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{dilate, on_edge, Sections};
+use super::section::{bit, dilate, on_edge, Sections};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone. A
 /// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
@@ -227,11 +227,6 @@ fn fill(region: &[usize], (band, interior): (&mut [u64], &mut [u64]), narrowest:
     added
 }
 
-/// Whether cell `c` is set in the bit mask `m`.
-fn bit(m: &[u64], c: usize) -> bool {
-    m[c / 64] >> (c % 64) & 1 == 1
-}
-
 /// Cells without points that the exterior does not reach when the scanned cells and the
 /// reference's `outline` are walls (the flood goes round both grown by a cell, and is grown
 /// back by one, as the sections' own flood does).
@@ -360,6 +355,7 @@ mod tests {
         inset: f64,
         specks: &[[f64; 2]],
     ) -> (f64, f64, bool) {
+        assert!(inset < 2.0, "an inset of {inset} leaves no square");
         let r = inset..4.0 - inset;
         let take_inset = |[x, y]: [f64; 2], band: bool, interior: bool| {
             let inner = inset > 0.0 && r.contains(&x) && r.contains(&y) && !band;

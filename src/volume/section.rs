@@ -347,7 +347,6 @@ fn hull_cells(l: &Lattice, mask: &[u64]) -> f64 {
 /// the rim and it is kept.
 fn trim_beyond_walls(l: &Lattice, band: &[u64], region: &mut [u64]) {
     let (nx, ny) = (l.nx, l.ny);
-    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
     let cells: Vec<usize> = (0..l.plane()).filter(|&c| bit(region, c)).collect();
     if cells.is_empty() {
         return;
@@ -533,7 +532,6 @@ const FOLLOWED: f64 = 0.5;
 /// of a cell of `band` (bit masks of one slab of `l`).
 fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
     let (nx, ny) = (l.nx, l.ny);
-    let bit = |m: &[u64], c: usize| m[c / 64] >> (c % 64) & 1 == 1;
     let own: Vec<u8> = (0..l.plane()).map(|c| u8::from(bit(band, c))).collect();
     let mut near = vec![0u8; l.plane()];
     dilate(&own, &mut near, nx, ny, 2);
@@ -545,6 +543,11 @@ fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
         }
     }
     hit as f64 / outline.max(1) as f64
+}
+
+/// Whether cell `c` is set in the bit mask `m`.
+pub(super) fn bit(m: &[u64], c: usize) -> bool {
+    m[c / 64] >> (c % 64) & 1 == 1
 }
 
 /// Whether cell `c` of the bit mask `mask` (one slab of `l`) has a 4-neighbour outside it or
