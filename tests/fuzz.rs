@@ -106,7 +106,7 @@ fn fuzz_seeds_are_valid_inputs() {
         assert!(!v.is_empty(), "{t}");
         v
     };
-    for t in ["ply", "las", "text", "e57"] {
+    for t in ["ply", "las", "laz", "text", "e57"] {
         for f in files(t) {
             let b = std::fs::read(&f).unwrap();
             let name = format!("seed.{}", f.extension().unwrap().to_str().unwrap());

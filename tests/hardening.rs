@@ -1145,8 +1145,8 @@ const ORDER_BOUND_PP: f64 = 0.5;
 /// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
 /// guard), a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
 /// panicked allocating them; a smaller excess would have aborted the process), a COPC file
-/// whose chunk's layer sizes exceed the chunk, and an E57 file whose data offset overflowed the
-/// reader's bound on what it allocates.
+/// whose chunk's layer sizes exceed the chunk, a LAS file whose point count overflows its extent,
+/// and an E57 file whose data offset overflowed the reader's bound on what it allocates.
 #[test]
 fn fuzz_findings_are_one_line_errors() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/fuzz");
@@ -1174,6 +1174,12 @@ fn fuzz_findings_are_one_line_errors() {
         (
             "laz-layer-of-30-gb.copc.laz",
             "LAZ chunk 1: its layers declare 30064827685 bytes, more than the 19903 the chunk holds",
+        ),
+        // A LAS 1.4 header declaring 9·10^18 points: the `las` crate multiplied the count by the
+        // record length unchecked (a panic with overflow checks, a wrapped extent without).
+        (
+            "las-point-count-overflow.las",
+            "bad LAS header: 8970044557815185929 points of 40 bytes each cannot fit in any file",
         ),
         // An E57 file whose scan's data offset is near 2⁶⁴: working out what its packets would
         // make the crate allocate overflowed (a panic with overflow checks, a wrapped offset

@@ -77,6 +77,7 @@ impl LasSource {
         let path = map.path().to_path_buf();
         check_chunk_table(map.bytes(), &path)?;
         check_evlrs(map.bytes(), &path)?;
+        check_point_extent(map.bytes(), &path)?;
         let reader = read_header(&map, &path)?;
         let every = every_evlr(reader.header(), map.bytes(), &path)?;
         let header = every.as_ref().unwrap_or(reader.header());
@@ -719,6 +720,36 @@ fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Checks that the records the header declares end at an offset a file can have. The `las`
+/// crate multiplies the point count by the record length unchecked: a count of 9·10^18 (found
+/// by fuzzing) overflowed, a panic in a build with overflow checks and a wrapped extent in one
+/// without.
+fn check_point_extent(bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let Ok(h) = las::raw::Header::read_from(bytes) else {
+        return Ok(());
+    };
+    // The count the crate multiplies: the legacy field, or LAS 1.4's when that is 0.
+    let legacy = u64::from(h.number_of_point_records);
+    let n = match h.large_file {
+        Some(lf) if legacy == 0 => lf.number_of_point_records,
+        _ => legacy,
+    };
+    let len = h.point_data_record_length;
+    match n
+        .checked_mul(u64::from(len))
+        .and_then(|b| b.checked_add(u64::from(h.offset_to_point_data)))
+    {
+        Some(_) => Ok(()),
+        None => Err(Error::malformed(
+            path,
+            format!(
+                "bad LAS header: {n} points of {len} bytes each cannot fit in any file ({} bytes here)",
+                bytes.len()
+            ),
+        )),
+    }
 }
 
 /// Points per decompression call: the largest multiple of (LAZ chunk size × threads) that fits

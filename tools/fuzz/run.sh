@@ -3,7 +3,7 @@
 # given), on one core at the lowest priority. Findings land in corpus/TARGET/default/crashes (and hangs); a second run
 # resumes from corpus/TARGET.
 #
-#   tools/fuzz/run.sh TARGET [EXECS [SECONDS]]   TARGET: ply las text e57 catalog profile drawing survey
+#   tools/fuzz/run.sh TARGET [EXECS [SECONDS]]   TARGET: ply las laz text e57 catalog profile drawing survey
 set -eu
 cd "$(dirname "$0")"
 target=$1

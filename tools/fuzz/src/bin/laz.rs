@@ -1,0 +1,19 @@
+//! LAZ and COPC: the LASzip VLR, the chunk table and the compressed records, through the
+//! stream; COPC also through a bounded read (its hierarchy, its nodes). The first byte picks
+//! the name `.las`/`.laz` (detection is by content) and the chunk size.
+fn main() {
+    let dir = zedi_fuzz::scratch();
+    afl::fuzz_nohook!(|data: &[u8]| {
+        let Some((&pick, bytes)) = data.split_first() else {
+            return;
+        };
+        let name = if pick & 1 == 0 { "f.las" } else { "f.laz" };
+        let path = zedi_fuzz::put(&dir, name, bytes);
+        // Both reads from one opening: a second would check and sample the same bytes again.
+        let Ok(source) = zedi::io::open(&path) else {
+            return;
+        };
+        zedi_fuzz::stream_all(source.as_ref(), 1 + usize::from(pick >> 1));
+        zedi_fuzz::read_copc_within(source.as_ref(), 1 + usize::from(pick >> 1));
+    });
+}
