@@ -465,6 +465,32 @@ fn converting(input: &Path, target: &Path) -> std::process::Child {
     child
 }
 
+/// Nothing outside the output's folder: a cleaning that spills writes its tiles and kept points
+/// beside its output, not into TMPDIR (here a folder that does not exist, which failed it), and
+/// leaves only its output there.
+#[test]
+fn a_spilling_clean_writes_only_beside_its_output() {
+    let d = tempfile::tempdir().unwrap();
+    synth_scene(d.path(), "s.ply", &["--points", "100000"]);
+    let folder = d.path().join("o");
+    std::fs::create_dir(&folder).unwrap();
+    let out = folder.join("c.ply");
+    let r = std::process::Command::new(zedi_bin())
+        .env("TMPDIR", d.path().join("no-such-folder"))
+        .args(["-q", "clean", s(&d.path().join("s.ply")), "--out", s(&out)])
+        .args(["--spill", "--json"])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(report["memory"]["spilled"], true);
+    let left: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("c.ply")]);
+}
+
 /// Item 12: nothing left behind. A stale `.zedi-*.part` of a killed run (an output, the
 /// cleaning's tiles folder, its kept log) is removed by the next write into its folder (other
 /// files are not); SIGTERM and SIGINT remove the partial output and

@@ -112,7 +112,8 @@ impl Kept {
             None => Log::Memory(Vec::with_capacity(expected.saturating_mul(rec))),
             Some(dir) => {
                 // Named as a part, so that the next run into the folder removes it after a
-                // kill -9.
+                // kill -9, as this one removes those it finds.
+                crate::io::guard::sweep_parts(dir);
                 let file = tempfile::Builder::new()
                     .prefix(&format!("{}kept-", crate::io::guard::PART_PREFIX))
                     .suffix(crate::io::guard::PART_SUFFIX)

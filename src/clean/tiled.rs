@@ -191,15 +191,16 @@ impl TileWriter {
         dir: Option<&std::path::Path>,
         buffer_bytes: usize,
     ) -> Result<TileWriter> {
-        // Named as a part, so that the next run into the folder removes it after a kill -9.
+        // Named as a part, so that the next run into the folder removes it after a kill -9, as
+        // this one removes those it finds (TMPDIR included).
+        let dir = dir.map_or_else(std::env::temp_dir, PathBuf::from);
+        crate::io::guard::sweep_parts(&dir);
         let prefix = format!("{}tiles-", crate::io::guard::PART_PREFIX);
-        let mut b = tempfile::Builder::new();
-        b.prefix(&prefix).suffix(crate::io::guard::PART_SUFFIX);
-        let tmp = match dir {
-            Some(d) => b.tempdir_in(d),
-            None => b.tempdir(),
-        }
-        .map_err(|e| Error::io(dir.map_or_else(std::env::temp_dir, PathBuf::from), e))?;
+        let tmp = tempfile::Builder::new()
+            .prefix(&prefix)
+            .suffix(crate::io::guard::PART_SUFFIX)
+            .tempdir_in(&dir)
+            .map_err(|e| Error::io(&dir, e))?;
         let held = std::fs::File::open(tmp.path()).ok();
         if let Some(f) = &held {
             crate::io::guard::hold_part(f);

@@ -409,8 +409,9 @@ pub(crate) struct CleanOptions {
     #[arg(long, value_name = "M")]
     pub(crate) tile: Option<f64>,
 
-    /// Memory budget, 1M–1P, e.g. 256M or 1G: tiles are sized to fit it, and spilled to a
-    /// temporary folder (TMPDIR) when the candidates do not fit in memory. `zedi hough` and
+    /// Memory budget, 1M–1P, e.g. 256M or 1G: tiles are sized to fit it, and spilled when the
+    /// candidates do not fit in memory: into the output's folder (`zedi clean`: --out's;
+    /// `zedi run`, `zedi survey`: --out), or TMPDIR for `zedi hough --clean`. `zedi hough` and
     /// `zedi run --hough` also hold each Hough transform's accumulator and points to it (the
     /// transform refuses to start above it).
     #[arg(long, value_name = "SIZE", default_value = "1G")]

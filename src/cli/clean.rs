@@ -45,7 +45,9 @@ pub(crate) fn run(g: &Global, a: &CleanArgs) -> Result<()> {
     let source = zedi::io::open(&a.input)?;
     source.meta().warnings.iter().for_each(|w| g.warn(w));
     let units = cloud_units(g, &a.opts.units, source.meta().srs.as_ref())?;
-    let params = clean_params(&a.opts, &units)?;
+    let mut params = clean_params(&a.opts, &units)?;
+    // Spilled tiles and kept points go beside the output: nothing outside its folder.
+    params.spill_dir = Some(folder_of(&a.out));
     // Two passes to clean, a third to write.
     progress::plan_passes(3);
     let copc = within_roi(g, source.as_ref(), &asked)?;
@@ -370,4 +372,12 @@ pub(crate) fn parse_vector(s: &str) -> Option<[f64; 3]> {
 /// a usage error when SIZE is not a size in range.
 pub(crate) fn memory_option(size: &str) -> Result<u64> {
     zedi::limits::memory_bytes(size).map_err(|m| Usage(m).into())
+}
+
+/// The folder a file `path` is written in (`.` for a bare name).
+pub(crate) fn folder_of(path: &std::path::Path) -> std::path::PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    }
 }

@@ -608,7 +608,9 @@ fn measure(
             here.told.push(w);
         }
     }
-    let (params, parameters) = p.options.params(&units, a.view_points)?;
+    let (mut params, parameters) = p.options.params(&units, a.view_points)?;
+    // The cleaning's own spill goes beside the mosaics' (in --out), not to TMPDIR.
+    params.clean.spill_dir = spill.parent().map(Path::to_path_buf);
     // The spill file's name means nothing to the user.
     let name = spill.display().to_string();
     let source = zedi::io::open(spill)?;
