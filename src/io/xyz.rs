@@ -187,140 +187,211 @@ fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
     })
 }
 
-impl XyzSource {
-    /// Looks at the first lines: header, columns, colour depth, decimals. With `pts`, the file
-    /// is Leica PTS: count lines are skipped and the fourth column is intensity.
-    pub fn open(map: Arc<Map>, pts: bool) -> Result<XyzSource> {
-        let path = map.path().to_path_buf();
-        let bytes = map.bytes();
+/// What the first lines of a text cloud show: where its points start, its header line and the
+/// values of up to [`SNIFF_LINES`] data lines.
+struct Sniff {
+    /// Byte offset and line index of the first data line.
+    data_start: Option<(usize, u64)>,
+    /// PTS: where the first count line is (the decoder checks every scan against its count).
+    count_start: Option<(usize, u64)>,
+    /// The header line's names, lower case, without a leading `//` or `#`.
+    header: Option<Vec<String>>,
+    /// Each sniffed data line's values and the decimals of each.
+    rows: Vec<(Vec<f64>, Vec<u8>)>,
+}
+
+impl Sniff {
+    /// Reads the first lines of `bytes`; `pts` skips count lines.
+    fn read(bytes: &[u8], pts: bool, path: &Path) -> Result<Sniff> {
         // A UTF-8 byte order mark (Windows exports) is not part of the first line.
         let body = if bytes.starts_with(b"\xEF\xBB\xBF") {
             3
         } else {
             0
         };
-        let mut data_start = None;
-        let mut data_line = 0;
-        let mut header: Option<Vec<String>> = None;
-        let mut rows: Vec<(Vec<f64>, Vec<u8>)> = Vec::new();
-        // PTS: where the first count line is (the decoder checks every scan against its count).
-        let mut count_start = None;
+        let mut sniff = Sniff {
+            data_start: None,
+            count_start: None,
+            header: None,
+            rows: Vec::new(),
+        };
         for (n, (start, line)) in lines(&bytes[body..]).enumerate() {
             if is_comment(line) {
                 continue;
             }
             if pts && is_count_line(line) {
-                if data_start.is_none() && count_start.is_none() {
-                    count_start = Some((body + start, n as u64));
+                if sniff.data_start.is_none() && sniff.count_start.is_none() {
+                    sniff.count_start = Some((body + start, n as u64));
                 }
                 continue;
             }
             if line.len() > MAX_LINE {
-                return Err(long_line(&path, n as u64 + 1, line.len()));
+                return Err(long_line(path, n as u64 + 1, line.len()));
             }
-            let toks: Vec<&[u8]> = tokens(line).collect();
-            let nums: Option<Vec<f64>> = toks.iter().map(|t| parse_number(t)).collect();
-            match nums {
-                Some(v) if v.len() >= 3 => {
-                    if data_start.is_none() {
-                        data_start = Some(body + start);
-                        data_line = n as u64;
-                    }
-                    let decimals = toks.iter().map(|t| decimals_of(t)).collect();
-                    rows.push((v, decimals));
-                }
-                _ if data_start.is_none() && header.is_none() => {
-                    header = Some(
-                        toks.iter()
-                            .map(|t| {
-                                String::from_utf8_lossy(t)
-                                    .trim_start_matches(['/', '#'])
-                                    .to_lowercase()
-                            })
-                            .collect(),
-                    );
-                }
-                _ => {
-                    return Err(Error::malformed(
-                        &path,
-                        format!(
-                            "line {}: expected at least three numbers (x y z), found '{}'",
-                            n + 1,
-                            String::from_utf8_lossy(line)
-                                .chars()
-                                .take(60)
-                                .collect::<String>()
-                        ),
-                    ))
-                }
-            }
-            if rows.len() >= SNIFF_LINES {
+            sniff.take(body + start, n, line, path)?;
+            if sniff.rows.len() >= SNIFF_LINES {
                 break;
             }
         }
-        let mut data_start = data_start.ok_or_else(|| Error::NoPoints { path: path.clone() })?;
-        if let Some((start, line)) = count_start {
-            (data_start, data_line) = (start, line);
+        Ok(sniff)
+    }
+
+    /// Takes line `n` (0-based), which starts at byte `start` and is neither a comment nor a
+    /// count line: a data line, the header line before the first, or an error.
+    fn take(&mut self, start: usize, n: usize, line: &[u8], path: &Path) -> Result<()> {
+        let toks: Vec<&[u8]> = tokens(line).collect();
+        let nums: Option<Vec<f64>> = toks.iter().map(|t| parse_number(t)).collect();
+        match nums {
+            Some(v) if v.len() >= 3 => {
+                if self.data_start.is_none() {
+                    self.data_start = Some((start, n as u64));
+                }
+                let decimals = toks.iter().map(|t| decimals_of(t)).collect();
+                self.rows.push((v, decimals));
+            }
+            _ if self.data_start.is_none() && self.header.is_none() => {
+                self.header = Some(header_names(&toks));
+            }
+            _ => return Err(not_a_point(path, n, line)),
         }
-        let min_cols = rows.iter().map(|r| r.0.len()).min().unwrap_or(3);
-        let cols = if pts {
-            Layout::pts(min_cols)
-        } else {
-            Layout::from_header(header.as_deref(), min_cols)
-        };
+        Ok(())
+    }
+
+    /// Where the decoder starts, byte and line: PTS's first count line, else the first data line.
+    fn start(&self, path: &Path) -> Result<(usize, u64)> {
+        let data = self
+            .data_start
+            .ok_or_else(|| Error::NoPoints { path: path.into() })?;
+        Ok(self.count_start.unwrap_or(data))
+    }
+
+    /// The fewest values on a sniffed line.
+    fn min_cols(&self) -> usize {
+        self.rows.iter().map(|r| r.0.len()).min().unwrap_or(3)
+    }
+
+    /// How the intensity column's sniffed range maps to 16 bits.
+    fn intensity_scale(&self, cols: &Layout) -> IntensityScale {
         let (imin, imax) = cols.intensity.map_or((0.0, 0.0), |k| {
-            rows.iter()
+            self.rows
+                .iter()
                 .filter_map(|r| r.0.get(k).copied())
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
                     (a.min(v), b.max(v))
                 })
         });
-        let intensity_scale = IntensityScale::from_range(imin, imax);
+        IntensityScale::from_range(imin, imax)
+    }
+
+    /// 16-bit colour when a sniffed colour value is above 255, else 8-bit; none without colour.
+    fn rgb_bits(&self, cols: &Layout) -> Option<u8> {
         let max_colour = cols
             .rgb
             .map(|c| {
-                rows.iter()
+                self.rows
+                    .iter()
                     .flat_map(|r| c.iter().filter_map(|&k| r.0.get(k).copied()))
                     .fold(0.0, f64::max)
             })
             .unwrap_or(0.0);
-        let decimals = rows
+        cols.rgb.map(|_| if max_colour > 255.0 { 16 } else { 8 })
+    }
+
+    /// The most decimals of a sniffed coordinate.
+    fn decimals(&self, cols: &Layout) -> u8 {
+        self.rows
             .iter()
             .flat_map(|r| cols.xyz.iter().filter_map(|&k| r.1.get(k).copied()))
             .max()
-            .unwrap_or(0);
-        // The origin from a typical row of the sniffed lines, so that no stray row decides it.
+            .unwrap_or(0)
+    }
+
+    /// The origin from a typical row of the sniffed lines, so that no stray row decides it.
+    fn origin(&self, cols: &Layout) -> [f64; 3] {
         let first = super::median_point(
-            rows.iter()
+            self.rows
+                .iter()
                 .map(|r| cols.xyz.map(|k| r.0.get(k).copied().unwrap_or(f64::NAN))),
         );
-        let properties = match header {
-            Some(h) if h.len() >= 3 && !pts => h,
-            _ => {
-                let mut p: Vec<String> = ["x", "y", "z"].map(String::from).into();
-                if cols.intensity.is_some() {
-                    p.push("intensity".into());
-                }
-                if cols.rgb.is_some() {
-                    p.extend(["red", "green", "blue"].map(String::from));
-                }
-                p
+        first.map_or([0.0; 3], super::origin_near)
+    }
+}
+
+/// A header line's tokens as column names.
+fn header_names(toks: &[&[u8]]) -> Vec<String> {
+    toks.iter()
+        .map(|t| {
+            String::from_utf8_lossy(t)
+                .trim_start_matches(['/', '#'])
+                .to_lowercase()
+        })
+        .collect()
+}
+
+/// The error of line `n` (0-based) that is neither a point nor the header.
+fn not_a_point(path: &Path, n: usize, line: &[u8]) -> Error {
+    Error::malformed(
+        path,
+        format!(
+            "line {}: expected at least three numbers (x y z), found '{}'",
+            n + 1,
+            String::from_utf8_lossy(line)
+                .chars()
+                .take(60)
+                .collect::<String>()
+        ),
+    )
+}
+
+/// The properties a text cloud reports: its header's names (XYZ), else those of its columns.
+fn properties(header: Option<Vec<String>>, pts: bool, cols: &Layout) -> Vec<String> {
+    match header {
+        Some(h) if h.len() >= 3 && !pts => h,
+        _ => {
+            let mut p: Vec<String> = ["x", "y", "z"].map(String::from).into();
+            if cols.intensity.is_some() {
+                p.push("intensity".into());
             }
+            if cols.rgb.is_some() {
+                p.extend(["red", "green", "blue"].map(String::from));
+            }
+            p
+        }
+    }
+}
+
+impl XyzSource {
+    /// Looks at the first lines: header, columns, colour depth, decimals. With `pts`, the file
+    /// is Leica PTS: count lines are skipped and the fourth column is intensity.
+    pub fn open(map: Arc<Map>, pts: bool) -> Result<XyzSource> {
+        let path = map.path().to_path_buf();
+        let file_bytes = map.bytes().len() as u64;
+        let sniff = Sniff::read(map.bytes(), pts, &path)?;
+        let (data_start, data_line) = sniff.start(&path)?;
+        let min_cols = sniff.min_cols();
+        let cols = if pts {
+            Layout::pts(min_cols)
+        } else {
+            Layout::from_header(sniff.header.as_deref(), min_cols)
         };
+        let schema = Schema {
+            rgb_bits: sniff.rgb_bits(&cols),
+            intensity: cols.intensity.is_some(),
+            classification: false,
+            coords: CoordKind::Text {
+                decimals: sniff.decimals(&cols),
+            },
+        };
+        let (intensity_scale, origin) = (sniff.intensity_scale(&cols), sniff.origin(&cols));
         let meta = Meta {
             path,
             format: if pts { Format::Pts } else { Format::Xyz },
             version: String::new(),
             declared_points: None,
-            properties,
-            schema: Schema {
-                rgb_bits: cols.rgb.map(|_| if max_colour > 255.0 { 16 } else { 8 }),
-                intensity: cols.intensity.is_some(),
-                classification: false,
-                coords: CoordKind::Text { decimals },
-            },
-            origin: first.map_or([0.0; 3], super::origin_near),
-            file_bytes: bytes.len() as u64,
+            properties: properties(sniff.header, pts, &cols),
+            schema,
+            origin,
+            file_bytes,
             las_point_format: None,
             warnings: Vec::new(),
             srs: None,
