@@ -74,131 +74,32 @@ impl E57Source {
     pub fn open(map: Arc<Map>) -> Result<E57Source> {
         let path = map.path().to_path_buf();
         let bytes = map.bytes();
-        // The header's length (offset 16) against the file's: the plain answer for a cut file,
-        // before the crate meets the cut somewhere in its pages.
-        if let Some(b) = bytes.get(16..24) {
-            let declared = u64::from_le_bytes(b.try_into().expect("invariant: 8 bytes"));
-            if declared > bytes.len() as u64 {
-                return Err(Error::Truncated {
-                    path,
-                    what: "bytes",
-                    expected: declared,
-                    actual: bytes.len() as u64,
-                });
-            }
-        }
-        // What the crate would allocate for the XML, before it does.
+        check_length(&path, bytes)?;
         let budget = super::read_budget();
-        match super::e57_bound::xml_cost(bytes) {
-            Some(Err(m)) => return Err(Error::malformed(&path, format!("bad E57 file: {m}"))),
-            Some(Ok(x)) if x.cost > budget => {
-                return Err(Error::malformed(
-                    &path,
-                    format!(
-                        "E57: parsing its XML section ({} bytes, up to {} elements) takes about {}, over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
-                        x.bytes,
-                        x.elements,
-                        crate::limits::size(x.cost),
-                        crate::limits::size(budget)
-                    ),
-                ))
-            }
-            _ => {}
-        }
-        let (reader, version) = crate::stream::guard(&path, || {
-            let r = E57Reader::new(MapCursor::new(map.clone())).map_err(|e| bad(&path, &e))?;
-            let h = r.header();
-            Ok((r, format!("{}.{}", h.major, h.minor)))
-        })?;
-        let clouds = reader.pointclouds();
-        let mut warnings = Vec::new();
-        let srs = reader.coordinate_metadata().and_then(|w| {
-            let s = super::srs::Srs::from_wkt(w);
-            if s.is_none() && !w.trim().is_empty() {
-                warnings.push(format!(
-                    "{}: the E57 coordinate metadata is not a WKT CRS zedi can read; no CRS reported",
-                    path.display()
-                ));
-            }
-            s
-        });
-        drop(reader);
-        let mut declared = 0u64;
-        let mut scans = Vec::with_capacity(clouds.len());
-        for (i, pc) in clouds.iter().enumerate() {
-            let cartesian = pc.has_cartesian();
-            if !cartesian && !pc.has_spherical() {
-                warnings.push(format!(
-                    "{}: E57 scan {i} has neither cartesian nor spherical coordinates; its {} records are skipped",
-                    path.display(),
-                    pc.records
-                ));
-            }
-            declared = declared.checked_add(pc.records).ok_or_else(|| {
-                Error::malformed(&path, "bad E57 file: the scans' record counts overflow")
-            })?;
-            scans.push(ScanInfo {
-                name: pc.name.clone(),
-                guid: pc.guid.clone(),
-                records: pc.records,
-                coordinates: if cartesian { "cartesian" } else { "spherical" },
-                color: pc.has_color(),
-                intensity: pc.has_intensity(),
-                pose: pc.transform.as_ref().map(|t| super::Pose {
-                    rotation: [t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z],
-                    translation: [t.translation.x, t.translation.y, t.translation.z],
-                }),
-            });
-        }
+        check_xml_cost(&path, bytes, budget)?;
+        let Xml {
+            clouds,
+            version,
+            srs,
+            mut warnings,
+        } = read_xml(&map, &path)?;
+        let (declared, scans) = scan_infos(&path, &clouds, &mut warnings)?;
         if declared == 0 {
             return Err(Error::NoPoints { path });
         }
         // What the crate's packet decoding would hold, scan by scan, before a point is decoded
         // (`zedi info --summary` decodes none, and answers from the XML alone).
-        let batch = batch_points(budget);
         if !super::HEADER_ONLY.get() {
-            for (i, pc) in clouds.iter().enumerate() {
-                let need = super::e57_bound::decode_cost(bytes, pc)
-                    .map_err(|m| Error::malformed(&path, format!("bad E57 file: scan {i}: {m}")))?
-                    + 3 * batch as u64 * BATCH_POINT_BYTES;
-                if need > budget {
-                    return Err(Error::malformed(
-                        &path,
-                        format!(
-                            "E57: decoding scan {i} holds up to {} at once (its packets' value queues), over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
-                            crate::limits::size(need),
-                            crate::limits::size(budget)
-                        ),
-                    ));
-                }
-            }
+            check_decode_cost(&path, bytes, &clouds, budget)?;
         }
-        let rgb_bits = clouds
-            .iter()
-            .filter(|pc| pc.has_color())
-            .map(colour_bits)
-            .max();
-        let intensity = clouds.iter().any(|pc| pc.has_intensity());
-        let mut properties: Vec<String> = ["x", "y", "z"].map(String::from).into();
-        if intensity {
-            properties.push("intensity".into());
-        }
-        if rgb_bits.is_some() {
-            properties.extend(["red", "green", "blue"].map(String::from));
-        }
+        let schema = schema(&clouds);
         let meta = Meta {
             path,
             format: Format::E57,
             version,
             declared_points: Some(declared),
-            properties,
-            schema: Schema {
-                rgb_bits,
-                intensity,
-                classification: false,
-                // Posed coordinates are computed in f64 whatever the file stores.
-                coords: CoordKind::F64,
-            },
+            properties: properties(&schema),
+            schema,
             origin: [0.0; 3],
             file_bytes: bytes.len() as u64,
             las_point_format: None,
@@ -216,6 +117,164 @@ impl E57Source {
         src.meta.origin = super::sample_point(&src, declared).map_or([0.0; 3], super::origin_near);
         Ok(src)
     }
+}
+
+/// The header's length (offset 16) against the file's: the plain answer for a cut file, before
+/// the crate meets the cut somewhere in its pages.
+fn check_length(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(b) = bytes.get(16..24) {
+        let declared = u64::from_le_bytes(b.try_into().expect("invariant: 8 bytes"));
+        if declared > bytes.len() as u64 {
+            return Err(Error::Truncated {
+                path: path.into(),
+                what: "bytes",
+                expected: declared,
+                actual: bytes.len() as u64,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// What the crate would allocate for the XML, against `budget`, before it does.
+fn check_xml_cost(path: &Path, bytes: &[u8], budget: u64) -> Result<()> {
+    match super::e57_bound::xml_cost(bytes) {
+        Some(Err(m)) => Err(Error::malformed(path, format!("bad E57 file: {m}"))),
+        Some(Ok(x)) if x.cost > budget => Err(Error::malformed(
+            path,
+            format!(
+                "E57: parsing its XML section ({} bytes, up to {} elements) takes about {}, over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
+                x.bytes,
+                x.elements,
+                crate::limits::size(x.cost),
+                crate::limits::size(budget)
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// What the XML section says of the file as a whole.
+struct Xml {
+    clouds: Vec<PointCloud>,
+    /// The format's version, `major.minor`.
+    version: String,
+    srs: Option<super::srs::Srs>,
+    warnings: Vec<String>,
+}
+
+/// Parses the XML section (guarded: the crate may panic on a malformed file).
+fn read_xml(map: &Arc<Map>, path: &Path) -> Result<Xml> {
+    let (reader, version) = crate::stream::guard(path, || {
+        let r = E57Reader::new(MapCursor::new(map.clone())).map_err(|e| bad(path, &e))?;
+        let h = r.header();
+        Ok((r, format!("{}.{}", h.major, h.minor)))
+    })?;
+    let mut warnings = Vec::new();
+    let srs = reader.coordinate_metadata().and_then(|w| {
+        let s = super::srs::Srs::from_wkt(w);
+        if s.is_none() && !w.trim().is_empty() {
+            warnings.push(format!(
+                "{}: the E57 coordinate metadata is not a WKT CRS zedi can read; no CRS reported",
+                path.display()
+            ));
+        }
+        s
+    });
+    Ok(Xml {
+        clouds: reader.pointclouds(),
+        version,
+        srs,
+        warnings,
+    })
+}
+
+/// Each scan as `zedi info` reports it, and the records of all together; warns of a scan that
+/// has no coordinates to read.
+fn scan_infos(
+    path: &Path,
+    clouds: &[PointCloud],
+    warnings: &mut Vec<String>,
+) -> Result<(u64, Vec<ScanInfo>)> {
+    let mut declared = 0u64;
+    let mut scans = Vec::with_capacity(clouds.len());
+    for (i, pc) in clouds.iter().enumerate() {
+        let cartesian = pc.has_cartesian();
+        if !cartesian && !pc.has_spherical() {
+            warnings.push(format!(
+                "{}: E57 scan {i} has neither cartesian nor spherical coordinates; its {} records are skipped",
+                path.display(),
+                pc.records
+            ));
+        }
+        declared = declared.checked_add(pc.records).ok_or_else(|| {
+            Error::malformed(path, "bad E57 file: the scans' record counts overflow")
+        })?;
+        scans.push(ScanInfo {
+            name: pc.name.clone(),
+            guid: pc.guid.clone(),
+            records: pc.records,
+            coordinates: if cartesian { "cartesian" } else { "spherical" },
+            color: pc.has_color(),
+            intensity: pc.has_intensity(),
+            pose: pc.transform.as_ref().map(|t| super::Pose {
+                rotation: [t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z],
+                translation: [t.translation.x, t.translation.y, t.translation.z],
+            }),
+        });
+    }
+    Ok((declared, scans))
+}
+
+/// What decoding each scan would hold at once (its packets' value queues and three batches),
+/// against `budget`.
+fn check_decode_cost(path: &Path, bytes: &[u8], clouds: &[PointCloud], budget: u64) -> Result<()> {
+    let batch = batch_points(budget);
+    for (i, pc) in clouds.iter().enumerate() {
+        let need = super::e57_bound::decode_cost(bytes, pc)
+            .map_err(|m| Error::malformed(path, format!("bad E57 file: scan {i}: {m}")))?
+            + 3 * batch as u64 * BATCH_POINT_BYTES;
+        if need > budget {
+            return Err(Error::malformed(
+                path,
+                format!(
+                    "E57: decoding scan {i} holds up to {} at once (its packets' value queues), over the reader's share of the memory budget ({}: a quarter of --memory, or of 1 GiB without it): raise --memory",
+                    crate::limits::size(need),
+                    crate::limits::size(budget)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The columns of the scans together: colour at the deepest of their depths and intensity, when
+/// any scan has them.
+fn schema(clouds: &[PointCloud]) -> Schema {
+    let rgb_bits = clouds
+        .iter()
+        .filter(|pc| pc.has_color())
+        .map(colour_bits)
+        .max();
+    Schema {
+        rgb_bits,
+        intensity: clouds.iter().any(|pc| pc.has_intensity()),
+        classification: false,
+        // Posed coordinates are computed in f64 whatever the file stores.
+        coords: CoordKind::F64,
+    }
+}
+
+/// The properties the file reports: x, y, z and the columns of `schema`.
+fn properties(schema: &Schema) -> Vec<String> {
+    let mut properties: Vec<String> = ["x", "y", "z"].map(String::from).into();
+    if schema.intensity {
+        properties.push("intensity".into());
+    }
+    if schema.rgb_bits.is_some() {
+        properties.extend(["red", "green", "blue"].map(String::from));
+    }
+    properties
 }
 
 /// 8 when the scan's colour range fits in a byte (limits, else the record type), 16 otherwise.
