@@ -23,11 +23,14 @@ pub mod progress;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use crossbeam_channel::bounded;
+use std::path::Path;
+
+use crossbeam_channel::{bounded, Receiver, Sender};
 
 use crate::cloud::{Columns, PointChunk};
 use crate::error::{Error, Result};
-use crate::io::{Access, Source};
+use crate::io::units::Scale;
+use crate::io::{Access, Meta, OpenSequential, RangeDecoder, Source};
 pub use progress::{set_stage, Progress};
 
 /// Default points per chunk: 2^18. Measured on 25 M points (docs/performance.md): 2^18 reads
@@ -121,7 +124,6 @@ where
     F: FnMut(&PointChunk) -> Result<()>,
 {
     let meta = source.meta();
-    let chunk_points = opts.chunk_points.max(1);
     let threads = opts.threads.max(1);
     let buffers = opts.buffers.max(threads + 1);
     let columns = opts.columns.present_in(&meta.schema);
@@ -131,29 +133,7 @@ where
         Access::Sequential(_) => meta.declared_points,
     };
     let progress = Progress::new(opts.progress, total);
-
-    // A source in other units is decoded in the file's, then scaled (`io::units`).
-    let scale = meta.scale;
-    let decode_origin = scale.map_or(meta.origin, |s| s.decode_origin);
-    let nonfinite = opts.nonfinite;
-    let path = meta.path.as_path();
-    let origin = meta.origin;
-
-    // Checks a decoded chunk's coordinates where it was decoded, so the check runs in parallel.
-    let finish = |mut chunk: PointChunk| -> Result<PointChunk> {
-        if let Some((first, _)) = chunk.drop_nonfinite() {
-            if nonfinite == NonFinite::Reject {
-                return Err(Error::NonFinite {
-                    path: path.into(),
-                    index: chunk.first_record + first as u64,
-                });
-            }
-        }
-        if let Some(s) = &scale {
-            s.apply(&mut chunk, origin);
-        }
-        Ok(chunk)
-    };
+    let decoding = Decoding::new(meta, opts, columns);
 
     // One decoding thread: decode where the chunks are consumed. A thread of its own would only
     // hand each chunk over through the channels, two thread switches a chunk; with small chunks
@@ -162,24 +142,82 @@ where
     // 14–19 ms a case, under 0.5 ms of it on a core.
     if threads == 1 {
         let mut sink = Sink::new(&progress, &mut f);
-        let outcome = inline(
-            access,
-            chunk_points,
-            columns,
-            decode_origin,
-            path,
-            &finish,
-            &mut sink,
-        )
-        .map(|()| sink.summary);
+        let outcome = inline(access, &decoding, &mut sink).map(|()| sink.summary);
         progress.finish();
         return outcome;
     }
+    parallel(access, &decoding, threads, buffers, &progress, &mut f)
+}
 
+/// What every decoding step of one stream needs: the chunk size, the columns, the origin the
+/// chunks are decoded against, and the checks of a decoded chunk.
+struct Decoding<'a> {
+    chunk_points: usize,
+    columns: Columns,
+    decode_origin: [f64; 3],
+    path: &'a Path,
+    nonfinite: NonFinite,
+    scale: Option<Scale>,
+    origin: [f64; 3],
+}
+
+impl<'a> Decoding<'a> {
+    fn new(meta: &'a Meta, opts: &StreamOptions, columns: Columns) -> Self {
+        // A source in other units is decoded in the file's, then scaled (`io::units`).
+        let scale = meta.scale;
+        Decoding {
+            chunk_points: opts.chunk_points.max(1),
+            columns,
+            decode_origin: scale.map_or(meta.origin, |s| s.decode_origin),
+            path: meta.path.as_path(),
+            nonfinite: opts.nonfinite,
+            scale,
+            origin: meta.origin,
+        }
+    }
+
+    /// Empties `buf` for the chunk numbered `seq`.
+    fn fresh(&self, buf: &mut PointChunk, seq: u64) {
+        buf.clear();
+        buf.origin = self.decode_origin;
+        buf.seq = seq;
+    }
+
+    /// Checks a decoded chunk's coordinates where it was decoded, so the check runs in parallel,
+    /// and scales it.
+    fn finish(&self, mut chunk: PointChunk) -> Result<PointChunk> {
+        if let Some((first, _)) = chunk.drop_nonfinite() {
+            if self.nonfinite == NonFinite::Reject {
+                return Err(Error::NonFinite {
+                    path: self.path.into(),
+                    index: chunk.first_record + first as u64,
+                });
+            }
+        }
+        if let Some(s) = &self.scale {
+            s.apply(&mut chunk, self.origin);
+        }
+        Ok(chunk)
+    }
+}
+
+/// The stream of several decoding threads (see the module docs): `threads` of them claiming
+/// ranges, or one running the sequential decoder; the caller's thread consumes.
+fn parallel<F>(
+    access: Access<'_>,
+    decoding: &Decoding<'_>,
+    threads: usize,
+    buffers: usize,
+    progress: &Progress,
+    f: &mut F,
+) -> Result<StreamSummary>
+where
+    F: FnMut(&PointChunk) -> Result<()>,
+{
     let (pool_tx, pool_rx) = bounded::<PointChunk>(buffers);
     for _ in 0..buffers {
         let empty = PointChunk {
-            origin: decode_origin,
+            origin: decoding.decode_origin,
             ..PointChunk::default()
         };
         pool_tx
@@ -191,81 +229,99 @@ where
     let next_range = AtomicU64::new(0);
 
     std::thread::scope(|s| {
+        let worker = Worker {
+            pool: pool_rx,
+            results: res_tx,
+            quit: &quit,
+            decoding,
+        };
         match access {
             Access::Ranges { records, decoder } => {
-                let nchunks = records.div_ceil(chunk_points as u64);
-                let next = &next_range;
                 for _ in 0..threads {
-                    let (pool_rx, res_tx, quit, finish) =
-                        (pool_rx.clone(), res_tx.clone(), &quit, &finish);
-                    s.spawn(move || {
-                        // Take a buffer first, then claim a range (see the module docs).
-                        while let Ok(mut buf) = pool_rx.recv() {
-                            if quit.load(Ordering::Relaxed) {
-                                break;
-                            }
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            if i >= nchunks {
-                                break;
-                            }
-                            buf.clear();
-                            buf.origin = decode_origin;
-                            buf.seq = i;
-                            let start = i * chunk_points as u64;
-                            let n = (records - start).min(chunk_points as u64) as usize;
-                            let r = guard(path, || decoder.decode(start, n, columns, &mut buf))
-                                .and_then(|()| finish(buf));
-                            let failed = r.is_err();
-                            if res_tx.send((i, r)).is_err() || failed {
-                                quit.store(true, Ordering::Relaxed);
-                                break;
-                            }
-                        }
-                    });
+                    let (worker, next) = (worker.clone(), &next_range);
+                    s.spawn(move || worker.ranges(decoder, records, next));
                 }
             }
             Access::Sequential(open) => {
-                let (pool_rx, res_tx, quit, finish) =
-                    (pool_rx.clone(), res_tx.clone(), &quit, &finish);
-                s.spawn(move || {
-                    let mut decoder = match guard(path, open) {
-                        Ok(d) => d,
-                        Err(e) => {
-                            let _ = res_tx.send((0, Err(e)));
-                            return;
-                        }
-                    };
-                    let mut seq = 0;
-                    while let Ok(mut buf) = pool_rx.recv() {
-                        if quit.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        buf.clear();
-                        buf.origin = decode_origin;
-                        buf.seq = seq;
-                        let r = match guard(path, || decoder.next_chunk(chunk_points, &mut buf)) {
-                            Ok(true) => finish(buf),
-                            Ok(false) => break,
-                            Err(e) => Err(e),
-                        };
-                        let failed = r.is_err();
-                        if res_tx.send((seq, r)).is_err() || failed {
-                            break;
-                        }
-                        seq += 1;
-                    }
-                });
+                let worker = worker.clone();
+                s.spawn(move || worker.sequential(open));
             }
         }
         // The consumer holds only the receiving end, so the loop below ends once every decoder
         // has finished.
-        drop(res_tx);
-        drop(pool_rx);
-        let outcome = consume(res_rx, pool_tx, &progress, &mut f);
+        drop(worker);
+        let outcome = consume(res_rx, pool_tx, progress, f);
         quit.store(true, Ordering::Relaxed);
         progress.finish();
         outcome
     })
+}
+
+/// A decoding thread's ends of the pool and of the results, and what it decodes with.
+#[derive(Clone)]
+struct Worker<'s> {
+    pool: Receiver<PointChunk>,
+    results: Sender<(u64, Result<PointChunk>)>,
+    quit: &'s AtomicBool,
+    decoding: &'s Decoding<'s>,
+}
+
+impl Worker<'_> {
+    /// Decodes ranges of `records` until none is left, an error, or the stream quits. It takes a
+    /// buffer first, then claims the next range (see the module docs).
+    fn ranges(self, decoder: &dyn RangeDecoder, records: u64, next: &AtomicU64) {
+        let d = self.decoding;
+        let nchunks = records.div_ceil(d.chunk_points as u64);
+        while let Ok(mut buf) = self.pool.recv() {
+            if self.quit.load(Ordering::Relaxed) {
+                break;
+            }
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            if i >= nchunks {
+                break;
+            }
+            d.fresh(&mut buf, i);
+            let start = i * d.chunk_points as u64;
+            let n = (records - start).min(d.chunk_points as u64) as usize;
+            let r = guard(d.path, || decoder.decode(start, n, d.columns, &mut buf))
+                .and_then(|()| d.finish(buf));
+            let failed = r.is_err();
+            if self.results.send((i, r)).is_err() || failed {
+                self.quit.store(true, Ordering::Relaxed);
+                break;
+            }
+        }
+    }
+
+    /// Opens the sequential decoder and decodes its chunks in order until its end, an error, or
+    /// the stream quits.
+    fn sequential(self, open: OpenSequential<'_>) {
+        let d = self.decoding;
+        let mut decoder = match guard(d.path, open) {
+            Ok(decoder) => decoder,
+            Err(e) => {
+                let _ = self.results.send((0, Err(e)));
+                return;
+            }
+        };
+        let mut seq = 0;
+        while let Ok(mut buf) = self.pool.recv() {
+            if self.quit.load(Ordering::Relaxed) {
+                break;
+            }
+            d.fresh(&mut buf, seq);
+            let r = match guard(d.path, || decoder.next_chunk(d.chunk_points, &mut buf)) {
+                Ok(true) => d.finish(buf),
+                Ok(false) => break,
+                Err(e) => Err(e),
+            };
+            let failed = r.is_err();
+            if self.results.send((seq, r)).is_err() || failed {
+                break;
+            }
+            seq += 1;
+        }
+    }
 }
 
 /// Runs a decoder step, turning a panic inside it (a bug here, or an assertion in a decoding
@@ -354,48 +410,35 @@ where
 }
 
 /// The stream of one decoding thread, on the caller's: each chunk decoded into the one buffer
-/// (guarded, and checked by `finish` as the threads check theirs), then delivered; the first
-/// error ends it.
-fn inline<F>(
-    access: Access<'_>,
-    chunk_points: usize,
-    columns: Columns,
-    decode_origin: [f64; 3],
-    path: &std::path::Path,
-    finish: &dyn Fn(PointChunk) -> Result<PointChunk>,
-    sink: &mut Sink<'_, F>,
-) -> Result<()>
+/// (guarded, and checked by [`Decoding::finish`] as the threads check theirs), then delivered;
+/// the first error ends it.
+fn inline<F>(access: Access<'_>, d: &Decoding<'_>, sink: &mut Sink<'_, F>) -> Result<()>
 where
     F: FnMut(&PointChunk) -> Result<()>,
 {
     let mut buf = PointChunk::default();
     let mut seq = 0u64;
-    let fresh = |buf: &mut PointChunk, seq: u64| {
-        buf.clear();
-        buf.origin = decode_origin;
-        buf.seq = seq;
-    };
     match access {
         Access::Ranges { records, decoder } => {
             let mut start = 0u64;
             while start < records {
-                fresh(&mut buf, seq);
-                let n = (records - start).min(chunk_points as u64) as usize;
-                guard(path, || decoder.decode(start, n, columns, &mut buf))?;
-                buf = finish(buf)?;
+                d.fresh(&mut buf, seq);
+                let n = (records - start).min(d.chunk_points as u64) as usize;
+                guard(d.path, || decoder.decode(start, n, d.columns, &mut buf))?;
+                buf = d.finish(buf)?;
                 sink.deliver(&buf)?;
                 start += n as u64;
                 seq += 1;
             }
         }
         Access::Sequential(open) => {
-            let mut decoder = guard(path, open)?;
+            let mut decoder = guard(d.path, open)?;
             loop {
-                fresh(&mut buf, seq);
-                if !guard(path, || decoder.next_chunk(chunk_points, &mut buf))? {
+                d.fresh(&mut buf, seq);
+                if !guard(d.path, || decoder.next_chunk(d.chunk_points, &mut buf))? {
                     break;
                 }
-                buf = finish(buf)?;
+                buf = d.finish(buf)?;
                 sink.deliver(&buf)?;
                 seq += 1;
             }
