@@ -332,27 +332,60 @@ pub(crate) fn elevation(r: &RunResult, profile: &Profile, sample: Option<&ViewSa
     let v = &d.views;
     let nx = v.elev_nx.max(1);
     let rows = v.elev_missing.len() / nx;
-    let mut rgb = Vec::with_capacity(nx * rows * 3);
-    for (miss, inside) in v.elev_missing.iter().zip(&v.elev_reference) {
-        rgb.extend_from_slice(&if *inside { ramp(*miss) } else { OUTSIDE });
-    }
     let z0 = elevation_z0(r);
     let z1 = z0 + rows as f64 * r.volume.slice_m;
     let u1 = v.elev_u0 + nx as f64 * v.elev_cell_m;
     let ztop = profile.height().max(d.height_m) * 1.04 + 0.5;
-    let (uw, zh) = (u1 - v.elev_u0, ztop);
+    let f = elevation_frame(v.elev_u0, u1, ztop);
+    let mut s = elevation_image(&f, v, rows, [z0, z1]);
+    s += &f.dashed_outline(&reference_outline(profile));
+    if let Some(sample) = sample {
+        s += &outline_polygons(&f, measured_outline(r, sample, 0.25));
+    }
+    s += &guard_line(&f, d.params.guard_m);
+    s += "</g>";
+    s += &f.axes(
+        "along the faces from the centre, m",
+        "height above the base, m",
+    );
+    let lx = f.px[0] + f.px[2] + 22.0;
+    s += &colour_bar(lx, 30.0, 160.0, 1.0, "%", "share missing in depth");
+    // Legend and the direction of view: looking along +v, whose bearing is −yaw.
+    let bearing = (-d.placement.yaw_deg).rem_euclid(360.0);
+    let ly = 240.0;
+    s += &elevation_legend(lx, ly, sample.is_some());
+    s += &view_compass(lx + 40.0, ly + 85.0, bearing);
+    s + "</svg>"
+}
+
+/// The elevation's frame: along the faces from `u0` to `u1`, heights from 0 to `ztop`.
+fn elevation_frame(u0: f64, u1: f64, ztop: f64) -> Frame {
+    let (uw, zh) = (u1 - u0, ztop);
     // Equal scales along both axes: it is a drawing.
     let scale = (340.0 / uw).min(420.0 / zh);
-    let f = Frame {
-        x: [v.elev_u0, u1],
+    Frame {
+        x: [u0, u1],
         y: [0.0, ztop],
         px: [58.0, 14.0, uw * scale, zh * scale],
-    };
+    }
+}
+
+/// The drawing's opening: its size, the frame's clip (a group left open for the outlines),
+/// and the share missing as an image of `rows` rows spanning the frame's width and heights
+/// `z[0]` to `z[1]`.
+fn elevation_image(f: &Frame, v: &Views, rows: usize, z: [f64; 2]) -> String {
+    let nx = v.elev_nx.max(1);
+    let mut rgb = Vec::with_capacity(nx * rows * 3);
+    for (miss, inside) in v.elev_missing.iter().zip(&v.elev_reference) {
+        rgb.extend_from_slice(&if *inside { ramp(*miss) } else { OUTSIDE });
+    }
     let (w, h) = (
         f.px[0] + f.px[2] + 205.0,
         (f.px[1] + f.px[3] + 48.0).max(390.0),
     );
-    let mut s = format!(
+    let [u0, u1] = f.x;
+    let [z0, z1] = z;
+    format!(
         "<svg width='{w:.0}' height='{h:.0}' role='img' aria-label='elevation drawing'>\
 <defs><clipPath id='elev-clip'><rect x='{:.1}' y='{:.1}' width='{:.1}' height='{:.1}'/></clipPath></defs>\
 <g clip-path='url(#elev-clip)'><rect x='{:.1}' y='{:.1}' width='{:.1}' height='{:.1}' fill='{}'/>\
@@ -367,59 +400,64 @@ pub(crate) fn elevation(r: &RunResult, profile: &Profile, sample: Option<&ViewSa
         f.px[3],
         hex(OUTSIDE),
         png_uri(nx, rows.max(1), &rgb),
-        f.fx(v.elev_u0),
+        f.fx(u0),
         f.fy(z1),
-        f.fx(u1) - f.fx(v.elev_u0),
+        f.fx(u1) - f.fx(u0),
         f.fy(z0) - f.fy(z1),
-    );
-    s += &f.dashed_outline(&reference_outline(profile));
-    if let Some(sample) = sample {
-        let outline = measured_outline(r, sample, 0.25);
-        let mut runs: Vec<Vec<(f64, [f64; 2])>> = vec![Vec::new()];
-        for (z, e) in outline {
-            match e {
-                Some(e) => runs.last_mut().map_or((), |run| run.push((z, e))),
-                None if runs.last().is_some_and(|x| !x.is_empty()) => runs.push(Vec::new()),
-                None => {}
-            }
-        }
-        for run in runs.iter().filter(|x| x.len() > 1) {
-            let mut pts: Vec<String> = run
-                .iter()
-                .map(|(z, e)| format!("{:.1},{:.1}", f.fx(e[1]), f.fy(*z)))
-                .collect();
-            pts.extend(
-                run.iter()
-                    .rev()
-                    .map(|(z, e)| format!("{:.1},{:.1}", f.fx(e[0]), f.fy(*z))),
-            );
-            let _ = write!(
-                s,
-                "<polygon points='{}' fill='none' stroke='#1f5fbf' stroke-width='2'/>",
-                pts.join(" ")
-            );
+    )
+}
+
+/// The stretches of a measured outline with both edges in every band, in order up the height.
+fn outline_runs(outline: Vec<(f64, Option<[f64; 2]>)>) -> Vec<Vec<(f64, [f64; 2])>> {
+    let mut runs: Vec<Vec<(f64, [f64; 2])>> = vec![Vec::new()];
+    for (z, e) in outline {
+        match e {
+            Some(e) => runs.last_mut().map_or((), |run| run.push((z, e))),
+            None if runs.last().is_some_and(|x| !x.is_empty()) => runs.push(Vec::new()),
+            None => {}
         }
     }
-    let g = d.params.guard_m;
-    let _ = write!(
-        s,
-        "<line x1='{:.1}' y1='{:.1}' x2='{:.1}' y2='{:.1}' stroke='#555' stroke-dasharray='2 3'/></g>",
+    runs
+}
+
+/// The measured outline drawn as one polygon per stretch of more than one band: up its right
+/// edge, down its left.
+fn outline_polygons(f: &Frame, outline: Vec<(f64, Option<[f64; 2]>)>) -> String {
+    let mut s = String::new();
+    for run in outline_runs(outline).iter().filter(|x| x.len() > 1) {
+        let mut pts: Vec<String> = run
+            .iter()
+            .map(|(z, e)| format!("{:.1},{:.1}", f.fx(e[1]), f.fy(*z)))
+            .collect();
+        pts.extend(
+            run.iter()
+                .rev()
+                .map(|(z, e)| format!("{:.1},{:.1}", f.fx(e[0]), f.fy(*z))),
+        );
+        let _ = write!(
+            s,
+            "<polygon points='{}' fill='none' stroke='#1f5fbf' stroke-width='2'/>",
+            pts.join(" ")
+        );
+    }
+    s
+}
+
+/// The guard height `g` across the frame, dotted.
+fn guard_line(f: &Frame, g: f64) -> String {
+    format!(
+        "<line x1='{:.1}' y1='{:.1}' x2='{:.1}' y2='{:.1}' stroke='#555' stroke-dasharray='2 3'/>",
         f.px[0],
         f.fy(g),
         f.px[0] + f.px[2],
         f.fy(g)
-    );
-    s += &f.axes(
-        "along the faces from the centre, m",
-        "height above the base, m",
-    );
-    let lx = f.px[0] + f.px[2] + 22.0;
-    s += &colour_bar(lx, 30.0, 160.0, 1.0, "%", "share missing in depth");
-    // Legend and the direction of view: looking along +v, whose bearing is −yaw.
-    let bearing = (-d.placement.yaw_deg).rem_euclid(360.0);
-    let ly = 240.0;
-    let _ = write!(
-        s,
+    )
+}
+
+/// The legend of the elevation's lines at (lx, ly): the reference, the measured outline
+/// (`measured`: drawn from a sample) and the guard.
+fn elevation_legend(lx: f64, ly: f64, measured: bool) -> String {
+    format!(
         "<line x1='{lx:.1}' y1='{ly:.1}' x2='{:.1}' y2='{ly:.1}' stroke='#333' stroke-width='1.5' stroke-dasharray='6 3'/>\
 <text x='{:.1}' y='{:.1}' font-size='11'>reference</text>\
 <line x1='{lx:.1}' y1='{:.1}' x2='{:.1}' y2='{:.1}' stroke='#1f5fbf' stroke-width='2'/>\
@@ -434,7 +472,7 @@ pub(crate) fn elevation(r: &RunResult, profile: &Profile, sample: Option<&ViewSa
         ly + 18.0,
         lx + 27.0,
         ly + 22.0,
-        if sample.is_some() {
+        if measured {
             "measured outline"
         } else {
             "measured outline (no sample)"
@@ -444,19 +482,20 @@ pub(crate) fn elevation(r: &RunResult, profile: &Profile, sample: Option<&ViewSa
         ly + 36.0,
         lx + 27.0,
         ly + 40.0,
-    );
-    // The view's direction on a compass: the arrow is the line of sight.
-    let (cx, cy) = (lx + 40.0, ly + 85.0);
-    let _ = write!(
-        s,
+    )
+}
+
+/// The view's direction on a compass centred at (cx, cy): the arrow is the line of sight,
+/// `bearing` degrees clockwise from north.
+fn view_compass(cx: f64, cy: f64, bearing: f64) -> String {
+    format!(
         "<g transform='translate({cx:.1},{cy:.1})'><circle r='24' fill='white' stroke='#444'/>\
 <text y='-28' font-size='11' font-weight='600' text-anchor='middle'>N</text>\
 <g transform='rotate({bearing:.1})'><path d='M0,14 L0,-14 M-5,-7 L0,-16 L5,-7' stroke='#b00' stroke-width='2' fill='none'/></g></g>\
 <text x='{:.1}' y='{:.1}' font-size='11' text-anchor='middle'>looking toward {bearing:.0}°</text>",
         cx,
         cy + 40.0
-    );
-    s + "</svg>"
+    )
 }
 
 /// The reference's footprint (the base tier's section), absolute x, y, as a closed ring.
