@@ -349,7 +349,28 @@ fn header_fields(meta: &zedi::io::Meta, scans: &[zedi::io::ScanInfo], seconds: f
     }
 }
 
+/// The text report: what the JSON one says, a line a fact.
 fn text(r: &Report) -> String {
+    let mut s = identity_text(r);
+    s += &scans_text(&r.scans);
+    s += &coordinates_text(r);
+    s += &crs_text(r);
+    if let Some(c) = &r.copc_hierarchy {
+        s += &format!(
+            "copc        {} nodes on {} levels (root side {:.2}, spacing {:.3}, at most {} points a node)\n",
+            c.nodes, c.levels, c.root_side, c.spacing, c.max_node_points
+        );
+    }
+    s += &counts_text(r);
+    s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
+    if let Some(t) = &r.tiles {
+        s += &voxels_text(t);
+    }
+    s + &timing_text(r)
+}
+
+/// The file, its format, its points (and what was skipped) and its properties.
+fn identity_text(r: &Report) -> String {
     let version = if r.version.is_empty() {
         String::new()
     } else {
@@ -374,41 +395,57 @@ fn text(r: &Report) -> String {
         s += &format!("skipped     {n} records without a position (E57 invalid state)\n");
     }
     s += &format!("properties  {}\n", r.properties.join(" "));
-    if !r.scans.is_empty() {
-        s += &format!("scans       {}\n", r.scans.len());
+    s
+}
+
+/// E57: the number of scans, then a line a scan.
+fn scans_text(scans: &[zedi::io::ScanInfo]) -> String {
+    let mut s = String::new();
+    if !scans.is_empty() {
+        s += &format!("scans       {}\n", scans.len());
     }
-    for (i, sc) in r.scans.iter().enumerate() {
-        let name = sc
-            .name
-            .as_deref()
-            .map_or(String::new(), |n| format!(" '{n}'"));
-        let mut with = vec![sc.coordinates];
-        if sc.color {
-            with.push("colour");
-        }
-        if sc.intensity {
-            with.push("intensity");
-        }
-        let pose = match &sc.pose {
-            Some(p) => format!(
-                "pose q = ({} {} {} {}), t = ({} {} {})",
-                p.rotation[0],
-                p.rotation[1],
-                p.rotation[2],
-                p.rotation[3],
-                p.translation[0],
-                p.translation[1],
-                p.translation[2]
-            ),
-            None => "no pose".into(),
-        };
-        s += &format!(
-            "  scan {i}{name}: {} records, {}; {pose}\n",
-            sc.records,
-            with.join(", ")
-        );
+    for (i, sc) in scans.iter().enumerate() {
+        s += &scan_line(i, sc);
     }
-    s += &format!("coordinates {}", r.coordinates);
+    s
+}
+
+/// Scan `i`: its name, records, columns and pose.
+fn scan_line(i: usize, sc: &zedi::io::ScanInfo) -> String {
+    let name = sc
+        .name
+        .as_deref()
+        .map_or(String::new(), |n| format!(" '{n}'"));
+    let mut with = vec![sc.coordinates];
+    if sc.color {
+        with.push("colour");
+    }
+    if sc.intensity {
+        with.push("intensity");
+    }
+    let pose = match &sc.pose {
+        Some(p) => format!(
+            "pose q = ({} {} {} {}), t = ({} {} {})",
+            p.rotation[0],
+            p.rotation[1],
+            p.rotation[2],
+            p.rotation[3],
+            p.translation[0],
+            p.translation[1],
+            p.translation[2]
+        ),
+        None => "no pose".into(),
+    };
+    format!(
+        "  scan {i}{name}: {} records, {}; {pose}\n",
+        sc.records,
+        with.join(", ")
+    )
+}
+
+/// How the coordinates are stored, then the bounds along x, y and z.
+fn coordinates_text(r: &Report) -> String {
+    let mut s = format!("coordinates {}", r.coordinates);
     if let (Some(sc), Some(of)) = (r.scale, r.offset) {
         s += &format!(
             " (scale {} {} {}, offset {} {} {})",
@@ -426,6 +463,13 @@ fn text(r: &Report) -> String {
             if r.summary { " (header)" } else { "" }
         );
     }
+    s
+}
+
+/// The CRS the file declares, and the units the measuring commands take from it when they are
+/// not metres.
+fn crs_text(r: &Report) -> String {
+    let mut s = String::new();
     if let Some(srs) = &r.srs {
         s += &format!("crs         {}{}\n", srs.label(), units_text(srs));
     }
@@ -435,12 +479,12 @@ fn text(r: &Report) -> String {
             r.units.describe()
         );
     }
-    if let Some(c) = &r.copc_hierarchy {
-        s += &format!(
-            "copc        {} nodes on {} levels (root side {:.2}, spacing {:.3}, at most {} points a node)\n",
-            c.nodes, c.levels, c.root_side, c.spacing, c.max_node_points
-        );
-    }
+    s
+}
+
+/// The points per class and per return number, when the source has them.
+fn counts_text(r: &Report) -> String {
+    let mut s = String::new();
     if let Some(c) = &r.classification_counts {
         let list: Vec<String> = c.iter().map(|(k, n)| format!("{k}: {n}")).collect();
         s += &format!("classes     {}\n", list.join(", "));
@@ -459,26 +503,31 @@ fn text(r: &Report) -> String {
             if r.summary { " (header)" } else { "" }
         );
     }
-    s += &format!("size        {:.1} MB\n", r.file_bytes as f64 / 1e6);
-    if let Some(t) = &r.tiles {
-        s += &format!(
-            "voxels      {}×{} columns of {:.2}, {} occupied; points per column min {} median {} max {}; density {:.1} per unit²; {} columns with z spread > 2\n",
-            t.size[0], t.size[1], t.cell_m, t.occupied, t.points_per_cell[0], t.points_per_cell[1], t.points_per_cell[2], t.density, t.tall_cells
-        );
-    }
+    s
+}
+
+/// `--tiles`: the voxel columns' grid, occupancy, points per column and density.
+fn voxels_text(t: &zedi::voxels::GridSummary) -> String {
+    format!(
+        "voxels      {}×{} columns of {:.2}, {} occupied; points per column min {} median {} max {}; density {:.1} per unit²; {} columns with z spread > 2\n",
+        t.size[0], t.size[1], t.cell_m, t.occupied, t.points_per_cell[0], t.points_per_cell[1], t.points_per_cell[2], t.density, t.tall_cells
+    )
+}
+
+/// How long the header or the read took, and the read's rates.
+fn timing_text(r: &Report) -> String {
     if r.summary {
-        return s + &format!(
+        return format!(
             "header      {:.3} s, points not read (--summary)\n",
             r.seconds
         );
     }
-    s += &format!(
+    format!(
         "read        {:.3} s, {:.1} M points/s, {:.0} MB/s\n",
         r.seconds,
         r.points_per_second / 1e6,
         r.bytes_per_second / 1e6
-    );
-    s
+    )
 }
 
 /// ", units US survey foot / metre" for the text report.
