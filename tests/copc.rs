@@ -592,11 +592,12 @@ fn a_copc_file_of_copc_lib_reads_as_its_source() {
         &dir.path().join("cut.las"),
     );
     let same = clean(&cut, "cut.ply");
-    // Three reads of the region, and the first node again for a typical point (the units in
-    // feet are checked against the coordinates' size).
+    // Two decodes of the region (the cleaning's first pass spills what it decoded beside the
+    // output and its second reads that; the third, writing, decodes again), and the first node
+    // again for a typical point (the units in feet are checked against the coordinates' size).
     let decoded = part["copc_read"]["points_decoded"].as_u64().unwrap();
     assert!(
-        (3 * s.points..=3 * s.points + 5_000).contains(&decoded),
+        (2 * s.points..=2 * s.points + 5_000).contains(&decoded),
         "{decoded} vs {s:?}"
     );
     for k in ["points_in", "points_roi", "points_kept", "roi"] {
