@@ -1201,6 +1201,13 @@ fn fuzz_findings_are_one_line_errors() {
             "laz-layer-of-30-gb.copc.laz",
             "LAZ chunk 1: its layers declare 30064827685 bytes, more than the 19903 the chunk holds",
         ),
+        // A COPC file whose chunk table, read as variable chunks, gives a chunk 2^64 − 12 919
+        // points (a negative count): making the reader sized a buffer of that many bytes (a
+        // capacity-overflow panic), before the table was checked.
+        (
+            "laz-chunk-of-2-64-points.copc.laz",
+            "the LAZ chunk table's 7 chunks hold 18446744073709551615 bytes, more than the file's 31269",
+        ),
         // A LAS 1.4 header declaring 9·10^18 points: the `las` crate multiplied the count by the
         // record length unchecked (a panic with overflow checks, a wrapped extent without).
         (

@@ -78,6 +78,7 @@ impl LasSource {
         check_chunk_table(map.bytes(), &path)?;
         check_evlrs(map.bytes(), &path)?;
         check_point_extent(map.bytes(), &path)?;
+        check_compression(&map, &path)?;
         let reader = read_header(&map, &path)?;
         let every = every_evlr(reader.header(), map.bytes(), &path)?;
         let header = every.as_ref().unwrap_or(reader.header());
@@ -95,8 +96,6 @@ impl LasSource {
         let mut warnings = Vec::new();
         let srs = srs(header, &path, fallback[0], &mut warnings);
         let records = if fmt.is_compressed {
-            check_laszip_items(header, &path)?;
-            check_chunk_entries(map.bytes(), header, &path)?;
             // A COPC file whose hierarchy lies is refused here, before any read trusts it.
             super::copc::Hierarchy::of(header, map.bytes().len() as u64, &path)?;
             None
@@ -143,14 +142,32 @@ impl LasSource {
 
 /// The header read by the `las` crate, its failures said as a truncation or a bad header.
 fn read_header(map: &Arc<Map>, path: &Path) -> Result<Reader> {
-    Reader::new(MapCursor::new(map.clone())).map_err(|e| {
-        let msg = if ends_early(&e) {
-            format!("truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})")
-        } else {
-            format!("bad LAS header: {e}")
-        };
-        Error::malformed(path, msg)
-    })
+    Reader::new(MapCursor::new(map.clone())).map_err(|e| header_error(path, &e))
+}
+
+/// A failure of the `las` crate reading a header, said as a truncation or a bad header.
+fn header_error(path: &Path, e: &las::Error) -> Error {
+    let msg = if ends_early(e) {
+        format!(
+            "truncated: the file ends inside its header, its VLRs or (LAZ) its chunk table ({e})"
+        )
+    } else {
+        format!("bad LAS header: {e}")
+    };
+    Error::malformed(path, msg)
+}
+
+/// For LAZ, the LASzip items and the chunk table checked before the reader is made: making it
+/// sizes the decompressor's buffer from the largest chunk's point count, and a count read as a
+/// negative number (found by fuzzing) asked for 2^64 bytes, a panic.
+fn check_compression(map: &Arc<Map>, path: &Path) -> Result<()> {
+    let header =
+        las::Header::new(MapCursor::new(map.clone())).map_err(|e| header_error(path, &e))?;
+    if !header.point_format().is_compressed {
+        return Ok(());
+    }
+    check_laszip_items(&header, path)?;
+    check_chunk_entries(map.bytes(), &header, path)
 }
 
 /// The header's scale and offset per axis; a scale that is 0 or not a number is refused.

@@ -9,7 +9,8 @@ cd "$(dirname "$0")"
 target=$1
 execs=${2:-10000000}
 limit=${3:+-V $3}
-test -x "target/release/$target" || cargo afl build --release
+# The laz crate is built without instrumentation (plain-rustc.sh says why).
+test -x "target/release/$target" || RUSTC_WRAPPER="$PWD/plain-rustc.sh" cargo afl build --release
 mkdir -p corpus
 AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_AUTORESUME=1 \
     nice -n 19 cargo afl fuzz -i "seeds/$target" -o "corpus/$target" -E "$execs" $limit -t 1000 \
