@@ -639,10 +639,7 @@ fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
     if raw.point_data_record_format & 0xc0 == 0 {
         return Ok(());
     }
-    let points = match raw.large_file {
-        Some(l) if raw.number_of_point_records == 0 => l.number_of_point_records,
-        _ => u64::from(raw.number_of_point_records),
-    };
+    let points = declared_points(&raw);
     let start = raw.offset_to_point_data as usize;
     let Some(off) = bytes.get(start..start + 8) else {
         return Err(Error::malformed(
@@ -739,6 +736,15 @@ fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// The points a raw header declares, as the `las` crate counts them: the legacy field, or LAS
+/// 1.4's when that is 0.
+fn declared_points(h: &las::raw::Header) -> u64 {
+    match h.large_file {
+        Some(l) if h.number_of_point_records == 0 => l.number_of_point_records,
+        _ => u64::from(h.number_of_point_records),
+    }
+}
+
 /// Checks that the records the header declares end at an offset a file can have. The `las`
 /// crate multiplies the point count by the record length unchecked: a count of 9·10^18 (found
 /// by fuzzing) overflowed, a panic in a build with overflow checks and a wrapped extent in one
@@ -747,13 +753,7 @@ fn check_point_extent(bytes: &[u8], path: &std::path::Path) -> Result<()> {
     let Ok(h) = las::raw::Header::read_from(bytes) else {
         return Ok(());
     };
-    // The count the crate multiplies: the legacy field, or LAS 1.4's when that is 0.
-    let legacy = u64::from(h.number_of_point_records);
-    let n = match h.large_file {
-        Some(lf) if legacy == 0 => lf.number_of_point_records,
-        _ => legacy,
-    };
-    let len = h.point_data_record_length;
+    let (n, len) = (declared_points(&h), h.point_data_record_length);
     match n
         .checked_mul(u64::from(len))
         .and_then(|b| b.checked_add(u64::from(h.offset_to_point_data)))
