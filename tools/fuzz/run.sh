@@ -9,9 +9,12 @@ cd "$(dirname "$0")"
 target=$1
 execs=${2:-10000000}
 limit=${3:+-V $3}
-# The laz crate is built without instrumentation (plain-rustc.sh says why).
-test -x "target/release/$target" || RUSTC_WRAPPER="$PWD/plain-rustc.sh" cargo afl build --release
+# Built with the laz crate uninstrumented (plain-rustc.sh says why), in a target folder of its
+# own: cargo does not rebuild a dependency when only RUSTC_WRAPPER changes.
+export CARGO_TARGET_DIR="$PWD/target-plain"
+bin="$CARGO_TARGET_DIR/release/$target"
+test -x "$bin" || RUSTC_WRAPPER="$PWD/plain-rustc.sh" cargo afl build --release
 mkdir -p corpus
 AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_AUTORESUME=1 \
     nice -n 19 cargo afl fuzz -i "seeds/$target" -o "corpus/$target" -E "$execs" $limit -t 1000 \
-    "target/release/$target"
+    "$bin"
