@@ -750,113 +750,27 @@ fn chords(
     max: usize,
     (rim, closing): (isize, usize),
 ) -> Vec<usize> {
-    let (w, h) = (nx as isize, ny as isize);
-    let at =
-        |i: isize, j: isize| i >= 0 && j >= 0 && i < w && j < h && grid[(j * w + i) as usize] == 1;
-    // An end of the grown band, moved to the nearest cell holding points, so that the chords
-    // run where the surface does and not `closing` cells outside it.
-    let r = closing as isize;
-    let snap = |(i, j): (isize, isize)| {
-        (-r..=r)
-            .flat_map(|dj| (-r..=r).map(move |di| (i + di, j + dj)))
-            .filter(|&(a, b)| a >= 0 && b >= 0 && a < w && b < h)
-            .filter(|&(a, b)| points[(b * w + a) as usize] == 1)
-            .min_by_key(|&(a, b)| (a - i).pow(2) + (b - j).pow(2))
-            .unwrap_or((i, j))
+    let band = Band {
+        grid,
+        w: nx as isize,
+        h: ny as isize,
     };
-    let ring: Vec<(isize, isize)> = {
-        let r = rim;
-        let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
-        v.extend((-r..r).map(|j| (r, j)));
-        v.extend((-r..r).map(|i| (-i, r)));
-        v.extend((-r..r).map(|j| (-r, -j)));
-        v
-    };
-    let mut window = Window::new(rim);
-    let rows = BitRows::new(grid, nx, ny);
-    let span = (2 * rim + 1) as usize;
-    // Each end with the direction the ring runs out of it (from the centroid of the band
-    // behind it); a piece has none.
-    let ends: Vec<End> = (0..h)
-        .flat_map(|j| (0..w).map(move |i| (i, j)))
-        .filter(|&(i, j)| at(i, j))
-        .filter_map(|(i, j)| {
-            window.reach(|dj| rows.bits(j + dj, i - rim, span));
-            let on: Vec<bool> = ring
-                .iter()
-                .map(|&(di, dj)| window.reached(di, dj))
-                .collect();
-            let runs = (0..on.len())
-                .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
-                .count();
-            // A piece wholly inside the window (a stretch of ring between two openings, a
-            // lone point in one) is an end too.
-            if !on.contains(&true) {
-                Some((snap((i, j)), None))
-            } else if runs == 1 && window.count() <= window.area() * THIN_SHARE {
-                Some((snap((i, j)), window.heading()))
-            } else {
-                None
-            }
-        })
-        .collect();
-    let mut ends = ends;
-    ends.sort_by_key(|e| e.0);
-    ends.dedup_by_key(|e| e.0);
+    let ends = ring_ends(band, points, (rim, closing));
     let max2 = (max * max) as isize;
     let mut line = Vec::new();
-    // The line from `a` to `b` crosses free cells, and only free cells, between the band
-    // around `a` and the band around `b`: it spans an opening.
-    let free_between = |a: (isize, isize), b: (isize, isize), line: &mut Vec<(isize, isize)>| {
-        line.clear();
-        raster_line(a, b, line);
-        let inner: Vec<_> = line.iter().skip_while(|p| at(p.0, p.1)).collect();
-        let mut mid = inner.iter().rev().skip_while(|p| at(p.0, p.1)).peekable();
-        mid.peek().is_some() && mid.all(|p| !at(p.0, p.1))
-    };
     let mut out = Vec::new();
     let mut leg = Vec::new();
     // The slab's circle, if it is round: fitted once, at the first opening over a bend.
     let mut round: Option<Option<Circle>> = None;
     for &(a, da) in &ends {
-        // The nearest end across an opening: one chord per end, not a mesh of them.
-        let best = ends
-            .iter()
-            .map(|&(b, db)| (b, db, (b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)))
-            .filter(|&(_, _, d2)| d2 > 0 && d2 <= max2)
-            .filter(|&(b, db, _)| {
-                // A piece must lie ahead (or noise inside a ring beside an end takes its chord);
-                // a ring end may lie across a corner.
-                let least = |d: Option<[f64; 2]>| {
-                    if d.is_some() {
-                        MIN_FACING_END
-                    } else {
-                        MIN_FACING
-                    }
-                };
-                faces(a, da, b, least(db)) && faces(b, db, a, least(da))
-            })
-            .filter(|&(b, _, _)| free_between(a, b, &mut line))
-            .min_by_key(|&(_, _, d2)| d2);
-        let Some((b, db, _)) = best else { continue };
+        let Some((b, db)) = nearest_across(band, &ends, (a, da), max2, &mut line) else {
+            continue;
+        };
         // Where the two ends run towards a corner the opening hides, the chord goes round it.
         let corner = da
             .zip(db)
             .and_then(|(da, db)| corner(a, da, b, db))
-            .filter(|&x| {
-                (0..w).contains(&x.0) && (0..h).contains(&x.1) && !at(x.0, x.1) && {
-                    leg.clear();
-                    raster_line(a, x, &mut leg);
-                    let from_a = leg
-                        .iter()
-                        .skip_while(|p| at(p.0, p.1))
-                        .all(|p| !at(p.0, p.1));
-                    leg.clear();
-                    raster_line(x, b, &mut leg);
-                    let mut to_b = leg.iter().rev().skip_while(|p| at(p.0, p.1));
-                    from_a && to_b.all(|p| !at(p.0, p.1))
-                }
-            });
+            .filter(|&x| band.free_corner(a, x, b, &mut leg));
         line.clear();
         let circle = |round: &mut Option<Option<Circle>>| {
             *round.get_or_insert_with(|| {
@@ -871,9 +785,167 @@ fn chords(
             }
             None => raster_line(a, b, &mut line),
         }
-        out.extend(line.iter().map(|&(i, j)| (j * w + i) as usize));
+        out.extend(line.iter().map(|&(i, j)| (j * band.w + i) as usize));
     }
     out
+}
+
+/// A slab's grown band as [`chords`] reads it: a `w` × `h` grid of 0/1 cells, free off the
+/// grid.
+#[derive(Clone, Copy)]
+struct Band<'a> {
+    grid: &'a [u8],
+    w: isize,
+    h: isize,
+}
+
+impl Band<'_> {
+    /// Whether cell (i, j) is band.
+    fn at(&self, i: isize, j: isize) -> bool {
+        i >= 0 && j >= 0 && i < self.w && j < self.h && self.grid[(j * self.w + i) as usize] == 1
+    }
+
+    /// The line from `a` to `b` crosses free cells, and only free cells, between the band
+    /// around `a` and the band around `b`: it spans an opening.
+    fn free_between(
+        &self,
+        a: (isize, isize),
+        b: (isize, isize),
+        line: &mut Vec<(isize, isize)>,
+    ) -> bool {
+        line.clear();
+        raster_line(a, b, line);
+        let inner: Vec<_> = line.iter().skip_while(|p| self.at(p.0, p.1)).collect();
+        let mut mid = inner
+            .iter()
+            .rev()
+            .skip_while(|p| self.at(p.0, p.1))
+            .peekable();
+        mid.peek().is_some() && mid.all(|p| !self.at(p.0, p.1))
+    }
+
+    /// Whether the corner `x` is a free cell on the grid, and the legs from `a` to it and from
+    /// it to `b` cross no band once they leave `a`'s and before they reach `b`'s.
+    fn free_corner(
+        &self,
+        a: (isize, isize),
+        x: (isize, isize),
+        b: (isize, isize),
+        leg: &mut Vec<(isize, isize)>,
+    ) -> bool {
+        (0..self.w).contains(&x.0) && (0..self.h).contains(&x.1) && !self.at(x.0, x.1) && {
+            leg.clear();
+            raster_line(a, x, leg);
+            let from_a = leg
+                .iter()
+                .skip_while(|p| self.at(p.0, p.1))
+                .all(|p| !self.at(p.0, p.1));
+            leg.clear();
+            raster_line(x, b, leg);
+            let mut to_b = leg.iter().rev().skip_while(|p| self.at(p.0, p.1));
+            from_a && to_b.all(|p| !self.at(p.0, p.1))
+        }
+    }
+}
+
+/// The ends of the rings in `band` (see [`chords`]), each moved to the nearest cell holding
+/// points, sorted by cell and one per cell.
+fn ring_ends(band: Band, points: &[u8], (rim, closing): (isize, usize)) -> Vec<End> {
+    let (w, h) = (band.w, band.h);
+    let ring = square_ring(rim);
+    let mut window = Window::new(rim);
+    let rows = BitRows::new(band.grid, w as usize, h as usize);
+    let span = (2 * rim + 1) as usize;
+    // Each end with the direction the ring runs out of it (from the centroid of the band
+    // behind it); a piece has none.
+    let mut ends: Vec<End> = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (i, j)))
+        .filter(|&(i, j)| band.at(i, j))
+        .filter_map(|(i, j)| {
+            window.reach(|dj| rows.bits(j + dj, i - rim, span));
+            let on: Vec<bool> = ring
+                .iter()
+                .map(|&(di, dj)| window.reached(di, dj))
+                .collect();
+            let runs = (0..on.len())
+                .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
+                .count();
+            // A piece wholly inside the window (a stretch of ring between two openings, a
+            // lone point in one) is an end too.
+            if !on.contains(&true) {
+                Some((snap_to_points(points, (w, h), closing, (i, j)), None))
+            } else if runs == 1 && window.count() <= window.area() * THIN_SHARE {
+                Some((
+                    snap_to_points(points, (w, h), closing, (i, j)),
+                    window.heading(),
+                ))
+            } else {
+                None
+            }
+        })
+        .collect();
+    ends.sort_by_key(|e| e.0);
+    ends.dedup_by_key(|e| e.0);
+    ends
+}
+
+/// The offsets of the square ring `rim` cells out from a cell, in order round it.
+fn square_ring(rim: isize) -> Vec<(isize, isize)> {
+    let r = rim;
+    let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
+    v.extend((-r..r).map(|j| (r, j)));
+    v.extend((-r..r).map(|i| (-i, r)));
+    v.extend((-r..r).map(|j| (-r, -j)));
+    v
+}
+
+/// An end of the grown band, moved to the nearest cell holding points (within `closing` cells;
+/// itself if none), so that the chords run where the surface does and not `closing` cells
+/// outside it.
+fn snap_to_points(
+    points: &[u8],
+    (w, h): (isize, isize),
+    closing: usize,
+    (i, j): (isize, isize),
+) -> (isize, isize) {
+    let r = closing as isize;
+    (-r..=r)
+        .flat_map(|dj| (-r..=r).map(move |di| (i + di, j + dj)))
+        .filter(|&(a, b)| a >= 0 && b >= 0 && a < w && b < h)
+        .filter(|&(a, b)| points[(b * w + a) as usize] == 1)
+        .min_by_key(|&(a, b)| (a - i).pow(2) + (b - j).pow(2))
+        .unwrap_or((i, j))
+}
+
+/// The nearest end to `a` (at most √`max2` cells away) across an opening from it, facing it
+/// and faced by it: one chord per end, not a mesh of them. `line` is scratch.
+fn nearest_across(
+    band: Band,
+    ends: &[End],
+    (a, da): End,
+    max2: isize,
+    line: &mut Vec<(isize, isize)>,
+) -> Option<End> {
+    ends.iter()
+        .map(|&(b, db)| (b, db, (b.0 - a.0).pow(2) + (b.1 - a.1).pow(2)))
+        .filter(|&(_, _, d2)| d2 > 0 && d2 <= max2)
+        .filter(|&(b, db, _)| {
+            faces(a, da, b, least_facing(db)) && faces(b, db, a, least_facing(da))
+        })
+        .filter(|&(b, _, _)| band.free_between(a, b, line))
+        .min_by_key(|&(_, _, d2)| d2)
+        .map(|(b, db, _)| (b, db))
+}
+
+/// The least cosine at which an end faces another whose direction is `d`: a piece must lie
+/// ahead (or noise inside a ring beside an end takes its chord); a ring end may lie across a
+/// corner.
+fn least_facing(d: Option<[f64; 2]>) -> f64 {
+    if d.is_some() {
+        MIN_FACING_END
+    } else {
+        MIN_FACING
+    }
 }
 
 /// Whether an end at `a` running along `da` faces `b`: the cosine of the angle between `da` and
