@@ -80,26 +80,9 @@ pub(crate) fn run_to(
     a: &RunArgs,
     dir: &Path,
 ) -> Result<(RunResult, serde_json::Value)> {
-    let center = match &a.center {
-        None => None,
-        Some(s) => {
-            let v: Option<Vec<f64>> = s.split(',').map(|t| t.trim().parse().ok()).collect();
-            let range = zedi::limits::CENTER;
-            match v.as_deref() {
-                Some([x, y]) if range.holds(*x) && range.holds(*y) => Some([*x, *y]),
-                _ => {
-                    return Err(Usage(format!(
-                        "--center '{s}': expected x,y, each {}",
-                        range.allowed()
-                    ))
-                    .into())
-                }
-            }
-        }
-    };
     let overrides = Overrides {
         base_z: a.base_z,
-        center,
+        center: center_option(a.center.as_deref())?,
         yaw_deg: a.yaw,
     };
     // Checked before anything is read; made again in metres once the units are known. As
@@ -114,6 +97,52 @@ pub(crate) fn run_to(
     view_points_option(a.view_points)?;
     let profile = Profile::load(&a.reference)?;
     let files = ReportFiles::in_dir(dir);
+    check_outputs(a, &files)?;
+    // A run that fails leaves no empty output folder behind.
+    let created = Cleanup::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create", dir.display()))?;
+    let source = zedi::io::open(&a.input)?;
+    source.meta().warnings.iter().for_each(|w| g.warn(w));
+    let units = cloud_units(g, &a.clean.units, source.meta().srs.as_ref())?;
+    let (params, parameters) = full_run_params(a, overrides, &units, &files, dir)?;
+    // The cleaning reads the input twice; every later stage reads what it kept.
+    progress::plan_passes(2);
+    // A COPC input with an absolute --roi box: only the octree nodes meeting the box grown to
+    // twice its size are read, as `zedi clean --roi` does.
+    let copc = super::clean::within_roi(g, source.as_ref(), &asked.clean)?;
+    let read: &dyn zedi::io::Source = match &copc {
+        Some(b) => b,
+        None => source.as_ref(),
+    };
+    let result = pipeline::run(read, &g.stream, &profile, &params)?;
+    super::clean::tell_choices(g, &result.clean);
+    g.explain(&super::explain::run_lines(&result));
+    result.warnings.iter().for_each(|w| g.warn(w));
+    let json = run_json(a, &result, parameters, source.meta(), copc.as_ref())?;
+    write_run_report(a, &profile, source.meta(), &files, &result, &json)?;
+    created.into_iter().for_each(Cleanup::keep);
+    g.debug(&format!("wrote {}", files.json.display()));
+    Ok((result, json))
+}
+
+/// Parses `--center x,y`.
+fn center_option(center: Option<&str>) -> Result<Option<[f64; 2]>> {
+    let Some(s) = center else { return Ok(None) };
+    let v: Option<Vec<f64>> = s.split(',').map(|t| t.trim().parse().ok()).collect();
+    let range = zedi::limits::CENTER;
+    match v.as_deref() {
+        Some([x, y]) if range.holds(*x) && range.holds(*y) => Ok(Some([*x, *y])),
+        _ => Err(Usage(format!(
+            "--center '{s}': expected x,y, each {}",
+            range.allowed()
+        ))
+        .into()),
+    }
+}
+
+/// Refuses to replace a report without --force, and to write over the input, before anything
+/// is made.
+fn check_outputs(a: &RunArgs, files: &ReportFiles) -> Result<()> {
     if !a.force {
         for f in [&files.json, &files.html, &files.csv] {
             if f.exists() {
@@ -128,14 +157,20 @@ pub(crate) fn run_to(
     for f in [&files.json, &files.html, &files.csv, &files.cloud] {
         zedi::io::guard::check_output(f)?;
     }
-    // A run that fails leaves no empty output folder behind.
-    let created = Cleanup::create_dir_all(dir)
-        .with_context(|| format!("{}: cannot create", dir.display()))?;
-    let source = zedi::io::open(&a.input)?;
-    source.meta().warnings.iter().for_each(|w| g.warn(w));
-    let units = cloud_units(g, &a.clean.units, source.meta().srs.as_ref())?;
+    Ok(())
+}
+
+/// The run's parameters in the cloud's `units`, with what only `zedi run` sets (the Hough
+/// baseline, the view's points, the kept cloud, the spill folder), and their JSON.
+fn full_run_params(
+    a: &RunArgs,
+    overrides: Overrides,
+    units: &CloudUnits,
+    files: &ReportFiles,
+    dir: &Path,
+) -> Result<(RunParams, serde_json::Value)> {
     let (mut params, mut parameters) =
-        run_params(&a.clean, &a.volume, overrides, a.tolerance, &units)?;
+        run_params(&a.clean, &a.volume, overrides, a.tolerance, units)?;
     parameters["hough"] = json!(a.hough);
     if a.hough {
         params.hough = Some(zedi::hough::HoughParams {
@@ -150,31 +185,41 @@ pub(crate) fn run_to(
     }
     // Spilled tiles and kept points go beside the report.
     params.clean.spill_dir = Some(dir.to_path_buf());
-    // The cleaning reads the input twice; every later stage reads what it kept.
-    progress::plan_passes(2);
-    // A COPC input with an absolute --roi box: only the octree nodes meeting the box grown to
-    // twice its size are read, as `zedi clean --roi` does.
-    let copc = super::clean::within_roi(g, source.as_ref(), &asked.clean)?;
-    let read: &dyn zedi::io::Source = match &copc {
-        Some(b) => b,
-        None => source.as_ref(),
-    };
-    let result = pipeline::run(read, &g.stream, &profile, &params)?;
-    super::clean::tell_choices(g, &result.clean);
-    g.explain(&super::explain::run_lines(&result));
-    result.warnings.iter().for_each(|w| g.warn(w));
-    let sample = result.view.clone();
+    Ok((params, parameters))
+}
+
+/// The report's JSON: the result, the parameters, the cloud's coordinate system and what a
+/// COPC read decoded.
+fn run_json(
+    a: &RunArgs,
+    result: &RunResult,
+    parameters: serde_json::Value,
+    meta: &zedi::io::Meta,
+    copc: Option<&zedi::io::copc::CopcSource>,
+) -> Result<serde_json::Value> {
     let mut json = report::to_json(
-        &result,
+        result,
         &a.input.display().to_string(),
         &a.reference.display().to_string(),
         parameters,
     );
     // The cloud's coordinate system, as its file states it (null when it states none).
-    json["srs"] = serde_json::to_value(&source.meta().srs)?;
-    if let Some(c) = &copc {
+    json["srs"] = serde_json::to_value(&meta.srs)?;
+    if let Some(c) = copc {
         json["copc_read"] = super::clean::copc_read_json(c);
     }
+    Ok(json)
+}
+
+/// Writes the report's files, the HTML page titled after the input and the profile.
+fn write_run_report(
+    a: &RunArgs,
+    profile: &Profile,
+    meta: &zedi::io::Meta,
+    files: &ReportFiles,
+    result: &RunResult,
+    json: &serde_json::Value,
+) -> Result<()> {
     let title = format!("{} — {}", a.input.display(), profile.name);
     let input = a.input.display().to_string();
     let reference = a.reference.display().to_string();
@@ -182,15 +227,12 @@ pub(crate) fn run_to(
         title: &title,
         input: &input,
         reference: &reference,
-        profile: &profile,
-        srs: source.meta().srs.as_ref(),
-        sample: sample.as_ref(),
+        profile,
+        srs: meta.srs.as_ref(),
+        sample: result.view.as_ref(),
     };
     progress::set_stage("writing the report");
-    write_report(&files, &result, &json, &page)?;
-    created.into_iter().for_each(Cleanup::keep);
-    g.debug(&format!("wrote {}", files.json.display()));
-    Ok((result, json))
+    write_report(files, result, json, &page)
 }
 
 /// Checks `--view-points`.
