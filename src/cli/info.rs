@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::{args::InfoArgs, print, Global};
 use zedi::cloud::{Bounds, Columns, CoordKind};
-use zedi::stream::{for_each_chunk, progress};
+use zedi::stream::{for_each_chunk, progress, StreamOptions, StreamSummary};
 
 /// The JSON document `zedi info --json` prints. Field names are a stable interface.
 #[derive(Debug, Serialize)]
@@ -155,17 +155,74 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
     };
     let meta = source.meta().clone();
     meta.warnings.iter().for_each(|w| g.warn(w));
-    if a.summary {
-        let r = header_report(&meta, source.scans(), started.elapsed().as_secs_f64())?;
-        return if a.json {
-            print(&(serde_json::to_string_pretty(&r)? + "\n"))
-        } else {
-            print(&text(&r))
-        };
+    let r = if a.summary {
+        header_report(&meta, source.scans(), started.elapsed().as_secs_f64())?
+    } else {
+        read_report(g, a, source.as_ref(), &meta, started)?
+    };
+    if a.json {
+        print(&(serde_json::to_string_pretty(&r)? + "\n"))
+    } else {
+        print(&text(&r))
     }
-    // Coordinates, classes and (LAS) the records' return bytes: no colour or intensity, which
-    // makes the scan faster and lighter.
+}
+
+/// The report of a full read: every point decoded for the bounds, classes and returns (and,
+/// with --tiles, a second pass for the voxel grid).
+fn read_report(
+    g: &Global,
+    a: &InfoArgs,
+    source: &dyn zedi::io::Source,
+    meta: &zedi::io::Meta,
+    started: Instant,
+) -> Result<Report> {
     let las_format = meta.las_point_format;
+    let mut opts = scan_options(g, a, las_format);
+    let mut bounds = Bounds::default();
+    progress::plan_passes(if a.tiles { 2 } else { 1 });
+    progress::reading("bounds");
+    let mut counts = Counts::default();
+    let summary = for_each_chunk(source, &opts, |c| {
+        bounds.add_chunk(c);
+        counts.add(c, las_format);
+        Ok(())
+    })?;
+    opts.columns = Columns::XYZ;
+    let seconds = started.elapsed().as_secs_f64();
+    let tiles = if a.tiles && summary.points > 0 {
+        Some(tile_summary(source, &opts, &bounds, a.voxel)?)
+    } else {
+        None
+    };
+    if summary.points == 0 {
+        return Err(zedi::Error::NoPoints {
+            path: a.file.clone(),
+        }
+        .into());
+    }
+    let invalid_skipped = warn_skipped(g, a, meta, &summary);
+    Ok(Report {
+        points: summary.points,
+        invalid_skipped,
+        decoded_points: zedi::io::sampled_records() + summary.records,
+        classification_counts: meta.schema.classification.then(|| counts.classes()),
+        returns: las_format.map(|f| counts.returns(f)),
+        nonfinite_skipped: summary.nonfinite,
+        bounds: Some(JsonBounds {
+            min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
+            max: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.max[i], i)),
+        }),
+        summary: false,
+        points_per_second: summary.records as f64 / seconds.max(1e-9),
+        bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
+        tiles,
+        ..header_fields(meta, source.scans(), seconds)
+    })
+}
+
+/// The stream options of the counting pass: coordinates, classes and (LAS) the records' return
+/// bytes; no colour or intensity, which makes the scan faster and lighter.
+fn scan_options(g: &Global, a: &InfoArgs, las_format: Option<u8>) -> StreamOptions {
     let mut opts = g.stream.clone();
     opts.columns = Columns {
         classification: true,
@@ -179,34 +236,33 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
         opts.chunk_points,
         opts.memory_bound_bytes() >> 20
     ));
-    let mut bounds = Bounds::default();
-    progress::plan_passes(if a.tiles { 2 } else { 1 });
-    progress::reading("bounds");
-    let mut counts = Counts::default();
-    let summary = for_each_chunk(source.as_ref(), &opts, |c| {
-        bounds.add_chunk(c);
-        counts.add(c, las_format);
+    opts
+}
+
+/// The occupied voxels of `voxel`-sized cells over `bounds`: a second read of the points.
+fn tile_summary(
+    source: &dyn zedi::io::Source,
+    opts: &StreamOptions,
+    bounds: &Bounds,
+    voxel: f64,
+) -> Result<zedi::voxels::GridSummary> {
+    let mut grid = zedi::voxels::VoxelGrid::new(bounds, voxel);
+    progress::reading("tiles");
+    for_each_chunk(source, opts, |c| {
+        grid.add_chunk(c);
         Ok(())
     })?;
-    opts.columns = Columns::XYZ;
-    let seconds = started.elapsed().as_secs_f64();
-    let tiles = if a.tiles && summary.points > 0 {
-        let mut grid = zedi::voxels::VoxelGrid::new(&bounds, a.voxel);
-        progress::reading("tiles");
-        for_each_chunk(source.as_ref(), &opts, |c| {
-            grid.add_chunk(c);
-            Ok(())
-        })?;
-        Some(grid.summary())
-    } else {
-        None
-    };
-    if summary.points == 0 {
-        return Err(zedi::Error::NoPoints {
-            path: a.file.clone(),
-        }
-        .into());
-    }
+    Ok(grid.summary())
+}
+
+/// Warns of the points the read skipped: non-finite coordinates, and E57 records without a
+/// position, whose count (E57 only) it returns.
+fn warn_skipped(
+    g: &Global,
+    a: &InfoArgs,
+    meta: &zedi::io::Meta,
+    summary: &StreamSummary,
+) -> Option<u64> {
     if summary.nonfinite > 0 {
         g.warn(&format!(
             "{}: skipped {} points with non-finite coordinates",
@@ -225,28 +281,7 @@ pub(crate) fn run(g: &Global, a: &InfoArgs) -> Result<()> {
             a.file.display()
         ));
     }
-    let r = Report {
-        points: summary.points,
-        invalid_skipped,
-        decoded_points: zedi::io::sampled_records() + summary.records,
-        classification_counts: meta.schema.classification.then(|| counts.classes()),
-        returns: las_format.map(|f| counts.returns(f)),
-        nonfinite_skipped: summary.nonfinite,
-        bounds: Some(JsonBounds {
-            min: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.min[i], i)),
-            max: [0, 1, 2].map(|i| meta.schema.coords.canonical(bounds.max[i], i)),
-        }),
-        summary: false,
-        points_per_second: summary.records as f64 / seconds.max(1e-9),
-        bytes_per_second: meta.file_bytes as f64 / seconds.max(1e-9),
-        tiles,
-        ..header_fields(&meta, source.scans(), seconds)
-    };
-    if a.json {
-        print(&(serde_json::to_string_pretty(&r)? + "\n"))
-    } else {
-        print(&text(&r))
-    }
+    invalid_skipped
 }
 
 /// How the coordinates are stored, and the LAS scale and offset.
