@@ -75,9 +75,12 @@ impl LasSource {
     /// Reads and checks the header of the mapped file.
     pub fn open(map: Arc<Map>) -> Result<LasSource> {
         let path = map.path().to_path_buf();
-        check_chunk_table(map.bytes(), &path)?;
-        check_evlrs(map.bytes(), &path)?;
-        check_point_extent(map.bytes(), &path)?;
+        // The raw header once, for the checks made before the `las` crate trusts it.
+        let raw = las::raw::Header::read_from(map.bytes())
+            .map_err(|e| Error::malformed(&path, format!("bad LAS header: {e}")))?;
+        check_chunk_table(&raw, map.bytes(), &path)?;
+        check_evlrs(&raw, map.bytes(), &path)?;
+        check_point_extent(&raw, map.bytes(), &path)?;
         check_compression(&map, &path)?;
         let reader = read_header(&map, &path)?;
         let every = every_evlr(reader.header(), map.bytes(), &path)?;
@@ -632,14 +635,12 @@ const MAX_LAZ_CHUNK: u32 = 1 << 22;
 /// from that count before reading it, so a damaged one (0xA5A5A5A5 chunks) asks for tens of GB
 /// and aborts the process. A chunk holds at least one point.
 /// Runs before the crate opens the file (its LAZ reader reads the table when it opens).
-fn check_chunk_table(bytes: &[u8], path: &std::path::Path) -> Result<()> {
-    let raw = las::raw::Header::read_from(bytes)
-        .map_err(|e| Error::malformed(path, format!("bad LAS header: {e}")))?;
+fn check_chunk_table(raw: &las::raw::Header, bytes: &[u8], path: &std::path::Path) -> Result<()> {
     // Bits 6 and 7 of the point format mark LAZ.
     if raw.point_data_record_format & 0xc0 == 0 {
         return Ok(());
     }
-    let points = declared_points(&raw);
+    let points = declared_points(raw);
     let start = raw.offset_to_point_data as usize;
     let Some(off) = bytes.get(start..start + 8) else {
         return Err(Error::malformed(
@@ -705,8 +706,8 @@ fn every_evlr(
 /// Checks that the EVLRs the header declares (LAS 1.4) lie within the file. The `las` crate
 /// allocates each one's declared length before reading it: a damaged length (5·10^18 bytes, found
 /// by `tests/copc.rs`'s mutations of a COPC header) aborted the process.
-fn check_evlrs(bytes: &[u8], path: &std::path::Path) -> Result<()> {
-    let Some(e) = las::raw::Header::read_from(bytes).ok().and_then(|h| h.evlr) else {
+fn check_evlrs(raw: &las::raw::Header, bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let Some(e) = raw.evlr else {
         return Ok(());
     };
     let len = bytes.len() as u64;
@@ -749,11 +750,8 @@ fn declared_points(h: &las::raw::Header) -> u64 {
 /// crate multiplies the point count by the record length unchecked: a count of 9·10^18 (found
 /// by fuzzing) overflowed, a panic in a build with overflow checks and a wrapped extent in one
 /// without.
-fn check_point_extent(bytes: &[u8], path: &std::path::Path) -> Result<()> {
-    let Ok(h) = las::raw::Header::read_from(bytes) else {
-        return Ok(());
-    };
-    let (n, len) = (declared_points(&h), h.point_data_record_length);
+fn check_point_extent(h: &las::raw::Header, bytes: &[u8], path: &std::path::Path) -> Result<()> {
+    let (n, len) = (declared_points(h), h.point_data_record_length);
     match n
         .checked_mul(u64::from(len))
         .and_then(|b| b.checked_add(u64::from(h.offset_to_point_data)))
