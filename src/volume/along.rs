@@ -47,8 +47,9 @@ pub fn close_along(
     reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
 ) -> Vec<f64> {
     let l = v.lattice;
+    let spill: Vec<bool> = (0..l.nz).map(|k| s.is_spill(k)).collect();
     s.update_slabs(|k, band, interior| {
-        if v.slab(k).is_empty() {
+        if v.slab(k).is_empty() || spill[k] {
             return None;
         }
         let sections = reference(k)?;
@@ -98,15 +99,43 @@ fn close_slab(
         .collect();
     let mut on_outline = vec![0u8; plane];
     dilate(&both, &mut on_outline, nx, ny, near);
+    let chord_side = beside_chords(band, &points, nx, ny);
     let mut added = None;
     for region in regions(&fresh, nx, ny, false) {
         let wide = region.iter().any(|&c| thick[c] == 0);
-        if wide && deep_share(l, &region, &surface, narrowest, &on_outline) < DEEP_SHARE {
-            *added.get_or_insert(0.0) += fill(&region, (band, interior), narrowest);
+        let filled = if !wide {
+            // A sliver beside a chord is the corner the chord cut off a ring at a hole; one
+            // beside scanned wall is a ring standing a little inside its reference.
+            let cut: Vec<usize> = region
+                .iter()
+                .copied()
+                .filter(|&c| chord_side[c] == 1 && !bit(band, c))
+                .collect();
+            fill(&cut, (band, interior), narrowest)
+        } else if deep_share(l, &region, &surface, narrowest, &on_outline) < DEEP_SHARE {
+            fill(&region, (band, interior), narrowest)
+        } else {
+            continue;
+        };
+        if filled > 0.0 {
+            *added.get_or_insert(0.0) += filled;
         }
     }
     let specks = (0..plane).filter(|&c| points[c] > surface[c]);
     added.map(|a| a + absorb(specks, (band, interior), nx, ny))
+}
+
+/// Cells next to (or on) a chord: band cells without points, drawn across an opening of the
+/// scan.
+fn beside_chords(band: &[u64], points: &[u8], nx: usize, ny: usize) -> Vec<u8> {
+    let chord: Vec<u8> = points
+        .iter()
+        .enumerate()
+        .map(|(c, p)| u8::from(*p == 0 && bit(band, c)))
+        .collect();
+    let mut out = vec![0u8; chord.len()];
+    dilate(&chord, &mut out, nx, ny, 1);
+    out
 }
 
 /// Takes into the interior the cells of `specks` whose four neighbours are all interior: a
@@ -492,6 +521,28 @@ mod tests {
             "closed along the reference: {after}"
         );
         assert!(!open);
+    }
+
+    /// An open ring with a chord across its opening (band without points) round the interior
+    /// of a square 0.15 m inside it: the gap of one cell between them is a sliver, filled
+    /// beside the chord (the hole's side) and left beside the scanned walls.
+    #[test]
+    fn a_sliver_beside_a_chord_is_filled_and_one_beside_a_wall_is_not() {
+        let r = 0.15..3.85;
+        let edit = |[x, y]: [f64; 2], band: bool, interior: bool| {
+            if y < 0.1 && (1.0..3.0).contains(&x) {
+                (true, false)
+            } else {
+                (
+                    band,
+                    interior || (r.contains(&x) && r.contains(&y) && !band),
+                )
+            }
+        };
+        let (before, after, _) = closed_square_edited(opening, &[], &[], edit);
+        let added = after - before;
+        assert!((0.15..0.5).contains(&added), "{before} became {after}");
+        assert!(after < 15.0, "the walls' side was filled too: {after}");
     }
 
     /// An open ring whose inside holds isolated points every 0.2 m (a roof's noise just above

@@ -28,6 +28,9 @@ const NO_POINTS: f32 = -1.0;
 #[derive(Debug, Clone)]
 pub struct Sections {
     lattice: Lattice,
+    /// Per slab, whether its points are the noise of a surface in the slab next to it
+    /// (`spills`): it is labelled empty.
+    spill: Vec<bool>,
     /// Cells added by chords across openings (band without points).
     chord_cells: u64,
     words: usize,
@@ -54,6 +57,7 @@ impl Sections {
             0
         };
         let words = l.plane().div_ceil(64);
+        let spill: Vec<bool> = (0..l.nz).map(|k| spills(v, k)).collect();
         let mut band = vec![0u64; words * l.nz];
         let mut interior = vec![0u64; words * l.nz];
         let chord_cells = band
@@ -63,6 +67,9 @@ impl Sections {
             .map_init(
                 || (vec![0u8; l.plane()], vec![0u8; l.plane()], Vec::new()),
                 |(grid, tmp, stack), (k, (b, inn))| {
+                    if spill[k] {
+                        return 0;
+                    }
                     let added = label_slab(&l, v, k, (closing, chord), grid, tmp, stack);
                     for (c, lab) in grid.iter().enumerate() {
                         let bit = 1u64 << (c % 64);
@@ -76,10 +83,16 @@ impl Sections {
                 },
             )
             .sum();
+        // Whether each ring closed by itself, before the slabs around fill a core in it.
+        let own_closed: Vec<bool> = band
+            .chunks(words)
+            .zip(interior.chunks(words))
+            .map(|(b, i)| closed(b, i))
+            .collect();
         promote_enclosed(&band, &mut interior, words);
         if chord >= 2 {
             let reach = (bridge_m / l.slice).round().max(1.0) as usize;
-            fill_open_runs(&l, &band, &mut interior, words, reach);
+            fill_open_runs(&l, &band, &mut interior, words, reach, &own_closed);
         }
         demote_unsupported(&mut band, &mut interior, words);
         let open = (0..l.nz)
@@ -91,6 +104,7 @@ impl Sections {
             .collect();
         Sections {
             lattice: l,
+            spill,
             chord_cells,
             words,
             band,
@@ -255,6 +269,11 @@ impl Sections {
         open as f64 / occupied.max(1) as f64
     }
 
+    /// Whether slab `k`'s points are the noise of a surface in the slab next to it (`spills`).
+    pub fn is_spill(&self, k: usize) -> bool {
+        self.spill[k]
+    }
+
     /// Whether slab `k` holds surface whose outline stays open after the bridging and the
     /// borrowed footprints (its section fills under `OPEN_HULL_SHARE` of its surface's convex
     /// hull): an opening wider than the bridge, or a break that left no scanned fracture
@@ -295,6 +314,43 @@ impl Sections {
             .map_init(Vec::new, |buf, k| self.weights(v, k, buf) * cell2)
             .collect()
     }
+}
+
+/// Share of a slab's height next to either of its faces within which a surface's noise spills
+/// over: a slice is 4 point spacings, and the noise of a surface a few hundredths of that.
+const SPILL_DEPTH: f64 = 0.125;
+/// Least share of a slab's cells holding points within `SPILL_DEPTH` of one face for the slab
+/// to be a spill (a wall's cells hold points over the slab's whole height: about a quarter of
+/// them lie that close to a face).
+const SPILL_CELLS: f64 = 0.9;
+
+/// Whether slab `k` holds nothing but the noise of a surface in the slab next to it: nearly all
+/// its cells hold points just inside one of its faces, and at least half of those have surface
+/// right across that face. (A break's fracture face at the top of a slab leaves a scatter of
+/// points in the slab above, which the closing would enclose and the reference would close
+/// along: 455 of 468 cells from 25 points, on a temple broken 4 cm below a slab's bottom.)
+fn spills(v: &Voxels, k: usize) -> bool {
+    let l = v.lattice;
+    let cells = v.slab(k);
+    let plane = l.plane() as u64;
+    let depth = SPILL_DEPTH * l.slice;
+    let onto = |other: Option<usize>, near: &dyn Fn(f64) -> bool| -> bool {
+        let Some(other) = other.filter(|o| *o < l.nz).map(|o| v.slab(o)) else {
+            return false;
+        };
+        let close: Vec<u64> = cells
+            .iter()
+            .filter(|c| near(c.mean()[2]))
+            .map(|c| c.key % plane)
+            .collect();
+        let backed = close
+            .iter()
+            .filter(|c| other.binary_search_by_key(*c, |o| o.key % plane).is_ok())
+            .count();
+        close.len() as f64 >= SPILL_CELLS * cells.len() as f64 && 2 * backed >= close.len()
+    };
+    !cells.is_empty()
+        && (onto(k.checked_sub(1), &|z| z < depth) || onto(Some(k + 1), &|z| z > l.slice - depth))
 }
 
 /// Whether a slab (its `band` and `interior` bit masks) holds surface whose section fills under
@@ -440,8 +496,17 @@ fn closed(band: &[u64], interior: &[u64]) -> bool {
 /// `FOLLOWED` of it. (A removed piece leaves a scanned fracture surface, so its slabs are
 /// closed and keep their own interior; a tier's step inside the run picks the neighbour of
 /// the right size.) Slabs above the last closed one (a spire's tip, the slabs above a break)
-/// are left as they are.
-fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize, reach: usize) {
+/// are left as they are. A ring open by itself (`own_closed` false) but closed by a core that
+/// the slabs around filled in it (`promote_enclosed`: a narrower slab above) is open too,
+/// unless its surface stands deep inside the lender's footprint, as a fracture face does.
+fn fill_open_runs(
+    l: &Lattice,
+    band: &[u64],
+    interior: &mut [u64],
+    words: usize,
+    reach: usize,
+    own_closed: &[bool],
+) {
     let nz = band.len() / words;
     let slab = |m: &[u64], k: usize| m[k * words..(k + 1) * words].to_vec();
     let is_closed: Vec<bool> = (0..nz)
@@ -476,15 +541,17 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
             .find(|&kk| lends[kk])
     };
     let fills: Vec<(usize, Vec<u64>)> = (0..nz)
-        .filter(|&k| has_band(k) && !is_closed[k])
+        .filter(|&k| has_band(k) && !(is_closed[k] && own_closed[k]))
         .filter_map(|k| {
             let own = slab(band, k);
+            let cored = is_closed[k];
             [nearest(k, true), nearest(k, false)]
                 .into_iter()
                 .flatten()
                 .map(|kk| footprint_inside(kk).1)
                 .map(|from| (followed(l, &own, &from), from))
                 .filter(|(f, _)| *f >= FOLLOWED)
+                .filter(|(_, from)| !cored || !fractured(l, &own, from))
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .map(|(_, mut from)| {
                     // A lender a tier wider than the run, whose walls stand just inside its
@@ -500,6 +567,26 @@ fn fill_open_runs(l: &Lattice, band: &[u64], interior: &mut [u64], words: usize,
             interior[at] |= f & !band[at];
         }
     }
+}
+
+/// Cells inside a footprint's outline beyond which a slab's surface is a face across it.
+const DEEP_CELLS: usize = 3;
+/// Share of a slab's surface cells that may lie that deep in a lender's footprint (noise, a
+/// stray point) before the surface counts as a fracture face.
+const DEEP_FACE: f64 = 0.1;
+
+/// Whether over `DEEP_FACE` of the cells of `band` lie more than `DEEP_CELLS` cells inside
+/// `region` (bit masks of one slab of `l`): a fracture face across the footprint.
+fn fractured(l: &Lattice, band: &[u64], region: &[u64]) -> bool {
+    let mut deep = region.to_vec();
+    for _ in 0..DEEP_CELLS {
+        deep = inside_outline(l, &deep);
+    }
+    let count =
+        |m: &mut dyn Iterator<Item = u64>| -> usize { m.map(|w| w.count_ones() as usize).sum() };
+    let inside = count(&mut band.iter().zip(&deep).map(|(a, b)| a & b));
+    let all = count(&mut band.iter().copied());
+    inside as f64 > DEEP_FACE * all.max(1) as f64
 }
 
 /// A slab whose surface fills its footprint (a roof, a tier's top) holds at least this many
@@ -1637,6 +1724,81 @@ mod tests {
         };
         assert_eq!(weight(true), 1.0);
         assert_eq!(weight(false), 0.5);
+    }
+
+    /// The middle slab's area of `square_sections`.
+    /// A closed 4 m square (walls in slabs 0 and 1 of 1 m) under a full face 0.95 m up slab
+    /// 1, whose noise leaves a point every 0.7 m 2 cm into slab 2: slab 2 is a spill, empty
+    /// and not open, and slab 1 reads the solid share under the face.
+    #[test]
+    fn a_face_s_noise_in_the_slab_above_is_empty() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        for t in 0..=400 {
+            let u = 4.0 * t as f64 / 400.0;
+            for p in [[u, 0.0], [u, 4.0], [0.0, u], [4.0, u]] {
+                for z in [0.5, 1.5] {
+                    o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                }
+            }
+        }
+        for i in 0..40 {
+            for j in 0..40 {
+                o.add([0.1 * i as f64 + 0.05, 0.1 * j as f64 + 0.05, 1.95]);
+            }
+        }
+        for i in 0..6 {
+            for j in 0..6 {
+                o.add([0.7 * i as f64 + 0.3, 0.7 * j as f64 + 0.3, 2.02]);
+            }
+        }
+        let v = o.finish();
+        let s = Sections::new(&v, 1, 1.0);
+        let a = s.areas(&v);
+        assert!(s.is_spill(2) && !s.is_spill(1) && !s.is_spill(0));
+        assert_eq!(a[2], 0.0, "the noise above the face read {}", a[2]);
+        assert!(!s.is_open(2));
+        assert!((a[1] - 0.95 * 16.0).abs() < 0.3, "under the face: {}", a[1]);
+    }
+
+    /// A 4 m square ring (slabs 0–2 of 1 m) open at a 2 m hole in slab 2, under a tier 3 m
+    /// wide whose roof lies 5 cm into slab 3: the slabs around fill only the narrower core
+    /// in slab 2, and it still takes the footprint of the closed slab below it.
+    #[test]
+    fn a_ring_open_under_a_narrower_tier_takes_the_footprint_below() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 4.5], 0.1, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        let ring =
+            |o: &mut Occupancy, lo: f64, hi: f64, z: f64, hole: &dyn Fn(f64, f64) -> bool| {
+                for t in 0..=400 {
+                    let u = lo + (hi - lo) * t as f64 / 400.0;
+                    for p in [[u, lo], [u, hi], [lo, u], [hi, u]] {
+                        if !hole(p[0], p[1]) {
+                            o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                        }
+                    }
+                }
+            };
+        for z in [0.5, 1.5] {
+            ring(&mut o, 0.0, 4.0, z, &|_, _| false);
+        }
+        ring(&mut o, 0.0, 4.0, 2.5, &|x, y| {
+            y < 0.1 && (1.0..3.0).contains(&x)
+        });
+        for i in 0..40 {
+            for j in 0..40 {
+                let (x, y) = (0.1 * i as f64, 0.1 * j as f64);
+                if !((0.5..3.5).contains(&x) && (0.5..3.5).contains(&y)) {
+                    o.add([x + 0.05, y + 0.05, 3.05]);
+                }
+            }
+        }
+        for z in [3.5, 4.5] {
+            ring(&mut o, 0.5, 3.5, z, &|_, _| false);
+        }
+        let v = o.finish();
+        let a = Sections::new(&v, 1, 1.0).areas(&v);
+        assert!((a[2] - a[1]).abs() < 0.6, "{a:?}");
     }
 
     /// The middle slab's area of `square_sections`.
