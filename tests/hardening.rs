@@ -1171,7 +1171,9 @@ const ORDER_BOUND_PP: f64 = 0.5;
 /// LAZ whose corrupt arithmetic code trips the laz crate's assertion (caught by the stream's
 /// guard), a LAZ whose chunk table declares more bytes than `usize` holds (the decompressor
 /// panicked allocating them; a smaller excess would have aborted the process), a COPC file
-/// whose chunk's layer sizes exceed the chunk, a LAS file whose point count overflows its extent,
+/// whose chunk's layer sizes exceed the chunk, a COPC file whose LASzip VLR gives an item a size
+/// its type does not have (the decompressor read its layer sizes from inside a point and held
+/// 2.1 GB), a LAS file whose point count overflows its extent,
 /// and an E57 file whose data offset overflowed the reader's bound on what it allocates.
 #[test]
 fn fuzz_findings_are_one_line_errors() {
@@ -1200,6 +1202,13 @@ fn fuzz_findings_are_one_line_errors() {
         (
             "laz-layer-of-30-gb.copc.laz",
             "LAZ chunk 1: its layers declare 30064827685 bytes, more than the 19903 the chunk holds",
+        ),
+        // A COPC file whose LASzip VLR calls its 30-byte first item an RGB (6 bytes): the
+        // decompressor read the layer sizes from inside the first point and sized a 2 GB
+        // buffer (10 s, 2.1 GB resident, for a 31 KB file).
+        (
+            "laz-rgb-item-of-30-bytes.copc.laz",
+            "LASzip item 1 (type 11) declares 30 bytes; that type has 6",
         ),
         // A COPC file whose chunk table, read as variable chunks, gives a chunk 2^64 − 12 919
         // points (a negative count): making the reader sized a buffer of that many bytes (a

@@ -493,6 +493,17 @@ fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()
     let size: Option<usize> = (0..items).map(|i| u16_at(34 + 6 * i + 2)).sum();
     let size =
         size.ok_or_else(|| Error::malformed(path, "LASzip VLR is too short for its items"))?;
+    for i in 0..items {
+        let (Some(kind), Some(declared)) = (u16_at(34 + 6 * i), u16_at(34 + 6 * i + 2)) else {
+            break;
+        };
+        if let Some(fixed) = laszip_item_size(kind).filter(|f| *f != declared) {
+            return Err(Error::malformed(
+                path,
+                format!("LASzip item {} (type {kind}) declares {declared} bytes; that type has {fixed}: a damaged VLR", i + 1),
+            ));
+        }
+    }
     let record = usize::from(header.point_format().len());
     if size != record {
         return Err(Error::malformed(
@@ -516,6 +527,21 @@ fn check_laszip_items(header: &las::Header, path: &std::path::Path) -> Result<()
         ));
     }
     Ok(())
+}
+
+/// The bytes of a LASzip item of type `kind` as the decompressor reads it, whatever the VLR
+/// declares (a VLR whose first item was a 30-byte RGB made it read the chunk's layer sizes from
+/// inside its first point, and size a 2 GB buffer from a 31 KB file). Extra bytes (types 0
+/// and 14) take the declared size; an unknown type is the decompressor's to refuse.
+fn laszip_item_size(kind: usize) -> Option<usize> {
+    match kind {
+        6 => Some(20),
+        7 | 12 => Some(8),
+        8 | 11 => Some(6),
+        9 | 13 => Some(29),
+        10 => Some(30),
+        _ => None,
+    }
 }
 
 /// Checks the LAZ chunk table's entries, which the decompressor allocates from before it reads
