@@ -1173,7 +1173,7 @@ const ORDER_BOUND_PP: f64 = 0.5;
 /// panicked allocating them; a smaller excess would have aborted the process), a COPC file
 /// whose chunk's layer sizes exceed the chunk, a COPC file whose LASzip VLR gives an item a size
 /// its type does not have (the decompressor read its layer sizes from inside a point and held
-/// 2.1 GB), a LAS file whose point count overflows its extent,
+/// 2.1 GB), a LAZ file on which the laz crate recursed until its stack overflowed, a LAS file whose point count overflows its extent,
 /// and an E57 file whose data offset overflowed the reader's bound on what it allocates.
 #[test]
 fn fuzz_findings_are_one_line_errors() {
@@ -1209,6 +1209,14 @@ fn fuzz_findings_are_one_line_errors() {
         (
             "laz-rgb-item-of-30-bytes.copc.laz",
             "LASzip item 1 (type 11) declares 30 bytes; that type has 6",
+        ),
+        // A LAZ file whose LASzip items are a GPS time and extra bytes (sizes right, its
+        // Point10 item gone): the laz crate's GPS-time decoder recursed once per symbol of the
+        // corrupt code until its thread's stack overflowed, an abort (signal 6) that left any
+        // partial output behind.
+        (
+            "laz-gps-time-recursion.laz",
+            "reading it overran a decoder's stack or faulted",
         ),
         // A COPC file whose chunk table, read as variable chunks, gives a chunk 2^64 − 12 919
         // points (a negative count): making the reader sized a buffer of that many bytes (a

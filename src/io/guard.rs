@@ -189,6 +189,10 @@ static MAPS: Mutex<Vec<(usize, usize, PathBuf)>> = Mutex::new(Vec::new());
 /// The address of a SIGBUS fault (a mapped file that shrank), 0 when none.
 static BUS_ADDR: AtomicUsize = AtomicUsize::new(0);
 
+/// Set by a SIGSEGV: a decoder overran its stack (the laz crate's GPS-time decoder recurses once
+/// per symbol of corrupt data, without end) or faulted.
+static SEGV: AtomicBool = AtomicBool::new(false);
+
 /// Set by the signal thread before it removes the leftovers: from then on the process ends with
 /// its exit code, not with an error the removal caused in a worker (a spill file gone).
 static STOPPING: AtomicBool = AtomicBool::new(false);
@@ -247,6 +251,23 @@ extern "C" fn on_sigbus(_: libc::c_int, info: *mut libc::siginfo_t, _: *mut libc
     }
 }
 
+/// SIGSEGV: a thread overran its stack or faulted. Handed over as SIGBUS is, on the thread's
+/// alternate signal stack (the standard library gives every thread one): the signal thread
+/// names the input, removes the leftovers and exits with 1, instead of an abort that leaves
+/// them.
+#[cfg(unix)]
+#[allow(unsafe_code)]
+extern "C" fn on_sigsegv(_: libc::c_int, _: *mut libc::siginfo_t, _: *mut libc::c_void) {
+    // SAFETY: kill, getpid and pause are async-signal-safe, and so is the atomic store.
+    unsafe {
+        SEGV.store(true, Ordering::SeqCst);
+        libc::kill(libc::getpid(), libc::SIGTERM);
+        loop {
+            libc::pause();
+        }
+    }
+}
+
 /// Makes SIGINT and SIGTERM remove every registered leftover, then end the process with
 /// 128 + the signal's number (130, 143); and a SIGBUS in a mapped input (the file shrank while
 /// read) a one-line error naming the file, exit 1, leftovers removed too. Call it before any
@@ -283,6 +304,12 @@ pub fn handle_stop_signals() {
                         eprintln!("zedi: {file}: the file shrank while zedi read it (truncated or rewritten in place by another program); partial outputs removed");
                         libc::_exit(1);
                     }
+                    if SEGV.load(Ordering::SeqCst) {
+                        let file = mapped_file(0)
+                            .map_or("an input".to_string(), |p| p.display().to_string());
+                        eprintln!("zedi: {file}: reading it overran a decoder's stack or faulted (corrupt compressed data: the laz crate's GPS-time decoder recurses without end on some); partial outputs removed");
+                        libc::_exit(1);
+                    }
                     let name = if sig == libc::SIGINT {
                         "SIGINT"
                     } else {
@@ -301,6 +328,11 @@ pub fn handle_stop_signals() {
         bus.sa_flags = libc::SA_SIGINFO;
         libc::sigemptyset(&mut bus.sa_mask);
         libc::sigaction(libc::SIGBUS, &bus, std::ptr::null_mut());
+        let mut segv: libc::sigaction = std::mem::zeroed();
+        segv.sa_sigaction = on_sigsegv as *const () as usize;
+        segv.sa_flags = libc::SA_SIGINFO | libc::SA_ONSTACK;
+        libc::sigemptyset(&mut segv.sa_mask);
+        libc::sigaction(libc::SIGSEGV, &segv, std::ptr::null_mut());
     }
 }
 
