@@ -239,11 +239,20 @@ fn mapped_file(addr: usize) -> Option<PathBuf> {
 #[cfg(unix)]
 #[allow(unsafe_code)]
 extern "C" fn on_sigbus(_: libc::c_int, info: *mut libc::siginfo_t, _: *mut libc::c_void) {
-    // SAFETY: `info` is the kernel's siginfo for this signal; kill, getpid and pause are
-    // async-signal-safe, and so is the atomic store.
+    // SAFETY: `info` is the kernel's siginfo for this signal; the atomic store is
+    // async-signal-safe.
+    let addr = unsafe { (*info).si_addr() } as usize;
+    BUS_ADDR.store(addr.max(1), Ordering::SeqCst);
+    hand_over();
+}
+
+/// Ends a fault handler: wakes the signal thread (a SIGTERM with the fault noted), which ends the
+/// process, and waits for it (returning would fault again).
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn hand_over() -> ! {
+    // SAFETY: kill, getpid and pause are async-signal-safe.
     unsafe {
-        let addr = (*info).si_addr() as usize;
-        BUS_ADDR.store(addr.max(1), Ordering::SeqCst);
         libc::kill(libc::getpid(), libc::SIGTERM);
         loop {
             libc::pause();
@@ -256,16 +265,9 @@ extern "C" fn on_sigbus(_: libc::c_int, info: *mut libc::siginfo_t, _: *mut libc
 /// names the input, removes the leftovers and exits with 1, instead of an abort that leaves
 /// them.
 #[cfg(unix)]
-#[allow(unsafe_code)]
 extern "C" fn on_sigsegv(_: libc::c_int, _: *mut libc::siginfo_t, _: *mut libc::c_void) {
-    // SAFETY: kill, getpid and pause are async-signal-safe, and so is the atomic store.
-    unsafe {
-        SEGV.store(true, Ordering::SeqCst);
-        libc::kill(libc::getpid(), libc::SIGTERM);
-        loop {
-            libc::pause();
-        }
-    }
+    SEGV.store(true, Ordering::SeqCst);
+    hand_over();
 }
 
 /// Makes SIGINT and SIGTERM remove every registered leftover, then end the process with
@@ -298,16 +300,17 @@ pub fn handle_stop_signals() {
                     // The last words go on a line of their own, not after the progress line.
                     crate::stream::progress::end();
                     let addr = BUS_ADDR.load(Ordering::SeqCst);
-                    if addr != 0 {
+                    let fault = if addr != 0 {
+                        Some("the file shrank while zedi read it (truncated or rewritten in place by another program)")
+                    } else if SEGV.load(Ordering::SeqCst) {
+                        Some("reading it overran a decoder's stack or faulted (corrupt compressed data: the laz crate's GPS-time decoder recurses without end on some)")
+                    } else {
+                        None
+                    };
+                    if let Some(what) = fault {
                         let file = mapped_file(addr)
                             .map_or("an input".to_string(), |p| p.display().to_string());
-                        eprintln!("zedi: {file}: the file shrank while zedi read it (truncated or rewritten in place by another program); partial outputs removed");
-                        libc::_exit(1);
-                    }
-                    if SEGV.load(Ordering::SeqCst) {
-                        let file = mapped_file(0)
-                            .map_or("an input".to_string(), |p| p.display().to_string());
-                        eprintln!("zedi: {file}: reading it overran a decoder's stack or faulted (corrupt compressed data: the laz crate's GPS-time decoder recurses without end on some); partial outputs removed");
+                        eprintln!("zedi: {file}: {what}; partial outputs removed");
                         libc::_exit(1);
                     }
                     let name = if sig == libc::SIGINT {
@@ -323,16 +326,20 @@ pub fn handle_stop_signals() {
             libc::pthread_sigmask(libc::SIG_UNBLOCK, &set, std::ptr::null_mut());
             return;
         }
-        let mut bus: libc::sigaction = std::mem::zeroed();
-        bus.sa_sigaction = on_sigbus as *const () as usize;
-        bus.sa_flags = libc::SA_SIGINFO;
-        libc::sigemptyset(&mut bus.sa_mask);
-        libc::sigaction(libc::SIGBUS, &bus, std::ptr::null_mut());
-        let mut segv: libc::sigaction = std::mem::zeroed();
-        segv.sa_sigaction = on_sigsegv as *const () as usize;
-        segv.sa_flags = libc::SA_SIGINFO | libc::SA_ONSTACK;
-        libc::sigemptyset(&mut segv.sa_mask);
-        libc::sigaction(libc::SIGSEGV, &segv, std::ptr::null_mut());
+        for (sig, handler, flags) in [
+            (libc::SIGBUS, on_sigbus as *const () as usize, 0),
+            (
+                libc::SIGSEGV,
+                on_sigsegv as *const () as usize,
+                libc::SA_ONSTACK,
+            ),
+        ] {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = handler;
+            action.sa_flags = libc::SA_SIGINFO | flags;
+            libc::sigemptyset(&mut action.sa_mask);
+            libc::sigaction(sig, &action, std::ptr::null_mut());
+        }
     }
 }
 

@@ -356,7 +356,6 @@ fn spills(v: &Voxels, k: usize) -> bool {
 /// Whether a slab (its `band` and `interior` bit masks) holds surface whose section fills under
 /// `OPEN_HULL_SHARE` of that surface's convex hull.
 fn slab_open(l: &Lattice, band: &[u64], interior: &[u64]) -> bool {
-    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
     if count(band) == 0 {
         // Nothing here (above a break, or above the top): missing, not open.
         return false;
@@ -484,7 +483,6 @@ fn promote_enclosed(band: &[u64], interior: &mut [u64], words: usize) {
 /// interior cells as band cells (a closed section of a solid is mostly interior; an open ring,
 /// a roof or a spire's tip is mostly band).
 fn closed(band: &[u64], interior: &[u64]) -> bool {
-    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
     let b = count(band);
     b > 0 && 2 * count(interior) >= b
 }
@@ -525,7 +523,6 @@ fn fill_open_runs(
     };
     // Only whether each slab lends is kept: the regions are rebuilt for the slabs that borrow
     // (one plane per slab for all of them would grow with the lattice).
-    let count = |w: &[u64]| w.iter().map(|x| x.count_ones() as usize).sum::<usize>();
     let lends: Vec<bool> = (0..nz)
         .map(|k| {
             let (footprint, inner) = footprint_inside(k);
@@ -582,11 +579,13 @@ fn fractured(l: &Lattice, band: &[u64], region: &[u64]) -> bool {
     for _ in 0..DEEP_CELLS {
         deep = inside_outline(l, &deep);
     }
-    let count =
-        |m: &mut dyn Iterator<Item = u64>| -> usize { m.map(|w| w.count_ones() as usize).sum() };
-    let inside = count(&mut band.iter().zip(&deep).map(|(a, b)| a & b));
-    let all = count(&mut band.iter().copied());
-    inside as f64 > DEEP_FACE * all.max(1) as f64
+    let inside: Vec<u64> = band.iter().zip(&deep).map(|(a, b)| a & b).collect();
+    count(&inside) as f64 > DEEP_FACE * count(band).max(1) as f64
+}
+
+/// Cells set in a bit mask.
+fn count(mask: &[u64]) -> usize {
+    mask.iter().map(|x| x.count_ones() as usize).sum()
 }
 
 /// A slab whose surface fills its footprint (a roof, a tier's top) holds at least this many
