@@ -518,8 +518,9 @@ fn roi_columns(grid: &VoxelGrid, roi: &Roi) -> Vec<(f64, f64, u32)> {
 
 /// Most tiles of a given `--tile` (a spilled tile may become a file of its own).
 const MAX_TILES: u64 = 1 << 20;
-/// Bytes of the per-tile tables, a tile (counts, offsets, a spill buffer's header).
-const TILE_TABLE_BYTES: u64 = 64;
+/// Bytes of the per-tile tables, a tile (counts, offsets, the spill buffers' headers of the
+/// tile and of its four strips).
+const TILE_TABLE_BYTES: u64 = 192;
 
 /// How the neighbourhood stages will run.
 #[derive(Debug, Clone, Copy)]
@@ -1248,7 +1249,13 @@ fn candidate_sinks(
         .transpose()?;
     let tile_grid = TileGrid::new(extent[0], extent[1], plan.tile_m);
     let writer = if plan.spill {
-        TileWriter::disk(tile_grid, p.spill_dir.as_deref(), SPILL_BUFFER_BYTES)?
+        // The SOR's halo is the widest: the clusters' are at most twice the cluster distance.
+        TileWriter::disk(
+            tile_grid,
+            p.spill_dir.as_deref(),
+            SPILL_BUFFER_BYTES,
+            sor_halo_m(p),
+        )?
     } else {
         // Reserved from the voxel counts: growth by doubling would hold up to twice the
         // candidates.
@@ -1267,6 +1274,11 @@ struct Outliers {
     radius_removed: u64,
 }
 
+/// The halo of the SOR's tiles: beyond it a k-th neighbour is searched again.
+fn sor_halo_m(p: &CleanParams) -> f64 {
+    (5.0 * p.cluster_distance_m).max(0.5)
+}
+
 /// Statistical outliers (with `--auto-params`, the SOR ratio and the cluster distance measured
 /// on the candidates' mean neighbour distances first).
 fn statistical_outliers(c: &Candidates, plan: &MemoryPlan, j: &mut Journal) -> Result<Outliers> {
@@ -1281,7 +1293,7 @@ fn statistical_outliers(c: &Candidates, plan: &MemoryPlan, j: &mut Journal) -> R
 
     let t = Instant::now();
     progress::set_stage("outliers");
-    let d = tiled.mean_distances(p.sor_k, (5.0 * p.cluster_distance_m).max(0.5), plan.batch)?;
+    let d = tiled.mean_distances(p.sor_k, sor_halo_m(p), plan.batch)?;
     let mut stats = SorStats::default();
     stats.add(&d);
     let (mean, sd) = stats.mean_sd();

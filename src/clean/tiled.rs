@@ -18,6 +18,11 @@
 //!
 //! Points are named by their position in tile order (tile by tile, input order within a tile),
 //! the same whether the tiles live in memory or on disk, so both give identical answers.
+//!
+//! On disk each tile also has four strips: its points within the strip width of each side, in
+//! tile order. A halo within that width is read from the neighbours' strips facing the tile
+//! (about a sixth of a tile each here) instead of from the eight neighbours whole: reading and
+//! decoding them was a tenth of the run's CPU on a 25 M-point scene.
 
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
@@ -42,6 +47,10 @@ pub struct Cand {
 
 /// Bytes of a spilled candidate.
 const REC: usize = 16;
+/// Bytes of a strip's record: the candidate, then its index in its tile.
+const STRIP_REC: usize = REC + 4;
+/// A tile's sides, the strips' order: low x, high x, low y, high y.
+const SIDES: usize = 4;
 
 impl Cand {
     fn to_bytes(self) -> [u8; REC] {
@@ -119,6 +128,14 @@ impl TileGrid {
         [lo(i), hi(i, self.nx), lo(j), hi(j, self.ny)]
     }
 
+    /// The strips (sides, in [`SIDES`] order) of tile t that hold `p`: within `w` of the side.
+    /// Sides on the outside of the grid are infinitely far, so no strip there holds a point.
+    fn strips_of(&self, t: usize, p: &[f32; 3], w: f64) -> [bool; SIDES] {
+        let b = self.core_box(t);
+        let (x, y) = (f64::from(p[0]), f64::from(p[1]));
+        [x <= b[0] + w, x >= b[1] - w, y <= b[2] + w, y >= b[3] - w]
+    }
+
     /// Tiles whose core box comes within `h` (in x and y) of `b`.
     fn near(&self, b: [f64; 4], h: f64) -> impl Iterator<Item = usize> + '_ {
         let k = |v: f64, n: usize| {
@@ -170,6 +187,12 @@ pub struct TileWriter {
     /// Per tile, records waiting to be appended to its file (disk only).
     pending: Vec<Vec<u8>>,
     flush_bytes: usize,
+    /// Width of the strips (disk only).
+    strip_m: f64,
+    /// Per tile and side, records in its strip and records waiting to be appended to it.
+    strip_counts: Vec<[usize; SIDES]>,
+    strip_pending: Vec<[Vec<u8>; SIDES]>,
+    strip_flush_bytes: usize,
 }
 
 impl TileWriter {
@@ -181,15 +204,21 @@ impl TileWriter {
             counts: vec![0; grid.tiles()],
             pending: Vec::new(),
             flush_bytes: 0,
+            strip_m: 0.0,
+            strip_counts: Vec::new(),
+            strip_pending: Vec::new(),
+            strip_flush_bytes: 0,
         }
     }
 
     /// Spilling to a new temporary folder (in `dir`, or the system's), holding at most about
-    /// `buffer_bytes` of records in memory across all tiles.
+    /// `buffer_bytes` of records in memory across all tiles and strips; the strips are
+    /// `strip_m` wide (the widest halo expected: a wider one reads whole tiles).
     pub fn disk(
         grid: TileGrid,
         dir: Option<&std::path::Path>,
         buffer_bytes: usize,
+        strip_m: f64,
     ) -> Result<TileWriter> {
         // Named as a part, so that the next run into the folder removes it after a kill -9, as
         // this one removes those it finds (TMPDIR included).
@@ -205,7 +234,8 @@ impl TileWriter {
         if let Some(f) = &held {
             crate::io::guard::hold_part(f);
         }
-        let per_tile = (buffer_bytes / grid.tiles().max(1)).clamp(16 * REC, 1 << 16);
+        let per_buffer =
+            (buffer_bytes / (grid.tiles().max(1) * (1 + SIDES))).clamp(16 * STRIP_REC, 1 << 16);
         Ok(TileWriter {
             grid,
             store: Store::Disk(Folder {
@@ -215,7 +245,11 @@ impl TileWriter {
             }),
             counts: vec![0; grid.tiles()],
             pending: vec![Vec::new(); grid.tiles()],
-            flush_bytes: per_tile / REC * REC,
+            flush_bytes: per_buffer / REC * REC,
+            strip_m,
+            strip_counts: vec![[0; SIDES]; grid.tiles()],
+            strip_pending: vec![Default::default(); grid.tiles()],
+            strip_flush_bytes: per_buffer / STRIP_REC * STRIP_REC,
         })
     }
 
@@ -236,6 +270,18 @@ impl TileWriter {
                 if buf.len() >= self.flush_bytes {
                     append(&tile_path(dir, t), buf)?;
                     buf.clear();
+                }
+                let index = (self.counts[t] - 1) as u32;
+                let inside = self.grid.strips_of(t, &c.p, self.strip_m);
+                for side in (0..SIDES).filter(|&s| inside[s]) {
+                    self.strip_counts[t][side] += 1;
+                    let buf = &mut self.strip_pending[t][side];
+                    buf.extend_from_slice(&c.to_bytes());
+                    buf.extend_from_slice(&index.to_le_bytes());
+                    if buf.len() >= self.strip_flush_bytes {
+                        append(&strip_path(dir, t, side), buf)?;
+                        buf.clear();
+                    }
                 }
             }
         }
@@ -266,6 +312,14 @@ impl TileWriter {
                 }
                 *buf = Vec::new();
             }
+            for (t, bufs) in self.strip_pending.iter_mut().enumerate() {
+                for (side, buf) in bufs.iter_mut().enumerate() {
+                    if !buf.is_empty() {
+                        append(&strip_path(dir, t, side), buf)?;
+                    }
+                    *buf = Vec::new();
+                }
+            }
         }
         let store = match self.store {
             // A stable sort by tile: input order within a tile, as the files keep it.
@@ -275,12 +329,49 @@ impl TileWriter {
             }
             disk => disk,
         };
-        Ok(Tiled { grid, start, store })
+        let strips = Strips {
+            width: self.strip_m,
+            counts: self.strip_counts,
+        };
+        Ok(Tiled {
+            grid,
+            start,
+            store,
+            strips,
+        })
     }
 }
 
 fn tile_path(dir: &Folder, t: usize) -> PathBuf {
     dir.path().join(format!("tile-{t}.bin"))
+}
+
+fn strip_path(dir: &Folder, t: usize, side: usize) -> PathBuf {
+    dir.path().join(format!("strip-{t}-{side}.bin"))
+}
+
+/// Reads `n` records of `rec` bytes from `path`, handing each to `f`.
+fn read_records(
+    path: &std::path::Path,
+    n: usize,
+    rec: usize,
+    mut f: impl FnMut(&[u8]),
+) -> Result<()> {
+    if n == 0 {
+        return Ok(());
+    }
+    let file = File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut r = BufReader::with_capacity(1 << 16, file);
+    let mut buf = vec![0u8; rec * 1024];
+    let mut left = n;
+    while left > 0 {
+        let want = left.min(1024) * rec;
+        r.read_exact(&mut buf[..want])
+            .map_err(|e| Error::io(path, e))?;
+        buf[..want].chunks_exact(rec).for_each(&mut f);
+        left -= want / rec;
+    }
+    Ok(())
 }
 
 fn append(path: &std::path::Path, bytes: &[u8]) -> Result<()> {
@@ -307,6 +398,15 @@ pub struct Tiled {
     /// Points of tile t are at positions `start[t]..start[t + 1]`.
     start: Vec<usize>,
     store: Store,
+    strips: Strips,
+}
+
+/// The tiles' strips on disk (none in memory, where a halo is read in place).
+#[derive(Debug)]
+struct Strips {
+    width: f64,
+    /// Per tile and side, records in its strip (empty without strips).
+    counts: Vec<[usize; SIDES]>,
 }
 
 /// A k-nearest search still to be proven: its position, coordinates and an upper bound on its
@@ -377,17 +477,10 @@ impl Tiled {
                 if n == 0 {
                     return Ok(Cow::Owned(Vec::new()));
                 }
-                let path = tile_path(dir, t);
-                let f = File::open(&path).map_err(|e| Error::io(&path, e))?;
-                let mut r = BufReader::with_capacity(1 << 16, f);
                 let mut out = Vec::with_capacity(n);
-                let mut buf = [0u8; REC * 1024];
-                while out.len() < n {
-                    let want = (n - out.len()).min(1024) * REC;
-                    r.read_exact(&mut buf[..want])
-                        .map_err(|e| Error::io(&path, e))?;
-                    out.extend(buf[..want].chunks_exact(REC).map(Cand::from_bytes));
-                }
+                read_records(&tile_path(dir, t), n, REC, |b| {
+                    out.push(Cand::from_bytes(b))
+                })?;
                 Ok(Cow::Owned(out))
             }
         }
@@ -404,7 +497,7 @@ impl Tiled {
     }
 
     /// Tile t's points first (in tile order), then every other point within `h` of its core
-    /// box (for points where `keep` is true, if given).
+    /// box (for points where `keep` is true, if given), tile by tile in `near`'s order.
     fn gather(&self, t: usize, h: f64, keep: Option<&[bool]>) -> Result<Gathered> {
         let b = self.grid.core_box(t);
         let ok = |p: usize| keep.is_none_or(|k| k[p]);
@@ -421,20 +514,64 @@ impl Tiled {
             }
         }
         g.core = g.pts.len();
+        let mut offer = |p: usize, c: &Cand| {
+            let (x, y) = (f64::from(c.p[0]), f64::from(c.p[1]));
+            if ok(p) && x >= b[0] - h && x <= b[1] + h && y >= b[2] - h && y <= b[3] + h {
+                g.pts.push(c.p);
+                g.pos.push(p as u32);
+            }
+        };
         for u in self.grid.near(b, h) {
             if u == t || self.start[u] == self.start[u + 1] {
                 continue;
             }
-            for (i, c) in self.tile(u)?.iter().enumerate() {
-                let p = self.start[u] + i;
-                let (x, y) = (f64::from(c.p[0]), f64::from(c.p[1]));
-                if ok(p) && x >= b[0] - h && x <= b[1] + h && y >= b[2] - h && y <= b[3] + h {
-                    g.pts.push(c.p);
-                    g.pos.push(p as u32);
+            match (&self.store, self.facing(t, u, h)) {
+                (Store::Disk(dir), Some(side)) => {
+                    // The strip is a subsequence of the tile holding every point the test
+                    // passes: the same points in the same order as the whole tile gives.
+                    let n = self.strips.counts[u][side];
+                    read_records(&strip_path(dir, u, side), n, STRIP_REC, |r| {
+                        let i = u32::from_le_bytes([r[16], r[17], r[18], r[19]]) as usize;
+                        offer(self.start[u] + i, &Cand::from_bytes(&r[..REC]));
+                    })?;
+                }
+                _ => {
+                    for (i, c) in self.tile(u)?.iter().enumerate() {
+                        offer(self.start[u] + i, c);
+                    }
                 }
             }
         }
         Ok(g)
+    }
+
+    /// The strip of tile u that holds every point of u within `h` of tile t's core box, when
+    /// there are strips that wide and u is next to t: the side facing t (of the two a corner
+    /// tile has, the one with fewer points).
+    fn facing(&self, t: usize, u: usize, h: f64) -> Option<usize> {
+        if self.strips.counts.is_empty() || h > self.strips.width {
+            return None;
+        }
+        let nx = self.grid.nx;
+        let di = (u % nx) as i64 - (t % nx) as i64;
+        let dj = (u / nx) as i64 - (t / nx) as i64;
+        // Low x, high x, low y, high y: the side of u towards t along each axis.
+        let along_x = match di {
+            -1 => Some(1),
+            1 => Some(0),
+            _ => None,
+        };
+        let along_y = match dj {
+            -1 => Some(3),
+            1 => Some(2),
+            _ => None,
+        };
+        let count = |s: usize| self.strips.counts[u][s];
+        match (di.abs() <= 1 && dj.abs() <= 1, along_x, along_y) {
+            (false, _, _) => None,
+            (true, Some(a), Some(b)) => Some(if count(b) < count(a) { b } else { a }),
+            (true, a, b) => a.or(b),
+        }
     }
 
     /// Runs `f` over every tile, `batch` tiles at a time in parallel, handing the results to
@@ -830,8 +967,8 @@ mod tests {
             ex = ex.max(f64::from(p[0]));
             ey = ey.max(f64::from(p[1]));
         }
-        // A tiny buffer: many appends per tile.
-        let mut w = TileWriter::disk(TileGrid::new(ex, ey, size), None, 1).unwrap();
+        // A tiny buffer: many appends per tile; strips a third of a tile wide.
+        let mut w = TileWriter::disk(TileGrid::new(ex, ey, size), None, 1, size / 3.0).unwrap();
         for (i, p) in pts.iter().enumerate() {
             w.push(Cand {
                 p: *p,
@@ -1003,6 +1140,36 @@ mod tests {
         assert_eq!(mem.tiles(), disk.tiles());
         for t in 0..mem.tiles() {
             assert_eq!(mem.tile(t).unwrap(), disk.tile(t).unwrap(), "tile {t}");
+        }
+    }
+
+    /// A halo read from the neighbours' strips is the one read from their whole tiles: the
+    /// same points in the same order, within the strips' width and beyond it.
+    #[test]
+    fn strips_give_the_halo_of_whole_tiles() {
+        let pts = cloud(2);
+        let ids: Vec<u32> = (0..pts.len() as u32).collect();
+        for size in [1.3, 0.7] {
+            let (mem, disk) = (
+                Tiled::new(pts.clone(), ids.clone(), size),
+                spilled(&pts, size),
+            );
+            let keep: Vec<bool> = (0..pts.len()).map(|i| i % 7 != 0).collect();
+            for h in [0.01, 0.1, size / 3.0, size / 2.0] {
+                for t in 0..mem.tiles() {
+                    for mask in [None, Some(keep.as_slice())] {
+                        let (a, b) = (
+                            mem.gather(t, h, mask).unwrap(),
+                            disk.gather(t, h, mask).unwrap(),
+                        );
+                        assert_eq!(
+                            (a.core, &a.pts, &a.pos),
+                            (b.core, &b.pts, &b.pos),
+                            "tile {t} h {h}"
+                        );
+                    }
+                }
+            }
         }
     }
 
