@@ -724,7 +724,9 @@ impl Tiled {
                     return Ok(Vec::new());
                 }
                 let core: Vec<[f32; 3]> = self.tile(u)?.iter().map(|c| c.p).collect();
-                let grid = KnnGrid::new(&core, k + 1).expect("invariant: the tile is not empty");
+                // These queries are the points far from everything.
+                let grid = KnnGrid::for_far_queries(&core, k + 1)
+                    .expect("invariant: the tile is not empty");
                 let mut nn = Vec::new();
                 Ok(mine
                     .into_iter()

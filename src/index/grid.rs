@@ -31,6 +31,12 @@
 
 /// The coarse grid's side, in fine sides.
 const COARSE: f64 = 8.0;
+/// The grid is sorted again at the corrected side only when it differs from the first guess by
+/// more than this ratio: on walls and terraces the guess is about 1.27 × the corrected side,
+/// which answers about as fast, and at 1.25 nearly every tile was sorted twice (the bench
+/// scene at 2.5 M points, spilled in 6.6 m tiles: the SOR's CPU time under valgrind, which
+/// counts instructions, fell 8 % without the second sort).
+const REBUILD_RATIO: f64 = 1.35;
 /// Fine rings searched before a query moves to the coarse grid.
 const FINE_RINGS: usize = 3;
 
@@ -59,34 +65,24 @@ pub struct KnnGrid {
     hi: [f64; 2],
     /// Fine sorted position → index in the points given.
     order: Vec<u32>,
+    /// Built for far queries only: the one level is searched without a ring limit.
+    far: bool,
 }
 
 impl KnnGrid {
     /// Sorts `points` into grids whose side suits queries of `k` neighbours. `None` for an empty
     /// slice.
     pub fn new(points: &[[f32; 3]], k: usize) -> Option<KnnGrid> {
-        if points.is_empty() {
-            return None;
-        }
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in points {
-            for a in 0..2 {
-                lo[a] = lo[a].min(f64::from(p[a]));
-                hi[a] = hi[a].max(f64::from(p[a]));
-            }
-        }
+        let (lo, hi) = extent(points)?;
         let m = points.len() as f64;
-        let area = ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(1e-12);
-        // On a surface of density ρ the k-th distance r has π r² ρ = k: a column of side r
-        // holds k/π points. First guess: the points spread evenly over the footprint.
         let target = (k.max(1) as f64) / std::f64::consts::PI;
-        let s0 = (target * area / m).sqrt().max(1e-6);
+        let s0 = first_side(lo, hi, m, k);
         let (mut fine, mut order) = Level::new(points, lo, hi, s0);
         // Surfaces fold (walls, eaves): correct the side from the points per occupied 3-D cell,
         // which grows with s² on a surface.
         let per_cell = m / fine.occupied_cells() as f64;
         let s1 = (s0 * (target / per_cell).sqrt()).max(1e-6);
-        if (s1 / s0).ln().abs() > 1.25f64.ln() {
+        if (s1 / s0).ln().abs() > REBUILD_RATIO.ln() {
             (fine, order) = Level::new(points, lo, hi, s1);
         }
         Some(KnnGrid {
@@ -95,6 +91,25 @@ impl KnnGrid {
             lo,
             hi,
             order,
+            far: false,
+        })
+    }
+
+    /// A grid for queries far from the set, whose k-th neighbour lies beyond the few fine rings
+    /// [`KnnGrid::nearest_d2`] tries before its coarse grid: one level at the coarse side,
+    /// searched without a ring limit. The same answers for one sort of the points where
+    /// [`KnnGrid::new`] makes up to three (its side guessed, corrected, then the coarse grid).
+    pub fn for_far_queries(points: &[[f32; 3]], k: usize) -> Option<KnnGrid> {
+        let (lo, hi) = extent(points)?;
+        let side = first_side(lo, hi, points.len() as f64, k) * COARSE;
+        let (fine, order) = Level::new(points, lo, hi, side);
+        Some(KnnGrid {
+            fine,
+            coarse: std::sync::OnceLock::new(),
+            lo,
+            hi,
+            order,
+            far: true,
         })
     }
 
@@ -125,6 +140,10 @@ impl KnnGrid {
     pub fn nearest_d2(&self, p: &[f32; 3], k: usize, out: &mut Vec<f32>) {
         out.clear();
         if k == 0 {
+            return;
+        }
+        if self.far {
+            self.fine.search(p, k, out, 0, None);
             return;
         }
         if !self.fine.search(p, k, out, 0, Some(FINE_RINGS)) {
@@ -224,6 +243,30 @@ impl KnnGrid {
         }
         n
     }
+}
+
+/// The points' extent in x and y; `None` for an empty slice.
+fn extent(points: &[[f32; 3]]) -> Option<([f64; 2], [f64; 2])> {
+    if points.is_empty() {
+        return None;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for a in 0..2 {
+            lo[a] = lo[a].min(f64::from(p[a]));
+            hi[a] = hi[a].max(f64::from(p[a]));
+        }
+    }
+    Some((lo, hi))
+}
+
+/// The first guess of the fine side for `m` points over [lo, hi] queried for `k` nearest: on a
+/// surface of density ρ the k-th distance r has π r² ρ = k, so a column of side r holds k/π
+/// points; the guess spreads the points evenly over the footprint.
+fn first_side(lo: [f64; 2], hi: [f64; 2], m: f64, k: usize) -> f64 {
+    let area = ((hi[0] - lo[0]) * (hi[1] - lo[1])).max(1e-12);
+    let target = (k.max(1) as f64) / std::f64::consts::PI;
+    (target * area / m).sqrt().max(1e-6)
 }
 
 impl Level {
@@ -676,6 +719,26 @@ mod tests {
                 assert_eq!(out, brute(&pts, &q, 9));
                 let n = pts.iter().filter(|p| sq(&q, p) <= 4.0).count();
                 assert_eq!(g.count_within(&q, 2.0), n);
+            }
+        }
+    }
+
+    /// The grid for far queries gives the brute force's answers too, near the set and far off.
+    #[test]
+    fn far_query_grid_matches_brute_force() {
+        for seed in 0..3 {
+            let pts = mixed(seed);
+            let g = KnnGrid::for_far_queries(&pts, 9).unwrap();
+            let mut out = Vec::new();
+            for p in pts.iter().step_by(11) {
+                g.nearest_d2(p, 9, &mut out);
+                assert_eq!(out, brute(&pts, p, 9), "seed {seed}");
+            }
+            let mut r = Rng::new(seed, 4);
+            for _ in 0..300 {
+                let q = r.point_in([-80.0, -80.0, -20.0], [80.0, 80.0, 150.0]);
+                g.nearest_d2(&q, 9, &mut out);
+                assert_eq!(out, brute(&pts, &q, 9));
             }
         }
     }
