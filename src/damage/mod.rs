@@ -386,6 +386,16 @@ fn slab_sums(
             .into_par_iter()
             .map_init(Vec::new, |w, k| {
                 let area = m.sections.weights(&m.voxels, k, w) * cell2;
+                if !want_views {
+                    let sums = inside_areas(&l, profile, frames, k, w)
+                        .into_iter()
+                        .map(|inside| SlabSum {
+                            measured: area,
+                            inside,
+                        })
+                        .collect();
+                    return (sums, None);
+                }
                 let mut sums = Vec::with_capacity(frames.len());
                 let mut sv = None;
                 for (f, frame) in frames.iter().enumerate() {
@@ -444,9 +454,10 @@ fn slab_sums(
                             for vox in m.voxels.slab(k) {
                                 let [x, y] = l.centre(l.split(vox.key).1);
                                 let (u, _) = to_frame(x, y);
-                                let col = ((u - g.elev_u0) / g.elev_cell).floor();
-                                if col >= 0.0 && (col as usize) < g.elev_nx {
-                                    v.present[col as usize] = true;
+                                if let Some(col) =
+                                    cell_index((u - g.elev_u0) / g.elev_cell, g.elev_nx)
+                                {
+                                    v.present[col] = true;
                                 }
                             }
                         }
@@ -469,6 +480,65 @@ fn slab_sums(
         }
     }
     out
+}
+
+/// Slab k's measured area (solid shares `w`) inside each frame's grown reference section, in
+/// one pass over the cells for all frames (the uncertainty's variants): each frame adds its own
+/// cells in the order a loop of its own would (rows, then columns, within its footprint box),
+/// so every sum is the same to the bit, and the frames' sums are independent chains of
+/// additions that the core overlaps instead of one frame's chain after another's.
+fn inside_areas(l: &Lattice, profile: &Profile, frames: &[Frame], k: usize, w: &[f32]) -> Vec<f64> {
+    let cell2 = l.cell * l.cell;
+    let height = profile.height();
+    // Per frame with a reference at this slab: its transform, section and footprint box.
+    let tests: Vec<_> = frames
+        .iter()
+        .enumerate()
+        .filter_map(|(f, frame)| {
+            let pl = &frame.placement;
+            let a = l.bottom(k) - pl.base_z;
+            let (shape, width) = widest(profile, a.max(0.0), (a + l.slice).min(height))?;
+            let grown = width + 2.0 * frame.tolerance_m;
+            let (ib, jb) = footprint_box(l, pl, grown);
+            Some((f, frame_of(pl), shape, grown, ib, jb))
+        })
+        .collect();
+    let mut inside = vec![0.0; frames.len()];
+    let (Some(i0), Some(i1), Some(j0), Some(j1)) = (
+        tests.iter().map(|t| t.4 .0).min(),
+        tests.iter().map(|t| t.4 .1).max(),
+        tests.iter().map(|t| t.5 .0).min(),
+        tests.iter().map(|t| t.5 .1).max(),
+    ) else {
+        return inside;
+    };
+    for j in j0..=j1 {
+        let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
+        for i in i0..=i1 {
+            let share = w[j * l.nx + i];
+            // A cell without material adds nothing.
+            if share == 0.0 {
+                continue;
+            }
+            let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
+            for (f, to_frame, shape, grown, (ia, ib), (ja, jb)) in &tests {
+                if i < *ia || i > *ib || j < *ja || j > *jb {
+                    continue;
+                }
+                let (u, v) = to_frame(x, y);
+                if shape.contains(*grown, u, v) {
+                    inside[*f] += f64::from(share) * cell2;
+                }
+            }
+        }
+    }
+    inside
+}
+
+/// `floor(v)` as a cell index along an axis of `n` cells, if inside: for v ≥ 0 the conversion
+/// is the floor (the baseline x86-64 target calls libm's `floor`, a tenth of the views' time).
+fn cell_index(v: f64, n: usize) -> Option<usize> {
+    (v >= 0.0 && (v as usize) < n).then_some(v as usize)
 }
 
 /// The volumes of a comparison: the slab rows and the tiers' sums.
@@ -697,14 +767,12 @@ impl ViewFill {
         }
     }
 
-    /// The top-view cell of lattice cell `c`, if inside the view.
-    fn top_of(&self, c: u32) -> Option<usize> {
+    /// The top-view cell of the lattice cell centred at (x, y), if inside the view.
+    fn top_of(&self, [x, y]: [f64; 2]) -> Option<usize> {
         let v = &self.views;
-        let [x, y] = self.lattice.centre(c as usize);
-        let ti = ((x - v.top_origin[0]) / v.top_cell_m).floor();
-        let tj = ((y - v.top_origin[1]) / v.top_cell_m).floor();
-        (ti >= 0.0 && tj >= 0.0 && (ti as usize) < v.top_nx && (tj as usize) < v.top_nx)
-            .then(|| tj as usize * v.top_nx + ti as usize)
+        let ti = cell_index((x - v.top_origin[0]) / v.top_cell_m, v.top_nx)?;
+        let tj = cell_index((y - v.top_origin[1]) / v.top_cell_m, v.top_nx)?;
+        Some(tj * v.top_nx + ti)
     }
 
     /// Adds slab `k`'s silhouette and cells.
@@ -730,16 +798,15 @@ impl ViewFill {
         let mut col_miss = vec![0f32; nx];
         for (c, share) in &s.cells {
             let gone = (1.0 - share.min(1.0)) * l.slice as f32;
-            if let Some(t) = self.top_of(*c) {
+            let [x, y] = l.centre(*c as usize);
+            if let Some(t) = self.top_of([x, y]) {
                 self.views.top_missing_m[t] += gone * self.area_scale;
                 self.views.top_reference_m[t] += l.slice as f32 * self.area_scale;
             }
-            let [x, y] = l.centre(*c as usize);
             let (u, _) = to_frame(x, y);
-            let col = ((u - self.views.elev_u0) / self.views.elev_cell_m).floor();
-            if col >= 0.0 && (col as usize) < nx {
-                col_ref[col as usize] += 1.0;
-                col_miss[col as usize] += 1.0 - share.min(1.0);
+            if let Some(col) = cell_index((u - self.views.elev_u0) / self.views.elev_cell_m, nx) {
+                col_ref[col] += 1.0;
+                col_miss[col] += 1.0 - share.min(1.0);
             }
         }
         for col in 0..nx {
