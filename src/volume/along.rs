@@ -99,17 +99,19 @@ fn close_slab(
         .collect();
     let mut on_outline = vec![0u8; plane];
     dilate(&both, &mut on_outline, nx, ny, near);
-    let chord_side = beside_chords(band, &points, nx, ny);
+    let unseen_side = beside_unseen(band, interior, &points, nx, ny);
     let mut added = None;
     for region in regions(&fresh, nx, ny, false) {
         let wide = region.iter().any(|&c| thick[c] == 0);
         let filled = if !wide {
-            // A sliver beside a chord is the corner the chord cut off a ring at a hole; one
-            // beside scanned wall is a ring standing a little inside its reference.
+            // A sliver beside a chord is the corner the chord cut off a ring at a hole, one
+            // beside a lent edge the strip between a footprint taken from another slab and
+            // the unseen wall; one beside scanned wall is a ring standing a little inside its
+            // reference.
             let cut: Vec<usize> = region
                 .iter()
                 .copied()
-                .filter(|&c| chord_side[c] == 1 && !bit(band, c))
+                .filter(|&c| unseen_side[c] == 1 && !bit(band, c))
                 .collect();
             fill(&cut, (band, interior), narrowest)
         } else if deep_share(l, &region, &surface, narrowest, &on_outline) < DEEP_SHARE {
@@ -121,21 +123,57 @@ fn close_slab(
             *added.get_or_insert(0.0) += filled;
         }
     }
+    if trim_lent(l, (&*band, interior), inside) {
+        added.get_or_insert(0.0);
+    }
     let specks = (0..plane).filter(|&c| points[c] > surface[c]);
     added.map(|a| a + absorb(specks, (band, interior), nx, ny))
 }
 
-/// Cells next to (or on) a chord: band cells without points, drawn across an opening of the
-/// scan.
-fn beside_chords(band: &[u64], points: &[u8], nx: usize, ny: usize) -> Vec<u8> {
-    let chord: Vec<u8> = points
-        .iter()
-        .enumerate()
-        .map(|(c, p)| u8::from(*p == 0 && bit(band, c)))
+/// Cells next to (or on) what the scan did not see: a chord (band without points, drawn
+/// across an opening of the scan) or a lent edge (see [`lent_edge`]).
+fn beside_unseen(band: &[u64], interior: &[u64], points: &[u8], nx: usize, ny: usize) -> Vec<u8> {
+    let unseen: Vec<u8> = (0..points.len())
+        .map(|c| {
+            let chord = points[c] == 0 && bit(band, c);
+            u8::from(chord || lent_edge((band, interior), nx, ny, c))
+        })
         .collect();
-    let mut out = vec![0u8; chord.len()];
-    dilate(&chord, &mut out, nx, ny, 1);
+    let mut out = vec![0u8; unseen.len()];
+    dilate(&unseen, &mut out, nx, ny, 1);
     out
+}
+
+/// Whether cell `c` is interior beside the exterior with no band between: an edge of a
+/// footprint another slab lent where this one's ring was open (`fill_open_runs`). A ring's own
+/// flood never leaves one, as its interior is what the band encloses.
+fn lent_edge((band, interior): (&[u64], &[u64]), nx: usize, ny: usize, c: usize) -> bool {
+    bit(interior, c)
+        && neighbours4(c, nx, ny)
+            .into_iter()
+            .flatten()
+            .any(|d| !bit(band, d) && !bit(interior, d))
+}
+
+/// Takes off the interior outside the reference (`inside`) that a lent edge reaches through
+/// interior outside it: no wall was seen there, and unseen surface is where the reference puts
+/// it (the lender's footprint stood a cell past it where the scan of a square base was open
+/// along a whole side). Returns whether it took any.
+fn trim_lent(l: &Lattice, (band, interior): (&[u64], &mut [u64]), inside: &[u64]) -> bool {
+    let (nx, ny) = (l.nx, l.ny);
+    let mut stack: Vec<usize> = (0..l.plane())
+        .filter(|&c| !bit(inside, c) && lent_edge((band, interior), nx, ny, c))
+        .collect();
+    let took = !stack.is_empty();
+    while let Some(c) = stack.pop() {
+        if !bit(interior, c) {
+            continue;
+        }
+        interior[c / 64] &= !(1 << (c % 64));
+        let beyond = neighbours4(c, nx, ny).into_iter().flatten();
+        stack.extend(beyond.filter(|&d| bit(interior, d) && !bit(inside, d)));
+    }
+    took
 }
 
 /// Takes into the interior the cells of `specks` whose four neighbours are all interior: a
@@ -523,26 +561,72 @@ mod tests {
         assert!(!open);
     }
 
-    /// An open ring with a chord across its opening (band without points) round the interior
-    /// of a square 0.15 m inside it: the gap of one cell between them is a sliver, filled
-    /// beside the chord (the hole's side) and left beside the scanned walls.
+    /// An open ring round a footprint lent inside its walls (36 × 36 cells, gaps of one and
+    /// two cells to the walls): the cells within one cell of its edge, where no wall was seen,
+    /// are filled (38² − 36² cells); with a chord across the opening, the sliver beside the
+    /// chord too.
     #[test]
-    fn a_sliver_beside_a_chord_is_filled_and_one_beside_a_wall_is_not() {
+    fn slivers_beside_a_lent_edge_and_a_chord_are_filled() {
         let r = 0.15..3.85;
-        let edit = |[x, y]: [f64; 2], band: bool, interior: bool| {
+        let lent = |[x, y]: [f64; 2], band: bool, interior: bool| {
+            (
+                band,
+                interior || (r.contains(&x) && r.contains(&y) && !band),
+            )
+        };
+        let (before, after, _) = closed_square_edited(opening, &[], &[], lent);
+        let ring = after - before;
+        assert!((ring - 1.48).abs() < 0.03, "{before} became {after}");
+        let chord = |[x, y]: [f64; 2], band: bool, interior: bool| {
             if y < 0.1 && (1.0..3.0).contains(&x) {
                 (true, false)
             } else {
-                (
-                    band,
-                    interior || (r.contains(&x) && r.contains(&y) && !band),
-                )
+                lent([x, y], band, interior)
             }
         };
-        let (before, after, _) = closed_square_edited(opening, &[], &[], edit);
-        let added = after - before;
-        assert!((0.15..0.5).contains(&added), "{before} became {after}");
-        assert!(after < 15.0, "the walls' side was filled too: {after}");
+        let (_, with_chord, _) = closed_square_edited(opening, &[], &[], chord);
+        assert!(
+            with_chord - after > 0.3,
+            "{after} became {with_chord} with the chord"
+        );
+    }
+
+    /// A ring closed by its own chord across a hole over a corner, the chord a cell or two
+    /// inside the corner: the sliver it cut off is filled (no lent edge is near).
+    #[test]
+    fn a_sliver_a_chord_cut_off_a_corner_is_filled() {
+        let corner = |x: f64, y: f64| (x - 4.0).hypot(y - 4.0) < 0.8;
+        let chord = |[x, y]: [f64; 2], band: bool, interior: bool| match x + y {
+            d if d > 7.9 => (false, false),
+            d if d > 7.75 => (true, false),
+            _ => (band, interior),
+        };
+        let (before, after, _) = closed_square_edited(corner, &[], &[], chord);
+        assert!(after - before > 0.04, "{before} became {after}");
+    }
+
+    /// A footprint lent a cell past its reference where the ring is open (nothing scanned
+    /// there; a cell inside the scanned wall on the right, so that the slab falls short): what
+    /// stands beyond the reference is taken off.
+    #[test]
+    fn a_lent_footprint_past_the_reference_is_taken_off() {
+        let lent = |[x, y]: [f64; 2], band: bool, interior: bool| {
+            let past = y > -0.1 && y < 0.1 && (1.1..2.9).contains(&x);
+            let inside = (0.1..3.9).contains(&x) && (0.1..4.0).contains(&y);
+            (band, interior || past || (inside && !band))
+        };
+        let kept = |c: [f64; 2], band: bool, interior: bool| {
+            let (b, i) = lent(c, band, interior);
+            (b, i && c[1] > 0.0)
+        };
+        let (before, after, _) = closed_square_edited(opening, &[], &[], lent);
+        let (before_kept, without, _) = closed_square_edited(opening, &[], &[], kept);
+        let past = before - before_kept;
+        assert!((past - 0.18).abs() < 0.01, "past the reference: {past}");
+        assert!(
+            (after - without).abs() < 0.01,
+            "the part past the reference stayed: {after} against {without}"
+        );
     }
 
     /// An open ring whose inside holds isolated points every 0.2 m (a roof's noise just above

@@ -9,7 +9,7 @@
 //! cell's middle gives ½, a tier top at 30 % of the slab gives 0.3: outlines, caps and steps
 //! are integrated to within the noise instead of to the nearest cell, and without the outward
 //! bias of an outline drawn through the outermost points. Band cells without points (bridged
-//! gaps) count ½.
+//! gaps, holes in a face) take the share of the nearest band cells with points.
 
 use rayon::prelude::*;
 
@@ -181,6 +181,7 @@ impl Sections {
                 _ => 0.0,
             }
         };
+        let mut face = vec![false; l.plane()];
         for vox in v.slab(k) {
             let c = (vox.key % plane) as usize;
             if self.label(ki, c) != BAND {
@@ -206,42 +207,81 @@ impl Sections {
                 out[c] = 0.5;
                 continue;
             }
+            face[c] = nrm[2] * nrm[2] > nrm[0] * nrm[0] + nrm[1] * nrm[1];
             let m = vox.mean();
             let along: f64 = (0..3).map(|a| nrm[a] / len * (m[a] - size[a] / 2.0)).sum();
             let width: f64 = (0..3).map(|a| (nrm[a] / len).abs() * size[a]).sum();
             out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
         }
-        // Band cells without points (bridged gaps, small holes in a face): as their neighbours
-        // with points, read before any of them is filled in; solid when they lie inside it.
-        let (nxu, nyu) = (l.nx, l.ny);
-        let fill: Vec<(usize, f32)> = (0..l.plane())
-            .filter(|c| out[*c] == NO_POINTS)
-            .map(|c| {
-                let (i, j) = (c % nxu, c / nxu);
-                let (mut sum, mut n) = (0.0f32, 0u32);
-                for jj in j.saturating_sub(1)..=(j + 1).min(nyu - 1) {
-                    for ii in i.saturating_sub(1)..=(i + 1).min(nxu - 1) {
-                        let w = out[jj * nxu + ii];
-                        if w != NO_POINTS && self.label(ki, jj * nxu + ii) == BAND {
-                            sum += w;
-                            n += 1;
-                        }
-                    }
-                }
-                let w = if self.inside_solid(ki, c) {
-                    1.0
-                } else if n > 0 {
-                    sum / n as f32
-                } else {
-                    0.5
-                };
-                (c, w)
+        self.fill_unseen(ki, out, &face);
+        out.iter().map(|w| f64::from(*w)).sum()
+    }
+
+    /// The solid share of slab `k`'s band cells without points (bridged gaps, holes in a face),
+    /// marked `NO_POINTS` in `out`: solid where they lie inside the solid; beside band cells
+    /// with points, the mean share of those; further in, that of the nearest faces (`face`: band
+    /// cells with points whose surface runs more across the slab than along it), ring by ring
+    /// inwards, so that a hole in a roof takes the roof's share. ½ where no face reaches: a
+    /// wall's shares run from its outer cells to its inner ones and say nothing of a face
+    /// (an open tube's end). Only the first ring took a share before, the rest ½: on a bulbous
+    /// stupa at 600 000 points with holes, a slab across a holed roof read 9.57 m³ for 8.31.
+    fn fill_unseen(&self, k: isize, out: &mut [f32], face: &[bool]) {
+        let (nx, ny) = (self.lattice.nx, self.lattice.ny);
+        let with_points = |c: usize, out: &[f32]| out[c] != NO_POINTS && self.label(k, c) == BAND;
+        let around = |c: usize| {
+            let (i, j) = (c % nx, c / nx);
+            (j.saturating_sub(1)..=(j + 1).min(ny - 1)).flat_map(move |jj| {
+                (i.saturating_sub(1)..=(i + 1).min(nx - 1)).map(move |ii| jj * nx + ii)
+            })
+        };
+        let mean = |cells: &mut dyn Iterator<Item = usize>, out: &[f32]| {
+            let (sum, n) = cells.fold((0.0f32, 0u32), |(s, n), d| (s + out[d], n + 1));
+            (n > 0).then(|| sum / n as f32)
+        };
+        let (solid, unseen): (Vec<usize>, Vec<usize>) = (0..out.len())
+            .filter(|&c| out[c] == NO_POINTS)
+            .partition(|&c| self.inside_solid(k, c));
+        // The first ring, from every band cell with points beside it; it passes a face's share on.
+        let mut known: Vec<bool> = (0..out.len())
+            .map(|c| face[c] && with_points(c, out))
+            .collect();
+        let first: Vec<(usize, Option<f32>, bool)> = unseen
+            .iter()
+            .map(|&c| {
+                let w = mean(&mut around(c).filter(|&d| with_points(d, out)), out);
+                (c, w, around(c).any(|d| known[d]))
             })
             .collect();
-        for (c, w) in fill {
-            out[c] = w;
+        let mut todo = Vec::new();
+        for (c, w, by_face) in first {
+            match w {
+                Some(w) => {
+                    out[c] = w;
+                    known[c] = by_face;
+                }
+                None => todo.push(c),
+            }
         }
-        out.iter().map(|w| f64::from(*w)).sum()
+        loop {
+            let ring: Vec<(usize, f32)> = todo
+                .iter()
+                .filter_map(|&c| mean(&mut around(c).filter(|&d| known[d]), out).map(|w| (c, w)))
+                .collect();
+            if ring.is_empty() {
+                break;
+            }
+            for &(c, w) in &ring {
+                out[c] = w;
+                known[c] = true;
+            }
+            todo.retain(|&c| !known[c]);
+        }
+        for c in todo {
+            out[c] = 0.5;
+        }
+        for c in solid {
+            out[c] = 1.0;
+        }
     }
 
     /// Share of the surface not seen: cells the chords added against those holding points
@@ -809,11 +849,10 @@ fn flood_from_border(grid: &mut [u8], nx: usize, ny: usize, stack: &mut Vec<usiz
 const RIM: isize = 3;
 
 /// Largest spread (see [`Circle`]) of a round slab, whose openings over a bend are closed
-/// along its fitted circle instead of round a corner. The cells of a square's outline lie 0.11
-/// of the fitted radius from it (the RMS of √(1 + u²) over its mean, u uniform on [−1, 1]),
-/// those of three of its sides (the fourth hidden) 0.07; an octagon's 0.02, a circle's half its
-/// wall's thickness over √3 (0.02–0.05 on rings 15–30 cells across, up to 0.07 on the small
-/// rings of a spire, which keep the corner).
+/// along its fitted circle instead of round a corner. Measured on rasterised outlines: a
+/// square's sectors lie 0.09 of the fitted radius from it (three of its sides 0.10), an
+/// octagon's under 0.02, a circle's under 0.01 from 8 cells of radius up, walls one to three
+/// cells thick alike, and 0.03–0.065 on the rings of 4 cells of a spire, which keep the corner.
 const ROUND_SPREAD: f64 = 0.05;
 
 /// A ring end on a slab's grid: its cell, and the direction the ring runs out of it (none for a
@@ -1245,9 +1284,17 @@ impl Window {
 #[derive(Clone, Copy, Debug)]
 struct Circle {
     centre: [f64; 2],
-    /// The RMS of the cells' distances to the circle over its radius.
+    /// The RMS over the sectors round the centre holding cells of their cells' mean distance
+    /// from the circle, over its radius (`SECTORS`).
     spread: f64,
 }
+
+/// Sectors round a fitted circle whose cells' mean radii measure its spread: a wall's
+/// thickness averages out within a sector, a square's corners do not. (The RMS over the cells
+/// themselves counted a circle's wall two cells thick in plan as 0.055 of a 12-cell radius,
+/// no rounder than an octagon's outline, and a bell's hole was bridged round a corner that
+/// stands a cell outside it.)
+const SECTORS: usize = 16;
 
 impl Circle {
     /// The circle through the cells of `grid` that are 1; `None` for fewer than a dozen.
@@ -1279,11 +1326,21 @@ impl Circle {
             return None;
         }
         let centre = [mean[0] + cx, mean[1] + cy];
-        let ss: f64 = cells
-            .iter()
-            .map(|p| ((p[0] - centre[0]).hypot(p[1] - centre[1]) - radius).powi(2))
-            .sum();
-        let spread = (ss / n).sqrt() / radius;
+        let mut sum = [0.0f64; SECTORS];
+        let mut held = [0usize; SECTORS];
+        for p in &cells {
+            let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+            let turn = (dy.atan2(dx) / std::f64::consts::TAU).rem_euclid(1.0);
+            let s = ((turn * SECTORS as f64) as usize).min(SECTORS - 1);
+            sum[s] += dx.hypot(dy);
+            held[s] += 1;
+        }
+        let offsets: Vec<f64> = (0..SECTORS)
+            .filter(|&s| held[s] > 0)
+            .map(|s| sum[s] / held[s] as f64 - radius)
+            .collect();
+        let ss: f64 = offsets.iter().map(|d| d * d).sum();
+        let spread = (ss / offsets.len() as f64).sqrt() / radius;
         Some(Circle { centre, spread })
     }
 
@@ -1760,6 +1817,42 @@ mod tests {
         assert!((a[1] - 0.95 * 16.0).abs() < 0.3, "under the face: {}", a[1]);
     }
 
+    /// A closed 4 m square (walls in slabs 0 and 1 of 1 m) under a roof 0.8 m up slab 1: a
+    /// hole 1.2 m across in the roof (band without points, nothing above it) reads the roof's
+    /// share all over, not ½ past the ring of cells beside the roof's points.
+    #[test]
+    fn a_hole_in_a_roof_takes_the_roof_s_share() {
+        let area = |hole: bool| {
+            let l = Lattice::covering([0.0, 0.0, 0.0], [4.0, 4.0, 2.5], 0.1, 1.0, 3);
+            let mut o = Occupancy::new(l).unwrap();
+            for t in 0..=400 {
+                let u = 4.0 * t as f64 / 400.0;
+                for p in [[u, 0.0], [u, 4.0], [0.0, u], [4.0, u]] {
+                    for z in [0.5, 1.5] {
+                        o.add([p[0] + 0.05, p[1] + 0.05, z]);
+                    }
+                }
+            }
+            let gap = 1.4..2.6;
+            for i in 0..40 {
+                for j in 0..40 {
+                    let (x, y) = (0.1 * i as f64 + 0.05, 0.1 * j as f64 + 0.05);
+                    if !(hole && gap.contains(&x) && gap.contains(&y)) {
+                        o.add([x, y, 1.8]);
+                    }
+                }
+            }
+            let v = o.finish();
+            Sections::new(&v, 1, 1.0).areas(&v)[1]
+        };
+        let (whole, holed) = (area(false), area(true));
+        assert!((whole - 0.8 * 16.0).abs() < 0.5, "under the roof: {whole}");
+        assert!(
+            (holed - whole).abs() < 0.03,
+            "holed roof {holed} against {whole}"
+        );
+    }
+
     /// A 4 m square ring (slabs 0–2 of 1 m) open at a 2 m hole in slab 2, under a tier 3 m
     /// wide whose roof lies 5 cm into slab 3: the slabs around fill only the narrower core
     /// in slab 2, and it still takes the footprint of the closed slab below it.
@@ -1865,26 +1958,30 @@ mod tests {
         assert!((area - whole).abs() < 0.1, "area {area} against {whole}");
     }
 
-    /// The fitted circle's spread tells a circle from a square: a circle's cells lie within a
-    /// cell of it, a square's corners 0.11 of its radius on average.
+    /// The fitted circle's spread tells a circle from a square: a circle's sectors lie on it
+    /// whether its wall is one cell thick or two, a square's 0.09 of its radius off on average.
     #[test]
     fn the_spread_tells_a_circle_from_a_square() {
         let (nx, ny) = (60, 60);
         let mut circle = vec![0u8; nx * ny];
+        let mut thick = vec![0u8; nx * ny];
         let mut square = vec![0u8; nx * ny];
         for t in 0..2000 {
             let a = t as f64 / 2000.0 * std::f64::consts::TAU;
-            let (i, j) = (30.0 + 20.0 * a.cos(), 30.0 + 20.0 * a.sin());
-            circle[j as usize * nx + i as usize] = 1;
+            let at = |r: f64| (30.7 + r * a.sin()) as usize * nx + (30.3 + r * a.cos()) as usize;
+            circle[at(20.0)] = 1;
+            thick[at(12.0)] = 1;
+            thick[at(11.0)] = 1;
             let u = 10 + t % 40;
             for (i, j) in [(u, 10), (u, 50), (10, u), (50, u)] {
                 square[j * nx + i] = 1;
             }
         }
         let spread = |g: &[u8]| Circle::fitted(g, nx).unwrap().spread;
-        let (c, s) = (spread(&circle), spread(&square));
-        assert!(c < 0.03, "circle {c}");
-        assert!((0.1..0.13).contains(&s), "square {s}");
+        let (c, t, s) = (spread(&circle), spread(&thick), spread(&square));
+        assert!(c < 0.01, "circle {c}");
+        assert!(t < 0.01, "circle with a wall two cells thick {t}");
+        assert!((0.08..0.1).contains(&s), "square {s}");
         assert!(Circle::fitted(&vec![0u8; nx * ny], nx).is_none());
     }
 }
