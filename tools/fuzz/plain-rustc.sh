@@ -4,7 +4,11 @@
 # every other crate as cargo-afl asks. The laz crate builds its arithmetic models for every
 # chunk it starts; instrumented, that is 20–40 ms a case and held the `laz` target at ~30 cases
 # a second. Its panics are not findings anyway (zedi's stream guard catches them), while an
-# abort or a hang still is; zedi's own code keeps its coverage.
+# abort or a hang still is; zedi's own code keeps its coverage. Those crates also build without
+# the debug assertions and overflow checks cargo-afl turns on for every crate (laz's model set-up
+# is most of a `laz` case). The laz crate's generic code (its decoders, for zedi's reader type)
+# is compiled inside the crates that use it, so it keeps both: only a patch of laz could change
+# that, and this target fuzzes the laz that zedi ships.
 #
 #   RUSTC_WRAPPER=$PWD/plain-rustc.sh cargo afl build --release
 rustc=$1
@@ -24,7 +28,10 @@ for ((i = 0; i + 1 < ${#args[@]}; i++)); do
       [[ $a == -Cpasses=sancov-module || $a == -Cllvm-args=-sanitizer-coverage* ]] && continue
       kept+=("$a")
     done
-    exec "$rustc" "${kept[@]}"
+    # cargo-afl's RUSTFLAGS turn on debug assertions and overflow checks for every crate, after
+    # the profile's own flags (so a `[profile.release.package.laz]` cannot undo them); the last
+    # flag wins.
+    exec "$rustc" "${kept[@]}" -C debug-assertions=off -C overflow-checks=off
   fi
 done
 exec "$rustc" "${args[@]}"
