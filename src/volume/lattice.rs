@@ -211,6 +211,17 @@ impl Voxels {
         &self.voxels[self.slab_start[k]..self.slab_start[k + 1]]
     }
 
+    /// The occupied voxel of cell `c` in slab `k`, if any.
+    pub fn find(&self, k: usize, c: usize) -> Option<&Voxel> {
+        let key = self
+            .lattice
+            .key(c % self.lattice.nx, c / self.lattice.nx, k);
+        let slab = self.slab(k);
+        slab.binary_search_by_key(&key, |v| v.key)
+            .ok()
+            .map(|at| &slab[at])
+    }
+
     /// All occupied voxels.
     pub fn all(&self) -> &[Voxel] {
         &self.voxels

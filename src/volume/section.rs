@@ -13,7 +13,7 @@
 
 use rayon::prelude::*;
 
-use super::lattice::{Lattice, Voxels};
+use super::lattice::{Lattice, Voxel, Voxels};
 
 const EXTERIOR: u8 = 0;
 const BAND: u8 = 1;
@@ -166,11 +166,78 @@ impl Sections {
                 bits &= bits - 1;
             }
         }
-        // Band cells with points: the solid share of the voxel on the inner side of a plane
-        // through the points' mean, normal to the gradient of the labels around it.
+        let face = self.surface_shares(v, k, out);
+        self.fill_unseen(k as isize, out, &face);
+        out.iter().map(|w| f64::from(*w)).sum()
+    }
+
+    /// The solid shares of slab `k`'s band cells with points, written into `out`: the share of
+    /// the voxel on the inner side of a plane through the points' mean, normal to the gradient
+    /// of the labels around it (to the plane through the faces around, for a face), or where a
+    /// roof meets a wall, the share of both. Returns which cells are faces.
+    fn surface_shares(&self, v: &Voxels, k: usize, out: &mut [f32]) -> Vec<bool> {
+        let l = &self.lattice;
         let plane = l.plane() as u64;
-        let (nx, ny, nz) = (l.nx as isize, l.ny as isize, l.nz as isize);
         let ki = k as isize;
+        let size = [l.cell, l.cell, l.slice];
+        let mut face = vec![false; l.plane()];
+        // Where each face passes (its points' mean, with those across the slab's faces), and
+        // which way it faces (1 up, -1 down, 0 not a face).
+        let mut at = vec![[0.0f64; 3]; l.plane()];
+        let mut facing = vec![0i8; l.plane()];
+        let mut cells = Vec::new();
+        for vox in v.slab(k) {
+            let c = (vox.key % plane) as usize;
+            if self.label(ki, c) != BAND {
+                continue;
+            }
+            let Some(nrm) = self.normal(ki, c) else {
+                out[c] = 0.5;
+                continue;
+            };
+            face[c] = is_face(nrm);
+            if face[c] {
+                at[c] = self.face_mean(v, k, vox, nrm);
+                facing[c] = if nrm[2] > 0.0 { 1 } else { -1 };
+            } else {
+                at[c] = vox.mean();
+            }
+            cells.push((c, nrm));
+        }
+        // The height of the roof through each roof cell, in slabs (NaN elsewhere).
+        let mut roof = vec![f32::NAN; l.plane()];
+        for (c, nrm) in cells {
+            let nrm = if face[c] {
+                self.face_normal(c, &at, &facing).unwrap_or(nrm)
+            } else {
+                nrm
+            };
+            let m = at[c];
+            if facing[c] == 1 {
+                roof[c] = (m[2] / l.slice).clamp(0.0, 1.0) as f32;
+            }
+            let along: f64 = (0..3).map(|a| nrm[a] * (m[a] - size[a] / 2.0)).sum();
+            let width: f64 = (0..3).map(|a| nrm[a].abs() * size[a]).sum();
+            out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
+        }
+        for vox in v.slab(k) {
+            let c = (vox.key % plane) as usize;
+            if self.label(ki, c) == BAND && out[c] != NO_POINTS {
+                if let Some(w) = self.edge_share(v, ki, c, &roof) {
+                    out[c] = w;
+                }
+            }
+        }
+        face
+    }
+
+    /// Outward unit normal of band cell `c` of slab `k`: against the gradient of the labels'
+    /// solidity (interior 1, band ½, exterior 0) over its 3 × 3 × 3 neighbourhood, per unit
+    /// length. `None` where the labels around are level.
+    fn normal(&self, k: isize, c: usize) -> Option<[f64; 3]> {
+        let l = &self.lattice;
+        let (nx, ny, nz) = (l.nx as isize, l.ny as isize, l.nz as isize);
+        let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
         let solidity = |kk: isize, i: isize, j: isize| -> f64 {
             if i < 0 || j < 0 || i >= nx || j >= ny || kk < 0 || kk >= nz {
                 return 0.0;
@@ -181,40 +248,137 @@ impl Sections {
                 _ => 0.0,
             }
         };
-        let mut face = vec![false; l.plane()];
-        for vox in v.slab(k) {
-            let c = (vox.key % plane) as usize;
-            if self.label(ki, c) != BAND {
-                continue;
-            }
-            let (i, j) = ((c % l.nx) as isize, (c / l.nx) as isize);
-            let mut g = [0.0f64; 3];
-            for dk in -1..=1isize {
-                for dj in -1..=1isize {
-                    for di in -1..=1isize {
-                        let s = solidity(ki + dk, i + di, j + dj);
-                        g[0] += s * di as f64;
-                        g[1] += s * dj as f64;
-                        g[2] += s * dk as f64;
-                    }
+        let mut g = [0.0f64; 3];
+        for dk in -1..=1isize {
+            for dj in -1..=1isize {
+                for di in -1..=1isize {
+                    let s = solidity(k + dk, i + di, j + dj);
+                    g[0] += s * di as f64;
+                    g[1] += s * dj as f64;
+                    g[2] += s * dk as f64;
                 }
             }
-            let size = [l.cell, l.cell, l.slice];
-            // Outward normal: against the solidity's increase (per unit length).
-            let nrm = [0, 1, 2].map(|a| -g[a] / size[a]);
-            let len = nrm.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if len < 1e-9 {
-                out[c] = 0.5;
+        }
+        let size = [l.cell, l.cell, l.slice];
+        let nrm = [0, 1, 2].map(|a| -g[a] / size[a]);
+        let len = nrm.iter().map(|x| x * x).sum::<f64>().sqrt();
+        (len >= 1e-9).then(|| nrm.map(|x| x / len))
+    }
+
+    /// The solid share of band cell `c` of slab `k` where a roof meets a wall, if it does. One
+    /// plane through the mean of a cell holding both cuts the corner off: at a roof's outer edge
+    /// (the wall below, nothing solid above) the solid is what lies both inside the wall and under
+    /// the roof, the wall's share in plan times the roof's height (`roof`: in slabs, from the
+    /// roof cells beside it); at its inner edge (the next tier's wall above, solid below) it
+    /// is what lies inside that wall or under the roof. The plane read the outer edges of
+    /// stacked prisms ⅛ of a cell too solid and the inner ones ⅒ too empty.
+    fn edge_share(&self, v: &Voxels, k: isize, c: usize, roof: &[f32]) -> Option<f32> {
+        let (nx, ny) = (self.lattice.nx, self.lattice.ny);
+        let (i, j) = (c % nx, c / nx);
+        let (sum, n) = (j.saturating_sub(1)..=(j + 1).min(ny - 1))
+            .flat_map(|jj| (i.saturating_sub(1)..=(i + 1).min(nx - 1)).map(move |ii| jj * nx + ii))
+            .filter(|&d| d != c && !roof[d].is_nan())
+            .fold((0.0f32, 0u32), |(s, n), d| (s + roof[d], n + 1));
+        if n == 0 {
+            return None;
+        }
+        let h = sum / n as f32;
+        let (below, above) = (self.wall_share(v, k - 1, c), self.wall_share(v, k + 1, c));
+        match (below, above) {
+            (Some(a), _) if self.label(k + 1, c) != INTERIOR => Some(a * h),
+            (None, Some(a)) if self.label(k - 1, c) == INTERIOR => Some(a + (1.0 - a) * h),
+            _ => None,
+        }
+    }
+
+    /// The share in plan of a wall cell (band with points, its surface running along the slab)
+    /// `c` of slab `k` on the inner side of the wall.
+    fn wall_share(&self, v: &Voxels, k: isize, c: usize) -> Option<f32> {
+        if k < 0 || k as usize >= self.lattice.nz || self.label(k, c) != BAND {
+            return None;
+        }
+        let vox = v.find(k as usize, c)?;
+        let nrm = self.normal(k, c).filter(|&n| !is_face(n))?;
+        let len = nrm[0].hypot(nrm[1]);
+        let m = vox.mean();
+        let cell = self.lattice.cell;
+        let along = (nrm[0] * (m[0] - cell / 2.0) + nrm[1] * (m[1] - cell / 2.0)) / len;
+        let width = (nrm[0].abs() + nrm[1].abs()) / len * cell;
+        Some((0.5 + along / width).clamp(0.0, 1.0) as f32)
+    }
+
+    /// Outward unit normal of face cell `c` from where the faces facing its way pass in it and
+    /// the 8 cells around (`at`, `facing`): the least-squares plane through them. The labels'
+    /// gradient tilts the normal of every roof cell next to a band cell that is not roof (a
+    /// wall's top, the next tier's foot), and a tilted plane through a roof's points cuts a
+    /// share nearer ½: a roof 0.3 of a slab up read 0.33 a cell in from its edge.
+    fn face_normal(&self, c: usize, at: &[[f64; 3]], facing: &[i8]) -> Option<[f64; 3]> {
+        let (nx, ny, cell) = (self.lattice.nx, self.lattice.ny, self.lattice.cell);
+        let (i, j) = (c % nx, c / nx);
+        let mut pts = Vec::with_capacity(9);
+        for jj in j.saturating_sub(1)..=(j + 1).min(ny - 1) {
+            for ii in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
+                let d = jj * nx + ii;
+                if facing[d] == facing[c] {
+                    let x = (ii as f64 - i as f64) * cell + at[d][0];
+                    let y = (jj as f64 - j as f64) * cell + at[d][1];
+                    pts.push([x, y, at[d][2]]);
+                }
+            }
+        }
+        let n = pts.len() as f64;
+        let mean = [0, 1, 2].map(|a| pts.iter().map(|p| p[a]).sum::<f64>() / n);
+        let (mut sxx, mut sxy, mut syy, mut sxz, mut syz) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for p in &pts {
+            let (x, y, z) = (p[0] - mean[0], p[1] - mean[1], p[2] - mean[2]);
+            sxx += x * x;
+            sxy += x * y;
+            syy += y * y;
+            sxz += x * z;
+            syz += y * z;
+        }
+        let det = sxx * syy - sxy * sxy;
+        if pts.len() < 3 || det <= 1e-6 * (sxx + syy).powi(2) {
+            return None;
+        }
+        let (a, b) = ((sxz * syy - syz * sxy) / det, (syz * sxx - sxz * sxy) / det);
+        let up = f64::from(facing[c]);
+        let len = (a * a + b * b + 1.0).sqrt();
+        Some([-a * up / len, -b * up / len, up / len])
+    }
+
+    /// Where a face (a roof or an underside) passes in voxel `vox` of slab `k`: the mean of its
+    /// points together with those of the voxels directly above and below it that hold the same
+    /// face (band with points, a normal pointing the same way up or down), in `vox`'s offsets.
+    /// A face near a slab's boundary leaves its noise on both sides of it, and the mean of
+    /// either side alone is drawn away from the face (by 0.8 σ where it lies on the boundary),
+    /// the same way for the whole face: measured on stacked square prisms (2 cm noise, slab
+    /// 0.2 m) a step 1 cm above a slab's bottom read 0.48 m³ low below it and 0.43 high above
+    /// it.
+    fn face_mean(&self, v: &Voxels, k: usize, vox: &Voxel, nrm: [f64; 3]) -> [f64; 3] {
+        let l = &self.lattice;
+        let c = (vox.key % l.plane() as u64) as usize;
+        let (mut n, mut sum) = (f64::from(vox.n), vox.sum.map(f64::from));
+        for dk in [-1isize, 1] {
+            let kk = k as isize + dk;
+            if kk < 0 || kk as usize >= l.nz || self.label(kk, c) != BAND {
                 continue;
             }
-            face[c] = nrm[2] * nrm[2] > nrm[0] * nrm[0] + nrm[1] * nrm[1];
-            let m = vox.mean();
-            let along: f64 = (0..3).map(|a| nrm[a] / len * (m[a] - size[a] / 2.0)).sum();
-            let width: f64 = (0..3).map(|a| (nrm[a] / len).abs() * size[a]).sum();
-            out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
+            let Some(other) = v.find(kk as usize, c) else {
+                continue;
+            };
+            let same = self
+                .normal(kk, c)
+                .is_some_and(|o| is_face(o) && o[2] * nrm[2] > 0.0);
+            if same {
+                let on = f64::from(other.n);
+                n += on;
+                sum[0] += f64::from(other.sum[0]);
+                sum[1] += f64::from(other.sum[1]);
+                sum[2] += f64::from(other.sum[2]) + on * dk as f64 * l.slice;
+            }
         }
-        self.fill_unseen(ki, out, &face);
-        out.iter().map(|w| f64::from(*w)).sum()
+        sum.map(|s| s / n.max(1.0))
     }
 
     /// The solid share of slab `k`'s band cells without points (bridged gaps, holes in a face),
@@ -356,19 +520,26 @@ impl Sections {
     }
 }
 
+/// A surface that runs more across the slab than along it (a roof, an underside).
+fn is_face(nrm: [f64; 3]) -> bool {
+    nrm[2] * nrm[2] > nrm[0] * nrm[0] + nrm[1] * nrm[1]
+}
+
 /// Share of a slab's height next to either of its faces within which a surface's noise spills
 /// over: a slice is 4 point spacings, and the noise of a surface a few hundredths of that.
 const SPILL_DEPTH: f64 = 0.125;
-/// Least share of a slab's cells holding points within `SPILL_DEPTH` of one face for the slab
-/// to be a spill (a wall's cells hold points over the slab's whole height: about a quarter of
-/// them lie that close to a face).
-const SPILL_CELLS: f64 = 0.9;
+/// Least share of a slab's points in cells whose points lie within `SPILL_DEPTH` of one face
+/// (on average) for the slab to be a spill. Counted in points, not cells: a wall's cells hold
+/// points over the slab's whole height, while a roof's noise leaves a few a cell, so a wide
+/// roof just above a slab's bottom does not make the walls below it a spill.
+const SPILL_SHARE: f64 = 0.9;
 
 /// Whether slab `k` holds nothing but the noise of a surface in the slab next to it: nearly all
-/// its cells hold points just inside one of its faces, and at least half of those have surface
-/// right across that face. (A break's fracture face at the top of a slab leaves a scatter of
-/// points in the slab above, which the closing would enclose and the reference would close
-/// along: 455 of 468 cells from 25 points, on a temple broken 4 cm below a slab's bottom.)
+/// its points lie in cells whose points lie just inside one of its faces, and at least half of
+/// those have more points right across that face (the face lies there, not in this slab).
+/// (A break's fracture face at the top of a slab leaves a scatter of points in the slab above,
+/// which the closing would enclose and the reference would close along: 455 of 468 cells from
+/// 25 points, on a temple broken 4 cm below a slab's bottom.)
 fn spills(v: &Voxels, k: usize) -> bool {
     let l = v.lattice;
     let cells = v.slab(k);
@@ -378,16 +549,19 @@ fn spills(v: &Voxels, k: usize) -> bool {
         let Some(other) = other.filter(|o| *o < l.nz).map(|o| v.slab(o)) else {
             return false;
         };
-        let close: Vec<u64> = cells
-            .iter()
-            .filter(|c| near(c.mean()[2]))
-            .map(|c| c.key % plane)
-            .collect();
+        let close: Vec<&Voxel> = cells.iter().filter(|c| near(c.mean()[2])).collect();
         let backed = close
             .iter()
-            .filter(|c| other.binary_search_by_key(*c, |o| o.key % plane).is_ok())
+            .filter(|c| {
+                other
+                    .binary_search_by_key(&(c.key % plane), |o| o.key % plane)
+                    .is_ok_and(|at| other[at].n >= c.n)
+            })
             .count();
-        close.len() as f64 >= SPILL_CELLS * cells.len() as f64 && 2 * backed >= close.len()
+        let points = |cs: &mut dyn Iterator<Item = &Voxel>| cs.map(|c| u64::from(c.n)).sum::<u64>();
+        let near_points = points(&mut close.iter().copied());
+        near_points as f64 >= SPILL_SHARE * points(&mut cells.iter()) as f64
+            && 2 * backed >= close.len()
     };
     !cells.is_empty()
         && (onto(k.checked_sub(1), &|z| z < depth) || onto(Some(k + 1), &|z| z > l.slice - depth))
@@ -1891,6 +2065,87 @@ mod tests {
         let v = o.finish();
         let a = Sections::new(&v, 1, 1.0).areas(&v);
         assert!((a[2] - a[1]).abs() < 0.6, "{a:?}");
+    }
+
+    /// Slab areas (cells and slabs of 0.2 m from −0.4 m, the walls amid cells) of a square
+    /// tier `side` wide whose roof lies at `top`, under a tier half as wide up to 2 m when
+    /// `upper`: points 5 cm apart, the roof's at each height of `spread` about it.
+    fn tiers(side: f64, top: f64, spread: &[f64], upper: bool) -> Vec<f64> {
+        let l = Lattice::covering(
+            [-0.1, -0.1, -0.4],
+            [side + 0.1, side + 0.1, 2.0],
+            0.2,
+            0.2,
+            3,
+        );
+        let mut o = Occupancy::new(l).unwrap();
+        let steps = |lo: f64, hi: f64| {
+            let n = ((hi - lo) / 0.05).round() as usize;
+            (0..n).map(move |t| lo + 0.025 + 0.05 * t as f64)
+        };
+        let walls = |o: &mut Occupancy, lo: f64, hi: f64, z0: f64, z1: f64| {
+            for u in steps(lo, hi) {
+                for z in steps(z0, z1) {
+                    for p in [[u, lo], [u, hi], [lo, u], [hi, u]] {
+                        o.add([p[0], p[1], z]);
+                    }
+                }
+            }
+        };
+        let (lo, hi) = (side / 4.0, 3.0 * side / 4.0);
+        walls(&mut o, 0.0, side, -0.4, top);
+        let core = |x: f64, y: f64| upper && (lo..hi).contains(&x) && (lo..hi).contains(&y);
+        for x in steps(0.0, side) {
+            for y in steps(0.0, side) {
+                for d in spread.iter().filter(|_| !core(x, y)) {
+                    o.add([x, y, top + d]);
+                }
+            }
+        }
+        if upper {
+            walls(&mut o, lo, hi, top, 2.0);
+            for x in steps(lo, hi) {
+                for y in steps(lo, hi) {
+                    o.add([x, y, 2.0]);
+                }
+            }
+        }
+        let v = o.finish();
+        Sections::new(&v, 1, 1.0).areas(&v)
+    }
+
+    /// A roof 1 cm above a slab's bottom whose noise reaches 3 cm below it: the points above
+    /// alone put it 1 cm too high, those below 3 cm too low; both together put it where it
+    /// is. It is no spill of the slab below (most of its points lie above that slab).
+    #[test]
+    fn a_roof_on_a_slab_s_boundary_is_read_from_both_sides() {
+        let a = tiers(4.0, 1.01, &[-0.03, -0.01, 0.01, 0.03], false);
+        assert!((a[6] - a[5]).abs() < 0.05, "under the roof: {a:?}");
+        assert!((a[7] - 0.05 * 16.0).abs() < 0.05, "the roof's slab: {a:?}");
+    }
+
+    /// A 10 m tier whose roof lies 1 cm above a slab's top with noise 3 cm down: nearly every
+    /// cell of the slab below holds a point near its top, and nearly every cell of the slab
+    /// above one near its bottom, yet neither is the noise of a face in the other. Most points
+    /// below are the walls', and the cells above hold more points than those below them.
+    #[test]
+    fn a_wide_roof_near_a_slab_s_face_spills_into_neither_slab() {
+        let a = tiers(10.0, 1.21, &[-0.03, -0.01, 0.01, 0.03], false);
+        assert!((a[7] - a[5]).abs() < 0.1, "under the roof: {a:?}");
+        assert!((a[8] - 0.05 * 100.0).abs() < 0.2, "the roof's slab: {a:?}");
+    }
+
+    /// A 4 m tier whose roof lies 0.3 of a slab up, under a 2 m tier: the slab holds 0.3 of
+    /// the wide tier and the rest of the narrow one's, 16 × 0.3 + 4 × 0.7 m². One plane
+    /// through each edge's cells cuts the outer edge's corner off (too solid) and the inner
+    /// one's (too empty), and a plane tilted by the labels beside an edge reads the roof's
+    /// cells nearer ½.
+    #[test]
+    fn a_roof_s_edges_are_the_walls_shares_under_the_roof() {
+        let a = tiers(4.0, 1.06, &[0.0], true);
+        assert!((a[7] - 7.6).abs() < 0.09, "the step's slab: {a:?}");
+        let a = tiers(4.0, 1.06, &[0.0], false);
+        assert!((a[7] - 4.8).abs() < 0.03, "the roof's slab: {a:?}");
     }
 
     /// The middle slab's area of `square_sections`.
