@@ -1218,6 +1218,12 @@ fn fuzz_findings_are_one_line_errors() {
             "laz-gps-time-recursion.laz",
             "reading it overran a decoder's stack or faulted",
         ),
+        // The same recursion in the LAS 1.4 (point format 6–8) GPS-time decoder, from a
+        // 1.7 KB COPC file (`laz` fuzz target, session 14, case 3 352 986).
+        (
+            "laz-point6-gps-time-recursion.copc.laz",
+            "reading it overran a decoder's stack or faulted",
+        ),
         // A COPC file whose chunk table, read as variable chunks, gives a chunk 2^64 − 12 919
         // points (a negative count): making the reader sized a buffer of that many bytes (a
         // capacity-overflow panic), before the table was checked.
