@@ -1218,6 +1218,14 @@ fn fuzz_findings_are_one_line_errors() {
             "laz-gps-time-recursion.laz",
             "reading it overran a decoder's stack or faulted",
         ),
+        // A LAZ file whose chunk-table offset lies before its point data: the decompressor then
+        // takes the offset from the file's last 8 bytes, where this one's table declares
+        // 2.5·10⁹ chunks, and asked for 40 GB (an abort), while the check read the table's
+        // count at the stated offset (`laz` fuzz target, session 14, case 6 139 029).
+        (
+            "laz-chunk-table-offset-at-the-end.laz",
+            "LAZ chunk table declares",
+        ),
         // The same recursion in the LAS 1.4 (point format 6–8) GPS-time decoder, from a
         // 1.7 KB COPC file (`laz` fuzz target, session 14, case 3 352 986).
         (

@@ -674,10 +674,18 @@ fn check_chunk_table(raw: &las::raw::Header, bytes: &[u8], path: &std::path::Pat
             "LAZ point data ends before its chunk-table offset",
         ));
     };
-    let off = i64::from_le_bytes(off.try_into().expect("invariant: 8 bytes"));
-    // -1 (or 0): written without a table (a streaming writer); the decompressor then reads on.
-    if off <= 0 {
-        return Ok(());
+    let mut off = i64::from_le_bytes(off.try_into().expect("invariant: 8 bytes"));
+    // An offset not past the point data's start (-1: a writer that could not go back to it) is
+    // looked up in the file's last 8 bytes, as the decompressor does; none there either: no
+    // table, and the decompressor reads on.
+    if off <= start as i64 {
+        let tail = bytes.len().checked_sub(8).and_then(|t| bytes.get(t..));
+        off = tail.map_or(-1, |t| {
+            i64::from_le_bytes(t.try_into().expect("invariant: 8 bytes"))
+        });
+        if off <= start as i64 {
+            return Ok(());
+        }
     }
     let Some(head) = usize::try_from(off).ok().and_then(|o| bytes.get(o..o + 8)) else {
         return Err(Error::malformed(
