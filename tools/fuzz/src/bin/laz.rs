@@ -14,6 +14,8 @@ fn main() {
         .expect("a global pool of this thread");
     let dir = zedi_fuzz::scratch();
     afl::fuzz_nohook!(|data: &[u8]| {
+        // The laz crate's recursion on corrupt GPS times: exit 1, as `zedi` exits (lib.rs).
+        zedi_fuzz::reject_stack_overflow();
         let Some((&pick, bytes)) = data.split_first() else {
             return;
         };
