@@ -202,8 +202,37 @@ pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: 
         let narrow = narrowest(profile, a, b).unwrap_or(wide);
         Some([wide, narrow].map(|s| section_mask(&l, pl, s)))
     };
-    let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
+    let cover = |k: usize, c: usize| reference_share(&l, pl, profile, (k, c));
+    let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference, &cover);
     added.iter().sum::<f64>() * l.cell * l.cell * l.slice
+}
+
+/// Points per side of a cell, and per slab's height, at which [`reference_share`] tests the
+/// reference: a share to 1/16 in plan, and a roof's height to 1/16 of the slab.
+const SHARE_SAMPLES: [usize; 2] = [4, 16];
+
+/// The share of voxel `c` of slab `k` of `l` that the reference placed at `pl` fills: the
+/// share of a grid of points through it that its sections hold.
+fn reference_share(l: &Lattice, pl: &Placement, profile: &Profile, (k, c): (usize, usize)) -> f32 {
+    let to_frame = frame_of(pl);
+    let [cx, cy] = l.centre(c);
+    let [across, up] = SHARE_SAMPLES;
+    let at = |s: usize, n: usize| (s as f64 + 0.5) / n as f64;
+    let mut held = 0usize;
+    for sz in 0..up {
+        let z = l.bottom(k) + at(sz, up) * l.slice - pl.base_z;
+        let Some((shape, width)) = profile.section_at(z) else {
+            continue;
+        };
+        for sy in 0..across {
+            for sx in 0..across {
+                let x = cx + (at(sx, across) - 0.5) * l.cell;
+                let (u, v) = to_frame(x, cy + (at(sy, across) - 0.5) * l.cell);
+                held += usize::from(shape.contains(width, u, v));
+            }
+        }
+    }
+    held as f32 / (across * across * up) as f32
 }
 
 /// The lattice columns and rows (first and last, inclusive) of the bounding box of a section

@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{bit, dilate, on_edge, Sections};
+use super::section::{bit, dilate, on_edge, Sections, SlabChange};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone. A
 /// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
@@ -39,12 +39,15 @@ const SPECK: usize = 4;
 /// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within
 /// `near` cells of the reference's outline lie on it; regions no thicker than that are slivers
 /// between wall and outline and stay as they are. Returns the solid cells added per slab, a
-/// cell of band (a solid share of about ½) as half of one.
+/// cell of band (a solid share of about ½) as half of one. `cover(k, c)` is the reference's
+/// solid share of cell `c` of slab `k`, lent to the band without points a slab is closed with
+/// (see [`lend`]).
 pub fn close_along(
     s: &mut Sections,
     v: &Voxels,
     near: usize,
     reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
+    cover: &(dyn Fn(usize, usize) -> f32 + Sync),
 ) -> Vec<f64> {
     let l = v.lattice;
     let spill: Vec<bool> = (0..l.nz).map(|k| s.is_spill(k)).collect();
@@ -53,11 +56,14 @@ pub fn close_along(
             return None;
         }
         let sections = reference(k)?;
-        close_slab(&l, v, k, (band, interior), &sections, near)
+        close_slab(&l, v, k, (band, interior), &sections, near, &|c| {
+            cover(k, c)
+        })
     })
 }
 
-/// One slab of [`close_along`]: the solid cells it added, `None` if it changed nothing.
+/// One slab of [`close_along`]: the solid cells it added and the shares it lent, `None` if it
+/// changed nothing.
 fn close_slab(
     l: &Lattice,
     v: &Voxels,
@@ -65,7 +71,8 @@ fn close_slab(
     (band, interior): (&mut [u64], &mut [u64]),
     [inside, narrowest]: &[Vec<u64>; 2],
     near: usize,
-) -> Option<f64> {
+    cover: &dyn Fn(usize) -> f32,
+) -> Option<SlabChange> {
     let (nx, ny, plane) = (l.nx, l.ny, l.plane());
     let mut points = vec![0u8; plane];
     for vox in v.slab(k) {
@@ -127,7 +134,47 @@ fn close_slab(
         added.get_or_insert(0.0);
     }
     let specks = (0..plane).filter(|&c| points[c] > surface[c]);
-    added.map(|a| a + absorb(specks, (band, interior), nx, ny))
+    let added = added.map(|a| a + absorb(specks, (band, interior), nx, ny));
+    let (lent, more) = lend(l, (band, interior), &points, &on_outline, cover);
+    if added.is_none() && lent.is_empty() {
+        return None;
+    }
+    Some((added.unwrap_or(0.0) + more, lent))
+}
+
+/// The shares the reference lends a closed slab (see [`close_along`]): to each band cell
+/// without points on its outline (`on_outline`: a chord across a hole, a filled edge) its own
+/// share, and to each free cell beside one that it reaches into, made band, too. The shares of
+/// the scanned cells beside a hole are right along a straight wall, not round a bend: on a
+/// round tier of 4 cells' radius a chord across a hole of 2.4 m cut the arc off, and its cells
+/// took the shares of the wall beside it (stupa 150 000 s2 with holes, two slabs 1.1 and
+/// 1.2 m³ low, 8 %). Returns them with the solid cells the new band adds.
+fn lend(
+    l: &Lattice,
+    (band, interior): (&mut [u64], &[u64]),
+    points: &[u8],
+    on_outline: &[u8],
+    cover: &dyn Fn(usize) -> f32,
+) -> (Vec<(usize, f32)>, f64) {
+    let unseen: Vec<usize> = (0..l.plane())
+        .filter(|&c| bit(band, c) && points[c] == 0 && on_outline[c] == 1)
+        .collect();
+    let mut lent: Vec<(usize, f32)> = unseen.iter().map(|&c| (c, cover(c))).collect();
+    let mut added = 0.0;
+    for &c in &unseen {
+        for d in neighbours8(c, l.nx, l.ny).into_iter().flatten() {
+            if bit(band, d) || bit(interior, d) || points[d] == 1 {
+                continue;
+            }
+            let w = cover(d);
+            if w > 0.0 {
+                band[d / 64] |= 1 << (d % 64);
+                lent.push((d, w));
+                added += f64::from(w);
+            }
+        }
+    }
+    (lent, added)
 }
 
 /// Cells next to (or on) what the scan did not see: a chord (band without points, drawn
@@ -474,7 +521,7 @@ mod tests {
                     band[w] = if b { band[w] | m } else { band[w] & !m };
                     interior[w] = if i { interior[w] | m } else { interior[w] & !m };
                 }
-                0.0
+                (0.0, Vec::new())
             })
         });
         let before = s.areas(&v)[1];
@@ -486,7 +533,13 @@ mod tests {
             }
         }
         let reference = |_k: usize| Some([square.clone(), square.clone()]);
-        close_along(&mut s, &v, 2, &reference);
+        // The square's share of a cell: its walls run through the middle of the outer cells.
+        let cover = |_k: usize, c: usize| {
+            let overlap = |x: f64| ((x + 0.05).min(4.05) - (x - 0.05).max(0.05)).max(0.0) / 0.1;
+            let [x, y] = l.centre(c);
+            (overlap(x) * overlap(y)) as f32
+        };
+        close_along(&mut s, &v, 2, &reference, &cover);
         (before, s.areas(&v)[1], s.is_open(1))
     }
 
@@ -563,10 +616,12 @@ mod tests {
 
     /// An open ring round a footprint lent inside its walls (36 × 36 cells, gaps of one and
     /// two cells to the walls): the cells within one cell of its edge, where no wall was seen,
-    /// are filled (38² − 36² cells); with a chord across the opening, the sliver beside the
-    /// chord too.
+    /// are filled (38² − 36² cells). A chord across the opening four cells thick, three of
+    /// them outside the square, adds only the row on the wall's line, at the reference's
+    /// share of it (20 cells of ½); taking the shares of the wall beside them, its cells
+    /// read 0.49 m² more.
     #[test]
-    fn slivers_beside_a_lent_edge_and_a_chord_are_filled() {
+    fn slivers_beside_a_lent_edge_are_filled_and_a_chord_takes_the_reference_s_share() {
         let r = 0.15..3.85;
         let lent = |[x, y]: [f64; 2], band: bool, interior: bool| {
             (
@@ -586,15 +641,17 @@ mod tests {
         };
         let (_, with_chord, _) = closed_square_edited(opening, &[], &[], chord);
         assert!(
-            with_chord - after > 0.3,
+            (with_chord - after - 0.1).abs() < 0.01,
             "{after} became {with_chord} with the chord"
         );
     }
 
     /// A ring closed by its own chord across a hole over a corner, the chord a cell or two
-    /// inside the corner: the sliver it cut off is filled (no lent edge is near).
+    /// inside the corner: the corner it cut off is closed to the square (16 m²), the chord's
+    /// cells and those beyond it at the square's shares of them. Filled as band of ½ with the
+    /// shares of the wall beside it, the corner read 16.09 m².
     #[test]
-    fn a_sliver_a_chord_cut_off_a_corner_is_filled() {
+    fn a_corner_a_chord_cut_off_is_closed_to_the_reference() {
         let corner = |x: f64, y: f64| (x - 4.0).hypot(y - 4.0) < 0.8;
         let chord = |[x, y]: [f64; 2], band: bool, interior: bool| match x + y {
             d if d > 7.9 => (false, false),
@@ -602,7 +659,7 @@ mod tests {
             _ => (band, interior),
         };
         let (before, after, _) = closed_square_edited(corner, &[], &[], chord);
-        assert!(after - before > 0.04, "{before} became {after}");
+        assert!((after - 16.0).abs() < 0.04, "{before} became {after}");
     }
 
     /// A footprint lent a cell past its reference where the ring is open (nothing scanned
@@ -665,6 +722,57 @@ mod tests {
         assert!(
             (after - 16.0).abs() < 0.2,
             "closed along the reference: {after}"
+        );
+    }
+
+    /// A round ring of 4 cells' radius (1 m on cells of 0.25) with a 70° hole, bridged by the
+    /// sections, then closed along its circle: the area before and after.
+    fn closed_round_ring() -> (f64, f64) {
+        let (r, c0) = (1.0, 2.5);
+        let l = Lattice::covering([0.0, 0.0, 0.0], [5.0, 5.0, 2.5], 0.25, 1.0, 3);
+        let mut o = Occupancy::new(l).unwrap();
+        for t in 0..800 {
+            let a = t as f64 / 800.0 * std::f64::consts::TAU;
+            if (0.5..0.5 + 70f64.to_radians()).contains(&a) {
+                continue;
+            }
+            for z in [0.5, 1.5, 2.5] {
+                o.add([c0 + r * a.cos(), c0 + r * a.sin(), z]);
+            }
+        }
+        let v = o.finish();
+        let mut s = Sections::new(&v, 1, 1.5);
+        let before = s.areas(&v)[1];
+        let inside = |x: f64, y: f64| (x - c0).hypot(y - c0) <= r;
+        let mut circle = vec![0u64; l.plane().div_ceil(64)];
+        for c in (0..l.plane()).filter(|&c| inside(l.centre(c)[0], l.centre(c)[1])) {
+            circle[c / 64] |= 1 << (c % 64);
+        }
+        let reference = |_k: usize| Some([circle.clone(), circle.clone()]);
+        let cover = |_k: usize, c: usize| {
+            let [x, y] = l.centre(c);
+            let at = |s: usize| (s as f64 + 0.5) / 8.0 - 0.5;
+            let held = (0..64)
+                .filter(|s| inside(x + at(s % 8) * l.cell, y + at(s / 8) * l.cell))
+                .count();
+            held as f32 / 64.0
+        };
+        close_along(&mut s, &v, 2, &reference, &cover);
+        (before, s.areas(&v)[1])
+    }
+
+    /// Unseen surface round a bend is where the reference puts it: a chord across a hole in
+    /// a small round ring cuts its arc off (the bridged ring reads 2.82 of π m²), and the
+    /// chord's cells, taking the shares of the wall beside them, read the wall as standing on
+    /// the chord (3.10 once closed along the circle; with the circle's shares 3.16).
+    #[test]
+    fn a_hole_in_a_small_round_ring_takes_the_reference_s_shares() {
+        let (before, after) = closed_round_ring();
+        let area = std::f64::consts::PI;
+        assert!(before < 0.97 * area, "bridged ring read {before} of {area}");
+        assert!(
+            (after - area).abs() < 0.01 * area,
+            "closed along the circle: {after} of {area}"
         );
     }
 }

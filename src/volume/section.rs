@@ -39,7 +39,15 @@ pub struct Sections {
     /// Per slab, whether its outline stayed open (`is_open`): found once labelled (and again
     /// for a slab `update_slabs` changed), and asked for by every variant of the figure.
     open: Vec<bool>,
+    /// Per slab, the solid shares the reference lent to band cells without points
+    /// (`update_slabs`): where a section was closed along the reference, unseen surface is where
+    /// the reference puts it, not where the shares of the scanned cells beside it would.
+    lent: Vec<Vec<(usize, f32)>>,
 }
+
+/// What a change made by [`Sections::update_slabs`] to a slab added: solid cells (a band cell
+/// as half of one), and shares lent to band cells without points.
+pub(super) type SlabChange = (f64, Vec<(usize, f32)>);
 
 impl Sections {
     /// Labels the lattice of `v`: band = occupied cells, plus chords across the openings of up
@@ -110,6 +118,7 @@ impl Sections {
             band,
             interior,
             open,
+            lent: vec![Vec::new(); l.nz],
         }
     }
 
@@ -164,6 +173,11 @@ impl Sections {
                 let c = w * 64 + bits.trailing_zeros() as usize;
                 out[c] = NO_POINTS;
                 bits &= bits - 1;
+            }
+        }
+        for &(c, w) in &self.lent[k] {
+            if out[c] == NO_POINTS {
+                out[c] = w;
             }
         }
         let face = self.surface_shares(v, k, out);
@@ -488,26 +502,32 @@ impl Sections {
 
     /// Runs `f` on every slab (its index, band and interior masks, which `f` may change; it
     /// returns `None` when it changed nothing) and finds again whether each changed slab's
-    /// outline is open; returns what `f` returned, 0 for the slabs it left alone.
+    /// outline is open; a changed slab's lent shares become those `f` gave. Returns the solid
+    /// cells `f` added, 0 for the slabs it left alone.
     pub(super) fn update_slabs(
         &mut self,
-        f: impl Fn(usize, &mut [u64], &mut [u64]) -> Option<f64> + Sync,
+        f: impl Fn(usize, &mut [u64], &mut [u64]) -> Option<SlabChange> + Sync,
     ) -> Vec<f64> {
         let l = self.lattice;
         let words = self.words;
-        let out: Vec<Option<(f64, bool)>> = self
+        let out: Vec<Option<(SlabChange, bool)>> = self
             .band
             .par_chunks_mut(words)
             .zip(self.interior.par_chunks_mut(words))
             .enumerate()
-            .map(|(k, (b, inn))| f(k, b, inn).map(|added| (added, slab_open(&l, b, inn))))
+            .map(|(k, (b, inn))| f(k, b, inn).map(|change| (change, slab_open(&l, b, inn))))
             .collect();
-        for (k, changed) in out.iter().enumerate() {
-            if let Some((_, open)) = changed {
-                self.open[k] = *open;
-            }
-        }
-        out.into_iter().map(|c| c.map_or(0.0, |(a, _)| a)).collect()
+        out.into_iter()
+            .enumerate()
+            .map(|(k, changed)| {
+                let Some(((added, lent), open)) = changed else {
+                    return 0.0;
+                };
+                self.open[k] = open;
+                self.lent[k] = lent;
+                added
+            })
+            .collect()
     }
 
     /// Section areas per slab (cloud units²).
@@ -1945,7 +1965,7 @@ mod tests {
                             interior[w] & !b
                         };
                     }
-                    0.0
+                    (0.0, Vec::new())
                 })
             });
             let mut w = Vec::new();
