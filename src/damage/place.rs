@@ -112,7 +112,7 @@ pub fn place(
             break;
         }
         if over.yaw_deg.is_none() && n > 0 {
-            yaw = fit_yaw(&pts, n);
+            yaw = fit_yaw(&pts, n, m.voxels.lattice.cell);
         }
         let extents = face_extents(&pts, n, yaw);
         if over.center.is_none() {
@@ -160,17 +160,30 @@ fn outline_points(m: &Measured, z0: f64, z1: f64) -> Vec<[f64; 2]> {
     out
 }
 
-/// Yaw (degrees) of an outline with `n`-fold symmetry, from its hull edges.
-fn fit_yaw(pts: &[[f64; 2]], n: usize) -> f64 {
+/// Yaw (degrees) of an outline with `n`-fold symmetry, from its hull edges, each weighted by
+/// the outline points within `near` of it. An edge across a gap (a base hidden over 90–150° of
+/// azimuth, a broken corner) carries none: weighted by its length, the edge across a hidden
+/// corner turned a small bulbous stupa's plinth 2.6° and 3.6° (two scenes with holes at
+/// 150 000 points).
+fn fit_yaw(pts: &[[f64; 2]], n: usize, near: f64) -> f64 {
     let hull = convex_hull(pts);
     let (mut sx, mut sy) = (0.0, 0.0);
     for i in 0..hull.len() {
         let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len = dx.hypot(dy);
+        if len == 0.0 {
+            continue;
+        }
+        let along = |p: &[f64; 2]| ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len;
+        let off = |p: &[f64; 2]| ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx).abs() / len;
+        let support = pts
+            .iter()
+            .filter(|p| off(p) <= near && (0.0..len).contains(&along(p)))
+            .count() as f64;
         let phi = dy.atan2(dx) * n as f64;
-        sx += len * phi.cos();
-        sy += len * phi.sin();
+        sx += support * phi.cos();
+        sy += support * phi.sin();
     }
     sy.atan2(sx).to_degrees() / n as f64
 }
@@ -248,12 +261,31 @@ mod tests {
     #[test]
     fn yaw_and_centre_of_a_damaged_square() {
         let pts = square([10.0, -4.0], 5.0, 33.0);
-        let yaw = fit_yaw(&pts, 4);
+        let yaw = fit_yaw(&pts, 4, 0.1);
         assert!((yaw - 33.0).abs() < 0.5, "yaw {yaw}");
         let c = least_squares_centre(&face_extents(&pts, 4, yaw));
         assert!(
             (c[0] - 10.0).abs() < 0.1 && (c[1] + 4.0).abs() < 0.1,
             "{c:?}"
         );
+    }
+
+    /// A square whose points are missing over 120° of azimuth round its centre (a base hidden
+    /// on one side): the hull edge across the gap carries no points and does not turn the yaw.
+    #[test]
+    fn yaw_of_a_square_hidden_on_one_side() {
+        let (c, yaw) = ([3.0, 7.0], 21.0);
+        let pts: Vec<[f64; 2]> = square(c, 5.0, yaw)
+            .into_iter()
+            .filter(|p| {
+                let a = (p[1] - c[1])
+                    .atan2(p[0] - c[0])
+                    .to_degrees()
+                    .rem_euclid(360.0);
+                !(100.0..220.0).contains(&a)
+            })
+            .collect();
+        let fitted = fit_yaw(&pts, 4, 0.1);
+        assert!((fitted - yaw).abs() < 0.5, "yaw {fitted}");
     }
 }
