@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use crate::clean::{clean, CleanParams, CleanReport, Cleaned, Kept, Outputs, PlaneReport, Stage};
 use crate::cloud::Bounds;
-use crate::damage::uncertainty::{uncertainty, Uncertainty};
+use crate::damage::uncertainty::{self, uncertainty, Uncertainty};
 pub use crate::damage::uncertainty::{Sensitivity, ALONG_ERROR_SHARE, INTERVAL_FLOOR_PP};
 use crate::damage::verdict::{judge, Evidence, Verdict};
 use crate::damage::{
@@ -279,6 +279,8 @@ struct Compared {
     placement: Placement,
     params: DamageParams,
     damage: Damage,
+    /// The figures of the uncertainty's variations (`uncertainty::variants`).
+    figures: Vec<f64>,
 }
 
 /// Places the reference on the measured monument and compares them. The volume report is
@@ -315,7 +317,8 @@ fn compare_with_reference(
     // Under half the guard no variant measures a slab (halving the plane distance moves the
     // guard by at most half of it).
     let along_m3 = close_along(m, profile, &placement, guard / 2.0);
-    let mut damage = compare(m, profile, &placement, &params);
+    let variants = uncertainty::variants(&placement, &params, l.cell, plane_distance(c));
+    let (mut damage, pass) = compare(m, profile, &placement, &params, &variants);
     damage.along_m3 = along_m3;
     notes.stages.push(Stage::since(
         "damage",
@@ -328,7 +331,15 @@ fn compare_with_reference(
         placement,
         params,
         damage,
+        figures: pass.figures,
     })
+}
+
+/// The ground plane's distance, when the cleaning found a plane (a variation of the
+/// uncertainty).
+fn plane_distance(c: &Cleaning) -> Option<f64> {
+    let r = &c.cleaned.report;
+    r.plane.as_ref().map(|_| r.params.plane.max_distance)
 }
 
 /// The uncertainty of the damage figure, as a stage of the run.
@@ -340,21 +351,15 @@ fn uncertainty_stage(
     p: &RunParams,
     notes: &mut Notes,
 ) -> Result<Uncertainty> {
-    let cleaned = &c.cleaned;
     let t = Instant::now();
     progress::set_stage("uncertainty");
-    let plane_distance = cleaned
-        .report
-        .plane
-        .as_ref()
-        .map(|_| cleaned.report.params.plane.max_distance);
     let u = uncertainty(
         m,
         c.kept(),
         profile,
         (&cmp.placement, &cmp.params, &cmp.damage),
         &p.volume,
-        plane_distance,
+        &cmp.figures,
     )?;
     let n = u.sensitivities.len() as u64;
     notes.stages.push(Stage::since("uncertainty", t, n, n));

@@ -376,103 +376,31 @@ fn slab_sums(
 ) -> Vec<Vec<SlabSum>> {
     let l = m.voxels.lattice;
     let cell2 = l.cell * l.cell;
-    let height = profile.height();
     let geometry = frames.first().map(|f| ViewGeometry::of(m, profile, f));
-    let want_views = views.is_some();
+    // With views, the first frame is summed by the pass that fills them.
+    let viewed = usize::from(views.is_some() && !frames.is_empty());
     let mut out = vec![vec![SlabSum::default(); l.nz]; frames.len()];
     for first in (0..l.nz).step_by(SLAB_BATCH) {
         let last = (first + SLAB_BATCH).min(l.nz);
-        let batch: Vec<(Vec<SlabSum>, Option<SlabViews>)> = (first..last)
+        let batch: Vec<(f64, Vec<f64>, Option<SlabViews>)> = (first..last)
             .into_par_iter()
             .map_init(Vec::new, |w, k| {
                 let area = m.sections.weights(&m.voxels, k, w) * cell2;
-                if !want_views {
-                    let sums = inside_areas(&l, profile, frames, k, w)
-                        .into_iter()
-                        .map(|inside| SlabSum {
-                            measured: area,
-                            inside,
-                        })
-                        .collect();
-                    return (sums, None);
-                }
-                let mut sums = Vec::with_capacity(frames.len());
+                let mut inside = Vec::with_capacity(frames.len());
                 let mut sv = None;
-                for (f, frame) in frames.iter().enumerate() {
-                    let pl = &frame.placement;
-                    let to_frame = frame_of(pl);
-                    let a = l.bottom(k) - pl.base_z;
-                    let b = a + l.slice;
-                    let mut s = SlabSum {
-                        measured: area,
-                        inside: 0.0,
-                    };
-                    let with_views = want_views && f == 0;
+                if viewed == 1 {
                     let g = geometry.expect("invariant: there is a first frame");
-                    let mut v = with_views.then(|| SlabViews {
-                        cells: Vec::new(),
-                        silhouette: vec![false; g.elev_nx],
-                        present: vec![false; g.elev_nx],
-                    });
-                    if let Some((shape, width)) = widest(profile, a.max(0.0), b.min(height)) {
-                        let grown = width + 2.0 * frame.tolerance_m;
-                        let half = width / 2.0;
-                        if let Some(v) = v.as_mut() {
-                            for (col, sil) in v.silhouette.iter_mut().enumerate() {
-                                let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
-                                *sil = u.abs() <= half;
-                            }
-                        }
-                        // Only cells near the footprint: its bounding box in absolute
-                        // coordinates.
-                        let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
-                        for j in j0..=j1 {
-                            // As `l.centre(c)` gives it, without a division per cell.
-                            let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
-                            for i in i0..=i1 {
-                                let c = j * l.nx + i;
-                                // A cell without material adds nothing to the sums (only the
-                                // views count it, as missing).
-                                if v.is_none() && w[c] == 0.0 {
-                                    continue;
-                                }
-                                let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
-                                let (u, vv) = to_frame(x, y);
-                                if !shape.contains(grown, u, vv) {
-                                    continue;
-                                }
-                                let share = w[c];
-                                s.inside += f64::from(share) * cell2;
-                                if let Some(v) = v.as_mut() {
-                                    if shape.contains(width, u, vv) {
-                                        v.cells.push((c as u32, share));
-                                    }
-                                }
-                            }
-                        }
-                        if let Some(v) = v.as_mut() {
-                            for vox in m.voxels.slab(k) {
-                                let [x, y] = l.centre(l.split(vox.key).1);
-                                let (u, _) = to_frame(x, y);
-                                if let Some(col) =
-                                    cell_index((u - g.elev_u0) / g.elev_cell, g.elev_nx)
-                                {
-                                    v.present[col] = true;
-                                }
-                            }
-                        }
-                    }
-                    sums.push(s);
-                    if v.is_some() {
-                        sv = v;
-                    }
+                    let (s, v) = first_frame_views(m, profile, &frames[0], &g, k, w);
+                    inside.push(s);
+                    sv = Some(v);
                 }
-                (sums, sv)
+                inside.extend(inside_areas(&l, profile, &frames[viewed..], k, w));
+                (area, inside, sv)
             })
             .collect();
-        for (k, (sums, sv)) in (first..last).zip(batch) {
-            for (f, s) in sums.into_iter().enumerate() {
-                out[f][k] = s;
+        for (k, (measured, inside, sv)) in (first..last).zip(batch) {
+            for (f, inside) in inside.into_iter().enumerate() {
+                out[f][k] = SlabSum { measured, inside };
             }
             if let (Some(cb), Some(sv)) = (views.as_mut(), sv) {
                 cb(k, sv);
@@ -480,6 +408,68 @@ fn slab_sums(
         }
     }
     out
+}
+
+/// Slab k's measured area (solid shares `w`) inside `frame`'s grown reference section, with
+/// what the slab adds to the views.
+fn first_frame_views(
+    m: &Measured,
+    profile: &Profile,
+    frame: &Frame,
+    g: &ViewGeometry,
+    k: usize,
+    w: &[f32],
+) -> (f64, SlabViews) {
+    let l = m.voxels.lattice;
+    let cell2 = l.cell * l.cell;
+    let pl = &frame.placement;
+    let to_frame = frame_of(pl);
+    let a = l.bottom(k) - pl.base_z;
+    let b = a + l.slice;
+    let mut inside = 0.0;
+    let mut v = SlabViews {
+        cells: Vec::new(),
+        silhouette: vec![false; g.elev_nx],
+        present: vec![false; g.elev_nx],
+    };
+    let Some((shape, width)) = widest(profile, a.max(0.0), b.min(profile.height())) else {
+        return (inside, v);
+    };
+    let grown = width + 2.0 * frame.tolerance_m;
+    let half = width / 2.0;
+    for (col, sil) in v.silhouette.iter_mut().enumerate() {
+        let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
+        *sil = u.abs() <= half;
+    }
+    // Only cells near the footprint: its bounding box in absolute coordinates.
+    let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
+    for j in j0..=j1 {
+        // As `l.centre(c)` gives it, without a division per cell.
+        let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
+        for i in i0..=i1 {
+            let c = j * l.nx + i;
+            let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
+            let (u, vv) = to_frame(x, y);
+            if !shape.contains(grown, u, vv) {
+                continue;
+            }
+            // A cell without material adds nothing to the sums; the views count it as
+            // missing.
+            let share = w[c];
+            inside += f64::from(share) * cell2;
+            if shape.contains(width, u, vv) {
+                v.cells.push((c as u32, share));
+            }
+        }
+    }
+    for vox in m.voxels.slab(k) {
+        let [x, y] = l.centre(l.split(vox.key).1);
+        let (u, _) = to_frame(x, y);
+        if let Some(col) = cell_index((u - g.elev_u0) / g.elev_cell, g.elev_nx) {
+            v.present[col] = true;
+        }
+    }
+    (inside, v)
 }
 
 /// Slab k's measured area (solid shares `w`) inside each frame's grown reference section, in
@@ -634,16 +624,10 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
     }
 }
 
-/// The damage figures of `m` against `profile` for each (placement, parameters): the cells'
-/// shares are computed once per slab for all of them, the sums once per placement and
-/// tolerance, and only the adding up per guard (the uncertainty's variations).
-pub fn figures(
-    m: &Measured,
-    profile: &Profile,
-    variants: &[(Placement, DamageParams)],
-) -> Vec<f64> {
-    let mut frames: Vec<Frame> = Vec::new();
-    let which: Vec<usize> = variants
+/// The frames of `variants` (the per-slab sums depend on no more), each once and after
+/// `frames`, and which frame each variant is.
+fn add_frames(frames: &mut Vec<Frame>, variants: &[(Placement, DamageParams)]) -> Vec<usize> {
+    variants
         .iter()
         .map(|(pl, p)| {
             let f = Frame {
@@ -655,34 +639,90 @@ pub fn figures(
                 frames.len() - 1
             })
         })
-        .collect();
-    let sums = slab_sums(m, profile, &frames, None);
+        .collect()
+}
+
+/// The damage figure of each of `variants` (frame `which`) from the slabs' sums per frame.
+fn figures_of(
+    m: &Measured,
+    profile: &Profile,
+    variants: &[(Placement, DamageParams)],
+    which: &[usize],
+    sums: &[Vec<SlabSum>],
+) -> Vec<f64> {
     variants
         .iter()
         .zip(which)
         .map(|((pl, p), f)| {
-            let t = tally(m, profile, pl.base_z, p.guard_m, &sums[f]);
+            let t = tally(m, profile, pl.base_z, p.guard_m, &sums[*f]);
             percent(t.reference(), t.remaining())
         })
         .collect()
 }
 
+/// The damage figures of `m` against `profile` for each (placement, parameters): the cells'
+/// shares are computed once per slab for all of them, the sums once per placement and
+/// tolerance, and only the adding up per guard.
+pub fn figures(
+    m: &Measured,
+    profile: &Profile,
+    variants: &[(Placement, DamageParams)],
+) -> Vec<f64> {
+    let mut frames = Vec::new();
+    let which = add_frames(&mut frames, variants);
+    let sums = slab_sums(m, profile, &frames, None);
+    figures_of(m, profile, variants, &which, &sums)
+}
+
+/// What a comparison's pass over the slabs gives besides the damage.
+pub struct Pass {
+    /// The damage figure of each variation asked for (`figures` of them).
+    pub figures: Vec<f64>,
+    /// Every slab's measured section area (`Sections::areas`).
+    pub areas: Vec<f64>,
+}
+
 /// Compares `m` with `profile` placed at `pl`: the figure and the tiers from the slabs' sums,
-/// the published figures, and the report's views filled as the sums come.
-pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
+/// the published figures, and the report's views filled as the sums come. The same pass gives
+/// the figures of `variants` (the uncertainty's): the cells' shares, the costly part, are
+/// computed once for all.
+pub fn compare(
+    m: &Measured,
+    profile: &Profile,
+    pl: &Placement,
+    p: &DamageParams,
+    variants: &[(Placement, DamageParams)],
+) -> (Damage, Pass) {
     let frame = Frame {
         placement: *pl,
         tolerance_m: p.tolerance_m,
     };
+    let mut frames = vec![frame];
+    let which = add_frames(&mut frames, variants);
     let mut fill = ViewFill::new(m, &ViewGeometry::of(m, profile, &frame), pl, p.guard_m);
     let mut add_views = |k: usize, s: SlabViews| fill.add(k, s);
-    let sums = slab_sums(m, profile, &[frame], Some(&mut add_views));
+    let sums = slab_sums(m, profile, &frames, Some(&mut add_views));
+    let pass = Pass {
+        figures: figures_of(m, profile, variants, &which, &sums),
+        areas: sums[0].iter().map(|s| s.measured).collect(),
+    };
+    (damage_of(m, profile, (pl, p), &sums[0], fill), pass)
+}
+
+/// The comparison at `pl` with `p`, from the slabs' sums and the views filled.
+fn damage_of(
+    m: &Measured,
+    profile: &Profile,
+    (pl, p): (&Placement, &DamageParams),
+    sums: &[SlabSum],
+    fill: ViewFill,
+) -> Damage {
     let (views, pixel_fill) = fill.finish();
     let Tally {
         slabs,
         tier_ref,
         tier_rem,
-    } = tally(m, profile, pl.base_z, p.guard_m, &sums[0]);
+    } = tally(m, profile, pl.base_z, p.guard_m, sums);
     let reference: f64 = tier_ref.iter().sum();
     let remaining: f64 = tier_rem.iter().sum();
     let top = slabs

@@ -41,25 +41,24 @@ pub struct Uncertainty {
 }
 
 /// The damage figure's sensitivities to the method's judgement calls (`damage` found with
-/// `placement` and `params` on `m`; the ground-plane distance, when there is a plane), their
-/// root sum of squares and the floor: the interval's half-width.
+/// `placement` and `params` on `m`; `figures`: those of its `variants`, which `compare` gives),
+/// their root sum of squares and the floor: the interval's half-width.
 pub fn uncertainty(
     m: &Measured,
     kept: &Kept,
     profile: &Profile,
     (placement, params, damage): (&Placement, &DamageParams, &Damage),
     vp: &VolumeParams,
-    plane_distance: Option<f64>,
+    figures: &[f64],
 ) -> Result<Uncertainty> {
     let along_m3 = damage.along_m3;
     let mut sensitivities = sensitivities(
         m,
         kept,
         profile,
-        placement,
-        params,
+        (placement, params),
         vp,
-        plane_distance,
+        figures,
         damage.damage_percent,
     )?;
     sensitivities.push(Sensitivity {
@@ -92,40 +91,17 @@ impl Uncertainty {
     }
 }
 
-/// The damage figure's changes under each variation of the method's judgement calls. The
-/// variations of the placement, the tolerance and the guard are figured in one pass over the
-/// slabs (`damage::figures`: each cell's solid share computed once per slab, the sums once per
-/// placement and tolerance, the guard only re-adds them); the coarser lattice is its own
-/// measurement.
-#[allow(clippy::too_many_arguments)]
-fn sensitivities(
-    m: &Measured,
-    kept: &Kept,
-    profile: &Profile,
+/// The variations of the placement, the tolerance and the guard, in the order `sensitivities`
+/// reads their figures (`cell`: the lattice's; `plane_distance`: the ground plane's, when
+/// there is one). Their figures come from one pass over the slabs (`damage::compare`: each
+/// cell's solid share computed once per slab, the sums once per placement and tolerance, the
+/// guard only re-adds them).
+pub fn variants(
     pl: &Placement,
     params: &DamageParams,
-    vp: &VolumeParams,
+    cell: f64,
     plane_distance: Option<f64>,
-    d: f64,
-) -> Result<Vec<Sensitivity>> {
-    let cell = m.voxels.lattice.cell;
-    let mut coarse = m.coarsened(2, vp.closing);
-    close_along(&mut coarse, profile, pl, params.guard_m / 2.0);
-    let coarse_d = figures(&coarse, profile, &[(*pl, *params)])[0];
-    let grid = (coarse_d - d).abs();
-    drop(coarse);
-    // The monument the cleaning finds at half and twice its cluster distance, measured on the
-    // lattice twice as coarse against the monument on it (an eighth of the cells: a variant
-    // differs by the few points the distance joins or parts).
-    let mut cluster = 0.0f64;
-    for (_, points, same) in kept.variants() {
-        if same {
-            continue;
-        }
-        let mut mv = m.other_points_coarsened(&points, 2, vp.closing)?;
-        close_along(&mut mv, profile, pl, params.guard_m / 2.0);
-        cluster = cluster.max((figures(&mv, profile, &[(*pl, *params)])[0] - coarse_d).abs());
-    }
+) -> Vec<(Placement, DamageParams)> {
     let mut variants: Vec<(Placement, DamageParams)> = Vec::new();
     // Tolerance halved and doubled.
     for f in [0.5, 2.0] {
@@ -162,10 +138,39 @@ fn sensitivities(
             variants.push((*pl, guard((params.guard_m + dg).max(0.0))));
         }
     }
-    let change: Vec<f64> = figures(m, profile, &variants)
-        .iter()
-        .map(|f| (f - d).abs())
-        .collect();
+    variants
+}
+
+/// The damage figure's changes under each variation of the method's judgement calls: those
+/// of `variants` from their `figures`; the coarser lattice and the cluster distance are
+/// measurements of their own.
+fn sensitivities(
+    m: &Measured,
+    kept: &Kept,
+    profile: &Profile,
+    (pl, params): (&Placement, &DamageParams),
+    vp: &VolumeParams,
+    figures: &[f64],
+    d: f64,
+) -> Result<Vec<Sensitivity>> {
+    let mut coarse = m.coarsened(2, vp.closing);
+    close_along(&mut coarse, profile, pl, params.guard_m / 2.0);
+    let coarse_d = figure_at(&coarse, profile, pl, params);
+    let grid = (coarse_d - d).abs();
+    drop(coarse);
+    // The monument the cleaning finds at half and twice its cluster distance, measured on the
+    // lattice twice as coarse against the monument on it (an eighth of the cells: a variant
+    // differs by the few points the distance joins or parts).
+    let mut cluster = 0.0f64;
+    for (_, points, same) in kept.variants() {
+        if same {
+            continue;
+        }
+        let mut mv = m.other_points_coarsened(&points, 2, vp.closing)?;
+        close_along(&mut mv, profile, pl, params.guard_m / 2.0);
+        cluster = cluster.max((figure_at(&mv, profile, pl, params) - coarse_d).abs());
+    }
+    let change: Vec<f64> = figures.iter().map(|f| (f - d).abs()).collect();
     let most = |r: std::ops::Range<usize>| {
         change
             .get(r)
@@ -197,4 +202,9 @@ fn sensitivities(
             change_pp: cluster,
         },
     ])
+}
+
+/// The damage figure of `m` at `pl` with `params`.
+fn figure_at(m: &Measured, profile: &Profile, pl: &Placement, params: &DamageParams) -> f64 {
+    figures(m, profile, &[(*pl, *params)])[0]
 }
