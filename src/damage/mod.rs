@@ -192,16 +192,19 @@ pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: 
         + (residual.max(0.0) / l.cell)
             .ceil()
             .min(l.nx.max(l.ny) as f64) as usize;
-    let reference = |k: usize| {
-        let a = l.bottom(k) - pl.base_z;
-        if a + l.slice <= from_m {
-            return None;
-        }
-        let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
-        let wide = widest(profile, a, b)?;
-        let narrow = narrowest(profile, a, b).unwrap_or(wide);
-        Some([wide, narrow].map(|s| section_mask(&l, pl, s)))
-    };
+    let sections: Vec<Option<[(Shape, f64); 2]>> = (0..l.nz)
+        .map(|k| {
+            let a = l.bottom(k) - pl.base_z;
+            if a + l.slice <= from_m {
+                return None;
+            }
+            let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
+            let wide = widest(profile, a, b)?;
+            Some([wide, narrowest(profile, a, b).unwrap_or(wide)])
+        })
+        .collect();
+    let masks = SectionMasks::of(&l, pl, &sections);
+    let reference = |k: usize| masks.at(k);
     let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
     added.iter().sum::<f64>() * l.cell * l.cell * l.slice
 }
@@ -237,6 +240,42 @@ fn section_mask(l: &Lattice, pl: &Placement, (shape, width): (Shape, f64)) -> Ve
         }
     }
     mask
+}
+
+/// The masks (`section_mask`) of the slabs' widest and narrowest sections, each pair drawn
+/// once: a prism tier gives all its slabs the same pair, and drawing one is a test per cell
+/// of the footprint (an eighth of the damage stage, drawn per slab).
+struct SectionMasks {
+    /// Per slab, which pair is its own.
+    index: Vec<Option<usize>>,
+    masks: Vec<[Vec<u64>; 2]>,
+}
+
+impl SectionMasks {
+    /// The masks of each slab's `sections` placed at `pl`.
+    fn of(l: &Lattice, pl: &Placement, sections: &[Option<[(Shape, f64); 2]>]) -> SectionMasks {
+        let mut distinct: Vec<[(Shape, f64); 2]> = Vec::new();
+        let index = sections
+            .iter()
+            .map(|s| {
+                let s = (*s)?;
+                Some(distinct.iter().position(|d| *d == s).unwrap_or_else(|| {
+                    distinct.push(s);
+                    distinct.len() - 1
+                }))
+            })
+            .collect();
+        let masks = distinct
+            .into_par_iter()
+            .map(|s| s.map(|s| section_mask(l, pl, s)))
+            .collect();
+        SectionMasks { index, masks }
+    }
+
+    /// Slab `k`'s masks, if it has a reference.
+    fn at(&self, k: usize) -> Option<&[Vec<u64>; 2]> {
+        self.index[k].map(|i| &self.masks[i])
+    }
 }
 
 /// The sections of `profile`'s tiers between heights `a` and `b`: each tier's shape with its

@@ -40,11 +40,11 @@ const SPECK: usize = 4;
 /// `near` cells of the reference's outline lie on it; regions no thicker than that are slivers
 /// between wall and outline and stay as they are. Returns the solid cells added per slab, a
 /// cell of band (a solid share of about ½) as half of one.
-pub fn close_along(
+pub fn close_along<'r>(
     s: &mut Sections,
     v: &Voxels,
     near: usize,
-    reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
+    reference: &(dyn Fn(usize) -> Option<&'r [Vec<u64>; 2]> + Sync),
 ) -> Vec<f64> {
     let l = v.lattice;
     let spill: Vec<bool> = (0..l.nz).map(|k| s.is_spill(k)).collect();
@@ -53,7 +53,7 @@ pub fn close_along(
             return None;
         }
         let sections = reference(k)?;
-        close_slab(&l, v, k, (band, interior), &sections, near)
+        close_slab(&l, v, k, (band, interior), sections, near)
     })
 }
 
@@ -485,7 +485,8 @@ mod tests {
                 square[c / 64] |= 1 << (c % 64);
             }
         }
-        let reference = |_k: usize| Some([square.clone(), square.clone()]);
+        let both = [square.clone(), square];
+        let reference = |_k: usize| Some(&both);
         close_along(&mut s, &v, 2, &reference);
         (before, s.areas(&v)[1], s.is_open(1))
     }
