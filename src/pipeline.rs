@@ -284,7 +284,8 @@ struct Compared {
 }
 
 /// Places the reference on the measured monument and compares them. The volume report is
-/// taken first: the sections closed along the reference change `m`.
+/// that of the sections before they were closed along the reference, its areas those the
+/// comparison found where the closing did not reach.
 fn compare_with_reference(
     m: &mut Measured,
     c: &Cleaning,
@@ -294,7 +295,6 @@ fn compare_with_reference(
 ) -> Result<Compared> {
     let (cleaned, plane) = (&c.cleaned, c.plane);
     let t = Instant::now();
-    let vol = volume::report(m, p.volume.area);
     let l = m.voxels.lattice;
     // Below the guard the outline is cut by the ground removal: the plane's band plus the
     // ground's rise across the footprint (tilt), plus two slabs.
@@ -316,10 +316,11 @@ fn compare_with_reference(
     check_views(profile, &params, &l, p.volume.memory_bytes, &notes.path)?;
     // Under half the guard no variant measures a slab (halving the plane distance moves the
     // guard by at most half of it).
-    let along_m3 = close_along(m, profile, &placement, guard / 2.0);
+    let (along_m3, mut saved) = close_along(m, profile, &placement, guard / 2.0);
     let variants = uncertainty::variants(&placement, &params, l.cell, plane_distance(c));
     let (mut damage, pass) = compare(m, profile, &placement, &params, &variants);
     damage.along_m3 = along_m3;
+    let vol = volume::report_before(m, p.volume.area, &mut saved, &pass.areas);
     notes.stages.push(Stage::since(
         "damage",
         t,

@@ -19,6 +19,7 @@ use serde::Serialize;
 
 use crate::profile::{Profile, Shape};
 use crate::volume::lattice::Lattice;
+use crate::volume::section::Saved;
 use crate::volume::{self, Measured};
 pub use place::{place, plane_height, Overrides, Placement};
 
@@ -179,13 +180,18 @@ impl Damage {
 /// surface is taken where the reference puts it; scanned surface more than a cell and the
 /// placement's width residual inside the reference's outline is a fracture face, and keeps its
 /// notch open. Slabs under `from_m` above the base (extrapolated by the guard) are left alone.
-/// Returns the volume this added.
-pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: f64) -> f64 {
+/// Returns the volume this added, and the closed slabs' labels as they were.
+pub fn close_along(
+    m: &mut Measured,
+    profile: &Profile,
+    pl: &Placement,
+    from_m: f64,
+) -> (f64, Saved) {
     // `--bridge 0` turns the bridging off, this step with it (the published method); without
     // a width residual the placement was not fitted to the outline, and nothing is known of it.
     let residual = pl.width_residual_m;
     if m.bridge.0 <= 0.0 || !residual.is_finite() {
-        return 0.0;
+        return (0.0, Saved::default());
     }
     let l = m.voxels.lattice;
     let near = 1
@@ -205,8 +211,8 @@ pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: 
         .collect();
     let masks = SectionMasks::of(&l, pl, &sections);
     let reference = |k: usize| masks.at(k);
-    let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
-    added.iter().sum::<f64>() * l.cell * l.cell * l.slice
+    let (added, saved) = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference);
+    (added.iter().sum::<f64>() * l.cell * l.cell * l.slice, saved)
 }
 
 /// The lattice columns and rows (first and last, inclusive) of the bounding box of a section

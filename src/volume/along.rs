@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{bit, dilate, on_edge, Sections};
+use super::section::{bit, dilate, on_edge, Saved, Sections};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone. A
 /// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
@@ -39,13 +39,14 @@ const SPECK: usize = 4;
 /// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within
 /// `near` cells of the reference's outline lie on it; regions no thicker than that are slivers
 /// between wall and outline and stay as they are. Returns the solid cells added per slab, a
-/// cell of band (a solid share of about ½) as half of one.
+/// cell of band (a solid share of about ½) as half of one, and the closed slabs' labels as
+/// they were.
 pub fn close_along<'r>(
     s: &mut Sections,
     v: &Voxels,
     near: usize,
     reference: &(dyn Fn(usize) -> Option<&'r [Vec<u64>; 2]> + Sync),
-) -> Vec<f64> {
+) -> (Vec<f64>, Saved) {
     let l = v.lattice;
     let spill: Vec<bool> = (0..l.nz).map(|k| s.is_spill(k)).collect();
     s.update_slabs(|k, band, interior| {

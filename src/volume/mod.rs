@@ -32,7 +32,7 @@ use crate::reservoir::Reservoir;
 use crate::rng::Rng;
 use crate::stream::{progress, PointSet};
 use lattice::{Lattice, Occupancy, Voxels};
-use section::Sections;
+use section::{Saved, Sections};
 use spacing::SpacingProbe;
 
 /// How a slab's cross-section area is measured.
@@ -498,8 +498,29 @@ pub fn areas(m: &Measured, method: AreaMethod) -> Vec<f64> {
 
 /// The volume of `m` by `method`.
 pub fn report(m: &Measured, method: AreaMethod) -> VolumeReport {
+    report_of(m, method, areas(m, method))
+}
+
+/// The volume of `m` by `method` as it was before its sections changed (`saved`: the changed
+/// slabs' labels then; `now`: the raster areas since), without the areas of the slabs the
+/// change did not reach computed again.
+pub fn report_before(
+    m: &mut Measured,
+    method: AreaMethod,
+    saved: &mut Saved,
+    now: &[f64],
+) -> VolumeReport {
+    let a = match method {
+        AreaMethod::Raster => m.sections.areas_before(&m.voxels, saved, now),
+        // From the voxels alone.
+        AreaMethod::Convex | AreaMethod::Alpha => areas(m, method),
+    };
+    report_of(m, method, a)
+}
+
+/// The volume of `m` by `method` from its section areas `a`.
+fn report_of(m: &Measured, method: AreaMethod, a: Vec<f64>) -> VolumeReport {
     let l = m.voxels.lattice;
-    let a = areas(m, method);
     let slabs: Vec<Slab> = a
         .iter()
         .enumerate()

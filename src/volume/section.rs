@@ -21,6 +21,10 @@ const INTERIOR: u8 = 2;
 /// Cells added to the longest chord for the lattice's discretisation of an opening.
 const CHORD_SLACK: usize = 2;
 
+/// Slabs on either side of a slab whose labels its cells' shares read (`weights`): a cell's
+/// normal reads the slabs beside it, a face's mean and a roof's edge the normals there.
+const SHARE_REACH: usize = 2;
+
 /// Marks a band cell without points while weights are computed.
 const NO_POINTS: f32 = -1.0;
 
@@ -39,6 +43,12 @@ pub struct Sections {
     /// Per slab, whether its outline stayed open (`is_open`): found once labelled (and again
     /// for a slab `update_slabs` changed), and asked for by every variant of the figure.
     open: Vec<bool>,
+}
+
+/// Slabs' labels set aside by `Sections::update_slabs`: (slab, band, interior, open).
+#[derive(Debug, Default)]
+pub struct Saved {
+    slabs: Vec<(usize, Vec<u64>, Vec<u64>, bool)>,
 }
 
 impl Sections {
@@ -488,26 +498,72 @@ impl Sections {
 
     /// Runs `f` on every slab (its index, band and interior masks, which `f` may change; it
     /// returns `None` when it changed nothing) and finds again whether each changed slab's
-    /// outline is open; returns what `f` returned, 0 for the slabs it left alone.
+    /// outline is open; returns what `f` returned, 0 for the slabs it left alone, and the
+    /// changed slabs' labels as they were.
     pub(super) fn update_slabs(
         &mut self,
         f: impl Fn(usize, &mut [u64], &mut [u64]) -> Option<f64> + Sync,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Saved) {
         let l = self.lattice;
         let words = self.words;
-        let out: Vec<Option<(f64, bool)>> = self
+        let out: Vec<Option<(f64, bool, Vec<u64>, Vec<u64>)>> = self
             .band
             .par_chunks_mut(words)
             .zip(self.interior.par_chunks_mut(words))
             .enumerate()
-            .map(|(k, (b, inn))| f(k, b, inn).map(|added| (added, slab_open(&l, b, inn))))
+            .map(|(k, (b, inn))| {
+                let was = (b.to_vec(), inn.to_vec());
+                f(k, b, inn).map(|added| (added, slab_open(&l, b, inn), was.0, was.1))
+            })
             .collect();
-        for (k, changed) in out.iter().enumerate() {
-            if let Some((_, open)) = changed {
-                self.open[k] = *open;
-            }
+        let mut added = Vec::with_capacity(out.len());
+        let mut saved = Saved { slabs: Vec::new() };
+        for (k, changed) in out.into_iter().enumerate() {
+            let Some((a, open, band, interior)) = changed else {
+                added.push(0.0);
+                continue;
+            };
+            added.push(a);
+            saved.slabs.push((k, band, interior, self.open[k]));
+            self.open[k] = open;
         }
-        out.into_iter().map(|c| c.map_or(0.0, |(a, _)| a)).collect()
+        (added, saved)
+    }
+
+    /// Swaps the labels of the slabs `saved` holds with its own: twice gives both back.
+    fn swap(&mut self, saved: &mut Saved) {
+        let words = self.words;
+        for (k, band, interior, open) in &mut saved.slabs {
+            let at = *k * words..(*k + 1) * words;
+            self.band[at.clone()].swap_with_slice(band);
+            self.interior[at].swap_with_slice(interior);
+            std::mem::swap(&mut self.open[*k], open);
+        }
+    }
+
+    /// Section areas per slab (`areas`) with the labels `saved` holds (as they were before
+    /// `update_slabs` changed them), given `now`, the areas with the labels as they are: a
+    /// slab whose shares read no changed slab keeps its area.
+    pub fn areas_before(&mut self, v: &Voxels, saved: &mut Saved, now: &[f64]) -> Vec<f64> {
+        let nz = self.lattice.nz;
+        let mut read = vec![false; nz];
+        for (k, ..) in &saved.slabs {
+            read[k.saturating_sub(SHARE_REACH)..=(k + SHARE_REACH).min(nz - 1)].fill(true);
+        }
+        let cell2 = self.lattice.cell * self.lattice.cell;
+        self.swap(saved);
+        let before = (0..nz)
+            .into_par_iter()
+            .map_init(Vec::new, |buf, k| {
+                if read[k] {
+                    self.weights(v, k, buf) * cell2
+                } else {
+                    now[k]
+                }
+            })
+            .collect();
+        self.swap(saved);
+        before
     }
 
     /// Section areas per slab (cloud units²).
