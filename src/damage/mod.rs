@@ -369,8 +369,11 @@ struct SlabSum {
 
 /// What one slab adds to the views and the pixel fill (the first frame only).
 struct SlabViews {
-    /// Cells inside the reference section: (cell, measured solid share).
-    cells: Vec<(u32, f32)>,
+    /// Per cell inside the reference section: its top-view cell and its missing height
+    /// there (scaled by area).
+    top: Vec<(u32, f32)>,
+    /// The slab's row of the elevation drawing: each column's missing share.
+    elev: Vec<f32>,
     silhouette: Vec<bool>,
     present: Vec<bool>,
 }
@@ -381,19 +384,41 @@ struct ViewGeometry {
     elev_cell: f64,
     elev_nx: usize,
     elev_u0: f64,
-    reach: f64,
+    /// The top view: about 200 cells across the reach, none finer than the lattice's.
+    top_cell: f64,
+    top_nx: usize,
+    top_origin: [f64; 2],
+    /// Top-view cells per lattice cell, by area.
+    area_scale: f32,
 }
 
 impl ViewGeometry {
     fn of(m: &Measured, profile: &Profile, f: &Frame) -> ViewGeometry {
         let l = m.voxels.lattice;
         let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + f.tolerance_m + l.cell;
+        let top_cell = (2.0 * reach / 200.0).max(l.cell);
+        let c = f.placement.center;
         ViewGeometry {
             elev_cell: l.cell,
             elev_nx: (2.0 * reach / l.cell).ceil() as usize + 1,
             elev_u0: -reach,
-            reach,
+            top_cell,
+            top_nx: (2.0 * reach / top_cell).ceil() as usize,
+            top_origin: [c[0] - reach, c[1] - reach],
+            area_scale: (l.cell * l.cell / (top_cell * top_cell)) as f32,
         }
+    }
+
+    /// The top-view cell of the lattice cell centred at (x, y), if inside the view.
+    fn top_of(&self, [x, y]: [f64; 2]) -> Option<usize> {
+        let ti = cell_index((x - self.top_origin[0]) / self.top_cell, self.top_nx)?;
+        let tj = cell_index((y - self.top_origin[1]) / self.top_cell, self.top_nx)?;
+        Some(tj * self.top_nx + ti)
+    }
+
+    /// The elevation drawing's column at u, if inside it.
+    fn column(&self, u: f64) -> Option<usize> {
+        cell_index((u - self.elev_u0) / self.elev_cell, self.elev_nx)
     }
 }
 
@@ -473,7 +498,8 @@ fn first_frame_views(
     let b = a + l.slice;
     let mut inside = 0.0;
     let mut v = SlabViews {
-        cells: Vec::new(),
+        top: Vec::new(),
+        elev: vec![0.0; g.elev_nx],
         silhouette: vec![false; g.elev_nx],
         present: vec![false; g.elev_nx],
     };
@@ -486,6 +512,9 @@ fn first_frame_views(
         let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
         *sil = u.abs() <= half;
     }
+    // Per column of the elevation drawing: the reference's cells, and their missing shares.
+    let mut col_ref = vec![0f32; g.elev_nx];
+    let mut col_miss = vec![0f32; g.elev_nx];
     // Only cells near the footprint: its bounding box in absolute coordinates.
     let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
     for j in j0..=j1 {
@@ -502,15 +531,28 @@ fn first_frame_views(
             // missing.
             let share = w[c];
             inside += f64::from(share) * cell2;
-            if shape.contains(width, u, vv) {
-                v.cells.push((c as u32, share));
+            if !shape.contains(width, u, vv) {
+                continue;
             }
+            let gone = 1.0 - share.min(1.0);
+            if let Some(t) = g.top_of([x, y]) {
+                v.top.push((t as u32, gone * l.slice as f32 * g.area_scale));
+            }
+            if let Some(col) = g.column(u) {
+                col_ref[col] += 1.0;
+                col_miss[col] += gone;
+            }
+        }
+    }
+    for (col, e) in v.elev.iter_mut().enumerate() {
+        if col_ref[col] > 0.0 {
+            *e = col_miss[col] / col_ref[col];
         }
     }
     for vox in m.voxels.slab(k) {
         let [x, y] = l.centre(l.split(vox.key).1);
         let (u, _) = to_frame(x, y);
-        if let Some(col) = cell_index((u - g.elev_u0) / g.elev_cell, g.elev_nx) {
+        if let Some(col) = g.column(u) {
             v.present[col] = true;
         }
     }
@@ -812,7 +854,9 @@ fn tier_rows(profile: &Profile, reference: &[f64], remaining: &[f64]) -> Vec<Tie
 
 /// The report's views and the pixel-fill count, filled slab by slab: the elevation drawing
 /// (columns along the placement's yaw, a row per slab) and the top view (about 200 cells
-/// across the reference's reach), each cell's missing share of the reference.
+/// across the reference's reach), each cell's missing share of the reference. What a slab
+/// adds is found with its sums (`first_frame_views`, in parallel); here it is only added, in
+/// slab order.
 struct ViewFill {
     lattice: crate::volume::lattice::Lattice,
     placement: Placement,
@@ -828,16 +872,15 @@ struct ViewFill {
 impl ViewFill {
     fn new(m: &Measured, g: &ViewGeometry, pl: &Placement, guard_m: f64) -> ViewFill {
         let l = m.voxels.lattice;
-        let top_cell = (2.0 * g.reach / 200.0).max(l.cell);
-        let top_nx = (2.0 * g.reach / top_cell).ceil() as usize;
+        let top_nx = g.top_nx;
         ViewFill {
             lattice: l,
             placement: *pl,
             guard_m,
-            area_scale: (l.cell * l.cell / (top_cell * top_cell)) as f32,
+            area_scale: g.area_scale,
             views: Views {
-                top_cell_m: top_cell,
-                top_origin: [pl.center[0] - g.reach, pl.center[1] - g.reach],
+                top_cell_m: g.top_cell,
+                top_origin: g.top_origin,
                 top_nx,
                 top_missing_m: vec![0.0; top_nx * top_nx],
                 top_reference_m: vec![0.0; top_nx * top_nx],
@@ -850,14 +893,6 @@ impl ViewFill {
             silhouette: 0,
             missing: 0,
         }
-    }
-
-    /// The top-view cell of the lattice cell centred at (x, y), if inside the view.
-    fn top_of(&self, [x, y]: [f64; 2]) -> Option<usize> {
-        let v = &self.views;
-        let ti = cell_index((x - v.top_origin[0]) / v.top_cell_m, v.top_nx)?;
-        let tj = cell_index((y - v.top_origin[1]) / v.top_cell_m, v.top_nx)?;
-        Some(tj * v.top_nx + ti)
     }
 
     /// Adds slab `k`'s silhouette and cells.
@@ -878,27 +913,12 @@ impl ViewFill {
         if !above {
             return;
         }
-        let to_frame = frame_of(&self.placement);
-        let mut col_ref = vec![0f32; nx];
-        let mut col_miss = vec![0f32; nx];
-        for (c, share) in &s.cells {
-            let gone = (1.0 - share.min(1.0)) * l.slice as f32;
-            let [x, y] = l.centre(*c as usize);
-            if let Some(t) = self.top_of([x, y]) {
-                self.views.top_missing_m[t] += gone * self.area_scale;
-                self.views.top_reference_m[t] += l.slice as f32 * self.area_scale;
-            }
-            let (u, _) = to_frame(x, y);
-            if let Some(col) = cell_index((u - self.views.elev_u0) / self.views.elev_cell_m, nx) {
-                col_ref[col] += 1.0;
-                col_miss[col] += 1.0 - share.min(1.0);
-            }
+        let height = l.slice as f32 * self.area_scale;
+        for (t, gone) in s.top {
+            self.views.top_missing_m[t as usize] += gone;
+            self.views.top_reference_m[t as usize] += height;
         }
-        for col in 0..nx {
-            if col_ref[col] > 0.0 {
-                self.views.elev_missing[k * nx + col] = col_miss[col] / col_ref[col];
-            }
-        }
+        self.views.elev_missing[k * nx..(k + 1) * nx].copy_from_slice(&s.elev);
     }
 
     /// The views, and the pixel-fill figure.
