@@ -45,10 +45,19 @@ pub struct Sections {
     open: Vec<bool>,
 }
 
-/// Slabs' labels set aside by `Sections::update_slabs`: (slab, band, interior, open).
+/// Slabs' labels set aside by `Sections::update_slabs`.
 #[derive(Debug, Default)]
 pub struct Saved {
-    slabs: Vec<(usize, Vec<u64>, Vec<u64>, bool)>,
+    slabs: Vec<SavedSlab>,
+}
+
+/// One slab's labels, set aside.
+#[derive(Debug)]
+struct SavedSlab {
+    k: usize,
+    band: Vec<u64>,
+    interior: Vec<u64>,
+    open: bool,
 }
 
 impl Sections {
@@ -506,25 +515,34 @@ impl Sections {
     ) -> (Vec<f64>, Saved) {
         let l = self.lattice;
         let words = self.words;
-        let out: Vec<Option<(f64, bool, Vec<u64>, Vec<u64>)>> = self
+        let out: Vec<Option<(f64, bool, SavedSlab)>> = self
             .band
             .par_chunks_mut(words)
             .zip(self.interior.par_chunks_mut(words))
             .enumerate()
             .map(|(k, (b, inn))| {
-                let was = (b.to_vec(), inn.to_vec());
-                f(k, b, inn).map(|added| (added, slab_open(&l, b, inn), was.0, was.1))
+                let (band, interior) = (b.to_vec(), inn.to_vec());
+                let was = SavedSlab {
+                    k,
+                    band,
+                    interior,
+                    open: false,
+                };
+                f(k, b, inn).map(|added| (added, slab_open(&l, b, inn), was))
             })
             .collect();
         let mut added = Vec::with_capacity(out.len());
-        let mut saved = Saved { slabs: Vec::new() };
+        let mut saved = Saved::default();
         for (k, changed) in out.into_iter().enumerate() {
-            let Some((a, open, band, interior)) = changed else {
+            let Some((a, open, was)) = changed else {
                 added.push(0.0);
                 continue;
             };
             added.push(a);
-            saved.slabs.push((k, band, interior, self.open[k]));
+            saved.slabs.push(SavedSlab {
+                open: self.open[k],
+                ..was
+            });
             self.open[k] = open;
         }
         (added, saved)
@@ -533,11 +551,11 @@ impl Sections {
     /// Swaps the labels of the slabs `saved` holds with its own: twice gives both back.
     fn swap(&mut self, saved: &mut Saved) {
         let words = self.words;
-        for (k, band, interior, open) in &mut saved.slabs {
-            let at = *k * words..(*k + 1) * words;
-            self.band[at.clone()].swap_with_slice(band);
-            self.interior[at].swap_with_slice(interior);
-            std::mem::swap(&mut self.open[*k], open);
+        for s in &mut saved.slabs {
+            let at = s.k * words..(s.k + 1) * words;
+            self.band[at.clone()].swap_with_slice(&mut s.band);
+            self.interior[at].swap_with_slice(&mut s.interior);
+            std::mem::swap(&mut self.open[s.k], &mut s.open);
         }
     }
 
@@ -547,7 +565,7 @@ impl Sections {
     pub fn areas_before(&mut self, v: &Voxels, saved: &mut Saved, now: &[f64]) -> Vec<f64> {
         let nz = self.lattice.nz;
         let mut read = vec![false; nz];
-        for (k, ..) in &saved.slabs {
+        for k in saved.slabs.iter().map(|s| s.k) {
             read[k.saturating_sub(SHARE_REACH)..=(k + SHARE_REACH).min(nz - 1)].fill(true);
         }
         let cell2 = self.lattice.cell * self.lattice.cell;
