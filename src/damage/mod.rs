@@ -19,6 +19,7 @@ use serde::Serialize;
 
 use crate::profile::{Profile, Shape};
 use crate::volume::lattice::Lattice;
+use crate::volume::section::Saved;
 use crate::volume::{self, Measured};
 pub use place::{place, plane_height, Overrides, Placement};
 
@@ -179,32 +180,41 @@ impl Damage {
 /// surface is taken where the reference puts it; scanned surface more than a cell and the
 /// placement's width residual inside the reference's outline is a fracture face, and keeps its
 /// notch open. Slabs under `from_m` above the base (extrapolated by the guard) are left alone.
-/// Returns the volume this added.
-pub fn close_along(m: &mut Measured, profile: &Profile, pl: &Placement, from_m: f64) -> f64 {
+/// Returns the volume this added, and the closed slabs' labels as they were.
+pub fn close_along(
+    m: &mut Measured,
+    profile: &Profile,
+    pl: &Placement,
+    from_m: f64,
+) -> (f64, Saved) {
     // `--bridge 0` turns the bridging off, this step with it (the published method); without
     // a width residual the placement was not fitted to the outline, and nothing is known of it.
     let residual = pl.width_residual_m;
     if m.bridge.0 <= 0.0 || !residual.is_finite() {
-        return 0.0;
+        return (0.0, Saved::default());
     }
     let l = m.voxels.lattice;
     let near = 1
         + (residual.max(0.0) / l.cell)
             .ceil()
             .min(l.nx.max(l.ny) as f64) as usize;
-    let reference = |k: usize| {
-        let a = l.bottom(k) - pl.base_z;
-        if a + l.slice <= from_m {
-            return None;
-        }
-        let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
-        let wide = widest(profile, a, b)?;
-        let narrow = narrowest(profile, a, b).unwrap_or(wide);
-        Some([wide, narrow].map(|s| section_mask(&l, pl, s)))
-    };
+    let sections: Vec<Option<[(Shape, f64); 2]>> = (0..l.nz)
+        .map(|k| {
+            let a = l.bottom(k) - pl.base_z;
+            if a + l.slice <= from_m {
+                return None;
+            }
+            let (a, b) = (a.max(0.0), (a + l.slice).min(profile.height()));
+            let wide = widest(profile, a, b)?;
+            Some([wide, narrowest(profile, a, b).unwrap_or(wide)])
+        })
+        .collect();
+    let masks = SectionMasks::of(&l, pl, &sections);
+    let reference = |k: usize| masks.at(k);
     let cover = |k: usize, c: usize| reference_share(&l, pl, profile, (k, c));
-    let added = volume::along::close_along(&mut m.sections, &m.voxels, near, &reference, &cover);
-    added.iter().sum::<f64>() * l.cell * l.cell * l.slice
+    let (added, saved) =
+        volume::along::close_along(&mut m.sections, &m.voxels, near, &reference, &cover);
+    (added.iter().sum::<f64>() * l.cell * l.cell * l.slice, saved)
 }
 
 /// Points per side of a cell, and per slab's height, at which [`reference_share`] tests the
@@ -266,6 +276,42 @@ fn section_mask(l: &Lattice, pl: &Placement, (shape, width): (Shape, f64)) -> Ve
         }
     }
     mask
+}
+
+/// The masks (`section_mask`) of the slabs' widest and narrowest sections, each pair drawn
+/// once: a prism tier gives all its slabs the same pair, and drawing one is a test per cell
+/// of the footprint (an eighth of the damage stage, drawn per slab).
+struct SectionMasks {
+    /// Per slab, which pair is its own.
+    index: Vec<Option<usize>>,
+    masks: Vec<[Vec<u64>; 2]>,
+}
+
+impl SectionMasks {
+    /// The masks of each slab's `sections` placed at `pl`.
+    fn of(l: &Lattice, pl: &Placement, sections: &[Option<[(Shape, f64); 2]>]) -> SectionMasks {
+        let mut distinct: Vec<[(Shape, f64); 2]> = Vec::new();
+        let index = sections
+            .iter()
+            .map(|s| {
+                let s = (*s)?;
+                Some(distinct.iter().position(|d| *d == s).unwrap_or_else(|| {
+                    distinct.push(s);
+                    distinct.len() - 1
+                }))
+            })
+            .collect();
+        let masks = distinct
+            .into_par_iter()
+            .map(|s| s.map(|s| section_mask(l, pl, s)))
+            .collect();
+        SectionMasks { index, masks }
+    }
+
+    /// Slab `k`'s masks, if it has a reference.
+    fn at(&self, k: usize) -> Option<&[Vec<u64>; 2]> {
+        self.index[k].map(|i| &self.masks[i])
+    }
 }
 
 /// The sections of `profile`'s tiers between heights `a` and `b`: each tier's shape with its
@@ -353,8 +399,11 @@ struct SlabSum {
 
 /// What one slab adds to the views and the pixel fill (the first frame only).
 struct SlabViews {
-    /// Cells inside the reference section: (cell, measured solid share).
-    cells: Vec<(u32, f32)>,
+    /// Per cell inside the reference section: its top-view cell and its missing height
+    /// there (scaled by area).
+    top: Vec<(u32, f32)>,
+    /// The slab's row of the elevation drawing: each column's missing share.
+    elev: Vec<f32>,
     silhouette: Vec<bool>,
     present: Vec<bool>,
 }
@@ -365,19 +414,41 @@ struct ViewGeometry {
     elev_cell: f64,
     elev_nx: usize,
     elev_u0: f64,
-    reach: f64,
+    /// The top view: about 200 cells across the reach, none finer than the lattice's.
+    top_cell: f64,
+    top_nx: usize,
+    top_origin: [f64; 2],
+    /// Top-view cells per lattice cell, by area.
+    area_scale: f32,
 }
 
 impl ViewGeometry {
     fn of(m: &Measured, profile: &Profile, f: &Frame) -> ViewGeometry {
         let l = m.voxels.lattice;
         let reach = profile.max_width() * std::f64::consts::FRAC_1_SQRT_2 + f.tolerance_m + l.cell;
+        let top_cell = (2.0 * reach / 200.0).max(l.cell);
+        let c = f.placement.center;
         ViewGeometry {
             elev_cell: l.cell,
             elev_nx: (2.0 * reach / l.cell).ceil() as usize + 1,
             elev_u0: -reach,
-            reach,
+            top_cell,
+            top_nx: (2.0 * reach / top_cell).ceil() as usize,
+            top_origin: [c[0] - reach, c[1] - reach],
+            area_scale: (l.cell * l.cell / (top_cell * top_cell)) as f32,
         }
+    }
+
+    /// The top-view cell of the lattice cell centred at (x, y), if inside the view.
+    fn top_of(&self, [x, y]: [f64; 2]) -> Option<usize> {
+        let ti = cell_index((x - self.top_origin[0]) / self.top_cell, self.top_nx)?;
+        let tj = cell_index((y - self.top_origin[1]) / self.top_cell, self.top_nx)?;
+        Some(tj * self.top_nx + ti)
+    }
+
+    /// The elevation drawing's column at u, if inside it.
+    fn column(&self, u: f64) -> Option<usize> {
+        cell_index((u - self.elev_u0) / self.elev_cell, self.elev_nx)
     }
 }
 
@@ -405,103 +476,31 @@ fn slab_sums(
 ) -> Vec<Vec<SlabSum>> {
     let l = m.voxels.lattice;
     let cell2 = l.cell * l.cell;
-    let height = profile.height();
     let geometry = frames.first().map(|f| ViewGeometry::of(m, profile, f));
-    let want_views = views.is_some();
+    // With views, the first frame is summed by the pass that fills them.
+    let viewed = usize::from(views.is_some() && !frames.is_empty());
     let mut out = vec![vec![SlabSum::default(); l.nz]; frames.len()];
     for first in (0..l.nz).step_by(SLAB_BATCH) {
         let last = (first + SLAB_BATCH).min(l.nz);
-        let batch: Vec<(Vec<SlabSum>, Option<SlabViews>)> = (first..last)
+        let batch: Vec<(f64, Vec<f64>, Option<SlabViews>)> = (first..last)
             .into_par_iter()
             .map_init(Vec::new, |w, k| {
                 let area = m.sections.weights(&m.voxels, k, w) * cell2;
-                if !want_views {
-                    let sums = inside_areas(&l, profile, frames, k, w)
-                        .into_iter()
-                        .map(|inside| SlabSum {
-                            measured: area,
-                            inside,
-                        })
-                        .collect();
-                    return (sums, None);
-                }
-                let mut sums = Vec::with_capacity(frames.len());
+                let mut inside = Vec::with_capacity(frames.len());
                 let mut sv = None;
-                for (f, frame) in frames.iter().enumerate() {
-                    let pl = &frame.placement;
-                    let to_frame = frame_of(pl);
-                    let a = l.bottom(k) - pl.base_z;
-                    let b = a + l.slice;
-                    let mut s = SlabSum {
-                        measured: area,
-                        inside: 0.0,
-                    };
-                    let with_views = want_views && f == 0;
+                if viewed == 1 {
                     let g = geometry.expect("invariant: there is a first frame");
-                    let mut v = with_views.then(|| SlabViews {
-                        cells: Vec::new(),
-                        silhouette: vec![false; g.elev_nx],
-                        present: vec![false; g.elev_nx],
-                    });
-                    if let Some((shape, width)) = widest(profile, a.max(0.0), b.min(height)) {
-                        let grown = width + 2.0 * frame.tolerance_m;
-                        let half = width / 2.0;
-                        if let Some(v) = v.as_mut() {
-                            for (col, sil) in v.silhouette.iter_mut().enumerate() {
-                                let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
-                                *sil = u.abs() <= half;
-                            }
-                        }
-                        // Only cells near the footprint: its bounding box in absolute
-                        // coordinates.
-                        let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
-                        for j in j0..=j1 {
-                            // As `l.centre(c)` gives it, without a division per cell.
-                            let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
-                            for i in i0..=i1 {
-                                let c = j * l.nx + i;
-                                // A cell without material adds nothing to the sums (only the
-                                // views count it, as missing).
-                                if v.is_none() && w[c] == 0.0 {
-                                    continue;
-                                }
-                                let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
-                                let (u, vv) = to_frame(x, y);
-                                if !shape.contains(grown, u, vv) {
-                                    continue;
-                                }
-                                let share = w[c];
-                                s.inside += f64::from(share) * cell2;
-                                if let Some(v) = v.as_mut() {
-                                    if shape.contains(width, u, vv) {
-                                        v.cells.push((c as u32, share));
-                                    }
-                                }
-                            }
-                        }
-                        if let Some(v) = v.as_mut() {
-                            for vox in m.voxels.slab(k) {
-                                let [x, y] = l.centre(l.split(vox.key).1);
-                                let (u, _) = to_frame(x, y);
-                                if let Some(col) =
-                                    cell_index((u - g.elev_u0) / g.elev_cell, g.elev_nx)
-                                {
-                                    v.present[col] = true;
-                                }
-                            }
-                        }
-                    }
-                    sums.push(s);
-                    if v.is_some() {
-                        sv = v;
-                    }
+                    let (s, v) = first_frame_views(m, profile, &frames[0], &g, k, w);
+                    inside.push(s);
+                    sv = Some(v);
                 }
-                (sums, sv)
+                inside.extend(inside_areas(&l, profile, &frames[viewed..], k, w));
+                (area, inside, sv)
             })
             .collect();
-        for (k, (sums, sv)) in (first..last).zip(batch) {
-            for (f, s) in sums.into_iter().enumerate() {
-                out[f][k] = s;
+        for (k, (measured, inside, sv)) in (first..last).zip(batch) {
+            for (f, inside) in inside.into_iter().enumerate() {
+                out[f][k] = SlabSum { measured, inside };
             }
             if let (Some(cb), Some(sv)) = (views.as_mut(), sv) {
                 cb(k, sv);
@@ -509,6 +508,85 @@ fn slab_sums(
         }
     }
     out
+}
+
+/// Slab k's measured area (solid shares `w`) inside `frame`'s grown reference section, with
+/// what the slab adds to the views.
+fn first_frame_views(
+    m: &Measured,
+    profile: &Profile,
+    frame: &Frame,
+    g: &ViewGeometry,
+    k: usize,
+    w: &[f32],
+) -> (f64, SlabViews) {
+    let l = m.voxels.lattice;
+    let cell2 = l.cell * l.cell;
+    let pl = &frame.placement;
+    let to_frame = frame_of(pl);
+    let a = l.bottom(k) - pl.base_z;
+    let b = a + l.slice;
+    let mut inside = 0.0;
+    let mut v = SlabViews {
+        top: Vec::new(),
+        elev: vec![0.0; g.elev_nx],
+        silhouette: vec![false; g.elev_nx],
+        present: vec![false; g.elev_nx],
+    };
+    let Some((shape, width)) = widest(profile, a.max(0.0), b.min(profile.height())) else {
+        return (inside, v);
+    };
+    let grown = width + 2.0 * frame.tolerance_m;
+    let half = width / 2.0;
+    for (col, sil) in v.silhouette.iter_mut().enumerate() {
+        let u = g.elev_u0 + (col as f64 + 0.5) * g.elev_cell;
+        *sil = u.abs() <= half;
+    }
+    // Per column of the elevation drawing: the reference's cells, and their missing shares.
+    let mut col_ref = vec![0f32; g.elev_nx];
+    let mut col_miss = vec![0f32; g.elev_nx];
+    // Only cells near the footprint: its bounding box in absolute coordinates.
+    let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
+    for j in j0..=j1 {
+        // As `l.centre(c)` gives it, without a division per cell.
+        let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
+        for i in i0..=i1 {
+            let c = j * l.nx + i;
+            let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
+            let (u, vv) = to_frame(x, y);
+            if !shape.contains(grown, u, vv) {
+                continue;
+            }
+            // A cell without material adds nothing to the sums; the views count it as
+            // missing.
+            let share = w[c];
+            inside += f64::from(share) * cell2;
+            if !shape.contains(width, u, vv) {
+                continue;
+            }
+            let gone = 1.0 - share.min(1.0);
+            if let Some(t) = g.top_of([x, y]) {
+                v.top.push((t as u32, gone * l.slice as f32 * g.area_scale));
+            }
+            if let Some(col) = g.column(u) {
+                col_ref[col] += 1.0;
+                col_miss[col] += gone;
+            }
+        }
+    }
+    for (col, e) in v.elev.iter_mut().enumerate() {
+        if col_ref[col] > 0.0 {
+            *e = col_miss[col] / col_ref[col];
+        }
+    }
+    for vox in m.voxels.slab(k) {
+        let [x, y] = l.centre(l.split(vox.key).1);
+        let (u, _) = to_frame(x, y);
+        if let Some(col) = g.column(u) {
+            v.present[col] = true;
+        }
+    }
+    (inside, v)
 }
 
 /// Slab k's measured area (solid shares `w`) inside each frame's grown reference section, in
@@ -663,16 +741,10 @@ fn tally(m: &Measured, profile: &Profile, base_z: f64, guard_m: f64, sums: &[Sla
     }
 }
 
-/// The damage figures of `m` against `profile` for each (placement, parameters): the cells'
-/// shares are computed once per slab for all of them, the sums once per placement and
-/// tolerance, and only the adding up per guard (the uncertainty's variations).
-pub fn figures(
-    m: &Measured,
-    profile: &Profile,
-    variants: &[(Placement, DamageParams)],
-) -> Vec<f64> {
-    let mut frames: Vec<Frame> = Vec::new();
-    let which: Vec<usize> = variants
+/// The frames of `variants` (the per-slab sums depend on no more), each once and after
+/// `frames`, and which frame each variant is.
+fn add_frames(frames: &mut Vec<Frame>, variants: &[(Placement, DamageParams)]) -> Vec<usize> {
+    variants
         .iter()
         .map(|(pl, p)| {
             let f = Frame {
@@ -684,34 +756,90 @@ pub fn figures(
                 frames.len() - 1
             })
         })
-        .collect();
-    let sums = slab_sums(m, profile, &frames, None);
+        .collect()
+}
+
+/// The damage figure of each of `variants` (frame `which`) from the slabs' sums per frame.
+fn figures_of(
+    m: &Measured,
+    profile: &Profile,
+    variants: &[(Placement, DamageParams)],
+    which: &[usize],
+    sums: &[Vec<SlabSum>],
+) -> Vec<f64> {
     variants
         .iter()
         .zip(which)
         .map(|((pl, p), f)| {
-            let t = tally(m, profile, pl.base_z, p.guard_m, &sums[f]);
+            let t = tally(m, profile, pl.base_z, p.guard_m, &sums[*f]);
             percent(t.reference(), t.remaining())
         })
         .collect()
 }
 
+/// The damage figures of `m` against `profile` for each (placement, parameters): the cells'
+/// shares are computed once per slab for all of them, the sums once per placement and
+/// tolerance, and only the adding up per guard.
+pub fn figures(
+    m: &Measured,
+    profile: &Profile,
+    variants: &[(Placement, DamageParams)],
+) -> Vec<f64> {
+    let mut frames = Vec::new();
+    let which = add_frames(&mut frames, variants);
+    let sums = slab_sums(m, profile, &frames, None);
+    figures_of(m, profile, variants, &which, &sums)
+}
+
+/// What a comparison's pass over the slabs gives besides the damage.
+pub struct Pass {
+    /// The damage figure of each variation asked for (`figures` of them).
+    pub figures: Vec<f64>,
+    /// Every slab's measured section area (`Sections::areas`).
+    pub areas: Vec<f64>,
+}
+
 /// Compares `m` with `profile` placed at `pl`: the figure and the tiers from the slabs' sums,
-/// the published figures, and the report's views filled as the sums come.
-pub fn compare(m: &Measured, profile: &Profile, pl: &Placement, p: &DamageParams) -> Damage {
+/// the published figures, and the report's views filled as the sums come. The same pass gives
+/// the figures of `variants` (the uncertainty's): the cells' shares, the costly part, are
+/// computed once for all.
+pub fn compare(
+    m: &Measured,
+    profile: &Profile,
+    pl: &Placement,
+    p: &DamageParams,
+    variants: &[(Placement, DamageParams)],
+) -> (Damage, Pass) {
     let frame = Frame {
         placement: *pl,
         tolerance_m: p.tolerance_m,
     };
+    let mut frames = vec![frame];
+    let which = add_frames(&mut frames, variants);
     let mut fill = ViewFill::new(m, &ViewGeometry::of(m, profile, &frame), pl, p.guard_m);
     let mut add_views = |k: usize, s: SlabViews| fill.add(k, s);
-    let sums = slab_sums(m, profile, &[frame], Some(&mut add_views));
+    let sums = slab_sums(m, profile, &frames, Some(&mut add_views));
+    let pass = Pass {
+        figures: figures_of(m, profile, variants, &which, &sums),
+        areas: sums[0].iter().map(|s| s.measured).collect(),
+    };
+    (damage_of(m, profile, (pl, p), &sums[0], fill), pass)
+}
+
+/// The comparison at `pl` with `p`, from the slabs' sums and the views filled.
+fn damage_of(
+    m: &Measured,
+    profile: &Profile,
+    (pl, p): (&Placement, &DamageParams),
+    sums: &[SlabSum],
+    fill: ViewFill,
+) -> Damage {
     let (views, pixel_fill) = fill.finish();
     let Tally {
         slabs,
         tier_ref,
         tier_rem,
-    } = tally(m, profile, pl.base_z, p.guard_m, &sums[0]);
+    } = tally(m, profile, pl.base_z, p.guard_m, sums);
     let reference: f64 = tier_ref.iter().sum();
     let remaining: f64 = tier_rem.iter().sum();
     let top = slabs
@@ -756,7 +884,9 @@ fn tier_rows(profile: &Profile, reference: &[f64], remaining: &[f64]) -> Vec<Tie
 
 /// The report's views and the pixel-fill count, filled slab by slab: the elevation drawing
 /// (columns along the placement's yaw, a row per slab) and the top view (about 200 cells
-/// across the reference's reach), each cell's missing share of the reference.
+/// across the reference's reach), each cell's missing share of the reference. What a slab
+/// adds is found with its sums (`first_frame_views`, in parallel); here it is only added, in
+/// slab order.
 struct ViewFill {
     lattice: crate::volume::lattice::Lattice,
     placement: Placement,
@@ -772,16 +902,15 @@ struct ViewFill {
 impl ViewFill {
     fn new(m: &Measured, g: &ViewGeometry, pl: &Placement, guard_m: f64) -> ViewFill {
         let l = m.voxels.lattice;
-        let top_cell = (2.0 * g.reach / 200.0).max(l.cell);
-        let top_nx = (2.0 * g.reach / top_cell).ceil() as usize;
+        let top_nx = g.top_nx;
         ViewFill {
             lattice: l,
             placement: *pl,
             guard_m,
-            area_scale: (l.cell * l.cell / (top_cell * top_cell)) as f32,
+            area_scale: g.area_scale,
             views: Views {
-                top_cell_m: top_cell,
-                top_origin: [pl.center[0] - g.reach, pl.center[1] - g.reach],
+                top_cell_m: g.top_cell,
+                top_origin: g.top_origin,
                 top_nx,
                 top_missing_m: vec![0.0; top_nx * top_nx],
                 top_reference_m: vec![0.0; top_nx * top_nx],
@@ -794,14 +923,6 @@ impl ViewFill {
             silhouette: 0,
             missing: 0,
         }
-    }
-
-    /// The top-view cell of the lattice cell centred at (x, y), if inside the view.
-    fn top_of(&self, [x, y]: [f64; 2]) -> Option<usize> {
-        let v = &self.views;
-        let ti = cell_index((x - v.top_origin[0]) / v.top_cell_m, v.top_nx)?;
-        let tj = cell_index((y - v.top_origin[1]) / v.top_cell_m, v.top_nx)?;
-        Some(tj * v.top_nx + ti)
     }
 
     /// Adds slab `k`'s silhouette and cells.
@@ -822,27 +943,12 @@ impl ViewFill {
         if !above {
             return;
         }
-        let to_frame = frame_of(&self.placement);
-        let mut col_ref = vec![0f32; nx];
-        let mut col_miss = vec![0f32; nx];
-        for (c, share) in &s.cells {
-            let gone = (1.0 - share.min(1.0)) * l.slice as f32;
-            let [x, y] = l.centre(*c as usize);
-            if let Some(t) = self.top_of([x, y]) {
-                self.views.top_missing_m[t] += gone * self.area_scale;
-                self.views.top_reference_m[t] += l.slice as f32 * self.area_scale;
-            }
-            let (u, _) = to_frame(x, y);
-            if let Some(col) = cell_index((u - self.views.elev_u0) / self.views.elev_cell_m, nx) {
-                col_ref[col] += 1.0;
-                col_miss[col] += 1.0 - share.min(1.0);
-            }
+        let height = l.slice as f32 * self.area_scale;
+        for (t, gone) in s.top {
+            self.views.top_missing_m[t as usize] += gone;
+            self.views.top_reference_m[t as usize] += height;
         }
-        for col in 0..nx {
-            if col_ref[col] > 0.0 {
-                self.views.elev_missing[k * nx + col] = col_miss[col] / col_ref[col];
-            }
-        }
+        self.views.elev_missing[k * nx..(k + 1) * nx].copy_from_slice(&s.elev);
     }
 
     /// The views, and the pixel-fill figure.

@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{bit, dilate, on_edge, Sections, SlabChange};
+use super::section::{bit, dilate, on_edge, Saved, Sections, SlabChange};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone. A
 /// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
@@ -39,16 +39,16 @@ const SPECK: usize = 4;
 /// holds the lower tier's roof between the two: scanned, but no fracture.) Scanned cells within
 /// `near` cells of the reference's outline lie on it; regions no thicker than that are slivers
 /// between wall and outline and stay as they are. Returns the solid cells added per slab, a
-/// cell of band (a solid share of about ½) as half of one. `cover(k, c)` is the reference's
-/// solid share of cell `c` of slab `k`, lent to the band without points a slab is closed with
-/// (see [`lend`]).
-pub fn close_along(
+/// cell of band (a solid share of about ½) as half of one, and the closed slabs' labels as
+/// they were. `cover(k, c)` is the reference's solid share of cell `c` of slab `k`, lent to the
+/// band without points a slab is closed with (see [`lend`]).
+pub fn close_along<'r>(
     s: &mut Sections,
     v: &Voxels,
     near: usize,
-    reference: &(dyn Fn(usize) -> Option<[Vec<u64>; 2]> + Sync),
+    reference: &(dyn Fn(usize) -> Option<&'r [Vec<u64>; 2]> + Sync),
     cover: &(dyn Fn(usize, usize) -> f32 + Sync),
-) -> Vec<f64> {
+) -> (Vec<f64>, Saved) {
     let l = v.lattice;
     let spill: Vec<bool> = (0..l.nz).map(|k| s.is_spill(k)).collect();
     s.update_slabs(|k, band, interior| {
@@ -56,9 +56,7 @@ pub fn close_along(
             return None;
         }
         let sections = reference(k)?;
-        close_slab(&l, v, k, (band, interior), &sections, near, &|c| {
-            cover(k, c)
-        })
+        close_slab(&l, v, k, (band, interior), sections, near, &|c| cover(k, c))
     })
 }
 
@@ -532,7 +530,8 @@ mod tests {
                 square[c / 64] |= 1 << (c % 64);
             }
         }
-        let reference = |_k: usize| Some([square.clone(), square.clone()]);
+        let both = [square.clone(), square];
+        let reference = |_k: usize| Some(&both);
         // The square's share of a cell: its walls run through the middle of the outer cells.
         let cover = |_k: usize, c: usize| {
             let overlap = |x: f64| ((x + 0.05).min(4.05) - (x - 0.05).max(0.05)).max(0.0) / 0.1;
@@ -748,7 +747,8 @@ mod tests {
         for c in (0..l.plane()).filter(|&c| inside(l.centre(c)[0], l.centre(c)[1])) {
             circle[c / 64] |= 1 << (c % 64);
         }
-        let reference = |_k: usize| Some([circle.clone(), circle.clone()]);
+        let both = [circle.clone(), circle];
+        let reference = |_k: usize| Some(&both);
         let cover = |_k: usize, c: usize| {
             let [x, y] = l.centre(c);
             let at = |s: usize| (s as f64 + 0.5) / 8.0 - 0.5;

@@ -21,6 +21,10 @@ const INTERIOR: u8 = 2;
 /// Cells added to the longest chord for the lattice's discretisation of an opening.
 const CHORD_SLACK: usize = 2;
 
+/// Slabs on either side of a slab whose labels its cells' shares read (`weights`): a cell's
+/// normal reads the slabs beside it, a face's mean and a roof's edge the normals there.
+const SHARE_REACH: usize = 2;
+
 /// Marks a band cell without points while weights are computed.
 const NO_POINTS: f32 = -1.0;
 
@@ -48,6 +52,22 @@ pub struct Sections {
 /// What a change made by [`Sections::update_slabs`] to a slab added: solid cells (a band cell
 /// as half of one), and shares lent to band cells without points.
 pub(super) type SlabChange = (f64, Vec<(usize, f32)>);
+
+/// Slabs' labels set aside by `Sections::update_slabs`.
+#[derive(Debug, Default)]
+pub struct Saved {
+    slabs: Vec<SavedSlab>,
+}
+
+/// One slab's labels, set aside.
+#[derive(Debug)]
+struct SavedSlab {
+    k: usize,
+    band: Vec<u64>,
+    interior: Vec<u64>,
+    open: bool,
+    lent: Vec<(usize, f32)>,
+}
 
 impl Sections {
     /// Labels the lattice of `v`: band = occupied cells, plus chords across the openings of up
@@ -503,31 +523,84 @@ impl Sections {
     /// Runs `f` on every slab (its index, band and interior masks, which `f` may change; it
     /// returns `None` when it changed nothing) and finds again whether each changed slab's
     /// outline is open; a changed slab's lent shares become those `f` gave. Returns the solid
-    /// cells `f` added, 0 for the slabs it left alone.
+    /// cells `f` added, 0 for the slabs it left alone, and the changed slabs' labels as they
+    /// were.
     pub(super) fn update_slabs(
         &mut self,
         f: impl Fn(usize, &mut [u64], &mut [u64]) -> Option<SlabChange> + Sync,
-    ) -> Vec<f64> {
+    ) -> (Vec<f64>, Saved) {
         let l = self.lattice;
         let words = self.words;
-        let out: Vec<Option<(SlabChange, bool)>> = self
+        let out: Vec<Option<(SlabChange, bool, SavedSlab)>> = self
             .band
             .par_chunks_mut(words)
             .zip(self.interior.par_chunks_mut(words))
             .enumerate()
-            .map(|(k, (b, inn))| f(k, b, inn).map(|change| (change, slab_open(&l, b, inn))))
-            .collect();
-        out.into_iter()
-            .enumerate()
-            .map(|(k, changed)| {
-                let Some(((added, lent), open)) = changed else {
-                    return 0.0;
+            .map(|(k, (b, inn))| {
+                let (band, interior) = (b.to_vec(), inn.to_vec());
+                let was = SavedSlab {
+                    k,
+                    band,
+                    interior,
+                    open: false,
+                    lent: Vec::new(),
                 };
-                self.open[k] = open;
-                self.lent[k] = lent;
-                added
+                f(k, b, inn).map(|change| (change, slab_open(&l, b, inn), was))
             })
-            .collect()
+            .collect();
+        let mut added = Vec::with_capacity(out.len());
+        let mut saved = Saved::default();
+        for (k, changed) in out.into_iter().enumerate() {
+            let Some(((a, lent), open, was)) = changed else {
+                added.push(0.0);
+                continue;
+            };
+            added.push(a);
+            saved.slabs.push(SavedSlab {
+                open: self.open[k],
+                lent: std::mem::replace(&mut self.lent[k], lent),
+                ..was
+            });
+            self.open[k] = open;
+        }
+        (added, saved)
+    }
+
+    /// Swaps the labels of the slabs `saved` holds with its own: twice gives both back.
+    fn swap(&mut self, saved: &mut Saved) {
+        let words = self.words;
+        for s in &mut saved.slabs {
+            let at = s.k * words..(s.k + 1) * words;
+            self.band[at.clone()].swap_with_slice(&mut s.band);
+            self.interior[at].swap_with_slice(&mut s.interior);
+            std::mem::swap(&mut self.open[s.k], &mut s.open);
+            std::mem::swap(&mut self.lent[s.k], &mut s.lent);
+        }
+    }
+
+    /// Section areas per slab (`areas`) with the labels `saved` holds (as they were before
+    /// `update_slabs` changed them), given `now`, the areas with the labels as they are: a
+    /// slab whose shares read no changed slab keeps its area.
+    pub fn areas_before(&mut self, v: &Voxels, saved: &mut Saved, now: &[f64]) -> Vec<f64> {
+        let nz = self.lattice.nz;
+        let mut read = vec![false; nz];
+        for k in saved.slabs.iter().map(|s| s.k) {
+            read[k.saturating_sub(SHARE_REACH)..=(k + SHARE_REACH).min(nz - 1)].fill(true);
+        }
+        let cell2 = self.lattice.cell * self.lattice.cell;
+        self.swap(saved);
+        let before = (0..nz)
+            .into_par_iter()
+            .map_init(Vec::new, |buf, k| {
+                if read[k] {
+                    self.weights(v, k, buf) * cell2
+                } else {
+                    now[k]
+                }
+            })
+            .collect();
+        self.swap(saved);
+        before
     }
 
     /// Section areas per slab (cloud units²).
