@@ -5,9 +5,11 @@
 //! Memory is bounded by the occupied voxels, not by the points: a shell of N points occupies far
 //! fewer cells than N once the cell is a few point spacings wide.
 
-use crate::index::IntMap;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::index::IntMap;
+use crate::stream::PointSet;
 
 /// Geometry of the lattice, in absolute coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,14 +171,85 @@ impl Occupancy {
 
     /// The voxels sorted by key (slab by slab).
     pub fn finish(self) -> Voxels {
-        let mut voxels: Vec<Voxel> = self
-            .map
-            .into_iter()
-            .map(|(key, (n, sum))| Voxel { key, n, sum })
-            .collect();
-        voxels.sort_unstable_by_key(|v| v.key);
-        Voxels::from_sorted(self.lattice, voxels)
+        Voxels::from_sorted(self.lattice, sorted(self.map))
     }
+
+    /// The occupied voxels of `points`, read once: those of adding them one by one. The
+    /// points are dealt in blocks to `bands` bands of slabs, whose maps are filled in parallel;
+    /// a band's map stays in cache where one map of every voxel does not. A voxel's sums still
+    /// add its points in input order, so the voxels do not depend on `bands`. Returns the
+    /// voxels and the points read.
+    pub fn of_points(
+        lattice: Lattice,
+        points: &dyn PointSet,
+        bands: usize,
+    ) -> Result<(Voxels, u64)> {
+        /// Points dealt before the bands' maps take them: 6 MB of (key, offset).
+        const BLOCK: usize = 1 << 18;
+        Occupancy::new(lattice)?;
+        let bands = bands.clamp(1, lattice.nz);
+        let band = |key: u64| lattice.split(key).0 * bands / lattice.nz;
+        let mut maps: Vec<IntMap<u64, Acc>> = (0..bands).map(|_| IntMap::default()).collect();
+        let mut dealt: Vec<Vec<(u64, [f32; 3])>> = vec![Vec::new(); bands];
+        let mut held = 0;
+        let n = points.for_each(&mut |c| {
+            for i in 0..c.len() {
+                if let Some((key, d)) = lattice.locate(c.absolute(i)) {
+                    dealt[band(key)].push((key, d));
+                    held += 1;
+                }
+            }
+            if held >= BLOCK {
+                take(&mut maps, &mut dealt);
+                held = 0;
+            }
+            Ok(())
+        })?;
+        take(&mut maps, &mut dealt);
+        let voxels: Vec<Vec<Voxel>> = maps.into_par_iter().map(sorted).collect();
+        Ok((Voxels::from_sorted(lattice, voxels.concat()), n))
+    }
+}
+
+/// The key on `coarse` (`l` made `fxy` × `fz` coarser) of fine voxel `v`, and its sums of
+/// offsets from the coarse voxel's corner.
+fn coarse_part(
+    l: Lattice,
+    coarse: &Lattice,
+    (fxy, fz): (usize, usize),
+    v: &Voxel,
+) -> (u64, [f32; 3]) {
+    let (k, c) = l.split(v.key);
+    let (i, j) = (c % l.nx, c / l.nx);
+    let n = f64::from(v.n);
+    let shift = [
+        (i % fxy) as f64 * l.cell,
+        (j % fxy) as f64 * l.cell,
+        (k % fz) as f64 * l.slice,
+    ];
+    let d = [0, 1, 2].map(|a| v.sum[a] + (shift[a] * n) as f32);
+    (coarse.key(i / fxy, j / fxy, k / fz), d)
+}
+
+/// Each band's dealt points into its map, the bands in parallel.
+fn take(maps: &mut [IntMap<u64, Acc>], dealt: &mut [Vec<(u64, [f32; 3])>]) {
+    maps.par_iter_mut()
+        .zip(dealt.par_iter_mut())
+        .for_each(|(map, points)| {
+            for (key, d) in points.drain(..) {
+                accumulate(map.entry(key).or_default(), 1, d);
+            }
+        });
+}
+
+/// The voxels of `map`, sorted by key.
+fn sorted(map: IntMap<u64, Acc>) -> Vec<Voxel> {
+    let mut voxels: Vec<Voxel> = map
+        .into_iter()
+        .map(|(key, (n, sum))| Voxel { key, n, sum })
+        .collect();
+    voxels.sort_unstable_by_key(|v| v.key);
+    voxels
 }
 
 /// Occupied voxels, sorted by key, with an index of where each slab starts.
@@ -244,25 +317,22 @@ impl Voxels {
             ny: l.ny.div_ceil(fxy),
             nz: l.nz.div_ceil(fz),
         };
-        let mut map: IntMap<u64, Acc> = IntMap::default();
-        for v in &self.voxels {
-            let (k, c) = l.split(v.key);
-            let (i, j) = (c % l.nx, c / l.nx);
-            let n = f64::from(v.n);
-            let shift = [
-                (i % fxy) as f64 * l.cell,
-                (j % fxy) as f64 * l.cell,
-                (k % fz) as f64 * l.slice,
-            ];
-            let d = [0, 1, 2].map(|a| v.sum[a] + (shift[a] * n) as f32);
-            let key = coarse.key(i / fxy, j / fxy, k / fz);
-            accumulate(map.entry(key).or_default(), v.n, d);
-        }
-        let mut voxels: Vec<Voxel> = map
-            .into_iter()
-            .map(|(key, (n, sum))| Voxel { key, n, sum })
+        // Coarse slab by coarse slab, in parallel: a voxel's sums add its fine voxels in key
+        // order either way, and one slab's map stays in cache where the whole lattice's does not.
+        let per_slab: Vec<Vec<Voxel>> = (0..coarse.nz)
+            .into_par_iter()
+            .map(|kc| {
+                let mut map: IntMap<u64, Acc> = IntMap::default();
+                for k in kc * fz..((kc + 1) * fz).min(l.nz) {
+                    for v in self.slab(k) {
+                        let (key, d) = coarse_part(l, &coarse, (fxy, fz), v);
+                        accumulate(map.entry(key).or_default(), v.n, d);
+                    }
+                }
+                sorted(map)
+            })
             .collect();
-        voxels.sort_unstable_by_key(|v| v.key);
+        let voxels = per_slab.concat();
         Voxels::from_sorted(coarse, voxels)
     }
 }
@@ -270,6 +340,7 @@ impl Voxels {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cloud::PointChunk;
 
     #[test]
     fn locate_and_split_agree() {
@@ -283,6 +354,91 @@ mod tests {
         assert!((x - 0.35).abs() < 1e-9 && (y - 1.05).abs() < 1e-9);
         assert!(l.locate([-1.0, 0.0, 0.0]).is_none());
         assert!(l.locate([0.0, 0.0, f64::NAN]).is_none());
+    }
+
+    /// Points held in chunks of a few hundred, as a stage after the cleaning reads them.
+    struct Held(Vec<PointChunk>);
+
+    impl PointSet for Held {
+        fn path(&self) -> &std::path::Path {
+            std::path::Path::new("held")
+        }
+
+        fn decodes_input(&self) -> bool {
+            false
+        }
+
+        fn for_each(&self, f: &mut dyn FnMut(&PointChunk) -> Result<()>) -> Result<u64> {
+            self.0.iter().try_for_each(f)?;
+            Ok(self.0.iter().map(|c| c.len() as u64).sum())
+        }
+    }
+
+    /// Dealt to bands in blocks, the voxels are those of adding the points one by one, to the
+    /// last bit of every sum: many points to a voxel, some outside the lattice, more than one
+    /// block.
+    #[test]
+    fn occupancy_in_bands_is_the_one_by_one_occupancy() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [2.0, 2.0, 3.0], 0.25, 0.125, 1);
+        let mut rng = crate::rng::Rng::new(7, 1);
+        let origin = [0.1, -0.2, 0.05];
+        let chunks: Vec<PointChunk> = (0..1300)
+            .map(|_| {
+                let mut c = PointChunk {
+                    origin,
+                    ..PointChunk::default()
+                };
+                for _ in 0..300 {
+                    let [x, y, z] = rng.point_in([-0.3, -0.3, -0.2], [2.3, 2.3, 3.2]);
+                    c.x.push(x);
+                    c.y.push(y);
+                    c.z.push(z);
+                }
+                c
+            })
+            .collect();
+        let held = Held(chunks);
+        let mut one = Occupancy::new(l).unwrap();
+        held.for_each(&mut |c| {
+            (0..c.len()).for_each(|i| one.add(c.absolute(i)));
+            Ok(())
+        })
+        .unwrap();
+        let one = one.finish();
+        assert!(
+            one.all().len() > 2500 && one.points() > 300_000,
+            "{}",
+            one.all().len()
+        );
+        for bands in [1, 2, 7, 1000] {
+            let (v, n) = Occupancy::of_points(l, &held, bands).unwrap();
+            assert_eq!(n, 390_000);
+            assert_eq!(v.all(), one.all(), "{bands} bands");
+            assert_eq!(v.slab_start, one.slab_start);
+        }
+    }
+
+    /// Coarsened slab by slab in parallel, the voxels are those of one map filled in key order.
+    #[test]
+    fn coarsening_in_parallel_is_the_sequential_coarsening() {
+        let l = Lattice::covering([0.0, 0.0, 0.0], [3.0, 3.0, 2.0], 0.1, 0.1, 2);
+        let mut rng = crate::rng::Rng::new(8, 2);
+        let mut o = Occupancy::new(l).unwrap();
+        for _ in 0..50_000 {
+            let [x, y, z] = rng.point_in([0.0; 3], [3.0, 3.0, 2.0]);
+            o.add([f64::from(x), f64::from(y), f64::from(z)]);
+        }
+        let v = o.finish();
+        for (fxy, fz) in [(2, 2), (3, 1), (1, 4)] {
+            let c = v.coarsen(fxy, fz);
+            let mut map: IntMap<u64, Acc> = IntMap::default();
+            for w in v.all() {
+                let (key, d) = coarse_part(l, &c.lattice, (fxy, fz), w);
+                accumulate(map.entry(key).or_default(), w.n, d);
+            }
+            assert_eq!(c.all(), sorted(map), "{fxy} × {fz}");
+            assert_eq!(c.points(), v.points());
+        }
     }
 
     #[test]

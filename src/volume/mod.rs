@@ -314,16 +314,16 @@ impl<'a> Passes<'a> {
     fn occupancy(&mut self, lattice: Lattice, n: u64) -> Result<Voxels> {
         let t = Instant::now();
         progress::pass(self.reads_input, "occupancy");
+        let bands = if self.reads_input { 1 } else { bands(n) };
         // The lattice's error names the cloud it was made for.
-        let mut occ = Occupancy::new(lattice).map_err(|e| match e {
-            Error::Invalid(msg) => Error::malformed(
-                &self.path,
-                format!("{msg} (its extent over --cell and --slice)"),
-            ),
-            e => e,
-        })?;
-        self.each(&mut |q| occ.add(q))?;
-        let voxels = occ.finish();
+        let (voxels, _) =
+            Occupancy::of_points(lattice, self.points, bands).map_err(|e| match e {
+                Error::Invalid(msg) => Error::malformed(
+                    &self.path,
+                    format!("{msg} (its extent over --cell and --slice)"),
+                ),
+                e => e,
+            })?;
         let decoded = self.decoded(n);
         self.stages
             .push(Stage::since("occupancy", t, n, voxels.all().len() as u64).decoded(decoded));
@@ -368,6 +368,16 @@ impl<'a> Passes<'a> {
     }
 }
 
+/// Points per band of slabs when the occupancy reads points held in memory or spilled
+/// (`Occupancy::of_points`): every band reads all of them, and about 2^19 points occupy a map
+/// that stays in cache (the 25 M bench scene: 4.1 M points, 0.78 M voxels, 8 bands).
+const BAND_POINTS: u64 = 1 << 19;
+
+/// Bands of slabs for an occupancy of `n` points that are not decoded from the input.
+fn bands(n: u64) -> usize {
+    (n / BAND_POINTS).clamp(1, 16) as usize
+}
+
 /// The longest opening to bridge: the given one, or `BRIDGE_M` capped by the structure's size.
 fn bridge(given: Option<f64>, b: &Bounds) -> (f64, String) {
     if let Some(m) = given {
@@ -406,12 +416,13 @@ impl Measured {
         f: usize,
         closing: usize,
     ) -> Result<Measured> {
-        let mut occ = Occupancy::new(self.voxels.lattice)?;
-        let n = points.for_each(&mut |c| {
-            (0..c.len()).for_each(|i| occ.add(c.absolute(i)));
-            Ok(())
-        })?;
-        let mut m = self.coarsened_from(occ.finish().coarsen(f, f), closing);
+        let bands = if points.decodes_input() {
+            1
+        } else {
+            bands(self.points)
+        };
+        let (voxels, n) = Occupancy::of_points(self.voxels.lattice, points, bands)?;
+        let mut m = self.coarsened_from(voxels.coarsen(f, f), closing);
         m.points = n;
         Ok(m)
     }
