@@ -228,6 +228,9 @@ impl<K: CellKey> Cells<K> {
     /// The cells' union-find, with the cells holding points of one set of `sets` joined.
     fn seeded(&self, sets: &mut UnionFind) -> UnionFind {
         let mut cells = UnionFind::new(self.keys.len());
+        if sets.all_apart() {
+            return cells;
+        }
         let mut cell_of_set = vec![u32::MAX; self.order.len()];
         for c in 0..self.keys.len() {
             for &i in &self.order[self.run(c)] {

@@ -6,6 +6,8 @@
 pub struct UnionFind {
     parent: Vec<u32>,
     size: Vec<u32>,
+    /// Number of sets.
+    sets: usize,
 }
 
 impl UnionFind {
@@ -14,6 +16,7 @@ impl UnionFind {
         UnionFind {
             parent: (0..n as u32).collect(),
             size: vec![1; n],
+            sets: n,
         }
     }
 
@@ -24,9 +27,11 @@ impl UnionFind {
         for &r in roots {
             size[r as usize] += 1;
         }
+        let sets = size.iter().filter(|&&s| s > 0).count();
         UnionFind {
             parent: roots.to_vec(),
             size,
+            sets,
         }
     }
 
@@ -58,12 +63,36 @@ impl UnionFind {
         }
         self.parent[b as usize] = a;
         self.size[a as usize] += self.size[b as usize];
+        self.sets -= 1;
         true
+    }
+
+    /// True while no two elements are in one set.
+    pub fn all_apart(&self) -> bool {
+        self.sets == self.parent.len()
     }
 
     /// Size of `i`'s set.
     pub fn set_size(&mut self, i: u32) -> u32 {
         let r = self.find(i);
         self.size[r as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::UnionFind;
+
+    #[test]
+    fn all_apart_until_a_union_joins_two() {
+        let mut u = UnionFind::new(4);
+        assert!(u.all_apart());
+        assert!(!u.union(2, 2));
+        assert!(u.all_apart());
+        assert!(u.union(1, 3));
+        assert!(!u.all_apart());
+        assert!(UnionFind::from_roots(&[0, 1, 2]).all_apart());
+        assert!(!UnionFind::from_roots(&[0, 0, 2]).all_apart());
+        assert!(!UnionFind::from_roots(&u.roots()).all_apart());
     }
 }
