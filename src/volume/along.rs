@@ -11,7 +11,7 @@
 //! volume it adds is reported (`Damage::along_pp`) and bounds the interval.
 
 use super::lattice::{Lattice, Voxels};
-use super::section::{bit, dilate, on_edge, Saved, Sections, SlabChange};
+use super::section::{bit, dilate, inside_outline, Saved, Sections, SlabChange};
 
 /// Slabs whose section holds at least this share of their reference's cells are left alone. A
 /// ring closed by chords across holes at its corners holds 97–99 % (a chord cuts each corner's
@@ -426,8 +426,11 @@ fn neighbours8(c: usize, nx: usize, ny: usize) -> [Option<usize>; 8] {
 
 /// The cells of `inside` (a bit mask of `l`'s plane) with a 4-neighbour outside it, as 0/1.
 fn outline_of(l: &Lattice, inside: &[u64]) -> Vec<u8> {
+    // A cell of `inside` has a 4-neighbour outside it (or lies on the border) unless it is
+    // inside its outline.
+    let inner = inside_outline(l, inside);
     (0..l.plane())
-        .map(|c| u8::from(bit(inside, c) && on_edge(l, inside, c)))
+        .map(|c| u8::from(bit(inside, c) && !bit(&inner, c)))
         .collect()
 }
 

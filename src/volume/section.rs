@@ -28,6 +28,16 @@ const SHARE_REACH: usize = 2;
 /// Marks a band cell without points while weights are computed.
 const NO_POINTS: f32 = -1.0;
 
+/// A band cell with points and a normal, as `Sections::surface_shares` reads it.
+struct Surface {
+    c: usize,
+    nrm: [f64; 3],
+    /// Where its face passes (a face), or its points' mean.
+    at: [f64; 3],
+    /// 1 a face facing up, -1 down, 0 not a face.
+    facing: i8,
+}
+
 /// Labels of every cell of every slab (2 bits per cell).
 #[derive(Debug, Clone)]
 pub struct Sections {
@@ -200,26 +210,26 @@ impl Sections {
                 out[c] = w;
             }
         }
-        let face = self.surface_shares(v, k, out);
-        self.fill_unseen(k as isize, out, &face);
+        let faces = self.surface_shares(v, k, out);
+        self.fill_unseen(k as isize, out, &faces);
         out.iter().map(|w| f64::from(*w)).sum()
     }
 
     /// The solid shares of slab `k`'s band cells with points, written into `out`: the share of
     /// the voxel on the inner side of a plane through the points' mean, normal to the gradient
     /// of the labels around it (to the plane through the faces around, for a face), or where a
-    /// roof meets a wall, the share of both. Returns which cells are faces.
-    fn surface_shares(&self, v: &Voxels, k: usize, out: &mut [f32]) -> Vec<bool> {
+    /// roof meets a wall, the share of both. Returns the face cells, in order. (What is kept
+    /// per cell is kept for these cells only, sorted by cell and looked up by it: planes of it
+    /// zeroed per slab were a third of the shares' time.)
+    fn surface_shares(&self, v: &Voxels, k: usize, out: &mut [f32]) -> Vec<usize> {
         let l = &self.lattice;
         let plane = l.plane() as u64;
         let ki = k as isize;
         let size = [l.cell, l.cell, l.slice];
-        let mut face = vec![false; l.plane()];
-        // Where each face passes (its points' mean, with those across the slab's faces), and
-        // which way it faces (1 up, -1 down, 0 not a face).
-        let mut at = vec![[0.0f64; 3]; l.plane()];
-        let mut facing = vec![0i8; l.plane()];
-        let mut cells = Vec::new();
+        // Per band cell with a normal: its normal, where its face passes (its points' mean,
+        // with those across the slab's faces) or its points' mean, and which way it faces (1 up,
+        // -1 down, 0 not a face).
+        let mut cells: Vec<Surface> = Vec::new();
         for vox in v.slab(k) {
             let c = (vox.key % plane) as usize;
             if self.label(ki, c) != BAND {
@@ -229,30 +239,30 @@ impl Sections {
                 out[c] = 0.5;
                 continue;
             };
-            face[c] = is_face(nrm);
-            if face[c] {
-                at[c] = self.face_mean(v, k, vox, nrm);
-                facing[c] = if nrm[2] > 0.0 { 1 } else { -1 };
+            let (at, facing) = if is_face(nrm) {
+                let facing = if nrm[2] > 0.0 { 1 } else { -1 };
+                (self.face_mean(v, k, vox, nrm), facing)
             } else {
-                at[c] = vox.mean();
-            }
-            cells.push((c, nrm));
-        }
-        // The height of the roof through each roof cell, in slabs (NaN elsewhere).
-        let mut roof = vec![f32::NAN; l.plane()];
-        for (c, nrm) in cells {
-            let nrm = if face[c] {
-                self.face_normal(c, &at, &facing).unwrap_or(nrm)
-            } else {
-                nrm
+                (vox.mean(), 0)
             };
-            let m = at[c];
-            if facing[c] == 1 {
-                roof[c] = (m[2] / l.slice).clamp(0.0, 1.0) as f32;
+            cells.push(Surface { c, nrm, at, facing });
+        }
+        cells.sort_by_key(|s| s.c);
+        // The height of the roof through each roof cell, in slabs.
+        let mut roof: Vec<(usize, f32)> = Vec::new();
+        for s in &cells {
+            let nrm = if s.facing != 0 {
+                self.face_normal(s, &cells).unwrap_or(s.nrm)
+            } else {
+                s.nrm
+            };
+            let m = s.at;
+            if s.facing == 1 {
+                roof.push((s.c, (m[2] / l.slice).clamp(0.0, 1.0) as f32));
             }
             let along: f64 = (0..3).map(|a| nrm[a] * (m[a] - size[a] / 2.0)).sum();
             let width: f64 = (0..3).map(|a| nrm[a].abs() * size[a]).sum();
-            out[c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
+            out[s.c] = (0.5 + along / width).clamp(0.0, 1.0) as f32;
         }
         for vox in v.slab(k) {
             let c = (vox.key % plane) as usize;
@@ -262,7 +272,11 @@ impl Sections {
                 }
             }
         }
-        face
+        cells
+            .iter()
+            .filter(|s| s.facing != 0)
+            .map(|s| s.c)
+            .collect()
     }
 
     /// Outward unit normal of band cell `c` of slab `k`: against the gradient of the labels'
@@ -306,13 +320,20 @@ impl Sections {
     /// roof cells beside it); at its inner edge (the next tier's wall above, solid below) it
     /// is what lies inside that wall or under the roof. The plane read the outer edges of
     /// stacked prisms ⅛ of a cell too solid and the inner ones ⅒ too empty.
-    fn edge_share(&self, v: &Voxels, k: isize, c: usize, roof: &[f32]) -> Option<f32> {
+    fn edge_share(&self, v: &Voxels, k: isize, c: usize, roof: &[(usize, f32)]) -> Option<f32> {
         let (nx, ny) = (self.lattice.nx, self.lattice.ny);
         let (i, j) = (c % nx, c / nx);
+        let roof_at = |d: usize| {
+            roof.binary_search_by_key(&d, |r| r.0)
+                .ok()
+                .map(|at| roof[at].1)
+        };
         let (sum, n) = (j.saturating_sub(1)..=(j + 1).min(ny - 1))
             .flat_map(|jj| (i.saturating_sub(1)..=(i + 1).min(nx - 1)).map(move |ii| jj * nx + ii))
-            .filter(|&d| d != c && !roof[d].is_nan())
-            .fold((0.0f32, 0u32), |(s, n), d| (s + roof[d], n + 1));
+            .filter(|&d| d != c)
+            .filter_map(roof_at)
+            .filter(|h| !h.is_nan())
+            .fold((0.0f32, 0u32), |(s, n), h| (s + h, n + 1));
         if n == 0 {
             return None;
         }
@@ -341,22 +362,27 @@ impl Sections {
         Some((0.5 + along / width).clamp(0.0, 1.0) as f32)
     }
 
-    /// Outward unit normal of face cell `c` from where the faces facing its way pass in it and
-    /// the 8 cells around (`at`, `facing`): the least-squares plane through them. The labels'
+    /// Outward unit normal of face cell `s` from where the faces facing its way pass in it and
+    /// the 8 cells around (`cells`, sorted by cell): the least-squares plane through them. The labels'
     /// gradient tilts the normal of every roof cell next to a band cell that is not roof (a
     /// wall's top, the next tier's foot), and a tilted plane through a roof's points cuts a
     /// share nearer ½: a roof 0.3 of a slab up read 0.33 a cell in from its edge.
-    fn face_normal(&self, c: usize, at: &[[f64; 3]], facing: &[i8]) -> Option<[f64; 3]> {
+    fn face_normal(&self, s: &Surface, cells: &[Surface]) -> Option<[f64; 3]> {
         let (nx, ny, cell) = (self.lattice.nx, self.lattice.ny, self.lattice.cell);
+        let c = s.c;
         let (i, j) = (c % nx, c / nx);
         let mut pts = Vec::with_capacity(9);
         for jj in j.saturating_sub(1)..=(j + 1).min(ny - 1) {
             for ii in i.saturating_sub(1)..=(i + 1).min(nx - 1) {
                 let d = jj * nx + ii;
-                if facing[d] == facing[c] {
-                    let x = (ii as f64 - i as f64) * cell + at[d][0];
-                    let y = (jj as f64 - j as f64) * cell + at[d][1];
-                    pts.push([x, y, at[d][2]]);
+                let Ok(at) = cells.binary_search_by_key(&d, |o| o.c) else {
+                    continue;
+                };
+                let o = &cells[at];
+                if o.facing == s.facing {
+                    let x = (ii as f64 - i as f64) * cell + o.at[0];
+                    let y = (jj as f64 - j as f64) * cell + o.at[1];
+                    pts.push([x, y, o.at[2]]);
                 }
             }
         }
@@ -376,7 +402,7 @@ impl Sections {
             return None;
         }
         let (a, b) = ((sxz * syy - syz * sxy) / det, (syz * sxx - sxz * sxy) / det);
-        let up = f64::from(facing[c]);
+        let up = f64::from(s.facing);
         let len = (a * a + b * b + 1.0).sqrt();
         Some([-a * up / len, -b * up / len, up / len])
     }
@@ -423,7 +449,7 @@ impl Sections {
     /// wall's shares run from its outer cells to its inner ones and say nothing of a face
     /// (an open tube's end). Only the first ring took a share before, the rest ½: on a bulbous
     /// stupa at 600 000 points with holes, a slab across a holed roof read 9.57 m³ for 8.31.
-    fn fill_unseen(&self, k: isize, out: &mut [f32], face: &[bool]) {
+    fn fill_unseen(&self, k: isize, out: &mut [f32], faces: &[usize]) {
         let (nx, ny) = (self.lattice.nx, self.lattice.ny);
         let with_points = |c: usize, out: &[f32]| out[c] != NO_POINTS && self.label(k, c) == BAND;
         let around = |c: usize| {
@@ -440,9 +466,10 @@ impl Sections {
             .filter(|&c| out[c] == NO_POINTS)
             .partition(|&c| self.inside_solid(k, c));
         // The first ring, from every band cell with points beside it; it passes a face's share on.
-        let mut known: Vec<bool> = (0..out.len())
-            .map(|c| face[c] && with_points(c, out))
-            .collect();
+        let mut known = vec![false; out.len()];
+        for &c in faces {
+            known[c] = with_points(c, out);
+        }
         let first: Vec<(usize, Option<f32>, bool)> = unseen
             .iter()
             .map(|&c| {
@@ -460,8 +487,11 @@ impl Sections {
                 None => todo.push(c),
             }
         }
+        // Each ring's cells are those left with a known cell beside them, so after the first
+        // ring only the cells beside the last ring are looked at (`todo` stays sorted).
+        let mut next = todo.clone();
         loop {
-            let ring: Vec<(usize, f32)> = todo
+            let ring: Vec<(usize, f32)> = next
                 .iter()
                 .filter_map(|&c| mean(&mut around(c).filter(|&d| known[d]), out).map(|w| (c, w)))
                 .collect();
@@ -473,6 +503,12 @@ impl Sections {
                 known[c] = true;
             }
             todo.retain(|&c| !known[c]);
+            next.clear();
+            for &(c, _) in &ring {
+                next.extend(around(c).filter(|d| todo.binary_search(d).is_ok()));
+            }
+            next.sort_unstable();
+            next.dedup();
         }
         for c in todo {
             out[c] = 0.5;
@@ -899,23 +935,46 @@ fn count(mask: &[u64]) -> usize {
 /// cells inside the footprint's outline per cell on it; an open ring holds almost none.
 const ROOF_RATIO: usize = 4;
 
-/// The cells of `region` (bit masks of one slab of `l`) that have all four neighbours in it.
-fn inside_outline(l: &Lattice, region: &[u64]) -> Vec<u64> {
+/// The cells of `region` (bit masks of one slab of `l`) that have all four neighbours in it,
+/// 64 cells at a time: the plane's bits shifted by one cell and by one row are the neighbours
+/// (cells off the plane 0), and the cells of the first and last columns, whose neighbours
+/// across the border are the next row's and the last row's, are taken off.
+pub(super) fn inside_outline(l: &Lattice, region: &[u64]) -> Vec<u64> {
     let nx = l.nx;
-    let bit = |c: usize| region[c / 64] >> (c % 64) & 1 == 1;
-    let mut out = vec![0u64; region.len()];
-    for c in (0..l.plane()).filter(|&c| bit(c)) {
-        let (i, j) = (c % nx, c / nx);
-        if i > 0
-            && j > 0
-            && i + 1 < nx
-            && j + 1 < l.ny
-            && [c - 1, c + 1, c - nx, c + nx].iter().all(|&d| bit(d))
-        {
-            out[c / 64] |= 1 << (c % 64);
+    // Bit c of the plane shifted by `by` cells towards higher cells (negative: lower).
+    let shifted = |w: usize, by: isize| -> u64 {
+        let word = |at: isize| {
+            usize::try_from(at)
+                .ok()
+                .and_then(|a| region.get(a))
+                .copied()
+                .unwrap_or(0)
+        };
+        let (q, r) = (by.div_euclid(64), by.rem_euclid(64) as u32);
+        let at = w as isize - q;
+        if r == 0 {
+            word(at)
+        } else {
+            word(at) << r | word(at - 1) >> (64 - r)
+        }
+    };
+    let mut border = vec![0u64; region.len()];
+    for j in 0..l.ny {
+        for c in [j * nx, j * nx + nx - 1] {
+            border[c / 64] |= 1 << (c % 64);
         }
     }
-    out
+    let step = nx as isize;
+    (0..region.len())
+        .map(|w| {
+            region[w]
+                & shifted(w, 1)
+                & shifted(w, -1)
+                & shifted(w, step)
+                & shifted(w, -step)
+                & !border[w]
+        })
+        .collect()
 }
 
 /// Share of a neighbour's interior outline an open ring must follow to take its interior.
@@ -929,10 +988,15 @@ fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
     let mut near = vec![0u8; l.plane()];
     dilate(&own, &mut near, nx, ny, 2);
     let (mut outline, mut hit) = (0usize, 0usize);
-    for c in (0..l.plane()).filter(|&c| bit(region, c)) {
-        if on_edge(l, region, c) {
+    // The outline: the region's cells with a 4-neighbour outside it or on the plane's border.
+    let inner = inside_outline(l, region);
+    for (w, (r, i)) in region.iter().zip(&inner).enumerate() {
+        let mut edge = r & !i;
+        while edge != 0 {
+            let c = w * 64 + edge.trailing_zeros() as usize;
             outline += 1;
             hit += usize::from(near[c] == 1);
+            edge &= edge - 1;
         }
     }
     hit as f64 / outline.max(1) as f64
@@ -941,19 +1005,6 @@ fn followed(l: &Lattice, band: &[u64], region: &[u64]) -> f64 {
 /// Whether cell `c` is set in the bit mask `m`.
 pub(super) fn bit(m: &[u64], c: usize) -> bool {
     m[c / 64] >> (c % 64) & 1 == 1
-}
-
-/// Whether cell `c` of the bit mask `mask` (one slab of `l`) has a 4-neighbour outside it or
-/// lies on the lattice's border.
-pub(super) fn on_edge(l: &Lattice, mask: &[u64], c: usize) -> bool {
-    let (nx, ny) = (l.nx, l.ny);
-    let (i, j) = (c % nx, c / nx);
-    let out = |d: usize| mask[d / 64] >> (d % 64) & 1 == 0;
-    i == 0
-        || j == 0
-        || i + 1 == nx
-        || j + 1 == ny
-        || [c - 1, c + 1, c - nx, c + nx].into_iter().any(out)
 }
 
 /// A closed surface puts a band cell between interior and exterior vertically too: an interior
@@ -1244,51 +1295,32 @@ impl Band<'_> {
 /// points, sorted by cell and one per cell.
 fn ring_ends(band: Band, points: &[u8], (rim, closing): (isize, usize)) -> Vec<End> {
     let (w, h) = (band.w, band.h);
-    let ring = square_ring(rim);
     let mut window = Window::new(rim);
     let rows = BitRows::new(band.grid, w as usize, h as usize);
     let span = (2 * rim + 1) as usize;
     // Each end with the direction the ring runs out of it (from the centroid of the band
     // behind it); a piece has none.
-    let mut ends: Vec<End> = (0..h)
-        .flat_map(|j| (0..w).map(move |i| (i, j)))
-        .filter(|&(i, j)| band.at(i, j))
-        .filter_map(|(i, j)| {
-            window.reach(|dj| rows.bits(j + dj, i - rim, span));
-            let on: Vec<bool> = ring
-                .iter()
-                .map(|&(di, dj)| window.reached(di, dj))
-                .collect();
-            let runs = (0..on.len())
-                .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
-                .count();
-            // A piece wholly inside the window (a stretch of ring between two openings, a
-            // lone point in one) is an end too.
-            if !on.contains(&true) {
-                Some((snap_to_points(points, (w, h), closing, (i, j)), None))
-            } else if runs == 1 && window.count() <= window.area() * THIN_SHARE {
-                Some((
-                    snap_to_points(points, (w, h), closing, (i, j)),
-                    window.heading(),
-                ))
-            } else {
-                None
-            }
-        })
-        .collect();
+    let mut ends: Vec<End> = Vec::new();
+    for (c, _) in band.grid.iter().enumerate().filter(|(_, g)| **g == 1) {
+        let (i, j) = (c as isize % w, c as isize / w);
+        window.reach(|dj| rows.bits(j + dj, i - rim, span));
+        let (any, runs) = window.ring_runs();
+        // A piece wholly inside the window (a stretch of ring between two openings, a
+        // lone point in one) is an end too.
+        let end = if !any {
+            Some(None)
+        } else if runs == 1 && window.count() <= window.area() * THIN_SHARE {
+            Some(window.heading())
+        } else {
+            None
+        };
+        if let Some(heading) = end {
+            ends.push((snap_to_points(points, (w, h), closing, (i, j)), heading));
+        }
+    }
     ends.sort_by_key(|e| e.0);
     ends.dedup_by_key(|e| e.0);
     ends
-}
-
-/// The offsets of the square ring `rim` cells out from a cell, in order round it.
-fn square_ring(rim: isize) -> Vec<(isize, isize)> {
-    let r = rim;
-    let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
-    v.extend((-r..r).map(|j| (r, j)));
-    v.extend((-r..r).map(|i| (-i, r)));
-    v.extend((-r..r).map(|j| (-r, -j)));
-    v
 }
 
 /// An end of the grown band, moved to the nearest cell holding points (within `closing` cells;
@@ -1397,7 +1429,9 @@ const MIN_FACING: f64 = 0.5;
 const MIN_CORNER_SIN: f64 = 0.42;
 
 /// A slab's 0/1 grid packed as bit rows, 64 cells a word, for reading windows of it a row at a
-/// time.
+/// time. Each row has a word of zeros before it and two after, so that a window reaching up
+/// to 64 cells off the grid on the left and anywhere up to the row's end on the right is read
+/// from three consecutive words without a bounds case.
 struct BitRows {
     words: usize,
     nx: isize,
@@ -1405,13 +1439,17 @@ struct BitRows {
     bits: Vec<u64>,
 }
 
+/// Words of zeros before each of [`BitRows`]' rows; two more follow it.
+const LEAD: usize = 1;
+
 impl BitRows {
     fn new(grid: &[u8], nx: usize, ny: usize) -> BitRows {
-        let words = nx.div_ceil(64);
+        let words = nx.div_ceil(64) + LEAD + 2;
         let mut bits = vec![0u64; words * ny];
-        for (c, _) in grid.iter().enumerate().filter(|(_, v)| **v == 1) {
-            let (i, j) = (c % nx, c / nx);
-            bits[j * words + i / 64] |= 1 << (i % 64);
+        for (line, row) in grid.chunks_exact(nx).zip(bits.chunks_exact_mut(words)) {
+            for (i, _) in line.iter().enumerate().filter(|(_, v)| **v == 1) {
+                row[LEAD + i / 64] |= 1 << (i % 64);
+            }
         }
         BitRows {
             words,
@@ -1424,18 +1462,29 @@ impl BitRows {
     /// Cells `i0 .. i0 + len` of row `j` (up to 128), cell `i0 + t` at bit t; cells off the
     /// grid are 0.
     fn bits(&self, j: isize, i0: isize, len: usize) -> u128 {
-        if j < 0 || j >= self.ny {
+        if j < 0 || j >= self.ny || i0 >= self.nx || len == 0 {
             return 0;
         }
+        let lead = (64 * LEAD) as isize;
+        if i0 < -lead {
+            // The cells before the lead word are off the grid.
+            let skip = (-lead - i0) as usize;
+            return if skip >= len {
+                0
+            } else {
+                self.bits(j, -lead, len - skip) << skip
+            };
+        }
         let row = &self.bits[j as usize * self.words..(j as usize + 1) * self.words];
-        let (mut x, end) = (i0.max(0), (i0 + len as isize).min(self.nx));
-        let mut out = 0u128;
-        while x < end {
-            let (w, b) = ((x / 64) as usize, (x % 64) as u32);
-            let take = (64 - b as isize).min(end - x);
-            let chunk = (row[w] >> b) & (u64::MAX >> (64 - take));
-            out |= u128::from(chunk) << (x - i0);
-            x += take;
+        let x = (i0 + lead) as usize;
+        let (w, b) = (x / 64, (x % 64) as u32);
+        let low = u128::from(row[w]) | u128::from(row[w + 1]) << 64;
+        let mut out = low >> b;
+        if b > 0 {
+            out |= u128::from(row[w + 2]) << (128 - b);
+        }
+        if len < 128 {
+            out &= (1u128 << len) - 1;
         }
         out
     }
@@ -1469,9 +1518,12 @@ impl Window {
     }
 
     /// Marks the cells (offsets from the centre) for which `band` holds and that connect to
-    /// the centre through such cells inside the window: the centre, grown by one cell in the
-    /// eight directions and cut to the band, row sweeps down and up until nothing grows (the
-    /// connected set whatever the order the cells are reached in).
+    /// the centre through such cells inside the window: each row's reached cells are the runs
+    /// of its band touching the reached cells of the rows beside it (grown by one cell either
+    /// way, the diagonals) or its own; a row whose reached cells grow puts the rows beside it
+    /// back on the list, until the list is empty (the connected set whatever the order the
+    /// rows are taken in). A wall along a row is reached at once, not a cell per sweep. A
+    /// window of at most 128 cells floods as one word instead (`reach_packed`).
     /// `band(dj)` is the window's row at offset `dj`, bit `r + di` for offset `di`.
     fn reach(&mut self, band: impl Fn(isize) -> u128) {
         let (r, side) = (self.r, self.side as usize);
@@ -1479,28 +1531,90 @@ impl Window {
             *row = band(dj);
         }
         self.seen.fill(0);
+        let mid = r as usize;
         let centre = 1u128 << r;
-        self.seen[r as usize] = self.band[r as usize] & centre;
+        if self.band[mid] & centre == 0 {
+            return;
+        }
+        if side * side <= 128 {
+            self.reach_packed();
+            return;
+        }
+        let width = side as u32;
+        self.seen[mid] = runs_through(self.band[mid], centre, width);
+        let rows = (1u128 << side) - 1;
+        let beside = |t: usize| (0b101u128 << t >> 1) & rows;
         let spread = |m: u128| m | m << 1 | m >> 1;
-        let mut changed = self.seen[r as usize] != 0;
-        while changed {
-            changed = false;
-            let rows = (0..side).chain((0..side).rev());
-            for t in rows {
-                let mut near = spread(self.seen[t]);
-                if t > 0 {
-                    near |= spread(self.seen[t - 1]);
-                }
-                if t + 1 < side {
-                    near |= spread(self.seen[t + 1]);
-                }
-                let grown = near & self.band[t];
-                if grown != self.seen[t] {
-                    self.seen[t] = grown;
-                    changed = true;
-                }
+        let mut todo = beside(mid);
+        while todo != 0 {
+            let t = todo.trailing_zeros() as usize;
+            todo &= todo - 1;
+            let mut near = self.seen[t];
+            if t > 0 {
+                near |= spread(self.seen[t - 1]);
+            }
+            if t + 1 < side {
+                near |= spread(self.seen[t + 1]);
+            }
+            let grown = runs_through(self.band[t], near & self.band[t], width);
+            if grown != self.seen[t] {
+                self.seen[t] = grown;
+                todo |= beside(t);
             }
         }
+    }
+
+    /// `reach` for a window of at most 128 cells (11 × 11: the default closing's), the whole
+    /// window one word, row t at bits `t · side ..`: the reached cells grow by a cell in the
+    /// eight directions a step (shifts by a cell and by a row, the cells that would wrap
+    /// round a row's end masked off), cut to the band, until they stop growing.
+    fn reach_packed(&mut self) {
+        let (r, side) = (self.r as usize, self.side as usize);
+        let cells = side * side;
+        let band = (0..side).fold(0u128, |m, t| m | self.band[t] << (t * side));
+        let column = |c: usize| (0..side).fold(0u128, |m, t| m | 1u128 << (t * side + c));
+        let all = if cells == 128 {
+            u128::MAX
+        } else {
+            (1u128 << cells) - 1
+        };
+        let (not_first, not_last) = (all & !column(0), all & !column(side - 1));
+        let mut seen = 1u128 << (r * side + r);
+        loop {
+            let row = seen | (seen << 1) & not_first | (seen >> 1) & not_last;
+            let grown = (row | row << side | row >> side) & band;
+            if grown == seen {
+                break;
+            }
+            seen = grown;
+        }
+        let row_mask = (1u128 << side) - 1;
+        for (t, out) in self.seen.iter_mut().enumerate() {
+            *out = seen >> (t * side) & row_mask;
+        }
+    }
+
+    /// Whether any cell of the square ring on the window's edge is reached, and the number of
+    /// runs of reached cells round it (none when all of it is): the ring read as four sides
+    /// in order (top left to right, right side down, bottom right to left, left side up),
+    /// each side's cells as one bit string, the corner where one side ends the first cell of
+    /// the next.
+    fn ring_runs(&self) -> (bool, usize) {
+        let n = (2 * self.r) as usize;
+        let s = &self.seen;
+        let mask = (1u128 << n) - 1;
+        let top = s[0] & mask;
+        let right = (0..n).fold(0u128, |m, t| m | (s[t] >> n & 1) << t);
+        let bottom = ((s[n] >> 1) & mask).reverse_bits() >> (128 - n);
+        let left = (0..n).fold(0u128, |m, q| m | (s[n - q] & 1) << q);
+        let sides = [top, right, bottom, left];
+        let mut prev = left >> (n - 1) & 1;
+        let mut runs = 0;
+        for side in sides {
+            runs += (side & !(side << 1 | prev)).count_ones() as usize;
+            prev = side >> (n - 1) & 1;
+        }
+        (sides.iter().any(|x| *x != 0), runs)
     }
 
     /// The direction the band runs out of the window's cell: the principal axis of the
@@ -1660,6 +1774,26 @@ impl Circle {
     }
 }
 
+/// The runs of set bits of `m` that hold a bit of `seeds` (a subset of `m`), whole: adding
+/// the seeds to `m` carries from each run's lowest seed to its top; downwards, each seed is
+/// spread 1, 2, 4 … cells over what `m` holds below it, doubling the reach each step until it
+/// spans a run as long as the window (`side` ≤ 128 cells). (Reversing the bits to carry
+/// downwards too cost a fifth of the window's flood.)
+fn runs_through(m: u128, seeds: u128, side: u32) -> u128 {
+    if seeds == 0 {
+        return 0;
+    }
+    let up = (m.wrapping_add(seeds) ^ m) & m | seeds;
+    let (mut down, mut through) = (seeds, m);
+    let mut step = 1;
+    while step < side {
+        down |= through & (down >> step);
+        through &= through >> step;
+        step *= 2;
+    }
+    up | down
+}
+
 /// The cells of the 8-connected line from `a` to `b` (Bresenham), into `out`.
 fn raster_line(a: (isize, isize), b: (isize, isize), out: &mut Vec<(isize, isize)>) {
     let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
@@ -1788,6 +1922,51 @@ mod tests {
         assert!((area - 4.0).abs() < 0.12, "area {area}");
     }
 
+    /// The cells with all four neighbours in a region, 64 at a time, are those found cell by
+    /// cell, on planes whose rows start anywhere in a word.
+    #[test]
+    fn inside_outline_matches_cell_by_cell() {
+        let mut rng = crate::rng::Rng::new(4, 7);
+        for (nx, ny) in [
+            (1, 1),
+            (3, 5),
+            (63, 4),
+            (64, 3),
+            (65, 7),
+            (130, 9),
+            (7, 100),
+        ] {
+            let l = Lattice {
+                origin: [0.0; 3],
+                cell: 1.0,
+                slice: 1.0,
+                nx,
+                ny,
+                nz: 1,
+            };
+            for density in [0.3, 0.8, 0.97, 1.0] {
+                let on: Vec<bool> = (0..l.plane())
+                    .map(|_| rng.range(0.0, 1.0) < density)
+                    .collect();
+                let region = mask_of(&l, &|i, j| on[j * nx + i]);
+                let got = inside_outline(&l, &region);
+                for c in 0..l.plane() {
+                    let (i, j) = (c % nx, c / nx);
+                    let want = bit(&region, c)
+                        && i > 0
+                        && j > 0
+                        && i + 1 < nx
+                        && j + 1 < ny
+                        && [c - 1, c + 1, c - nx, c + nx]
+                            .iter()
+                            .all(|&d| bit(&region, d));
+                    assert_eq!(bit(&got, c), want, "{nx}×{ny} density {density} cell {c}");
+                }
+                assert!((l.plane()..got.len() * 64).all(|c| !bit(&got, c)));
+            }
+        }
+    }
+
     /// The hull of a filled rectangle of cells covers exactly its cells; of one cell, one.
     /// The window's bit-row flood against a depth-first one, on random bands of every density.
     #[test]
@@ -1831,6 +2010,58 @@ mod tests {
                 }
                 assert_eq!(w.count(), seen.iter().filter(|s| **s).count() as f64);
             }
+        }
+    }
+
+    /// The offsets of the square ring `rim` cells out from a cell, in order round it.
+    fn square_ring(rim: isize) -> Vec<(isize, isize)> {
+        let r = rim;
+        let mut v: Vec<(isize, isize)> = (-r..r).map(|i| (i, -r)).collect();
+        v.extend((-r..r).map(|j| (r, j)));
+        v.extend((-r..r).map(|i| (-i, r)));
+        v.extend((-r..r).map(|j| (-r, -j)));
+        v
+    }
+
+    /// The ring's runs counted from the window's bit rows are those counted cell by cell round
+    /// the ring, and the runs through seeds are the whole runs that hold one.
+    #[test]
+    fn ring_runs_and_runs_through_match_cell_by_cell() {
+        let mut rng = crate::rng::Rng::new(5, 9);
+        for r in [1isize, 2, 3, 7, 35] {
+            let side = 2 * r + 1;
+            let ring = square_ring(r);
+            let mut w = Window::new(r);
+            for case in 0..200 {
+                let density = [0.05, 0.3, 0.7, 0.97][case % 4];
+                for row in w.seen.iter_mut() {
+                    *row = (0..side).fold(0u128, |m, c| {
+                        m | u128::from(rng.range(0.0, 1.0) < density) << c
+                    });
+                }
+                let on: Vec<bool> = ring.iter().map(|&(di, dj)| w.reached(di, dj)).collect();
+                let runs = (0..on.len())
+                    .filter(|&t| on[t] && !on[(t + on.len() - 1) % on.len()])
+                    .count();
+                assert_eq!(
+                    w.ring_runs(),
+                    (on.contains(&true), runs),
+                    "r {r} case {case}"
+                );
+            }
+        }
+        for _ in 0..2000 {
+            let m: u128 = (0..127).fold(0, |m, c| m | u128::from(rng.range(0.0, 1.0) < 0.7) << c);
+            let seeds = m & (0..127).fold(0, |s, c| s | u128::from(rng.range(0.0, 1.0) < 0.1) << c);
+            let mut want = seeds;
+            loop {
+                let grown = (want | want << 1 | want >> 1) & m;
+                if grown == want {
+                    break;
+                }
+                want = grown;
+            }
+            assert_eq!(runs_through(m, seeds, 127), want, "{m:b} {seeds:b}");
         }
     }
 
