@@ -11,6 +11,7 @@
 //! and the rectangle model (L × W × H of the bounding box).
 
 pub mod place;
+mod span;
 pub mod uncertainty;
 pub mod verdict;
 
@@ -22,6 +23,7 @@ use crate::volume::lattice::Lattice;
 use crate::volume::section::Saved;
 use crate::volume::{self, Measured};
 pub use place::{place, plane_height, Overrides, Placement};
+use span::{Placed, RowSpan};
 
 /// Parameters of the comparison.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -545,23 +547,29 @@ fn first_frame_views(
     // Per column of the elevation drawing: the reference's cells, and their missing shares.
     let mut col_ref = vec![0f32; g.elev_nx];
     let mut col_miss = vec![0f32; g.elev_nx];
-    // Only cells near the footprint: its bounding box in absolute coordinates.
+    // Only cells near the footprint: its bounding box in absolute coordinates, and in each of
+    // its rows the cells that may lie inside the grown section.
     let ((i0, i1), (j0, j1)) = footprint_box(&l, pl, grown);
+    let (grown_at, own_at) = (
+        Placed::new(&l, pl, shape, grown),
+        Placed::new(&l, pl, shape, width),
+    );
     for j in j0..=j1 {
         // As `l.centre(c)` gives it, without a division per cell.
         let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
-        for i in i0..=i1 {
+        let (in_grown, in_own) = (grown_at.row(j, (i0, i1)), own_at.row(j, (i0, i1)));
+        for i in in_grown.maybe.clone() {
             let c = j * l.nx + i;
             let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
             let (u, vv) = to_frame(x, y);
-            if !shape.contains(grown, u, vv) {
+            if !in_grown.holds(i, || shape.contains(grown, u, vv)) {
                 continue;
             }
             // A cell without material adds nothing to the sums; the views count it as
             // missing.
             let share = w[c];
             inside += f64::from(share) * cell2;
-            if !shape.contains(width, u, vv) {
+            if !in_own.holds(i, || shape.contains(width, u, vv)) {
                 continue;
             }
             let gone = 1.0 - share.min(1.0);
@@ -593,7 +601,9 @@ fn first_frame_views(
 /// one pass over the cells for all frames (the uncertainty's variants): each frame adds its own
 /// cells in the order a loop of its own would (rows, then columns, within its footprint box),
 /// so every sum is the same to the bit, and the frames' sums are independent chains of
-/// additions that the core overlaps instead of one frame's chain after another's.
+/// additions that the core overlaps instead of one frame's chain after another's. Which cells
+/// of a row lie inside a frame's section comes from the row's span (`span`), the cells near
+/// its outline tested one by one.
 fn inside_areas(l: &Lattice, profile: &Profile, frames: &[Frame], k: usize, w: &[f32]) -> Vec<f64> {
     let cell2 = l.cell * l.cell;
     let height = profile.height();
@@ -607,33 +617,56 @@ fn inside_areas(l: &Lattice, profile: &Profile, frames: &[Frame], k: usize, w: &
             let (shape, width) = widest(profile, a.max(0.0), (a + l.slice).min(height))?;
             let grown = width + 2.0 * frame.tolerance_m;
             let (ib, jb) = footprint_box(l, pl, grown);
-            Some((f, frame_of(pl), shape, grown, ib, jb))
+            let placed = Placed::new(l, pl, shape, grown);
+            Some((f, frame_of(pl), shape, grown, ib, jb, placed))
         })
         .collect();
     let mut inside = vec![0.0; frames.len()];
-    let (Some(i0), Some(i1), Some(j0), Some(j1)) = (
-        tests.iter().map(|t| t.4 .0).min(),
-        tests.iter().map(|t| t.4 .1).max(),
+    let (Some(j0), Some(j1)) = (
         tests.iter().map(|t| t.5 .0).min(),
         tests.iter().map(|t| t.5 .1).max(),
     ) else {
         return inside;
     };
+    let none = RowSpan {
+        sure: 0..0,
+        maybe: 0..0,
+    };
+    let mut spans = vec![none.clone(); tests.len()];
     for j in j0..=j1 {
         let y = l.origin[1] + (j as f64 + 0.5) * l.cell;
-        for i in i0..=i1 {
+        // Each frame's cells of the row (none outside its box's rows).
+        for (span, t) in spans.iter_mut().zip(&tests) {
+            let (ja, jb) = t.5;
+            *span = if (ja..=jb).contains(&j) {
+                t.6.row(j, t.4)
+            } else {
+                none.clone()
+            };
+        }
+        let (Some(i0), Some(i1)) = (
+            spans
+                .iter()
+                .filter(|s| !s.maybe.is_empty())
+                .map(|s| s.maybe.start)
+                .min(),
+            spans.iter().map(|s| s.maybe.end).max(),
+        ) else {
+            continue;
+        };
+        for i in i0..i1 {
             let share = w[j * l.nx + i];
             // A cell without material adds nothing.
             if share == 0.0 {
                 continue;
             }
             let x = l.origin[0] + (i as f64 + 0.5) * l.cell;
-            for (f, to_frame, shape, grown, (ia, ib), (ja, jb)) in &tests {
-                if i < *ia || i > *ib || j < *ja || j > *jb {
-                    continue;
-                }
-                let (u, v) = to_frame(x, y);
-                if shape.contains(*grown, u, v) {
+            for ((f, to_frame, shape, grown, ..), span) in tests.iter().zip(&spans) {
+                let exact = || {
+                    let (u, v) = to_frame(x, y);
+                    shape.contains(*grown, u, v)
+                };
+                if span.holds(i, exact) {
                     inside[*f] += f64::from(share) * cell2;
                 }
             }
