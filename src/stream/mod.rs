@@ -449,7 +449,7 @@ where
 
 /// Points a stage can read, in input order: a whole source decoded from its file, or what an
 /// earlier stage kept (the cleaning's monument).
-pub trait PointSet: Sync {
+pub trait PointSet {
     /// The file the points come from (for messages).
     fn path(&self) -> &std::path::Path;
     /// Whether reading the points decodes the input file.

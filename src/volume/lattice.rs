@@ -174,20 +174,25 @@ impl Occupancy {
         Voxels::from_sorted(self.lattice, sorted(self.map))
     }
 
-    /// The occupied voxels of `points`, read once: those of adding them one by one. The
-    /// points are dealt in blocks to `bands` bands of slabs, whose maps are filled in parallel;
-    /// a band's map stays in cache where one map of every voxel does not. A voxel's sums still
-    /// add its points in input order, so the voxels do not depend on `bands`. Returns the
-    /// voxels and the points read.
+    /// The occupied voxels of `points`, read once: those of adding them one by one. With more
+    /// than one band, the points are dealt in blocks to `bands` bands of slabs, whose maps are
+    /// filled in parallel: a band's map stays in cache where one map of every voxel does not. A
+    /// voxel's sums still add its points in input order, so the voxels do not depend on
+    /// `bands`. Returns the voxels and the points read.
     pub fn of_points(
         lattice: Lattice,
         points: &dyn PointSet,
         bands: usize,
     ) -> Result<(Voxels, u64)> {
-        /// Points dealt before the bands' maps take them: 6 MB of (key, offset).
-        const BLOCK: usize = 1 << 18;
-        Occupancy::new(lattice)?;
+        let mut one = Occupancy::new(lattice)?;
         let bands = bands.clamp(1, lattice.nz);
+        if bands == 1 {
+            let n = points.for_each(&mut |c| {
+                (0..c.len()).for_each(|i| one.add(c.absolute(i)));
+                Ok(())
+            })?;
+            return Ok((one.finish(), n));
+        }
         let band = |key: u64| lattice.split(key).0 * bands / lattice.nz;
         let mut maps: Vec<IntMap<u64, Acc>> = (0..bands).map(|_| IntMap::default()).collect();
         let mut dealt: Vec<Vec<(u64, [f32; 3])>> = vec![Vec::new(); bands];
@@ -197,11 +202,11 @@ impl Occupancy {
                 if let Some((key, d)) = lattice.locate(c.absolute(i)) {
                     dealt[band(key)].push((key, d));
                     held += 1;
+                    if held == BLOCK {
+                        take(&mut maps, &mut dealt);
+                        held = 0;
+                    }
                 }
-            }
-            if held >= BLOCK {
-                take(&mut maps, &mut dealt);
-                held = 0;
             }
             Ok(())
         })?;
@@ -231,14 +236,21 @@ fn coarse_part(
     (coarse.key(i / fxy, j / fxy, k / fz), d)
 }
 
+/// Points `Occupancy::of_points` deals before the bands' maps take them: 6 MB of (key,
+/// offset), and about twice that held at most, whatever the chunks' size or order.
+const BLOCK: usize = 1 << 18;
+
 /// Each band's dealt points into its map, the bands in parallel.
 fn take(maps: &mut [IntMap<u64, Acc>], dealt: &mut [Vec<(u64, [f32; 3])>]) {
+    let room = BLOCK / maps.len().max(1);
     maps.par_iter_mut()
         .zip(dealt.par_iter_mut())
         .for_each(|(map, points)| {
             for (key, d) in points.drain(..) {
                 accumulate(map.entry(key).or_default(), 1, d);
             }
+            // A band that took a whole block (points in height order) gives its room back.
+            points.shrink_to(room);
         });
 }
 
@@ -374,6 +386,17 @@ mod tests {
         }
     }
 
+    /// The occupancy of `held`'s points added one by one.
+    fn one_by_one(l: Lattice, held: &Held) -> Voxels {
+        let mut one = Occupancy::new(l).unwrap();
+        held.for_each(&mut |c| {
+            (0..c.len()).for_each(|i| one.add(c.absolute(i)));
+            Ok(())
+        })
+        .unwrap();
+        one.finish()
+    }
+
     /// Dealt to bands in blocks, the voxels are those of adding the points one by one, to the
     /// last bit of every sum: many points to a voxel, some outside the lattice, more than one
     /// block.
@@ -398,13 +421,7 @@ mod tests {
             })
             .collect();
         let held = Held(chunks);
-        let mut one = Occupancy::new(l).unwrap();
-        held.for_each(&mut |c| {
-            (0..c.len()).for_each(|i| one.add(c.absolute(i)));
-            Ok(())
-        })
-        .unwrap();
-        let one = one.finish();
+        let one = one_by_one(l, &held);
         assert!(
             one.all().len() > 2500 && one.points() > 300_000,
             "{}",
@@ -415,6 +432,28 @@ mod tests {
             assert_eq!(n, 390_000);
             assert_eq!(v.all(), one.all(), "{bands} bands");
             assert_eq!(v.slab_start, one.slab_start);
+        }
+        // One chunk of every point in height order: blocks end inside the chunk, each in one
+        // band.
+        let mut by_z = PointChunk {
+            origin,
+            ..PointChunk::default()
+        };
+        let mut order: Vec<(usize, usize)> = (0..held.0.len())
+            .flat_map(|c| (0..held.0[c].len()).map(move |i| (c, i)))
+            .collect();
+        order.sort_by(|a, b| held.0[a.0].z[a.1].total_cmp(&held.0[b.0].z[b.1]));
+        for (c, i) in order {
+            let h = &held.0[c];
+            by_z.x.push(h.x[i]);
+            by_z.y.push(h.y[i]);
+            by_z.z.push(h.z[i]);
+        }
+        let by_z = Held(vec![by_z]);
+        let one = one_by_one(l, &by_z);
+        for bands in [1, 3, 25] {
+            let (v, _) = Occupancy::of_points(l, &by_z, bands).unwrap();
+            assert_eq!(v.all(), one.all(), "{bands} bands, in height order");
         }
     }
 

@@ -314,16 +314,16 @@ impl<'a> Passes<'a> {
     fn occupancy(&mut self, lattice: Lattice, n: u64) -> Result<Voxels> {
         let t = Instant::now();
         progress::pass(self.reads_input, "occupancy");
-        let bands = if self.reads_input { 1 } else { bands(n) };
         // The lattice's error names the cloud it was made for.
-        let (voxels, _) =
-            Occupancy::of_points(lattice, self.points, bands).map_err(|e| match e {
-                Error::Invalid(msg) => Error::malformed(
-                    &self.path,
-                    format!("{msg} (its extent over --cell and --slice)"),
-                ),
-                e => e,
-            })?;
+        Occupancy::new(lattice).map_err(|e| match e {
+            Error::Invalid(msg) => Error::malformed(
+                &self.path,
+                format!("{msg} (its extent over --cell and --slice)"),
+            ),
+            e => e,
+        })?;
+        let bands = if self.reads_input { 1 } else { bands(n) };
+        let (voxels, _) = Occupancy::of_points(lattice, self.points, bands)?;
         let decoded = self.decoded(n);
         self.stages
             .push(Stage::since("occupancy", t, n, voxels.all().len() as u64).decoded(decoded));
@@ -369,8 +369,9 @@ impl<'a> Passes<'a> {
 }
 
 /// Points per band of slabs when the occupancy reads points held in memory or spilled
-/// (`Occupancy::of_points`): every band reads all of them, and about 2^19 points occupy a map
-/// that stays in cache (the 25 M bench scene: 4.1 M points, 0.78 M voxels, 8 bands).
+/// (`Occupancy::of_points`, which deals them to bands whose maps fill in parallel): about 2^19
+/// points occupy a map that stays in cache (the 25 M bench scene: 4.14 M points, 0.78 M voxels,
+/// 7 bands).
 const BAND_POINTS: u64 = 1 << 19;
 
 /// Bands of slabs for an occupancy of `n` points that are not decoded from the input.
